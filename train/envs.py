@@ -1,10 +1,10 @@
 """Building IRS envs by id: single envs and native vector envs (no SB3 needed).
 
 :func:`make_env` is importable at module level, so that subprocess vector
-envs can pickle it; it imports :mod:`irs_gym` first, so the ids are
-registered in a fresh process. :func:`make_native_vector_env` builds the
-batched vector env of an id (``gymnasium.make_vec(...,
-vectorization_mode="vector_entry_point")``).
+envs can pickle it; unpickling it in a fresh process imports this module,
+which imports :mod:`irs_gym`, so the ids are registered there.
+:func:`make_native_vector_env` builds the batched vector env of an id
+(``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``).
 """
 
 from __future__ import annotations
@@ -58,8 +58,6 @@ def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None) -> gym.Env:
     gymnasium.Env
         The env (with Gymnasium's standard wrappers).
     """
-    import irs_gym  # noqa: F401  (registers the ids in a fresh subprocess)
-
     return gym.make(check_env_id(env_id), **dict(env_kwargs or {}))
 
 

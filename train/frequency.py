@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.envs.drivers import SumOfSinesDriver
+from train.rollout import rollout
 
 __all__ = [
     "FREQUENCIES_HZ",
@@ -171,8 +172,6 @@ def measure_closed_loop(
     H, H_ref : ndarray of complex, shape (k, n_envs)
         Closed-loop and reference responses [(rad/s)/V] at :data:`FREQUENCIES_HZ`.
     """
-    from train.rollout import rollout
-
     traj = rollout(policy, venv, seed)
     dt = float(venv.unwrapped.config.control_period)
     steps = traj.valid.shape[0]
