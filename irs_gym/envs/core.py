@@ -158,6 +158,13 @@ class _Signals:
             self._bound = int((steps - self.start).max())
         return self.values[self._rows, steps - self.start]
 
+    def take_one(self, steps: NDArray[np.int64]) -> list[float]:
+        # take(steps, advanced=True) of a batch of one, as a list of floats.
+        self._bound += 1
+        if self._bound >= self.block:
+            return self.take(steps, advanced=False)[0].tolist()
+        return self.values[0, steps[0] - self.start[0]].tolist()
+
 
 def _episode_source(
     driver: Callable[[NDArray[np.float64]], NDArray[np.float64]],
@@ -393,6 +400,25 @@ class YawTrackingCore:
             # yaw_rate, yaw_rate_ref, front_cmd, rear_cmd; newest last.
             self.traces = np.full((n, 4, self.keep_traces), np.nan)
         self.observation_bounds = self._bounds()
+        # The single-env step (step_single): which configurations, and the
+        # columns and constants it reads.
+        self._scalar_step = (
+            n == 1
+            and not self.plant._nonlinear
+            and self.treadmill is None
+            and self._arm is None
+            and not self.keep_traces
+        )
+        self._no_rate_limit = np.zeros((n, 2))  # (never written but with zeros)
+        lay = self.plant._layout
+        self._check_single = bool(lay.n_checks)
+        check0 = lay.check + cols.k - cols.kp
+        self._check_cols = slice(check0, check0 + lay.n_checks)
+        self._reward_col = cols.col["reward_tracking"]
+        self._fraction_col = cols.col["action_clipped_fraction"]
+        self._time_col = cols.col["time"]
+        self._clipped_col = cols.col["action_clipped"]
+        self._weight_list = self._weights.tolist()
 
     # ------------------------------------------------------- joint map
     def _set_out(self, out: NDArray[np.float64]) -> None:
@@ -810,6 +836,81 @@ class YawTrackingCore:
             tr[:, 3, -1] = rows[:, col["rear_cmd"]]
         return reward, terminated, self.steps >= self.max_steps
 
+    def step_single(self, action: float) -> tuple[float, bool, bool]:
+        """Advance the one env of a batch of one by one control period.
+
+        The same period as :meth:`step`, to the bit, with Python scalars for
+        the entries of the one row (a batch of one pays for every numpy call,
+        not for the arithmetic). Configurations with nonlinear parts after
+        the product (treadmill, sensor arm, saturating tires) or with traces
+        take :meth:`step`.
+
+        Parameters
+        ----------
+        action : float
+            Normalized rear command; must be finite (the env checks);
+            clipped to ``[-1, 1]``.
+
+        Returns
+        -------
+        reward : float
+        terminated : bool
+        truncated : bool
+        """
+        if not self._scalar_step:
+            reward, terminated, truncated = self.step(np.array([action]))
+            return float(reward[0]), bool(terminated[0]), bool(truncated[0])
+        c, out = self._cols, self._out
+        z = out[0]
+        u = action
+        if u < -1.0:
+            u = -1.0
+        elif u > 1.0:
+            u = 1.0
+        clipped = u != action
+        z[c.u] = u
+        rear = u * self.rear_scale
+        saturated, self._saturated_next = self._saturated_next, self._saturated
+        if self._clip_rear:
+            limit = self.rear_limit
+            saturated[0, 1] = abs(rear) > limit
+            if rear < -limit:
+                rear = -limit
+            elif rear > limit:
+                rear = limit
+        z[c.ns + 1] = rear
+        step = self.steps[0] + 1
+        self.steps[0] = step
+        front, noise, front_saturated = self.signals.take_one(self.steps)
+        z[c.front_next] = front
+        z[c.noise] = noise
+        self._saturated_next[0, 0] = front_saturated != 0.0
+        new = self._joint.apply(out[:, : c.k])
+        rate_limited = self._no_rate_limit
+        if self._check_single:
+            checks = new[0, self._check_cols].tolist()
+            if max(map(abs, checks)) > self.plant._quick_threshold:
+                rate_limited, clamped = self.plant._rate_checks(out[:, : c.kp], new)
+                if clamped is not None:
+                    self._fix_state_columns(clamped, out, new)
+        self._set_out(new)
+        self._saturated, self._rate_limited = saturated, rate_limited
+        row = new[0]
+        # The reward as in step: squared terms, weighted, summed left to right.
+        t = self._reward_col
+        e, du_u, du = row[t : t + 3].tolist()
+        w0, w1, w2 = self._weight_list
+        e = e * e * w0
+        du_u = du_u * du_u * w1
+        du = du * du * w2
+        row[t : t + 3] = (e, du_u, du)
+        count = self.clipped_count[0] + clipped
+        self.clipped_count[0] = count
+        row[self._fraction_col] = count / step
+        row[self._time_col] = step * self.dt
+        row[self._clipped_col] = clipped
+        return e + du_u + du, False, bool(step >= self.max_steps)
+
     def _fix_state_columns(
         self, idx: NDArray[np.intp], inputs: NDArray[np.float64], new: NDArray[np.float64]
     ) -> None:
@@ -885,6 +986,11 @@ class YawTrackingCore:
     def observation(self) -> NDArray[np.float32]:
         """Return the observations, shape ``(n_envs, layout.size)``, float32 (a new array)."""
         return self.obs.astype(np.float32)
+
+    def observation_single(self) -> NDArray[np.float32]:
+        """Return the observation of env 0, shape ``(layout.size,)``, float32 (a new array)."""
+        c = self._cols
+        return self._out[0, c.obs : c.obs + c.obs_size].astype(np.float32)
 
     def info_batch(self) -> dict[str, NDArray]:
         """Return the info as per-env arrays (new arrays), without masks."""

@@ -62,6 +62,15 @@ def make_core_config(
     return build_config(**{**defaults, **options})
 
 
+def _single_action(action: Any) -> float:
+    # check_action(action, 1)[0], with a shortcut for the usual (1,) array.
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+        a = float(action[0])
+        if math.isfinite(a):
+            return a
+    return float(check_action(action, 1)[0])
+
+
 def check_action(action: Any, n_envs: int) -> NDArray[np.float64]:
     """Validate actions: shape ``(n_envs, 1)``, ``(n_envs,)`` or a scalar for one env; finite.
 
@@ -331,16 +340,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Apply one rear command for one control period; see the class docs."""
         core = self.core
-        reward, terminated, truncated = core.step(check_action(action, 1))
+        reward, terminated, truncated = core.step_single(_single_action(action))
         if self.render_mode == "human":
             self.render()
-        return (
-            core.observation()[0],
-            float(reward[0]),
-            bool(terminated[0]),
-            bool(truncated[0]),
-            core.info_single(0),
-        )
+        return core.observation_single(), reward, terminated, truncated, core.info_single(0)
 
     def render(self) -> NDArray[np.uint8] | None:
         """Render a frame (see the class docs)."""
