@@ -46,6 +46,9 @@ YAW_RATE_BOUND = 50.0
 _SEED_BOUND = 2**62
 """Child seeds are drawn from ``[0, 2**62)``."""
 
+_BOUND_MARGIN = 1e-12
+"""Margin of the single-env rate-limit bound test over the rounding of its sums."""
+
 
 @functools.lru_cache(maxsize=4096)
 def yaw_rate_scale(vehicle: Vehicle, speed: float, reference: ReferenceConfig) -> float:
@@ -879,21 +882,34 @@ class YawTrackingCore:
             elif rear > limit:
                 rear = limit
         z[c.ns + 1] = rear
-        step = self.steps[0] + 1
+        step = int(self.steps[0]) + 1
         self.steps[0] = step
         front, noise, front_saturated = self.signals.take_one(self.steps)
         z[c.front_next] = front
         z[c.noise] = noise
         self._saturated_next[0, 0] = front_saturated != 0.0
         new = self._joint.apply(out[:, : c.k])
+        plant, reference = self.plant, self.reference
         rate_limited = self._no_rate_limit
         if self._check_single:
+            # The plant's bound tests on the one row (see Plant._rate_checks);
+            # only where they may engage does the plant's own test run, so
+            # skipping is decided with a margin for the order of the sums.
             checks = new[0, self._check_cols].tolist()
-            if max(map(abs, checks)) > self.plant._quick_threshold:
-                rate_limited, clamped = self.plant._rate_checks(out[:, : c.kp], new)
-                if clamped is not None:
-                    self._fix_state_columns(clamped, out, new)
-        self._set_out(new)
+            if max(map(abs, checks)) > plant._quick_threshold:
+                half = len(checks) // 2
+                front_bound, rear_bound = plant._threshold[0].tolist()
+                if (
+                    sum(map(abs, checks[:half])) > front_bound - _BOUND_MARGIN
+                    or sum(map(abs, checks[half:])) > rear_bound - _BOUND_MARGIN
+                ):
+                    rate_limited, clamped = plant._rate_checks(out[:, : c.kp], new)
+                    if clamped is not None:
+                        self._fix_state_columns(clamped, out, new)
+        # (_set_out, inline.)
+        self._out = plant._out = reference._out = new
+        if reference._base != c.r0 or plant._accel_col != self._plant_accel:
+            self._set_out(new)  # pragma: no cover (the plant was stepped on its own)
         self._saturated, self._rate_limited = saturated, rate_limited
         row = new[0]
         # The reward as in step: squared terms, weighted, summed left to right.
@@ -904,7 +920,7 @@ class YawTrackingCore:
         du_u = du_u * du_u * w1
         du = du * du * w2
         row[t : t + 3] = (e, du_u, du)
-        count = self.clipped_count[0] + clipped
+        count = float(self.clipped_count[0]) + clipped
         self.clipped_count[0] = count
         row[self._fraction_col] = count / step
         row[self._time_col] = step * self.dt
@@ -1008,10 +1024,10 @@ class YawTrackingCore:
     def info_single(self, i: int = 0) -> dict[str, object]:
         """Return the info of env ``i``: Python scalars, 2-element arrays for the pairs."""
         c = self._cols
-        nf = c.n_float
-        row = self._out[i, c.info : c.info + nf + c.n_bool].tolist()
-        out: dict[str, object] = dict(zip(c.info_names[:nf], row[:nf], strict=True))
-        out.update(zip(c.info_names[nf:], map(bool, row[nf:]), strict=True))
+        row = self._out[i, c.info : c.info + c.n_float + c.n_bool].tolist()
+        out: dict[str, object] = dict(zip(c.info_names, row, strict=True))
+        for j in range(c.n_float, c.n_float + c.n_bool):
+            out[c.info_names[j]] = row[j] != 0.0
         out["saturated"] = self._saturated[i].copy()
         out["rate_limited"] = self._rate_limited[i].copy()
         return out
