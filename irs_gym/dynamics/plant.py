@@ -62,7 +62,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from irs_gym.dynamics import tires
-from irs_gym.dynamics.actuator import clamp_rate, delay_steps
+from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.batched import RowMaps, shared_product_is_exact
 from irs_gym.dynamics.bicycle import bicycle_matrices_batch
 from irs_gym.dynamics.chain import ChainConfig, chain_matrices
@@ -698,9 +698,11 @@ class Plant:
         m, k = z.shape
         n_exact = self._layout.n_exact
         shared = self._rows.shared
-        if shared is not None and shared_product_is_exact(max(m, 2), k, n_exact):
+        # (An odd count gets a zero row: gemm is exact on even row counts.)
+        even = m + m % 2
+        if shared is not None and shared_product_is_exact(even, k, n_exact):
             exact = self._maps[0].exact  # type: ignore[union-attr]
-            rows = z if m >= 2 else np.concatenate([z, np.zeros_like(z)])
+            rows = z if even == m else np.concatenate([z, np.zeros((1, k))])
             return np.matmul(rows, exact)[:m]
         pairs = np.zeros((m, 2, k))
         pairs[:, 0] = z
@@ -732,8 +734,23 @@ class Plant:
         y = np.empty((m, ns + 2))
         y[:, :ns] = np.matmul(z[:, None, :], samples)[:, 0]
         x = y[:, :ns]
+        # Both servos at once, on the servo columns (front angle, front rate,
+        # rear angle, rear rate): clamp_rate as one clip of [angle change,
+        # rate] to +-[rate_limit * plant_step, rate_limit] (a rate's "before"
+        # is 0: its change is the rate itself); where the clip engages, the
+        # angle is the angle before plus the clipped change and the rate the
+        # clipped rate (0 + a nonzero limit).
+        servo = slice(_FRONT_ANGLE, _REAR_RATE + 1)
         limit = self._rate_limit[idx]
-        dt = self.config.plant_step
+        high = np.empty((m, 4))
+        high[:, 0::2] = limit * self.config.plant_step
+        high[:, 1::2] = limit
+        low = -high
+        before = np.zeros((m, 4))
+        before[:, 0::2] = x[:, _ANGLES]
+        change = np.empty((m, 4))
+        clipped = np.empty((m, 4))
+        engaged_now = np.empty((m, 4), bool)
         count = np.zeros((m, 2))
         start, last_start = int(first.min()), int(first.max())
         src = -1
@@ -743,17 +760,21 @@ class Plant:
                 src = self._sources[j]
                 y[:, ns:] = z[:, ns + 2 * src : ns + 2 * src + 2]
             x_next = np.matmul(rows, step)[:, 0]
-            # Both servos at once: columns (front, rear) of angle, rate and limit.
-            angle, rate, hit = clamp_rate(
-                x[:, _ANGLES], x_next[:, _ANGLES], x_next[:, _RATES], limit, dt
-            )
-            x_next[:, _ANGLES], x_next[:, _RATES] = angle, rate
+            after = x_next[:, servo]
+            np.subtract(after, before, out=change)
+            np.maximum(change, low, out=clipped)
+            np.minimum(clipped, high, out=clipped)
+            np.not_equal(clipped, change, out=engaged_now)
+            np.add(before, clipped, out=clipped)
+            np.copyto(after, clipped, where=engaged_now)
+            hit = engaged_now[:, 0::2] | engaged_now[:, 1::2]  # (front, rear)
             if j < last_start:  # not every env has reached its first engaging step
                 started = first <= j
                 np.copyto(x, x_next, where=started[:, None])
                 hit &= started[:, None]
             else:
                 x[...] = x_next
+            before[:, 0::2] = x[:, _ANGLES]
             count += hit
         out[idx, :ns] = x
         out[idx, self._accel_col] = self._accel(

@@ -138,8 +138,9 @@ class _Signals:
     def __init__(self, n_envs: int, block: int, channels: int) -> None:
         self.block = block
         self.values = np.zeros((n_envs, block, channels))
+        self._flat = self.values.reshape(n_envs * block, channels)  # (a view)
+        self._first = np.arange(n_envs) * block  # each env's first row in _flat
         self.start = np.zeros(n_envs, np.int64)
-        self._rows = np.arange(n_envs)
         self._sources: list[Callable[[int, int], NDArray[np.float64]] | None] = [None] * n_envs
         self._bound = 0  # upper bound of steps - start over the envs
 
@@ -159,7 +160,8 @@ class _Signals:
                 self.start[i] = steps[i]
                 self.values[i] = source(int(steps[i]), self.block)
             self._bound = int((steps - self.start).max())
-        return self.values[self._rows, steps - self.start]
+        # (np.take of whole rows: cheaper than indexing two axes.)
+        return np.take(self._flat, self._first + (steps - self.start), axis=0)
 
     def take_one(self, steps: NDArray[np.int64]) -> list[float]:
         # take(steps, advanced=True) of a batch of one, as a list of floats.
@@ -817,11 +819,14 @@ class YawTrackingCore:
             rows[:, col["lateral_acceleration"]] = self.plant.lateral_acceleration
         # Reward: -(e / error_scale)^2 - w_u u^2 - w_du (u - u_prev)^2 from its
         # terms before squaring (info columns reward_tracking .. reward_rate).
-        terms = rows[:, col["reward_tracking"] : col["reward_tracking"] + 3]
-        terms *= terms
-        terms *= self._weights
-        reward = terms[:, 0] + terms[:, 1]
-        reward += terms[:, 2]
+        # (Column by column: one strided loop each, not one per row.)
+        t = self._reward_col
+        terms = [rows[:, t], rows[:, t + 1], rows[:, t + 2]]
+        for term, weight in zip(terms, self._weight_list, strict=True):
+            np.multiply(term, term, out=term)
+            np.multiply(term, weight, out=term)
+        reward = terms[0] + terms[1]
+        reward += terms[2]
         self.clipped_count += clipped
         np.divide(self.clipped_count, self.steps, out=rows[:, col["action_clipped_fraction"]])
         np.multiply(self.steps, self.dt, out=rows[:, col["time"]])
