@@ -750,9 +750,8 @@ class Plant:
         before[:, 0::2] = x[:, _ANGLES]
         change = np.empty((m, 4))
         clipped = np.empty((m, 4))
-        engaged_now = np.empty((m, 4), bool)
-        count = np.zeros((m, 2))
         start, last_start = int(first.min()), int(first.max())
+        engaged_at = np.zeros((P - start, m, 4), bool)  # per plant step from start
         src = -1
         rows = y[:, None, :]
         for j in range(start, P):
@@ -764,18 +763,18 @@ class Plant:
             np.subtract(after, before, out=change)
             np.maximum(change, low, out=clipped)
             np.minimum(clipped, high, out=clipped)
-            np.not_equal(clipped, change, out=engaged_now)
+            engaged_now = np.not_equal(clipped, change, out=engaged_at[j - start])
             np.add(before, clipped, out=clipped)
             np.copyto(after, clipped, where=engaged_now)
-            hit = engaged_now[:, 0::2] | engaged_now[:, 1::2]  # (front, rear)
             if j < last_start:  # not every env has reached its first engaging step
                 started = first <= j
                 np.copyto(x, x_next, where=started[:, None])
-                hit &= started[:, None]
+                engaged_now &= started[:, None]
             else:
                 x[...] = x_next
             before[:, 0::2] = x[:, _ANGLES]
-            count += hit
+        # Plant steps in which a servo's clip engaged (angle or rate).
+        count = (engaged_at[:, :, 0::2] | engaged_at[:, :, 1::2]).sum(axis=0)
         out[idx, :ns] = x
         out[idx, self._accel_col] = self._accel(
             idx, x, out[idx, self._last_col : self._last_col + 2]

@@ -947,7 +947,7 @@ class YawTrackingCore:
             F = np.stack([self._fix_maps[i] for i in idx.tolist()])  # type: ignore[misc]
         values = np.matmul(row[:, None, :], F)[:, 0]
         dependent = self._state_columns
-        new[np.ix_(idx, dependent)] = values[:, dependent]
+        new[idx[:, None], dependent] = values[:, dependent]
         new[idx, c.col["lateral_acceleration"]] = new[idx, self.plant._accel_col]
 
     def _step_sensors_and_belt(
