@@ -679,11 +679,11 @@ class Plant:
         if np.maximum.reduce(deviations, axis=None) <= self._quick_threshold:
             return rate_limited, None
         excess = np.matmul(deviations, self._bound_sum)[:n] - self._threshold
-        if not np.maximum.reduce(excess, axis=None) > 0.0:
+        # (Each env's larger excess, front or rear: reductions along short rows are slow.)
+        worst = np.maximum(excess[:, 0], excess[:, 1])
+        if not np.maximum.reduce(worst) > 0.0:
             return rate_limited, None
-        # (Flat indices: nonzero and reductions along short rows are slow.)
-        rows = np.flatnonzero(excess > 0.0) // 2  # ascending, with repeats
-        candidates = rows[np.concatenate(([True], rows[1:] != rows[:-1]))]
+        candidates = np.flatnonzero(worst > 0.0)
         engaged = np.abs(self._exact_checks(candidates, z[candidates])) > 1.0
         hit = np.flatnonzero(engaged.any(axis=1))
         if not hit.size:
