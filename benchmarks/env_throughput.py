@@ -195,7 +195,8 @@ def main(argv: list[str] | None = None) -> int:
             f"  {n:5d} {t['env'] * 1e6:8.1f}us {t['plant'] * 1e6:9.1f}us "
             f"{t['reference'] * 1e6:8.1f}us {rest * 1e6:8.1f}us"
         )
-    print("  (rest: the env's own code: driver, sensor, reward, observation, info, wrappers)")
+    print("  (rest: the env's own code: driver, sensor, reward, observation, info, wrappers;")
+    print("  below 0 where the env's step costs less than its Plant stepped on its own)")
     return 0
 
 
