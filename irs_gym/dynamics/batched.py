@@ -7,9 +7,11 @@ speed. :class:`RowMaps` applies those maps to a batch so that an env gets the
 same bits whether it runs alone or in a batch of any size and composition
 (the envs' own bit-equality guarantee rests on this):
 
-- every product is a BLAS matrix-matrix product (``gemm``) with at least two
-  rows: a single env carries one spare row, because a one-row product would
-  go to the matrix-vector kernel (``gemv``), whose rounding differs;
+- every product is a BLAS matrix-matrix product (``gemm``) over an even
+  number of rows: a single env carries one spare row, because a one-row
+  product would go to the matrix-vector kernel (``gemv``), whose rounding
+  differs, and so does any odd batch, because OpenBLAS's kernels round the
+  last row of an odd block differently from the rows of a pair;
 - when all envs share one map (one car, one speed: the common case) the
   batch is one ``gemm`` over all rows; otherwise each env's row is
   multiplied by its own map in a two-row ``gemm`` of its own.
@@ -74,15 +76,16 @@ class RowMaps:
     Attributes
     ----------
     rows : int
-        Rows of the arrays :meth:`apply` takes and returns: ``max(n_envs, 2)``
-        (a single env has one spare row, see the module docs).
+        Rows of the arrays :meth:`apply` takes and returns: ``n_envs`` rounded
+        up to an even number (an odd batch, a single env included, has one
+        spare row, see the module docs).
     """
 
     def __init__(self, n_envs: int, k: int, r: int) -> None:
         self.n_envs = n_envs
         self.k = k
         self.r = r
-        self.rows = max(n_envs, 2)
+        self.rows = n_envs + n_envs % 2
         self._maps: list[NDArray[np.float64] | None] = [None] * n_envs
         self._stack: NDArray[np.float64] | None = None  # (n, k, r) when maps differ
         self._stale: set[int] = set(range(n_envs))  # stack rows to refresh
@@ -112,7 +115,7 @@ class RowMaps:
         Parameters
         ----------
         z : ndarray, shape (rows, k)
-            One row per env (then the spare row of a single env); rows may
+            One row per env (then the spare row of an odd batch); rows may
             be strided.
 
         Returns

@@ -108,15 +108,16 @@ def test_rate_bound_never_misses_an_engaging_check():
 def test_row_maps_give_the_same_bits_shared_or_per_env():
     rng = np.random.default_rng(6)
     w = rng.normal(size=(14, 24))
-    z = rng.normal(size=(9, 17))[:, :14]
     shared = RowMaps(9, 14, 24)
     split = RowMaps(9, 14, 24)
+    assert shared.rows == 10  # an odd batch carries a spare row
+    z = rng.normal(size=(shared.rows, 17))[:, :14]
     for i in range(9):
         shared.set(i, w)
         split.set(i, w.copy() if i % 2 else w)  # equal values, different maps
     assert shared.shared is not None
     assert split.shared is None
-    np.testing.assert_array_equal(shared.apply(z), split.apply(z))
+    np.testing.assert_array_equal(shared.apply(z)[:9], split.apply(z)[:9])
     single = RowMaps(1, 14, 24)
     single.set(0, w)
     for i in range(9):
