@@ -58,10 +58,13 @@ POLICY_ENV_OPTIONS: tuple[str, ...] = (
     "tire_model",
     "tire_shape",
     "friction_coefficient",
+    "sideslip_limit",
+    "sideslip_penalty",
 )
 """Options a learned policy depends on, carried from its run into evaluation envs
 (the tire law is the plant it was trained on: a run trained on brush tires is
-evaluated on brush tires)."""
+evaluated on brush tires, and a run whose episodes ended on spinning out is
+evaluated with the same limit; the ``terminated`` column says where it fired)."""
 
 
 def parse_env_kwargs(text: str | None, name: str = "--env-kwargs") -> dict[str, Any]:

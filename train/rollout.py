@@ -47,7 +47,7 @@ METRICS: dict[str, str] = {
     "belt_departures": "1 if the car left the belt, else 0 (treadmill only)",
     "return": "sum of the env's rewards over the episode [-]",
     "steps": "control steps in the episode [-]",
-    "terminated": "whether the episode ended early (car off the belt) [bool]",
+    "terminated": "whether the episode ended early (car off the belt, or spun out) [bool]",
 }
 """Metric name -> description (with unit)."""
 

@@ -310,6 +310,17 @@ class YawTrackingConfig:
         Domain randomization of the as-built car.
     treadmill : TreadmillConfig or None
         Treadmill settings (set by :class:`~irs_gym.envs.TreadmillWrapper`).
+    sideslip_limit : float or None
+        Body sideslip angle ``|atan2(v, U)|`` [rad] past which the car counts
+        as spun out and the episode terminates; ``None`` (default): never.
+        In (0, pi/2]. Meant for the saturating tire laws, where the constant-
+        speed bicycle model can slide to sideslips it no longer describes.
+    sideslip_penalty : float
+        Reward on the step the car spins out, per control step left in the
+        episode, negated (``reward_spin = -sideslip_penalty * steps_left``).
+        Default 10 [-]: spinning out never pays for a policy whose tracking
+        cost is below 10 per step (a tracking error below sqrt(10) *
+        ``error_scale``, 16 % of ``yaw_rate_scale`` by default).
     """
 
     vehicle: Vehicle
@@ -325,6 +336,8 @@ class YawTrackingConfig:
     reward: RewardConfig = RewardConfig()
     randomize: Randomization = Randomization()
     treadmill: TreadmillConfig | None = None
+    sideslip_limit: float | None = None
+    sideslip_penalty: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("vehicle", "plant_vehicle"):
@@ -366,6 +379,24 @@ class YawTrackingConfig:
         _whole_steps(self.episode_length, self.control_period, "episode_length", "control period")
         if isinstance(self.history, bool) or not isinstance(self.history, int) or self.history < 0:
             raise ParameterError(f"history must be an int >= 0, got {self.history!r}")
+        if self.sideslip_limit is not None:
+            object.__setattr__(
+                self,
+                "sideslip_limit",
+                check_in_range(
+                    self.sideslip_limit,
+                    "sideslip_limit",
+                    0.0,
+                    math.pi / 2,
+                    "rad",
+                    low_inclusive=False,
+                ),
+            )
+        object.__setattr__(
+            self,
+            "sideslip_penalty",
+            check_nonnegative(self.sideslip_penalty, "sideslip_penalty", "-"),
+        )
 
     @property
     def substeps(self) -> int:
@@ -496,6 +527,8 @@ OPTIONS: tuple[str, ...] = (
     "tire_shape",
     "friction_coefficient",
     "reward",
+    "sideslip_limit",
+    "sideslip_penalty",
 )
 """The keyword options :func:`build_config` accepts (besides ``render_mode``)."""
 
@@ -522,6 +555,8 @@ def build_config(
     tire_shape: float | None = None,
     friction_coefficient: float | None = None,
     reward: RewardConfig | dict[str, Any] | None = None,
+    sideslip_limit: float | None = None,
+    sideslip_penalty: float = 10.0,
 ) -> YawTrackingConfig:
     """Build and validate a :class:`YawTrackingConfig` from the env options.
 
@@ -579,6 +614,12 @@ def build_config(
         only the saturating tire laws use it.
     reward : RewardConfig or dict, optional
         Reward weights.
+    sideslip_limit : float, optional
+        Terminate the episode when the body sideslip ``|atan2(v, U)|``
+        exceeds it [rad], in (0, pi/2]; default ``None`` (never).
+    sideslip_penalty : float, optional
+        ``reward_spin = -sideslip_penalty * steps_left`` on spinning out.
+        Default 10.
 
     Returns
     -------
@@ -608,4 +649,6 @@ def build_config(
         ),
         reward=RewardConfig() if reward is None else _from_mapping(RewardConfig, reward, "reward"),
         randomize=Randomization.parse(randomize),
+        sideslip_limit=sideslip_limit,
+        sideslip_penalty=sideslip_penalty,
     )

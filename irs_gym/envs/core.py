@@ -117,13 +117,17 @@ _TREADMILL_FLOAT_INFO = (
 )
 _BOOL_INFO = ("action_clipped",)
 _TREADMILL_BOOL_INFO = ("off_belt",)
+_SIDESLIP_FLOAT_INFO = ("sideslip", "reward_spin")
+_SIDESLIP_BOOL_INFO = ("spun",)
 _PAIR_INFO = ("saturated", "rate_limited")
 
 INFO_FIELDS: dict[str, tuple[str, ...]] = {
     "base": (*_FLOAT_INFO, *_BOOL_INFO, *_PAIR_INFO),
     "treadmill": (*_TREADMILL_FLOAT_INFO, *_TREADMILL_BOOL_INFO),
+    "sideslip": (*_SIDESLIP_FLOAT_INFO, *_SIDESLIP_BOOL_INFO),
 }
-"""Names of the ``info`` entries (the ``"treadmill"`` ones only on the treadmill)."""
+"""Names of the ``info`` entries (the ``"treadmill"`` ones only on the treadmill, the
+``"sideslip"`` ones only with a ``sideslip_limit``)."""
 
 
 class _Signals:
@@ -219,7 +223,7 @@ class _JointColumns:
     """
 
     def __init__(self, plant: Plant, reference: ReferenceModel, layout: ObservationLayout,
-                 history: int, treadmill: bool) -> None:  # fmt: skip
+                 history: int, treadmill: bool, sideslip: bool) -> None:  # fmt: skip
         pl = plant._layout
         self.ns = pl.ns
         self.kp = pl.k
@@ -244,7 +248,9 @@ class _JointColumns:
         self.obs_size = layout.size
         self.info = self.obs + layout.size
         floats = _FLOAT_INFO + (_TREADMILL_FLOAT_INFO if treadmill else ())
+        floats += _SIDESLIP_FLOAT_INFO if sideslip else ()
         bools = _BOOL_INFO + (_TREADMILL_BOOL_INFO if treadmill else ())
+        bools += _SIDESLIP_BOOL_INFO if sideslip else ()
         self.info_names = floats + bools
         self.n_float, self.n_bool = len(floats), len(bools)
         self.col = {name: self.info + i for i, name in enumerate(self.info_names)}
@@ -384,8 +390,14 @@ class YawTrackingCore:
         self.inv_scale = 1.0 / self.scale
         self.clipped_count = np.zeros(n)
         # The joint map (see the class notes and _JointColumns).
+        self._sideslip_limit = config.sideslip_limit
         self._cols = cols = _JointColumns(
-            self.plant, self.reference, self.layout, config.history, treadmill is not None
+            self.plant,
+            self.reference,
+            self.layout,
+            config.history,
+            treadmill is not None,
+            self._sideslip_limit is not None,
         )
         self._col = {name: c - cols.info for name, c in cols.col.items()}  # within the info
         self._joint = RowMaps(n, cols.k, cols.r)
@@ -412,6 +424,7 @@ class YawTrackingCore:
             and not self.plant._nonlinear
             and self.treadmill is None
             and self._arm is None
+            and self._sideslip_limit is None
             and not self.keep_traces
         )
         self._no_rate_limit = np.zeros((n, 2))  # (never written but with zeros)
@@ -835,6 +848,8 @@ class YawTrackingCore:
             terminated = self._step_sensors_and_belt(state_before, speed, signals, reward)
         else:
             terminated = np.zeros(n, bool)
+        if self._sideslip_limit is not None:
+            terminated |= self._spin_out(rows, speed, reward)
         if self.keep_traces:
             tr = self.traces
             tr[:, :, :-1] = tr[:, :, 1:]
@@ -991,6 +1006,22 @@ class YawTrackingCore:
             treadmill.observe(self.obs, self.layout.slices, signals, pose, slice(None))
             treadmill.write_info(rows[:, c.info :], self._col, slice(None))
         return terminated
+
+    def _spin_out(
+        self, rows: NDArray[np.float64], speed: NDArray[np.float64], reward: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        # The sideslip check: info sideslip, spun and reward_spin; the penalty
+        # is added to the reward in place. Returns where the car spun out.
+        col = self._cols.col
+        sideslip = np.arctan2(rows[:, col["lateral_velocity"]], speed)
+        spun = np.abs(sideslip) > self._sideslip_limit
+        left = np.maximum(self.max_steps - self.steps, 0)
+        penalty = np.where(spun, -self.config.sideslip_penalty * left, 0.0)
+        rows[:, col["sideslip"]] = sideslip
+        rows[:, col["reward_spin"]] = penalty
+        rows[:, col["spun"]] = spun
+        reward += penalty
+        return spun
 
     def _arm_rate(self, heading: NDArray[np.float64], mask: NDArray[np.bool_] | None) -> NDArray:
         # Yaw-rate estimate from the arm's measured heading.

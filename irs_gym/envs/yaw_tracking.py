@@ -170,6 +170,9 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
         reward = -[(e / error_scale)^2 + w_u u^2 + w_du (u - u_prev)^2]
 
+    (plus ``reward_spin`` on the step the car spins out when a
+    ``sideslip_limit`` is set, see Episode end).
+
     Defaults ``error_scale = 0.05``, ``w_u = 0.01``, ``w_du = 0.1``: an
     error of 5 % of the full-command yaw rate costs 1 per step. The terms
     are in ``info`` (``reward_tracking``, ``reward_effort``,
@@ -190,8 +193,14 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Episode end
 
-    No termination. Truncation after ``episode_length`` (10 s = 1000 steps
-    by default): the env truncates itself after ``episode_length /
+    No termination by default. With ``sideslip_limit`` set, the episode
+    terminates on the step the body sideslip ``|atan2(v, U)|`` exceeds it
+    (the car spun out: with saturating tires at low friction or high speed
+    the constant-speed model slides to sideslips it no longer describes),
+    and that step's reward adds ``reward_spin = -sideslip_penalty *
+    steps_left``: spinning out never pays for a policy whose tracking cost
+    is below ``sideslip_penalty`` (10) per step. Truncation after ``episode_length``
+    (10 s = 1000 steps by default): the env truncates itself after ``episode_length /
     control_period`` steps, and ``gymnasium.make`` adds the registered
     ``TimeLimit`` of 1000 steps. For episodes of more than 1000 steps pass
     ``max_episode_steps=`` to ``gymnasium.make`` too (its ``TimeLimit``
@@ -208,8 +217,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``yaw_angle`` [rad], ``lateral_position`` [m], ``saturated`` (front,
     rear: bool array), ``rate_limited`` (front, rear: fraction of the
     period's plant steps), ``action_clipped``, ``action_clipped_fraction``,
-    ``reward_tracking``, ``reward_effort``, ``reward_rate``. States are at
-    the end of the period; at reset commands and reward terms are 0.
+    ``reward_tracking``, ``reward_effort``, ``reward_rate``; with a
+    ``sideslip_limit`` also ``sideslip`` (signed ``atan2(v, U)``) [rad],
+    ``spun`` (bool) and ``reward_spin``. States are at the end of the
+    period; at reset commands and reward terms are 0.
 
     ## Options (``gymnasium.make(id, **options)``)
 
@@ -240,6 +251,9 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | | | for irs2; only the saturating tires use it) |
     | ``reward`` | default | ``RewardConfig`` or dict (``error_scale``, ``effort_weight``, |
     | | | ``rate_weight``) |
+    | ``sideslip_limit`` | ``None`` | terminate when ``|atan2(v, U)|`` exceeds it [rad], in |
+    | | | (0, pi/2]; ``None``: never (see Episode end) |
+    | ``sideslip_penalty`` | 10 | ``reward_spin = -sideslip_penalty * steps_left`` on spinning |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` or ``"human"`` |
     | ``config`` | ``None`` | a ready ``YawTrackingConfig`` instead of the options |
 
