@@ -54,6 +54,7 @@ and servos with the delayed command held, then the rate clamp
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -76,6 +77,9 @@ __all__ = ["Plant", "PlantStepFlags"]
 _FRONT_ANGLE, _FRONT_RATE, _REAR_ANGLE, _REAR_RATE = 4, 5, 6, 7
 _ANGLES = slice(_FRONT_ANGLE, _REAR_ANGLE + 1, 2)  # front, rear angle
 _RATES = slice(_FRONT_RATE, _REAR_RATE + 1, 2)  # front, rear rate
+
+_SCALAR_CLAMP_ENVS = 4
+"""Most rate-limited envs whose clamp is computed with Python floats."""
 
 _CACHE_SIZE = 8192
 """Most (vehicle, speed, ...) maps kept in the module cache."""
@@ -428,6 +432,10 @@ class Plant:
         self._rate_limit = np.zeros((n, 2))
         self._command_limit = np.zeros((n, 2))
         self._neg_command_limit = np.zeros((n, 2))
+        # The rate clamp's bounds on the servo columns (front angle change,
+        # front rate, rear angle change, rear rate) [rad], [rad/s].
+        self._clamp_high = np.zeros((n, 4))
+        self._clamp_low = np.zeros((n, 4))
         self._gain = np.zeros((n, 2))
         self._threshold = np.zeros((n, 2))
         per = layout.n_checks // 2
@@ -589,6 +597,9 @@ class Plant:
         self._rate_limit[idx] = [m.rate_limit for m in all_maps]
         self._command_limit[idx] = [m.command_limit for m in all_maps]
         self._neg_command_limit[idx] = -self._command_limit[idx]
+        self._clamp_high[idx, 0::2] = self._rate_limit[idx] * self.config.plant_step
+        self._clamp_high[idx, 1::2] = self._rate_limit[idx]
+        self._clamp_low[idx] = -self._clamp_high[idx]
         self._gain[idx] = [m.gain for m in all_maps]
         if self._check_rows:
             self._threshold[idx] = [m.threshold for m in all_maps]
@@ -681,15 +692,16 @@ class Plant:
         excess = np.matmul(deviations, self._bound_sum)[:n] - self._threshold
         # (Each env's larger excess, front or rear: reductions along short rows are slow.)
         worst = np.maximum(excess[:, 0], excess[:, 1])
-        if not np.maximum.reduce(worst) > 0.0:
-            return rate_limited, None
         candidates = np.flatnonzero(worst > 0.0)
-        engaged = np.abs(self._exact_checks(candidates, z[candidates])) > 1.0
+        if not candidates.size:
+            return rate_limited, None
+        zc = z[candidates]
+        engaged = np.abs(self._exact_checks(candidates, zc)) > 1.0
         hit = np.flatnonzero(engaged.any(axis=1))
         if not hit.size:
             return rate_limited, None
         idx = candidates[hit]
-        rate_limited[idx] = self._step_clamped(idx, z[idx], engaged[hit], out)
+        self._step_clamped(idx, zc[hit], engaged[hit], out, rate_limited)
         return rate_limited, idx
 
     def _exact_checks(self, idx: NDArray[np.intp], z: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -715,71 +727,183 @@ class Plant:
         z: NDArray[np.float64],
         engaged: NDArray[np.bool_],
         out: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
+        rate_limited: NDArray[np.float64],
+    ) -> None:
         # Plant step by plant step with the rate clamp, for the envs in idx,
         # from the first plant step where a check engages (before it the
-        # lifted map is exact). Writes their state and a_y into out.
+        # lifted map is exact). Writes their state and a_y into out and their
+        # rate-limited fractions into rate_limited.
         m, ns, P = len(idx), self.n_states, self.substeps
-        first = engaged.reshape(m, P, 4).any(axis=2).argmax(axis=1)
-        maps = [self._maps[i] for i in idx.tolist()]
+        # Each env's first engaging plant step (4 checks per plant step); the
+        # envs in that order, so that those already stepping at plant step j
+        # are the leading ones and every call below works on a leading block.
+        starts = (np.argmax(engaged, axis=1) // 4).tolist()
+        ordered = sorted(starts)
+        if starts != ordered:
+            order = sorted(range(m), key=starts.__getitem__)
+            idx, z, starts = idx[order], z[order], ordered
         shared = self._rows.shared is not None
         if shared:
-            samples = maps[0].samples[first]  # type: ignore[index, union-attr]
-            step = maps[0].step  # type: ignore[union-attr]
+            # (One car: one rate limit, broadcast over the envs.)
+            samples = self._maps[0].samples[starts]  # type: ignore[index, union-attr]
+            step = self._maps[0].step  # type: ignore[union-attr]
+            high, low = self._clamp_high[:1], self._clamp_low[:1]
         else:
-            samples = np.stack([mp.samples[j] for mp, j in zip(maps, first.tolist(), strict=True)])  # type: ignore[index, union-attr]
+            maps = [self._maps[i] for i in idx.tolist()]
+            samples = np.stack([mp.samples[j] for mp, j in zip(maps, starts, strict=True)])  # type: ignore[index, union-attr]
             step = np.stack([mp.step for mp in maps])  # type: ignore[union-attr]
+            high, low = self._clamp_high[idx], self._clamp_low[idx]
         # The state where each env's clamp first engages (per-env products);
         # y = [x, the plant step's command].
         y = np.empty((m, ns + 2))
         y[:, :ns] = np.matmul(z[:, None, :], samples)[:, 0]
         x = y[:, :ns]
-        # Both servos at once, on the servo columns (front angle, front rate,
-        # rear angle, rear rate): clamp_rate as one clip of [angle change,
-        # rate] to +-[rate_limit * plant_step, rate_limit] (a rate's "before"
-        # is 0: its change is the rate itself); where the clip engages, the
-        # angle is the angle before plus the clipped change and the rate the
-        # clipped rate (0 + a nonzero limit).
-        servo = slice(_FRONT_ANGLE, _REAR_RATE + 1)
-        limit = self._rate_limit[idx]
-        high = np.empty((m, 4))
-        high[:, 0::2] = limit * self.config.plant_step
-        high[:, 1::2] = limit
-        low = -high
-        before = np.zeros((m, 4))
-        before[:, 0::2] = x[:, _ANGLES]
-        change = np.empty((m, 4))
-        clipped = np.empty((m, 4))
-        start, last_start = int(first.min()), int(first.max())
-        engaged_at = np.zeros((P - start, m, 4), bool)  # per plant step from start
-        src = -1
-        rows = y[:, None, :]
-        for j in range(start, P):
-            if self._sources[j] != src:
-                src = self._sources[j]
-                y[:, ns:] = z[:, ns + 2 * src : ns + 2 * src + 2]
-            x_next = np.matmul(rows, step)[:, 0]
-            after = x_next[:, servo]
-            np.subtract(after, before, out=change)
-            np.maximum(change, low, out=clipped)
-            np.minimum(clipped, high, out=clipped)
-            engaged_now = np.not_equal(clipped, change, out=engaged_at[j - start])
-            np.add(before, clipped, out=clipped)
-            np.copyto(after, clipped, where=engaged_now)
-            if j < last_start:  # not every env has reached its first engaging step
-                started = first <= j
-                np.copyto(x, x_next, where=started[:, None])
-                engaged_now &= started[:, None]
-            else:
-                x[...] = x_next
-            before[:, 0::2] = x[:, _ANGLES]
-        # Plant steps in which a servo's clip engaged (angle or rate).
-        count = (engaged_at[:, :, 0::2] | engaged_at[:, :, 1::2]).sum(axis=0)
+        if m <= _SCALAR_CLAMP_ENVS:
+            count = self._clamp_scalar(y, z, step, starts, high, low)
+        else:
+            count = self._clamp_arrays(y, z, step, starts, high, low)
+        rate_limited[idx] = count / P
         out[idx, :ns] = x
         out[idx, self._accel_col] = self._accel(
             idx, x, out[idx, self._last_col : self._last_col + 2]
         )
-        return count / P
+
+    def _clamp_arrays(
+        self,
+        y: NDArray[np.float64],
+        z: NDArray[np.float64],
+        step: NDArray[np.float64],
+        starts: list[int],
+        high: NDArray[np.float64],
+        low: NDArray[np.float64],
+    ) -> NDArray[np.intp]:
+        # The clamped plant steps of _step_clamped on arrays: y (m, ns + 2)
+        # holds each env's state at its first engaging plant step (starts,
+        # ascending) and is advanced to the period's end in place; high and low
+        # (m or 1, 4) are the clamp's bounds; returns the plant steps in which
+        # each servo's clamp engaged (m, 2).
+        #
+        # Both servos at once, on the servo columns (front angle, front rate,
+        # rear angle, rear rate): clamp_rate as one clip of [angle change,
+        # rate] to [low, high] = +-[rate_limit * plant_step, rate_limit] (a
+        # rate's "before" is 0: its change is the rate itself); where the clip
+        # engages, the angle is the angle before plus the clipped change and
+        # the rate the clipped rate (0 + a nonzero limit).
+        m, ns, P = len(starts), self.n_states, self.substeps
+        servo = slice(_FRONT_ANGLE, _REAR_RATE + 1)
+        x = y[:, :ns]
+        before = np.zeros((m, 4))
+        before[:, 0::2] = x[:, _ANGLES]
+        change = np.empty((m, 4))
+        clipped = np.empty((m, 4))
+        nxt = np.empty((m, 1, ns))  # the next state, before the clamp
+        start = starts[0]
+        engaged_at = np.zeros((P - start, m, 4), bool)  # per plant step from start
+        src = s = -1
+        for j in range(start, P):
+            if self._sources[j] != src:
+                src = self._sources[j]
+                y[:, ns:] = z[:, ns + 2 * src : ns + 2 * src + 2]
+            if s < m and (s < 0 or starts[s] <= j):
+                # More envs reach their first engaging step: the leading block grows.
+                s = bisect.bisect_right(starts, j)
+                rows_s, nxt_s, x_s, new_s = y[:s, None, :], nxt[:s], x[:s], nxt[:s, 0]
+                step_s = step if step.ndim == 2 else step[:s]
+                after, before_s = nxt[:s, 0, servo], before[:s]
+                before_angles, after_angles = before[:s, 0::2], nxt[:s, 0, _ANGLES]
+                change_s, clipped_s = change[:s], clipped[:s]
+                low_s, high_s = low[:s], high[:s]
+            engaged_now = engaged_at[j - start, :s]
+            np.matmul(rows_s, step_s, out=nxt_s)
+            np.subtract(after, before_s, out=change_s)
+            np.maximum(change_s, low_s, out=clipped_s)
+            np.minimum(clipped_s, high_s, out=clipped_s)
+            np.not_equal(clipped_s, change_s, out=engaged_now)
+            np.add(before_s, clipped_s, out=clipped_s)
+            np.copyto(after, clipped_s, where=engaged_now)
+            np.copyto(x_s, new_s)
+            np.copyto(before_angles, after_angles)
+        # Plant steps in which a servo's clip engaged (angle or rate).
+        return (engaged_at[:, :, 0::2] | engaged_at[:, :, 1::2]).sum(axis=0)
+
+    def _clamp_scalar(
+        self,
+        y: NDArray[np.float64],
+        z: NDArray[np.float64],
+        step: NDArray[np.float64],
+        starts: list[int],
+        high: NDArray[np.float64],
+        low: NDArray[np.float64],
+    ) -> NDArray[np.intp]:
+        # _clamp_arrays with Python floats for the clamp (a few envs pay for
+        # every numpy call, not for the arithmetic); the products stay numpy's.
+        # The same operations in the same order, so the same bits: the angle
+        # change after - before, the rate as its own change (rate - 0 is the
+        # rate); where a value is outside [low, high] (or NaN, which numpy's
+        # clip also flags) the servo value becomes before + the clipped value
+        # (0 + the clipped rate).
+        m, ns, P = len(starts), self.n_states, self.substeps
+        servo = slice(_FRONT_ANGLE, _REAR_RATE + 1)
+        x = y[:, :ns]
+        nxt = np.empty((m, 1, ns))  # the next state, before the clamp
+        bounds = [
+            (lf, hf, lfr, hfr, lr, hr, lrr, hrr)
+            for (lf, lfr, lr, lrr), (hf, hfr, hr, hrr) in zip(
+                low.tolist(), high.tolist(), strict=True
+            )
+        ]
+        if len(bounds) < m:  # one car's bounds for every env
+            bounds *= m
+        angles = x[:, _ANGLES].tolist()  # each env's servo angles before the plant step
+        counts = [[0, 0] for _ in range(m)]
+        start = starts[0]
+        src = s = -1
+        for j in range(start, P):
+            if self._sources[j] != src:
+                src = self._sources[j]
+                y[:, ns:] = z[:, ns + 2 * src : ns + 2 * src + 2]
+            if s < m and (s < 0 or starts[s] <= j):
+                s = bisect.bisect_right(starts, j)
+                rows_s, nxt_s, x_s, new_s = y[:s, None, :], nxt[:s], x[:s], nxt[:s, 0]
+                step_s = step if step.ndim == 2 else step[:s]
+                after = nxt[:s, 0, servo]
+            np.matmul(rows_s, step_s, out=nxt_s)
+            values = after.tolist()
+            clamped = False
+            for i in range(s):
+                lf, hf, lfr, hfr, lr, hr, lrr, hrr = bounds[i]
+                angle = angles[i]
+                front, front_rate, rear, rear_rate = row = values[i]
+                change = front - angle[0]
+                front_engaged = False
+                if not lf <= change <= hf:
+                    front = angle[0] + (lf if change < lf else hf if change > hf else change)
+                    front_engaged = True
+                if not lfr <= front_rate <= hfr:
+                    front_rate = 0.0 + (
+                        lfr if front_rate < lfr else hfr if front_rate > hfr else front_rate
+                    )
+                    front_engaged = True
+                change = rear - angle[1]
+                rear_engaged = False
+                if not lr <= change <= hr:
+                    rear = angle[1] + (lr if change < lr else hr if change > hr else change)
+                    rear_engaged = True
+                if not lrr <= rear_rate <= hrr:
+                    rear_rate = 0.0 + (
+                        lrr if rear_rate < lrr else hrr if rear_rate > hrr else rear_rate
+                    )
+                    rear_engaged = True
+                if front_engaged or rear_engaged:
+                    row[:] = front, front_rate, rear, rear_rate
+                    clamped = True
+                    counts[i][0] += front_engaged
+                    counts[i][1] += rear_engaged
+                angles[i] = [front, rear]
+            if clamped:
+                after[...] = values
+            np.copyto(x_s, new_s)
+        return np.array(counts)
 
     def _accel(self, idx: NDArray[np.intp] | slice, x: NDArray, last_input: NDArray) -> NDArray:
         # Lateral acceleration a_y = v' + U r of the listed envs from their
