@@ -18,6 +18,7 @@ __all__ = [
     "ParameterError",
     "check_choice",
     "check_finite",
+    "check_floats",
     "check_in_range",
     "check_no_unknown_keys",
     "check_nonnegative",
@@ -119,6 +120,46 @@ def check_nonnegative(value: Any, name: str, unit: str = "") -> float:
     if not (math.isfinite(x) and x >= 0):
         raise ParameterError(f"{name} must be a finite number >= 0{_unit(unit)}, got {x!r}")
     return x
+
+
+_BOUNDS: dict[Any, Any] = {
+    check_finite: lambda a: np.isfinite(a),
+    check_positive: lambda a: np.isfinite(a) & (a > 0),
+    check_nonnegative: lambda a: np.isfinite(a) & (a >= 0),
+}
+"""Elementwise forms of the scalar checks :func:`check_floats` can vectorize."""
+
+
+def check_floats(values: Iterable[Any], check: Any, name: str, unit: str = "") -> tuple[float, ...]:
+    """Return ``values`` as a tuple of floats, each passed through ``check``.
+
+    The same result and the same error as ``tuple(check(x, name, unit) for x
+    in values)``; a sequence of Python floats that all pass is checked in one
+    vectorized pass (drivers draw hundreds of values per episode).
+
+    Parameters
+    ----------
+    values : iterable of float
+        The values to check.
+    check : callable
+        :func:`check_finite`, :func:`check_positive` or
+        :func:`check_nonnegative` (any other scalar check takes the loop).
+    name : str
+        Argument name used in the error message.
+    unit : str, optional
+        Unit shown in the error message.
+
+    Returns
+    -------
+    tuple of float
+        The values.
+    """
+    values = tuple(values)
+    bound = _BOUNDS.get(check)
+    floats = bound is not None and all(type(x) is float for x in values)
+    if floats and bool(np.all(bound(np.array(values, dtype=float)))):
+        return values
+    return tuple(check(x, name, unit) for x in values)
 
 
 def check_in_range(

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 from irs_gym.validation import (
     ParameterError,
     check_finite,
+    check_floats,
     check_in_range,
     check_no_unknown_keys,
     check_nonnegative,
@@ -325,9 +326,9 @@ class SumOfSinesDriver(OpenLoopDriver):
     phases: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        amps = tuple(check_finite(a, "sum_of_sines amplitudes", "V") for a in self.amplitudes)
-        freqs = tuple(check_positive(f, "sum_of_sines frequencies", "Hz") for f in self.frequencies)
-        phases = tuple(check_finite(p, "sum_of_sines phases", "rad") for p in self.phases)
+        amps = check_floats(self.amplitudes, check_finite, "sum_of_sines amplitudes", "V")
+        freqs = check_floats(self.frequencies, check_positive, "sum_of_sines frequencies", "Hz")
+        phases = check_floats(self.phases, check_finite, "sum_of_sines phases", "rad")
         if not (len(amps) == len(freqs) == len(phases) >= 1):
             raise ParameterError(
                 "sum_of_sines amplitudes, frequencies and phases must have one equal length >= 1, "
@@ -361,8 +362,8 @@ class StepSequenceDriver(OpenLoopDriver):
     levels: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        times = tuple(check_nonnegative(x, "step_sequence times", "s") for x in self.times)
-        levels = tuple(check_finite(x, "step_sequence levels", "V") for x in self.levels)
+        times = check_floats(self.times, check_nonnegative, "step_sequence times", "s")
+        levels = check_floats(self.levels, check_finite, "step_sequence levels", "V")
         if len(times) != len(levels) or not times:
             raise ParameterError(
                 "step_sequence times and levels must have one equal length >= 1, "
