@@ -319,6 +319,27 @@ class TreadmillState:
             shape = value.shape
             object.__setattr__(self, f.name, value)
 
+    @classmethod
+    def _unchecked(
+        cls,
+        position: NDArray[np.float64],
+        belt_speed: NDArray[np.float64],
+        integral: NDArray[np.float64],
+        speed_command: NDArray[np.float64],
+        drive_acceleration: NDArray[np.float64],
+    ) -> TreadmillState:
+        # A state from float64 arrays of one shape (n_envs,) known to be
+        # valid (a step's result), without __post_init__'s checks.
+        state = object.__new__(cls)
+        state.__dict__.update(
+            position=position,
+            belt_speed=belt_speed,
+            integral=integral,
+            speed_command=speed_command,
+            drive_acceleration=drive_acceleration,
+        )
+        return state
+
     @property
     def n_envs(self) -> int:
         """Number of envs in the batch."""
@@ -511,52 +532,96 @@ def step(
         else _batch(position_measurement, n, "position_measurement", "m")
     )
     car_travel = (u * np.cos(psi) - lat * np.sin(psi)) * belt.plant_step
-    # Fast path: while nothing saturates, the period is one linear map of the
-    # state and inputs; it also gives every plant step's command and drive
-    # acceleration, which tell whether the period stayed linear.
-    mapping = _linear_period_map(belt, servo, steps, measured is not None)
-    inputs = np.stack(
-        [
+    return TreadmillState._unchecked(
+        *_advance(
+            belt,
+            _linear_period_map(belt, servo, steps, measured is not None),
+            servo,
+            steps,
             state.position,
             state.belt_speed,
             state.integral,
             ff,
             car_travel,
-            np.zeros(n) if measured is None else measured,
-            np.ones(n),
-        ],
-        axis=1,
+            measured,
+        )
     )
+
+
+def _advance(
+    belt: BeltParams,
+    mapping: NDArray[np.float64],
+    servo: PositionServoParams,
+    steps: int,
+    x: NDArray[np.float64],
+    v: NDArray[np.float64],
+    integral: NDArray[np.float64],
+    ff: NDArray[np.float64],
+    car_travel: NDArray[np.float64],
+    measured: NDArray[np.float64] | None,
+) -> NDArray[np.float64]:
+    """Advance as :func:`step` does, on checked arrays of shape ``(n_envs,)``.
+
+    ``mapping`` is ``_linear_period_map(belt, servo, steps, measured is not None)``.
+
+    Returns
+    -------
+    ndarray, shape (5, n_envs)
+        ``x, v_b, I, v_ref, a_m`` after ``steps`` plant steps (the fields of
+        :class:`TreadmillState`, in order; its rows are contiguous).
+    """
+    n = x.shape[0]
+    # Fast path: while nothing saturates, the period is one linear map of the
+    # state and inputs; it also gives every plant step's command and drive
+    # acceleration, which tell whether the period stayed linear.
+    inputs = np.empty((n, 7))
+    inputs[:, 0] = x
+    inputs[:, 1] = v
+    inputs[:, 2] = integral
+    inputs[:, 3] = ff
+    inputs[:, 4] = car_travel
+    inputs[:, 5] = 0.0 if measured is None else measured
+    inputs[:, 6] = 1.0
     out = np.einsum("ij,nj->ni", mapping, inputs)
     raw, wanted = out[:, 3 : 3 + steps], out[:, 3 + steps :]
-    linear = (
-        (raw > 0.0)
-        & (raw <= belt.top_speed)
-        & (wanted >= 0.0)
-        & (wanted <= belt.drive_acceleration_limit)
-    ).all(axis=1)
-    x, v, integral = out[:, 0].copy(), out[:, 1].copy(), out[:, 2].copy()
-    v_ref, drive = raw[:, -1].copy(), wanted[:, -1].copy()
-    if not linear.all():
+    # (Whole-batch bounds first: the per-env test only when one is crossed.
+    # A NaN fails both.)
+    result = out[:, _result_columns(steps)].T.copy()
+    if not (
+        _min(raw, axis=None) > 0.0
+        and _max(raw, axis=None) <= belt.top_speed
+        and _min(wanted, axis=None) >= 0.0
+        and _max(wanted, axis=None) <= belt.drive_acceleration_limit
+    ):
+        linear = (
+            (raw > 0.0)
+            & (raw <= belt.top_speed)
+            & (wanted >= 0.0)
+            & (wanted <= belt.drive_acceleration_limit)
+        ).all(axis=1)
         k = ~linear
-        x[k], v[k], integral[k], v_ref[k], drive[k] = _step_nonlinear(
+        result[:, k] = _step_nonlinear(
             belt,
             servo,
             steps,
-            state.position[k],
-            state.belt_speed[k],
-            state.integral[k],
+            x[k],
+            v[k],
+            integral[k],
             ff[k],
             car_travel[k],
             None if measured is None else measured[k],
         )
-    return TreadmillState(
-        position=x,
-        belt_speed=v,
-        integral=integral,
-        speed_command=v_ref,
-        drive_acceleration=drive,
-    )
+    return result
+
+
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
+
+@functools.lru_cache(maxsize=64)
+def _result_columns(steps: int) -> NDArray[np.intp]:
+    # Columns of x, v_b, I and the last plant step's v_ref and a_m in the
+    # period map's product (see _linear_period_map).
+    return np.array([0, 1, 2, 2 + steps, 2 + 2 * steps])
 
 
 @functools.lru_cache(maxsize=64)
@@ -748,3 +813,49 @@ def edge_margin(belt: BeltParams, corners: ArrayLike) -> NDArray[np.float64]:
     c = _corners(corners)
     margin = np.minimum(belt.half_length - np.abs(c[..., 0]), belt.half_width - np.abs(c[..., 1]))
     return margin.min(axis=1)
+
+
+@functools.lru_cache(maxsize=64)
+def _footprint_constants(
+    belt: BeltParams, body: Body
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    # For _pose_margin: the corners' along-heading offsets (the x column of
+    # body_corners' local), their across offsets for x and for y, shape
+    # (2, 4), and the belt's half length and half width, shape (2, 1).
+    half_l, half_w = 0.5 * body.length, 0.5 * body.width
+    along = np.array([half_l, half_l, -half_l, -half_l])
+    across = np.array([[half_w, -half_w, -half_w, half_w], [-half_w, half_w, half_w, -half_w]])
+    halves = np.array([[belt.half_length], [belt.half_width]])
+    for a in (along, across, halves):
+        a.setflags(write=False)
+    return along, across, halves
+
+
+def _pose_margin(
+    footprint: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    pose: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``edge_margin(belt, body_corners(body, pose))`` to the bit, in fewer operations.
+
+    ``footprint`` is ``_footprint_constants(belt, body)`` and ``pose`` a
+    C-contiguous float64 array of shape ``(n_envs, 3)``. The car is off the
+    belt where the result is negative (:func:`off_belt`).
+
+    Notes
+    -----
+    Each corner coordinate is computed as in :func:`body_corners`, ``x + c
+    l_x - s l_y`` and ``y + s l_x + c l_y`` from left to right, here as ``y +
+    s l_x - c (-l_y)`` (the same numbers: negation is exact), so the x and y
+    coordinates of the four corners are one ``(n_envs, 2, 4)`` expression;
+    the minimum over corners and axes is exact in any order.
+    """
+    along, across, halves = footprint
+    n = pose.shape[0]
+    cs = np.empty((n, 2))
+    cs[:, 0] = np.cos(pose[:, 2])
+    cs[:, 1] = np.sin(pose[:, 2])
+    corners = pose[:, :2, None] + cs[:, :, None] * along
+    corners -= cs[:, ::-1, None] * across
+    np.abs(corners, out=corners)
+    margin = halves - corners
+    return _min(margin.reshape(n, 8), axis=1)

@@ -978,15 +978,22 @@ class YawTrackingCore:
         c, col, n = self._cols, self._cols.col, self.n_envs
         rows = self._out[:n]
         treadmill = self.treadmill
-        terminated = np.zeros(n, bool)
         if treadmill is not None:
             terminated = treadmill.step(state_before, speed, self.plant.state)
-            penalty = treadmill.penalty(terminated, self.steps)
-            rows[:, col["reward_off_belt"]] = penalty
-            reward += penalty
+            if treadmill.any_off:
+                penalty = treadmill.penalty(terminated, self.steps)
+                rows[:, col["reward_off_belt"]] = penalty
+                reward += penalty
+            else:
+                # (No env is off: the penalty is 0.0, and adding it turns a -0.0
+                # reward into +0.0 as the full sum does.)
+                rows[:, col["reward_off_belt"]] = 0.0
+                reward += 0.0
             speeds = treadmill.speed_at(self.steps)
-            if not np.array_equal(speeds, self.speed):
+            if np.logical_or.reduce(speeds != self.speed):
                 self._set_speeds(speeds, None)
+        else:
+            terminated = np.zeros(n, bool)
         measured, pose = self._measure(signals, None)
         o = c.obs
         rows[:, c.measured] = measured

@@ -392,6 +392,13 @@ class TreadmillBatch:
         self.margin = np.zeros(n)
         self._gain = np.full(n, _lateral_accel_gain(self.vehicle, low))
         self._gain_speed = np.full(n, low)
+        self.any_off = False  # whether some env of the last step left the belt
+        self._feedforward = treadmill.servo.feedforward
+        self._footprint = belt_model._footprint_constants(treadmill.belt, self.body)
+        self._period_map = belt_model._linear_period_map(
+            treadmill.belt, treadmill.servo, self.substeps, self.measure_position
+        )
+        self._speed_table = _speed_table(treadmill.speed_profile, self.dt, self.horizon)
 
     def bounds(self) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
         """Observation bounds of the treadmill entries: the belt plus a car length."""
@@ -446,6 +453,11 @@ class TreadmillBatch:
         profile = self.config.speed_profile
         if profile is None:
             return self.nominal_speed
+        if self._speed_table is not None:
+            try:
+                return self._speed_table.take(steps)
+            except IndexError:
+                pass  # (past the table: a longer run than the episode)
         return profile.at(steps * self.dt)
 
     def step(
@@ -460,20 +472,30 @@ class TreadmillBatch:
         are held over it; the servo reads the measured position.
         """
         cfg = self.config
-        self.state = belt_model.step(
-            cfg.belt,
-            cfg.servo,
-            self.state,
-            car_speed=speed,
-            heading=state_before[:, 2],
-            lateral_velocity=state_before[:, 0],
-            n_steps=self.substeps,
-            position_measurement=self.measured[:, 0] if self.measure_position else None,
+        # belt_model.step without its argument checks (the core's arrays).
+        heading, lateral_velocity = state_before[:, 2], state_before[:, 0]
+        car_travel = (
+            speed * np.cos(heading) - lateral_velocity * np.sin(heading)
+        ) * cfg.belt.plant_step
+        state = self.state
+        self.state = belt_model.TreadmillState._unchecked(
+            *belt_model._advance(
+                cfg.belt,
+                self._period_map,
+                cfg.servo,
+                self.substeps,
+                state.position,
+                state.belt_speed,
+                state.integral,
+                speed if self._feedforward else np.zeros(self.n_envs),
+                car_travel,
+                self.measured[:, 0] if self.measure_position else None,
+            )
         )
-        self.pose = belt_model.car_pose(self.state, state_after[:, 3], state_after[:, 2])
-        corners = belt_model.body_corners(self.body, self.pose)
-        self.off = belt_model.off_belt(cfg.belt, corners)
-        self.margin = belt_model.edge_margin(cfg.belt, corners)
+        self.pose = self.true_pose(state_after)
+        self.margin = belt_model._pose_margin(self._footprint, self.pose)
+        self.off = self.margin < 0.0
+        self.any_off = bool(_any(self.off))
         return self.off.copy()
 
     def penalty(self, off: NDArray[np.bool_], steps: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -483,14 +505,19 @@ class TreadmillBatch:
 
     def true_pose(self, plant_state: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return the car's true pose ``[x, y, psi]`` on the belt, shape (n_envs, 3)."""
-        return belt_model.car_pose(self.state, plant_state[:, 3], plant_state[:, 2])
+        # (belt_model.car_pose without its checks.)
+        pose = np.empty((self.n_envs, 3))
+        pose[:, 0] = self.state.position
+        pose[:, 1] = plant_state[:, 3]
+        pose[:, 2] = plant_state[:, 2]
+        return pose
 
     def driver_command(
         self, plan: NDArray[np.float64], pose: NDArray[np.float64], speed: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """Return the lateral driver's front command [V] from the measured pose."""
         changed = speed != self._gain_speed
-        if changed.any():
+        if _any(changed):
             for i in np.flatnonzero(changed):
                 self._gain[i] = _lateral_accel_gain(self.vehicle, float(speed[i]))
             self._gain_speed = speed.copy()
@@ -521,6 +548,23 @@ class TreadmillBatch:
         values[rows, col["lateral_target"]] = self.target[rows]
         values[rows, col["edge_margin"]] = self.margin[rows]
         values[rows, col["off_belt"]] = self.off[rows]
+
+
+_any = np.logical_or.reduce
+
+
+def _speed_table(
+    profile: SpeedProfile | None, dt: float, horizon: int
+) -> NDArray[np.float64] | None:
+    # The built-in profiles' speeds at control steps 0 .. horizon + 1 (an
+    # episode and the vector env's autoreset step), from the same
+    # element-wise operations as profile.at; None for other profiles.
+    if type(profile) not in (ConstantSpeed, SpeedSteps, SpeedRamp):
+        return None
+    assert profile is not None
+    table = profile.at(np.arange(horizon + 2) * dt)
+    table.setflags(write=False)
+    return table
 
 
 def _path_channels(path: Path) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
