@@ -820,15 +820,15 @@ def _footprint_constants(
     belt: BeltParams, body: Body
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     # For _pose_margin: the corners' along-heading offsets (the x column of
-    # body_corners' local), their across offsets for x and for y, shape
-    # (2, 4), and the belt's half length and half width, shape (2, 1).
+    # body_corners' local), shape (4, 1); their across offsets for x and for
+    # y, shape (2, 4, 1); the belt's half length and half width, (2, 1, 1).
     half_l, half_w = 0.5 * body.length, 0.5 * body.width
-    along = np.array([half_l, half_l, -half_l, -half_l])
+    along = np.array([half_l, half_l, -half_l, -half_l])[:, None]
     across = np.array([[half_w, -half_w, -half_w, half_w], [-half_w, half_w, half_w, -half_w]])
-    halves = np.array([[belt.half_length], [belt.half_width]])
+    halves = np.array([belt.half_length, belt.half_width])[:, None, None]
     for a in (along, across, halves):
         a.setflags(write=False)
-    return along, across, halves
+    return along, across[:, :, None], halves
 
 
 def _pose_margin(
@@ -846,16 +846,17 @@ def _pose_margin(
     Each corner coordinate is computed as in :func:`body_corners`, ``x + c
     l_x - s l_y`` and ``y + s l_x + c l_y`` from left to right, here as ``y +
     s l_x - c (-l_y)`` (the same numbers: negation is exact), so the x and y
-    coordinates of the four corners are one ``(n_envs, 2, 4)`` expression;
-    the minimum over corners and axes is exact in any order.
+    coordinates of the four corners are one ``(2, 4, n_envs)`` expression
+    (envs last: the minimum over the corners and axes is then element-wise,
+    and exact in any order).
     """
     along, across, halves = footprint
     n = pose.shape[0]
-    cs = np.empty((n, 2))
-    cs[:, 0] = np.cos(pose[:, 2])
-    cs[:, 1] = np.sin(pose[:, 2])
-    corners = pose[:, :2, None] + cs[:, :, None] * along
-    corners -= cs[:, ::-1, None] * across
+    cs = np.empty((2, 1, n))
+    cs[0, 0] = np.cos(pose[:, 2])
+    cs[1, 0] = np.sin(pose[:, 2])
+    corners = pose.T[:2, None, :] + cs * along
+    corners -= cs[::-1] * across
     np.abs(corners, out=corners)
     margin = halves - corners
-    return _min(margin.reshape(n, 8), axis=1)
+    return _min(margin.reshape(8, n), axis=0)

@@ -518,8 +518,11 @@ class TreadmillBatch:
         """Return the lateral driver's front command [V] from the measured pose."""
         changed = speed != self._gain_speed
         if _any(changed):
-            for i in np.flatnonzero(changed):
-                self._gain[i] = _lateral_accel_gain(self.vehicle, float(speed[i]))
+            # (Once per distinct speed: the envs of a profile share theirs.)
+            envs = np.flatnonzero(changed)
+            values, which = np.unique(speed[envs], return_inverse=True)
+            gains = [_lateral_accel_gain(self.vehicle, value) for value in values.tolist()]
+            self._gain[envs] = np.array(gains)[which]
             self._gain_speed = speed.copy()
         self.measured = pose
         self.target = plan[:, 0]
