@@ -393,3 +393,24 @@ def test_bad_state_and_inputs_raise_value_error_naming_them():
         tm.step(BELT, SERVO, state, math.nan)
     with pytest.raises(ValueError, match="pose"):
         tm.body_corners(BODY, [0.0, 0.0, 0.0])
+
+
+# ------------------------------------------- the env's fast footprint margin
+@pytest.mark.parametrize("n", [1, 3, 64, 1000])
+@pytest.mark.parametrize("scale", [0.01, 1.0, 100.0])
+def test_fast_pose_margin_equals_edge_margin_of_the_corners_to_the_bit(n, scale):
+    from irs_gym.dynamics import treadmill as belt_model
+
+    belt = belt_model.BeltParams()
+    body = irs_gym.get_vehicle("irs2").body
+    rng = np.random.default_rng(n)
+    pose = rng.normal(size=(n, 3)) * scale
+    pose[::5, 2] = rng.choice([0.0, np.pi, np.pi / 2, -np.pi / 2], size=pose[::5].shape[0])
+    if n >= 3:  # a corner exactly on each edge
+        pose[0] = [belt.half_length - 0.5 * body.length, 0.0, 0.0]
+        pose[1] = [0.0, belt.half_width - 0.5 * body.width, 0.0]
+    corners = belt_model.body_corners(body, pose)
+    expected = belt_model.edge_margin(belt, corners)
+    fast = belt_model._pose_margin(belt_model._footprint_constants(belt, body), pose)
+    assert fast.tobytes() == expected.tobytes()
+    np.testing.assert_array_equal(fast < 0, belt_model.off_belt(belt, corners))
