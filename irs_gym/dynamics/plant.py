@@ -78,9 +78,6 @@ _FRONT_ANGLE, _FRONT_RATE, _REAR_ANGLE, _REAR_RATE = 4, 5, 6, 7
 _ANGLES = slice(_FRONT_ANGLE, _REAR_ANGLE + 1, 2)  # front, rear angle
 _RATES = slice(_FRONT_RATE, _REAR_RATE + 1, 2)  # front, rear rate
 
-_SCALAR_CLAMP_ENVS = 4
-"""Most rate-limited envs whose clamp is computed with Python floats."""
-
 _CACHE_SIZE = 8192
 """Most (vehicle, speed, ...) maps kept in the module cache."""
 
@@ -758,10 +755,7 @@ class Plant:
         y = np.empty((m, ns + 2))
         y[:, :ns] = np.matmul(z[:, None, :], samples)[:, 0]
         x = y[:, :ns]
-        if m <= _SCALAR_CLAMP_ENVS:
-            count = self._clamp_scalar(y, z, step, starts, high, low)
-        else:
-            count = self._clamp_arrays(y, z, step, starts, high, low)
+        count = self._clamp_arrays(y, z, step, starts, high, low)
         rate_limited[idx] = count / P
         out[idx, :ns] = x
         out[idx, self._accel_col] = self._accel(
@@ -825,85 +819,6 @@ class Plant:
             np.copyto(before_angles, after_angles)
         # Plant steps in which a servo's clip engaged (angle or rate).
         return (engaged_at[:, :, 0::2] | engaged_at[:, :, 1::2]).sum(axis=0)
-
-    def _clamp_scalar(
-        self,
-        y: NDArray[np.float64],
-        z: NDArray[np.float64],
-        step: NDArray[np.float64],
-        starts: list[int],
-        high: NDArray[np.float64],
-        low: NDArray[np.float64],
-    ) -> NDArray[np.intp]:
-        # _clamp_arrays with Python floats for the clamp (a few envs pay for
-        # every numpy call, not for the arithmetic); the products stay numpy's.
-        # The same operations in the same order, so the same bits: the angle
-        # change after - before, the rate as its own change (rate - 0 is the
-        # rate); where a value is outside [low, high] (or NaN, which numpy's
-        # clip also flags) the servo value becomes before + the clipped value
-        # (0 + the clipped rate).
-        m, ns, P = len(starts), self.n_states, self.substeps
-        servo = slice(_FRONT_ANGLE, _REAR_RATE + 1)
-        x = y[:, :ns]
-        nxt = np.empty((m, 1, ns))  # the next state, before the clamp
-        bounds = [
-            (lf, hf, lfr, hfr, lr, hr, lrr, hrr)
-            for (lf, lfr, lr, lrr), (hf, hfr, hr, hrr) in zip(
-                low.tolist(), high.tolist(), strict=True
-            )
-        ]
-        if len(bounds) < m:  # one car's bounds for every env
-            bounds *= m
-        angles = x[:, _ANGLES].tolist()  # each env's servo angles before the plant step
-        counts = [[0, 0] for _ in range(m)]
-        start = starts[0]
-        src = s = -1
-        for j in range(start, P):
-            if self._sources[j] != src:
-                src = self._sources[j]
-                y[:, ns:] = z[:, ns + 2 * src : ns + 2 * src + 2]
-            if s < m and (s < 0 or starts[s] <= j):
-                s = bisect.bisect_right(starts, j)
-                rows_s, nxt_s, x_s, new_s = y[:s, None, :], nxt[:s], x[:s], nxt[:s, 0]
-                step_s = step if step.ndim == 2 else step[:s]
-                after = nxt[:s, 0, servo]
-            np.matmul(rows_s, step_s, out=nxt_s)
-            values = after.tolist()
-            clamped = False
-            for i in range(s):
-                lf, hf, lfr, hfr, lr, hr, lrr, hrr = bounds[i]
-                angle = angles[i]
-                front, front_rate, rear, rear_rate = row = values[i]
-                change = front - angle[0]
-                front_engaged = False
-                if not lf <= change <= hf:
-                    front = angle[0] + (lf if change < lf else hf if change > hf else change)
-                    front_engaged = True
-                if not lfr <= front_rate <= hfr:
-                    front_rate = 0.0 + (
-                        lfr if front_rate < lfr else hfr if front_rate > hfr else front_rate
-                    )
-                    front_engaged = True
-                change = rear - angle[1]
-                rear_engaged = False
-                if not lr <= change <= hr:
-                    rear = angle[1] + (lr if change < lr else hr if change > hr else change)
-                    rear_engaged = True
-                if not lrr <= rear_rate <= hrr:
-                    rear_rate = 0.0 + (
-                        lrr if rear_rate < lrr else hrr if rear_rate > hrr else rear_rate
-                    )
-                    rear_engaged = True
-                if front_engaged or rear_engaged:
-                    row[:] = front, front_rate, rear, rear_rate
-                    clamped = True
-                    counts[i][0] += front_engaged
-                    counts[i][1] += rear_engaged
-                angles[i] = [front, rear]
-            if clamped:
-                after[...] = values
-            np.copyto(x_s, new_s)
-        return np.array(counts)
 
     def _accel(self, idx: NDArray[np.intp] | slice, x: NDArray, last_input: NDArray) -> NDArray:
         # Lateral acceleration a_y = v' + U r of the listed envs from their
