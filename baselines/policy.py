@@ -5,7 +5,7 @@ A policy has the shape of a Stable-Baselines3 model::
     action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
 
 ``obs`` is one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)``
-laid out as :class:`~irs_gym.envs.observation.ObservationLayout` says;
+laid out as :class:`~irs_gym.observation.ObservationLayout` says;
 ``action`` is ``float32`` of shape ``(1,)`` or ``(n_envs, 1)``: the rear
 command divided by the rear actuator's command limit, clipped to ``[-1, 1]``
 (as SB3 clips to a ``Box``). ``state`` holds the filter states of a dynamic
@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_no_unknown_keys, check_positive
 from irs_gym.vehicles import Vehicle
 

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from train.algos import RECURRENT_ALGOS, algo_class
 from train.env_options import POLICY_ENV_OPTIONS, env_kwargs_from_mapping

@@ -83,7 +83,7 @@ from numpy.typing import NDArray
 from irs_gym.dynamics.tires import TIRE_MODELS
 from irs_gym.envs.config import SensorConfig, YawTrackingConfig
 from irs_gym.envs.drivers import Driver, LateralPositionDriver, OpenLoopDriver
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.similitude import (
     PI_GROUPS,
     ScaleMap,

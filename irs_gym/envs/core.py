@@ -34,7 +34,7 @@ from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import OpenLoopDriver
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Vehicle
 

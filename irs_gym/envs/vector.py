@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.envs.yaw_tracking import (
     RENDER_FPS,
     BicycleYawEnv,

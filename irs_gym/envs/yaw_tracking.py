@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from irs_gym.envs.config import OPTIONS, YawTrackingConfig, build_config
 from irs_gym.envs.core import YawTrackingCore
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_no_unknown_keys
 
 __all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action", "make_core_config"]

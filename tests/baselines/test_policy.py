@@ -7,7 +7,7 @@ import irs_gym
 from baselines.policy import PolicyContext, policy_options
 from irs_gym.dynamics import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
-from irs_gym.envs.observation import ObservationLayout
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 
 from .helpers import make_env

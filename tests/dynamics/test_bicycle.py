@@ -21,6 +21,7 @@ import math
 import control
 import numpy as np
 import pytest
+import scipy.signal
 
 import irs_gym
 from irs_gym.dynamics import BicycleModel, bicycle_matrices, yaw_rate_polynomials
@@ -131,8 +132,11 @@ def test_yaw_rate_polynomials_equal_the_hand_derived_formulas(name, speed, axle)
 def test_transfer_function_equals_ss2tf_of_the_equations_of_motion(name, speed, axle):
     tf = BicycleModel(irs_gym.get_vehicle(name), speed).transfer_function(axle)
     col = 0 if axle == "front" else 1
-    ref = control.ss2tf(lateral_system(name, speed, "r")[0, col])
-    num, den = np.ravel(ref.num[0][0]), np.ravel(ref.den[0][0])
+    # scipy's ss2tf (no minimal realization: python-control's slycot path
+    # would cancel near-coincident roots of the full-size cars).
+    sys = lateral_system(name, speed, "r")
+    num, den = scipy.signal.ss2tf(sys.A, sys.B, sys.C, sys.D, input=col)
+    num, den = np.ravel(num), np.ravel(den)
     num, den = num / den[0], den / den[0]
     # Strictly proper: any leading numerator coefficient beyond s^1 is zero.
     assert np.all(np.abs(num[:-2]) <= 1e-9 * np.abs(num).max())

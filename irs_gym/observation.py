@@ -1,9 +1,11 @@
 """The observation vector of the IRS envs: names, order, units.
 
-Every controller, scripted or learned, reads the env only through this
-documented vector. :class:`ObservationLayout` says where each named entry
-lives, so a scripted baseline can write ``layout.read(obs, "front_cmd")``
-instead of hard-coding an index.
+The contract between envs and controllers: every controller, scripted or
+learned, reads the env only through this documented vector, and
+:class:`ObservationLayout` says where each named entry lives, so a scripted
+baseline can write ``layout.read(obs, "front_cmd")`` instead of hard-coding
+an index. It sits below :mod:`irs_gym.envs` so that controllers import it
+without importing the envs.
 
 Entries, in order (``M`` = rear commands still inside the delay,
 ``ceil(delay / control_period)``; ``h`` = the ``history`` option):
