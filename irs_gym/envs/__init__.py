@@ -17,7 +17,6 @@ the single env is a core of one env, the vector env a core of N.
 from irs_gym.envs import drivers
 from irs_gym.envs.config import Randomization, RewardConfig, SensorConfig, YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
-from irs_gym.observation import ObservationLayout
 from irs_gym.envs.treadmill import (
     ConstantSpeed,
     SpeedProfile,
@@ -29,6 +28,7 @@ from irs_gym.envs.treadmill import (
 )
 from irs_gym.envs.vector import BicycleYawVectorEnv, YawTrackingVectorEnv
 from irs_gym.envs.yaw_tracking import BicycleYawEnv, YawTrackingEnv
+from irs_gym.observation import ObservationLayout
 
 __all__ = [
     "BicycleYawEnv",

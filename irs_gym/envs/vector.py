@@ -37,7 +37,6 @@ from numpy.typing import NDArray
 
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
-from irs_gym.observation import ObservationLayout
 from irs_gym.envs.yaw_tracking import (
     RENDER_FPS,
     BicycleYawEnv,
@@ -45,6 +44,7 @@ from irs_gym.envs.yaw_tracking import (
     check_action,
     make_core_config,
 )
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 
 __all__ = ["BicycleYawVectorEnv", "YawTrackingVectorEnv"]
