@@ -1,44 +1,69 @@
-"""Env throughput: irs_gym's envs against Gymnasium's classic-control envs, same run.
+"""Env throughput: irs_gym's envs against Gymnasium's classic-control envs, in the same run.
 
-Single env: steps per second of ``IRS/YawTracking-v0`` (and the other ids)
-against ``Pendulum-v1``, both through ``gymnasium.make`` (so both carry the
-same ``TimeLimit``/``OrderEnforcing``/``PassiveEnvChecker`` wrappers), one
-fixed in-range action, resetting at episode end. Aim: a YawTracking step
-costs at most 1.5x a Pendulum step.
+Measured as users run it: this script sets no thread variables (no
+``OPENBLAS_NUM_THREADS`` and the like), and every figure is taken twice, once
+with the machine otherwise idle and once with a second process keeping another
+core busy (a pure-Python loop, as a training process or a test run would).
 
-Vector env: env-steps per second of ``gymnasium.make_vec("IRS/YawTracking-v0",
-num_envs=N, vectorization_mode="vector_entry_point")`` against Gymnasium's
-``CartPoleVectorEnv`` at N = 1, 64, 1024, 4096 (both autoreset). Aim: at
-1024 envs at least half of CartPole's env-steps per second, although each
-IRS step runs ten 1 ms plant steps.
+- Single env: steps per second of ``IRS/YawTracking-v0`` and
+  ``IRS/Treadmill-v0`` against ``Pendulum-v1``, all through ``gymnasium.make``
+  (the same ``TimeLimit``/``OrderEnforcing``/``PassiveEnvChecker`` wrappers),
+  one fixed in-range action, resetting at episode end. Goals: a YawTracking
+  step costs at most 1.0x a Pendulum step (floor 1.5x), a Treadmill step at
+  most 2x (floor 4x).
+- Vector env: env-steps per second of ``gymnasium.make_vec("IRS/YawTracking-v0",
+  num_envs=N, vectorization_mode="vector_entry_point")`` against Gymnasium's
+  ``CartPoleVectorEnv`` at N = 1, 64, 1024, 4096 (both autoreset, default
+  random driver). Goal at 1024: at least 1.0x CartPole's rate (floor 0.5x),
+  although each IRS step runs ten 1 ms plant steps and the reference model.
+- Start-up: seconds from ``import irs_gym`` done to the first step done in a
+  new process, with numba's cache empty (cold: the kernels compile) and
+  filled (cached). Goals: <= 3 s cold, <= 0.3 s cached.
 
-Each measurement alternates the pair and keeps the best of ``--repeats``
-runs, so a loaded machine penalizes both sides alike. Ratios > 1 mean irs_gym
-is faster.
+Each timing alternates the pair and keeps the best of ``--repeats`` runs, so
+a loaded machine penalizes both sides alike.
 
 Usage::
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/env_throughput.py [--steps 20000] [--repeats 3]
+    python benchmarks/env_throughput.py [--steps 20000] [--repeats 3] [--no-busy]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import subprocess
+import sys
+import tempfile
+import textwrap
 import time
-from collections.abc import Callable
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from collections.abc import Callable, Iterator
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
 import irs_gym
-from irs_gym.dynamics import Plant
-from irs_gym.dynamics.reference import ReferenceModel
 
 VECTOR_SIZES = (1, 64, 1024, 4096)
+
+_BUSY_LOOP = "import time\nend = time.time() + 3600\nwhile time.time() < end:\n    pass\n"
+
+
+@contextlib.contextmanager
+def other_core_busy(busy: bool) -> Iterator[None]:
+    """Keep a second process spinning on another core while the block runs."""
+    if not busy:
+        yield
+        return
+    proc = subprocess.Popen([sys.executable, "-c", _BUSY_LOOP])
+    try:
+        time.sleep(0.5)
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
 
 
 def time_single(env: gym.Env, steps: int) -> float:
@@ -49,12 +74,12 @@ def time_single(env: gym.Env, steps: int) -> float:
         _, _, te, tr, _ = env.step(action)
         if te or tr:
             env.reset()
-    start = time.process_time()
+    start = time.perf_counter()
     for _ in range(steps):
         _, _, te, tr, _ = env.step(action)
         if te or tr:
             env.reset()
-    return (time.process_time() - start) / steps
+    return (time.perf_counter() - start) / steps
 
 
 def time_vector(env: gym.vector.VectorEnv, steps: int, action: np.ndarray) -> float:
@@ -62,82 +87,110 @@ def time_vector(env: gym.vector.VectorEnv, steps: int, action: np.ndarray) -> fl
     env.reset(seed=0)
     for _ in range(5):
         env.step(action)
-    start = time.process_time()
+    start = time.perf_counter()
     for _ in range(steps):
         env.step(action)
-    return (time.process_time() - start) / steps
+    return (time.perf_counter() - start) / steps
 
 
-def breakdown(n_envs: int, steps: int, repeats: int) -> dict[str, float]:
-    """Seconds per step of the whole env and of its Plant and ReferenceModel steps.
+def best_pair(
+    first: Callable[[], float], second: Callable[[], float], repeats: int
+) -> tuple[float, float]:
+    """Best of ``repeats`` alternating timings of two functions."""
+    a = b = np.inf
+    for _ in range(repeats):
+        b = min(b, second())
+        a = min(a, first())
+    return a, b
 
-    The plant and the reference are timed as a ``Plant`` and a
-    ``ReferenceModel`` of the env's cars stepped on their own with the commands
-    the env applied (recorded over the same steps); inside the env both run
-    within its one joint product, so "rest" is what the env adds to them.
+
+def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
+    """(id, IRS s/step, Pendulum s/step) for the single envs."""
+    pendulum = gym.make("Pendulum-v1")
+    rows = []
+    for env_id in irs_gym.ENV_IDS:
+        env = gym.make(env_id)
+        t_irs, t_pend = best_pair(
+            lambda env=env: time_single(env, steps), lambda: time_single(pendulum, steps), repeats
+        )
+        rows.append((env_id, t_irs, t_pend))
+    return rows
+
+
+def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float]]:
+    """(N, IRS s/step, CartPole s/step) for the vector envs."""
+    rows = []
+    for n in VECTOR_SIZES:
+        k = max(20, min(steps, env_steps // n))
+        irs = gym.make_vec("IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point")
+        cart = CartPoleVectorEnv(num_envs=n)
+        a_irs = np.full((n, 1), 0.1, np.float32)
+        a_cart = np.ones(n, np.int64)
+        t_irs, t_cart = best_pair(
+            lambda irs=irs, k=k, a=a_irs: time_vector(irs, k, a),
+            lambda cart=cart, k=k, a=a_cart: time_vector(cart, k, a),
+            repeats,
+        )
+        rows.append((n, t_irs, t_cart))
+        irs.close()
+        cart.close()
+    return rows
+
+
+_FIRST_STEP = textwrap.dedent(
     """
-    if n_envs == 1:
-        env = gym.make("IRS/YawTracking-v0")
-        action = np.full((1,), 0.1, np.float32)
-    else:
-        env = gym.make_vec(
-            "IRS/YawTracking-v0", num_envs=n_envs, vectorization_mode="vector_entry_point"
-        )
-        action = np.full((n_envs, 1), 0.1, np.float32)
-    core = env.unwrapped.core
+    import time
+    import gymnasium as gym
+    import numpy as np
+    import irs_gym
+    start = time.perf_counter()
+    env = gym.make("IRS/YawTracking-v0")
     env.reset(seed=0)
-    commands, fronts = [], []
-    for _ in range(steps):
-        out = env.step(action)
-        info = out[4]
-        # The (saturated) commands the period applied: the Plant re-saturates them alike.
-        applied = np.column_stack(
-            [np.atleast_1d(info["front_cmd"]), np.atleast_1d(info["rear_cmd"])]
-        )
-        commands.append(applied)
-        fronts.append(applied[:, 0].copy())
-        if n_envs == 1 and (out[2] or out[3]):
-            env.reset()
-    if n_envs == 1:
-        total = best(lambda: time_single(env, steps), repeats)
-    else:
-        total = best(lambda: time_vector(env, steps, action), repeats)
-
-    cfg = core.config
-    alone = Plant(core.plant.vehicles, core.plant.speeds, cfg.chain, cfg.substeps)
-    model = ReferenceModel(
-        [cfg.vehicle] * n_envs,
-        core.speed,
-        cfg.reference,
-        plant_step=cfg.chain.plant_step,
-        substeps=cfg.substeps,
-        delay=cfg.chain.delay,
-    )
-
-    def plant() -> float:
-        alone.reset()
-        start = time.process_time()
-        for c in commands:
-            alone.step(c)
-        return (time.process_time() - start) / steps
-
-    def reference() -> float:
-        model.reset()
-        start = time.process_time()
-        for f in fronts:
-            model.step(f)
-        return (time.process_time() - start) / steps
-
-    return {"env": total, "plant": best(plant, repeats), "reference": best(reference, repeats)}
+    env.step(np.zeros(1, np.float32))
+    print(time.perf_counter() - start)
+    """
+)
 
 
-def best(fn: Callable[[], float], repeats: int) -> float:
-    """Best of ``repeats`` timings."""
-    return min(fn() for _ in range(repeats))
+def first_step_seconds() -> tuple[float, float]:
+    """Seconds to the first step in a new process: with an empty numba cache, then filled."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        times = []
+        for _ in range(2):
+            out = subprocess.run(
+                [sys.executable, "-c", _FIRST_STEP], env=env, capture_output=True, text=True,
+                check=True,
+            )  # fmt: skip
+            times.append(float(out.stdout.strip().splitlines()[-1]))
+    return times[0], times[1]
+
+
+def report(busy: bool, args: argparse.Namespace) -> None:
+    """Measure and print every table in one machine state."""
+    state = "another core busy" if busy else "idle"
+    with other_core_busy(busy):
+        singles = single_rows(args.steps, args.repeats)
+        vectors = vector_rows(args.steps, args.vector_env_steps, args.repeats)
+        cold, cached = first_step_seconds()
+    print(f"\n== {state} ==")
+    print(f"Single env, gymnasium.make, steps/s (best of {args.repeats})")
+    print(f"  {'env':24s} {'steps/s':>10s} {'Pendulum-v1':>12s} {'cost ratio':>11s}")
+    for env_id, t_irs, t_pend in singles:
+        print(f"  {env_id:24s} {1 / t_irs:10.0f} {1 / t_pend:12.0f} {t_irs / t_pend:10.2f}x")
+    print("  (cost ratio = IRS step time / Pendulum step time; goals: YawTracking <= 1.0x,")
+    print("  floor 1.5x; Treadmill <= 2x, floor 4x)")
+    print(f"Vector env, env-steps/s (best of {args.repeats})")
+    print(f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}")
+    for n, t_irs, t_cart in vectors:
+        print(f"  {n:5d} {n / t_irs:19.0f} {n / t_cart:18.0f} {t_cart / t_irs:7.2f}")
+    print("  (ratio = IRS env-steps/s / CartPole env-steps/s; goal at N = 1024: >= 1.0, floor 0.5)")
+    print(f"First step after import in a new process: {cold:.2f} s cold, {cached:.2f} s cached")
+    print("  (goals: <= 3 s cold, <= 0.3 s cached)")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark and print the tables."""
+    """Run the benchmark and print the tables, idle and with another core busy."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="single-env steps per timing")
     parser.add_argument(
@@ -147,56 +200,14 @@ def main(argv: list[str] | None = None) -> int:
         help="env-steps per vector timing (N steps each; at most --steps, at least 20 steps)",
     )
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-busy", action="store_true", help="skip the other-core-busy run")
     args = parser.parse_args(argv)
-
+    threads = [k for k in os.environ if k.endswith("_NUM_THREADS")]
     print(f"irs-gym {irs_gym.__version__}, gymnasium {gym.__version__}, numpy {np.__version__}")
-    print(f"\nSingle env, gymnasium.make, steps/s (best of {args.repeats})")
-    pendulum = gym.make("Pendulum-v1")
-    t_ref = None
-    rows = []
-    for env_id in irs_gym.ENV_IDS:
-        env = gym.make(env_id)
-        t_irs = t_pend = np.inf
-        for _ in range(args.repeats):
-            t_pend = min(t_pend, time_single(pendulum, args.steps))
-            t_irs = min(t_irs, time_single(env, args.steps))
-        t_ref = t_pend if t_ref is None else min(t_ref, t_pend)
-        rows.append((env_id, t_irs, t_pend))
-    print(f"  {'env':24s} {'steps/s':>10s} {'Pendulum-v1':>12s} {'cost ratio':>11s}")
-    for env_id, t_irs, t_pend in rows:
-        print(f"  {env_id:24s} {1 / t_irs:10.0f} {1 / t_pend:12.0f} {t_irs / t_pend:10.2f}x")
-    print("  (cost ratio = IRS step time / Pendulum step time; aim for YawTracking: <= 1.5x)")
-
-    print(f"\nVector env, env-steps/s (best of {args.repeats})")
-    print(f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}")
-    for n in VECTOR_SIZES:
-        steps = max(20, min(args.steps, args.vector_env_steps // n))
-        irs = gym.make_vec(
-            "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point"
-        )
-        cart = CartPoleVectorEnv(num_envs=n)
-        a_irs = np.full((n, 1), 0.1, np.float32)
-        a_cart = np.ones(n, np.int64)
-        t_irs = t_cart = np.inf
-        for _ in range(args.repeats):
-            t_cart = min(t_cart, time_vector(cart, steps, a_cart))
-            t_irs = min(t_irs, time_vector(irs, steps, a_irs))
-        print(f"  {n:5d} {n / t_irs:19.0f} {n / t_cart:18.0f} {t_cart / t_irs:7.2f}")
-        irs.close()
-        cart.close()
-    print("  (ratio = IRS env-steps/s / CartPole env-steps/s; aim at N = 1024: >= 0.5)")
-
-    print("\nWhere the time goes, IRS/YawTracking-v0 (default random driver), per step")
-    print(f"  {'N':>5s} {'env':>10s} {'Plant.step':>11s} {'Reference':>10s} {'rest':>10s}")
-    for n, steps in ((1, min(args.steps, 5000)), (1024, 100)):
-        t = breakdown(n, steps, args.repeats)
-        rest = t["env"] - t["plant"] - t["reference"]
-        print(
-            f"  {n:5d} {t['env'] * 1e6:8.1f}us {t['plant'] * 1e6:9.1f}us "
-            f"{t['reference'] * 1e6:8.1f}us {rest * 1e6:8.1f}us"
-        )
-    print("  (rest: the env's own code: driver, sensor, reward, observation, info, wrappers;")
-    print("  below 0 where the env's step costs less than its Plant stepped on its own)")
+    print(f"thread variables set: {threads or 'none'}; cores: {os.cpu_count()}")
+    report(False, args)
+    if not args.no_busy:
+        report(True, args)
     return 0
 
 

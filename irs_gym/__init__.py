@@ -43,7 +43,7 @@ for _id, _entry, _vector in (
     ),
     (
         "IRS/Treadmill-v0",
-        "irs_gym.envs.treadmill:make_treadmill_env",
+        "irs_gym.envs.treadmill:TreadmillEnv",
         "irs_gym.envs.treadmill:TreadmillVectorEnv",
     ),
 ):

@@ -42,7 +42,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from irs_gym.dynamics import tires
-from irs_gym.dynamics.bicycle import BicycleModel, _chassis
+from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.plant import Plant
 from irs_gym.validation import (
@@ -56,6 +56,7 @@ from irs_gym.vehicles import (
     Chassis,
     SteerActuator,
     Vehicle,
+    chassis_of,
     get_vehicle,
     list_vehicles,
 )
@@ -138,7 +139,7 @@ def pi_groups(vehicle: Vehicle | Chassis, speed: float) -> dict[str, float]:
     >>> round(pi_groups(irs_gym.get_vehicle("irs2"), 3.0)["yaw_inertia"], 4)
     0.2503
     """
-    c = _chassis(vehicle)
+    c = chassis_of(vehicle)
     U = check_positive(speed, "speed", "m/s")
     m, L = c.mass, c.wheelbase
     inertial = m * U * U / L
@@ -175,7 +176,7 @@ def friction_group(vehicle: Vehicle | Chassis, speed: float, gravity: float = GR
     float
         ``mu g L / U^2`` [-].
     """
-    c = _chassis(vehicle)
+    c = chassis_of(vehicle)
     U = check_positive(speed, "speed", "m/s")
     g = check_positive(gravity, "gravity", "m/s^2")
     return c.friction_coefficient * g * c.wheelbase / (U * U)
@@ -199,7 +200,7 @@ def time_scale(vehicle: Vehicle | Chassis, speed: float) -> float:
     float
         ``L / U`` [s].
     """
-    return _chassis(vehicle).wheelbase / check_positive(speed, "speed", "m/s")
+    return chassis_of(vehicle).wheelbase / check_positive(speed, "speed", "m/s")
 
 
 def normalized_poles(vehicle: Vehicle | Chassis, speed: float) -> NDArray[np.complex128]:
@@ -221,7 +222,7 @@ def normalized_poles(vehicle: Vehicle | Chassis, speed: float) -> NDArray[np.com
     ndarray of complex, shape (2,)
         The normalized poles.
     """
-    poles = BicycleModel(_chassis(vehicle), speed).poles() * time_scale(vehicle, speed)
+    poles = BicycleModel(chassis_of(vehicle), speed).poles() * time_scale(vehicle, speed)
     return np.sort_complex(poles)
 
 
@@ -634,7 +635,7 @@ def match_pi_groups(
     >>> bool(match.max_relative_error < 0.5)
     True
     """
-    base = _chassis(scale)
+    base = chassis_of(scale)
     if isinstance(target, Mapping):
         if target_speed is not None:
             raise ParameterError("target_speed must be None when target is a mapping of groups")
@@ -807,7 +808,7 @@ def friction_matched_speed(
     float
         ``U_f`` [m/s].
     """
-    c = _chassis(scale)
+    c = chassis_of(scale)
     U = check_positive(scale_speed, "scale_speed", "m/s")
     L = check_positive(wheelbase, "wheelbase", "m")
     mu = check_positive(friction_coefficient, "friction_coefficient", "-")
@@ -865,7 +866,7 @@ class ScaleMap:
         return cls(
             scale_time=time_scale(scale, scale_speed),
             full_time=time_scale(full, full_speed),
-            length_ratio=_chassis(full).wheelbase / _chassis(scale).wheelbase,
+            length_ratio=chassis_of(full).wheelbase / chassis_of(scale).wheelbase,
             speed_ratio=check_positive(full_speed, "full_speed", "m/s")
             / check_positive(scale_speed, "scale_speed", "m/s"),
         )
@@ -1006,7 +1007,7 @@ def pi_matched_vehicle(
     """
     if not isinstance(scale, Vehicle):
         raise ParameterError(f"scale must be a Vehicle (with actuators), got {scale!r}")
-    tc = _chassis(target)
+    tc = chassis_of(target)
     mu = tc.friction_coefficient if friction_coefficient is None else friction_coefficient
     if match_friction_group:
         mu = friction_group(scale, scale_speed) * speed * speed / (GRAVITY * tc.wheelbase)

@@ -8,6 +8,7 @@ a :class:`ValueError`, so ``except ValueError`` catches them.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
 from typing import Any
@@ -24,6 +25,7 @@ __all__ = [
     "check_nonnegative",
     "check_positive",
     "check_positive_int",
+    "dataclass_from",
 ]
 
 
@@ -263,3 +265,29 @@ def check_no_unknown_keys(given: Iterable[str], known: Iterable[str], what: str)
         raise ParameterError(
             f"unknown {what}{'s' if len(unknown) > 1 else ''} {unknown}; known: {sorted(known_set)}"
         )
+
+
+def dataclass_from(cls: type, value: Any, name: str) -> Any:
+    """Return ``value`` as a ``cls`` instance: the instance itself, or ``cls(**value)`` for a dict.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass.
+    value : cls or dict
+        An instance, or a dict of its fields (an unknown key raises).
+    name : str
+        The option's name, for the message.
+
+    Returns
+    -------
+    cls
+        The instance.
+    """
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, dict):
+        known = [f.name for f in dataclasses.fields(cls)]
+        check_no_unknown_keys(value, known, f"{name} option")
+        return cls(**value)
+    raise ParameterError(f"{name} must be a {cls.__name__} or a dict of its fields, got {value!r}")

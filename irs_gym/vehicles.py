@@ -45,6 +45,7 @@ __all__ = [
     "Chassis",
     "SteerActuator",
     "Vehicle",
+    "chassis_of",
     "get_vehicle",
     "list_vehicles",
     "register_vehicle",
@@ -404,6 +405,26 @@ def register_vehicle(vehicle: Vehicle, *, overwrite: bool = False) -> None:
     if vehicle.name in _CATALOGUE and not overwrite:
         raise ParameterError(f"a vehicle named {vehicle.name!r} is already in the catalogue")
     _CATALOGUE[vehicle.name] = vehicle
+
+
+def chassis_of(vehicle: Vehicle | Chassis) -> Chassis:
+    """Return the chassis of a vehicle, or the chassis itself.
+
+    Parameters
+    ----------
+    vehicle : Vehicle or Chassis
+        A vehicle or its chassis.
+
+    Returns
+    -------
+    Chassis
+        The chassis parameters.
+    """
+    if isinstance(vehicle, Vehicle):
+        return vehicle.chassis
+    if isinstance(vehicle, Chassis):
+        return vehicle
+    raise ParameterError(f"vehicle must be a Vehicle or Chassis, got {vehicle!r}")
 
 
 def list_vehicles() -> list[str]:

@@ -11,13 +11,17 @@ chain
 discretize
     Exact zero-order hold and its lift to the control period.
 plant
-    Batched simulation core shared by every env.
+    The batched plant (:class:`Plant`), on the compiled period.
 reference
     The DAC reference model.
+period
+    The compiled control period every simulation runs.
 treadmill
     Belt speed, its position servo, the car's pose on the belt (functions
-    ``treadmill.step``, ``initial_state``, ``car_pose``, ``body_corners``,
-    ``off_belt``, ``edge_margin``).
+    ``treadmill.step``, ``initial_state``, ``car_pose``).
+footprint
+    The car's footprint corners and their distance to the belt edges
+    (``footprint.body_corners``, ``edge_margin``, ``off_belt``).
 sensor_arm
     Three-link measuring arm kinematics, encoder quantization, measured pose
     and yaw-rate estimate (functions ``sensor_arm.forward_kinematics``,

@@ -26,8 +26,8 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.validation import ParameterError, check_choice, check_positive
-from irs_gym.vehicles import Chassis, Vehicle
+from irs_gym.validation import check_choice, check_positive
+from irs_gym.vehicles import Chassis, Vehicle, chassis_of
 
 __all__ = [
     "Axle",
@@ -39,14 +39,6 @@ __all__ = [
 
 Axle = Literal["front", "rear"]
 AXLES: tuple[Axle, Axle] = ("front", "rear")
-
-
-def _chassis(vehicle: Vehicle | Chassis) -> Chassis:
-    if isinstance(vehicle, Vehicle):
-        return vehicle.chassis
-    if isinstance(vehicle, Chassis):
-        return vehicle
-    raise ParameterError(f"vehicle must be a Vehicle or Chassis, got {vehicle!r}")
 
 
 def bicycle_matrices(
@@ -68,7 +60,7 @@ def bicycle_matrices(
     B : ndarray, shape (4, 2)
         Input matrix for ``[delta_f, delta_r]`` [rad].
     """
-    c = _chassis(vehicle)
+    c = chassis_of(vehicle)
     speed = check_positive(speed, "speed", "m/s")
     A, B = bicycle_matrices_batch(
         np.array([c.mass]),
@@ -149,7 +141,7 @@ def yaw_rate_polynomials(
     den : ndarray, shape (3,)
         Monic denominator coefficients, highest power first.
     """
-    c = _chassis(vehicle)
+    c = chassis_of(vehicle)
     check_choice(axle, "axle", AXLES)
     U = check_positive(speed, "speed", "m/s")
     m, iz, a, b = c.mass, c.yaw_inertia, c.cg_to_front, c.cg_to_rear
@@ -187,7 +179,7 @@ class BicycleModel:
     """
 
     def __init__(self, vehicle: Vehicle | Chassis, speed: float) -> None:
-        self.chassis = _chassis(vehicle)
+        self.chassis = chassis_of(vehicle)
         self.speed = check_positive(speed, "speed", "m/s")
         self.A, self.B = bicycle_matrices(self.chassis, self.speed)
 

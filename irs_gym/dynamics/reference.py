@@ -10,18 +10,23 @@ communication delay, which no rear-steer controller can remove::
 with ``N_f`` and ``wn`` the bicycle model's front numerator and natural
 frequency at the reference speed. Units: yaw rate [rad/s] per front command [V].
 
-:class:`ReferenceModel` simulates it batched, with the delay as an exact
-sample shift; :func:`reference_transfer_function` gives the rational model a
-controller design uses (delay as a Pade factor).
+:class:`ReferenceModel` simulates it batched, compiled (numba), with the
+exact one-plant-step ZOH map and the delay as an exact sample shift
+(:func:`advance_env`, which the envs fuse into their own step);
+:func:`reference_transfer_function` gives the rational model a controller
+design uses (delay as a Pade factor).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import control
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -31,16 +36,21 @@ from irs_gym.dynamics.actuator import (
     servo_matrices,
     servo_transfer_function,
 )
-from irs_gym.dynamics.batched import RowMaps
 from irs_gym.dynamics.bicycle import BicycleModel, yaw_rate_polynomials
-from irs_gym.dynamics.discretize import history_length, lift
+from irs_gym.dynamics.discretize import history_length, zoh
+from irs_gym.dynamics.parameter_table import ParameterTable
+from irs_gym.dynamics.period import delay_source
 from irs_gym.validation import ParameterError, check_in_range, check_positive, check_positive_int
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
+    "REFERENCE_COLUMNS",
+    "ReferenceArrays",
     "ReferenceConfig",
     "ReferenceModel",
+    "advance_env",
     "reference_matrices",
+    "reference_parameter_rows",
     "reference_transfer_function",
 ]
 
@@ -187,44 +197,157 @@ def reference_transfer_function(
     return tf
 
 
-_MAPS: dict[tuple, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-_CACHE_SIZE = 8192
+# Columns of a parameter row: one plant step's map, input map, output row.
+PHI = 0  # 16: phi[a, b] at PHI + 4 a + b
+GAMMA = 16  # 4
+OUTPUT = 20  # 4: r_ref = OUTPUT . x
+REFERENCE_COLUMNS = 24
+"""Columns of a reference parameter row."""
 
 
-def _reference_maps(
-    pairs: Sequence[tuple[Vehicle, float]],
-    config: ReferenceConfig,
-    plant_step: float,
+def reference_parameter_rows(
+    pairs: Sequence[tuple[Vehicle, float]], config: ReferenceConfig, plant_step: float
+) -> NDArray[np.float64]:
+    """Parameter rows of many (vehicle, speed) pairs, the one-step maps computed together.
+
+    Parameters
+    ----------
+    pairs : sequence of (Vehicle, float)
+        Nominal vehicles and current speeds [m/s] (``config.speed`` overrides).
+    config : ReferenceConfig
+        Reference settings.
+    plant_step : float
+        Plant step [s].
+
+    Returns
+    -------
+    ndarray, shape (len(pairs), REFERENCE_COLUMNS)
+        ``phi`` (4 x 4), ``gamma`` (4) and the output row ``C`` (4); read-only.
+    """
+    systems = [reference_matrices(v, s, config) for v, s in pairs]
+    phi, gamma = zoh(
+        np.stack([a for a, _, _ in systems]), np.stack([b for _, b, _ in systems]), plant_step
+    )
+    m = len(pairs)
+    out = np.zeros((m, REFERENCE_COLUMNS))
+    out[:, PHI : PHI + 16] = phi.reshape(m, 16)
+    out[:, GAMMA : GAMMA + 4] = gamma[:, :, 0]
+    out[:, OUTPUT : OUTPUT + 4] = np.stack([c[0] for _, _, c in systems])
+    out.flags.writeable = False
+    return out
+
+
+@numba.njit(cache=True)
+def advance_env(
+    e: int,
+    state: NDArray,
+    history: NDArray,
+    front: float,
+    table_row: NDArray,
+    delay: int,
     substeps: int,
-    n_delay: int,
-) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    # Row-form period map and output row C of each (vehicle, speed), cached; the missing ones
-    # are lifted together (one stacked expm). Row z = [x (4), u[k], u[k-1] ..
-    # u[k-H]] -> [x', an empty command slot, u[k] .. u[k-H+1], r_ref], zero
-    # padded to 8 columns (see irs_gym.dynamics.batched).
-    keys = [(v, s, config, plant_step, substeps, n_delay) for v, s in pairs]
-    missing = [key for key in dict.fromkeys(keys) if key not in _MAPS]
-    if missing:
-        if len(_MAPS) + len(missing) > _CACHE_SIZE:
-            _MAPS.clear()
-        systems = [reference_matrices(v, s, config) for v, s, *_ in missing]
-        A = np.stack([a for a, _, _ in systems])
-        B = np.stack([b for _, b, _ in systems])
-        C = np.stack([c[0] for _, _, c in systems])
-        maps = lift(A, B, plant_step, substeps, n_delay)
-        m, hist = len(missing), history_length(n_delay, substeps)
-        k = 5 + hist
-        w = np.zeros((m, k, 8 * math.ceil((k + 1) / 8)))
-        w[:, :4, :4] = np.swapaxes(maps.phi_period, 1, 2)
-        w[:, 4:k, :4] = np.swapaxes(maps.gamma_period, 1, 2)
-        for i in range(hist):  # the delay line moves one control step on
-            w[:, 4 + i, 5 + i] = 1.0
-        w[:, :, k] = np.matmul(w[:, :, :4], C[:, :, None])[:, :, 0]
-        w.flags.writeable = False
-        C.flags.writeable = False
-        for i, key in enumerate(missing):
-            _MAPS[key] = (w[i], C[i])
-    return [_MAPS[key] for key in keys]
+) -> float:
+    """Advance env ``e``'s reference model by one control period; return ``r_ref`` [rad/s].
+
+    Parameters
+    ----------
+    e : int
+        Env index.
+    state : ndarray, shape (n_envs, 4)
+        Reference states, advanced in place.
+    history : ndarray, shape (n_envs, H + 1)
+        Front commands, newest first; shifted and ``front`` written into slot 0 [V].
+    front : float
+        The period's (saturated) front command [V].
+    table_row : ndarray, shape (REFERENCE_COLUMNS,)
+        The env's parameter row.
+    delay : int
+        Delay [plant steps].
+    substeps : int
+        Plant steps per period.
+
+    Returns
+    -------
+    float
+        The reference yaw rate at the period's end [rad/s].
+    """
+    for i in range(history.shape[1] - 1, 0, -1):
+        history[e, i] = history[e, i - 1]
+    history[e, 0] = front
+    x = state[e]
+    row = table_row
+    for j in range(substeps):
+        u = history[e, delay_source(delay, substeps, j)]
+        x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
+        for a in range(4):
+            p = PHI + 4 * a
+            x[a] = (
+                row[p] * x0
+                + row[p + 1] * x1
+                + row[p + 2] * x2
+                + row[p + 3] * x3
+                + (row[GAMMA + a] * u)
+            )
+    return output(x, row)
+
+
+@numba.njit(cache=True)
+def output(x: NDArray, table_row: NDArray) -> float:
+    """Return the reference yaw rate ``C x`` of one state [rad/s] (compiled).
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        Reference state.
+    table_row : ndarray, shape (REFERENCE_COLUMNS,)
+        Its parameter row.
+
+    Returns
+    -------
+    float
+        ``r_ref`` [rad/s].
+    """
+    o = OUTPUT
+    return (
+        table_row[o] * x[0]
+        + table_row[o + 1] * x[1]
+        + table_row[o + 2] * x[2]
+        + (table_row[o + 3] * x[3])
+    )
+
+
+@numba.njit(cache=True)
+def _advance(state, history, fronts, table, rows, delay, substeps, out):
+    for e in range(state.shape[0]):
+        out[e] = advance_env(e, state, history, fronts[e], table[rows[e]], delay, substeps)
+
+
+@numba.njit(cache=True)
+def _outputs(state, table, rows, out):
+    for e in range(state.shape[0]):
+        out[e] = output(state[e], table[rows[e]])
+
+
+class ReferenceArrays(NamedTuple):
+    """The arrays of :func:`advance_env`, for code that fuses it into a larger kernel.
+
+    Attributes
+    ----------
+    state : ndarray, shape (n_envs, 4)
+        Reference states.
+    history : ndarray, shape (n_envs, history + 1)
+        Front commands, newest first [V].
+    table : ndarray, shape (m, REFERENCE_COLUMNS)
+        Parameter rows (replaced when the table grows: read
+        :attr:`ReferenceModel.arrays` again after :meth:`ReferenceModel.set_speeds`).
+    rows : ndarray of int64, shape (n_envs,)
+        Each env's row of ``table``.
+    """
+
+    state: NDArray[np.float64]
+    history: NDArray[np.float64]
+    table: NDArray[np.float64]
+    rows: NDArray[np.int64]
 
 
 class ReferenceModel:
@@ -251,15 +374,15 @@ class ReferenceModel:
     ----------
     state : ndarray, shape (n_envs, 4)
         Servo and reference yaw-block states (see :func:`reference_matrices`);
-        each step makes a new array; assigning it replaces the state.
+        a copy; assigning it replaces the state.
     command_history : ndarray, shape (n_envs, history)
         Front commands still inside the delay, most recent first [V].
 
     Notes
     -----
-    One control period is one row-form matrix product per env, bit-identical
-    for any batch (see :mod:`irs_gym.dynamics.batched`); the product also
-    yields the reference yaw rate.
+    One control period is :func:`advance_env` per env: the exact ZOH map of
+    one plant step applied ``substeps`` times, the delayed front command held
+    over each plant step.
     """
 
     def __init__(
@@ -274,11 +397,13 @@ class ReferenceModel:
         if isinstance(vehicles, Vehicle):
             vehicles = [vehicles]
         self.config = config if config is not None else ReferenceConfig()
+        if not isinstance(self.config, ReferenceConfig):
+            raise ParameterError(f"config must be a ReferenceConfig, got {self.config!r}")
         self.plant_step = check_positive(plant_step, "plant_step", "s")
         self.substeps = check_positive_int(substeps, "substeps")
         self._vehicles = list(vehicles)
-        self.n_envs = len(self._vehicles)
-        if self.n_envs < 1 or not all(isinstance(v, Vehicle) for v in self._vehicles):
+        self.n_envs = n = len(self._vehicles)
+        if n < 1 or not all(isinstance(v, Vehicle) for v in self._vehicles):
             raise ParameterError(f"vehicles must hold at least one Vehicle, got {vehicles!r}")
         delays = {v.delay for v in self._vehicles}
         if delay and len(delays) > 1:
@@ -288,51 +413,45 @@ class ReferenceModel:
         self._delay = bool(delay)
         self.delay_steps = delay_steps(self._vehicles[0].delay, plant_step) if delay else 0
         self.history = history_length(self.delay_steps, self.substeps)
-        n = self.n_envs
-        self._k = 5 + self.history
-        self._rows = RowMaps(n, self._k, 8 * math.ceil((self._k + 1) / 8))
-        self._output = np.zeros((n, 4))
+        self._table = ParameterTable(
+            n,
+            REFERENCE_COLUMNS,
+            functools.partial(reference_parameter_rows, config=self.config, plant_step=plant_step),
+            key=("reference", self.config, self.plant_step),
+        )
+        self._arrays = ReferenceArrays(
+            state=np.zeros((n, 4)),
+            history=np.zeros((n, self.history + 1)),
+            table=self._table.rows,
+            rows=self._table.env_rows,
+        )
         self._speeds = np.full(n, np.nan)
-        self._stale = np.zeros(n, bool)  # maps changed since the last step
-        self._any_stale = False
-        self._use_columns(0, self._k)
-        self._set_out(np.zeros((self._rows.rows, self._rows.r)))
         self.set_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (n,)))
 
-    def _set_out(self, out: NDArray[np.float64]) -> None:
-        # The latest output rows (state, delay line, r_ref), the next input
-        # rows; an env core that advances the model inside a wider joint map
-        # moves its columns by _use_columns.
-        self._out = out
-
-    def _use_columns(self, base: int, yaw: int) -> None:
-        # The model's row starts at column `base`; r_ref is column `yaw`.
-        self._base = base
-        self._yaw_col = yaw
+    @property
+    def arrays(self) -> ReferenceArrays:
+        """The model's storage as :func:`advance_env` takes it (see :class:`ReferenceArrays`)."""
+        return self._arrays
 
     @property
     def state(self) -> NDArray[np.float64]:
-        """Reference states of each env, shape (n_envs, 4) (see the class docs)."""
-        return self._out[: self.n_envs, self._base : self._base + 4]
+        """Reference states of each env, shape (n_envs, 4) (a copy; see the class docs)."""
+        return self._arrays.state.copy()
 
     @state.setter
     def state(self, value: ArrayLike) -> None:
-        out = np.array(self._out)
-        out[: self.n_envs, self._base : self._base + 4] = value
-        self._set_out(out)
-        self._stale[:] = True
-        self._any_stale = True
+        self._arrays.state[:] = np.broadcast_to(np.asarray(value, dtype=float), (self.n_envs, 4))
 
     @property
     def command_history(self) -> NDArray[np.float64]:
         """Front commands still inside the delay, shape (n_envs, history) [V]."""
-        return self._out[: self.n_envs, self._base + 5 : self._base + self._k]
+        return self._arrays.history[:, : self.history].copy()
 
     @command_history.setter
     def command_history(self, value: ArrayLike) -> None:
-        out = np.array(self._out)
-        out[: self.n_envs, self._base + 5 : self._base + self._k] = value
-        self._set_out(out)
+        self._arrays.history[:, : self.history] = np.broadcast_to(
+            np.asarray(value, dtype=float), (self.n_envs, self.history)
+        )
 
     def set_vehicle(self, index: int, vehicle: Vehicle) -> None:
         """Use other nominal parameters for env ``index``.
@@ -376,12 +495,10 @@ class ReferenceModel:
 
     def _load(self, indices: list[int]) -> None:
         pairs = [(self._vehicles[i], float(self._speeds[i])) for i in indices]
-        maps = _reference_maps(pairs, self.config, self.plant_step, self.substeps, self.delay_steps)
-        for i, (w, output) in zip(indices, maps, strict=True):
-            self._rows.set(i, w)
-            self._output[i] = output
-        self._stale[indices] = True
-        self._any_stale = True
+        self._table.assign(indices, pairs)
+        if self._table.rows is not self._arrays.table:
+            a = self._arrays
+            self._arrays = ReferenceArrays(a.state, a.history, self._table.rows, a.rows)
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Zero the state and delay line of the envs in ``mask`` (default all).
@@ -392,9 +509,8 @@ class ReferenceModel:
             Which envs to reset.
         """
         sel = slice(None) if mask is None else np.asarray(mask, bool)
-        rows = self._out[: self.n_envs]
-        rows[sel, self._base : self._base + self._k] = 0.0
-        rows[sel, self._yaw_col] = 0.0
+        self._arrays.state[sel] = 0.0
+        self._arrays.history[sel] = 0.0
 
     def step(self, front_command: ArrayLike) -> NDArray[np.float64]:
         """Advance one control period and return the reference yaw rate [rad/s].
@@ -409,27 +525,20 @@ class ReferenceModel:
         ndarray, shape (n_envs,)
             Reference yaw rate at the end of the period [rad/s] (a new array).
         """
-        k = self._k
-        if self._base:
-            # Back to the model's own columns after an env core advanced it
-            # inside its joint map (the model is then stepped on its own).
-            out = np.zeros((self._rows.rows, self._rows.r))
-            out[:, :k] = self._out[:, self._base : self._base + k]
-            out[:, k] = self._out[:, self._yaw_col]
-            self._use_columns(0, k)
-            self._set_out(out)
-        self._out[: self.n_envs, 4] = np.reshape(front_command, self.n_envs)
-        self._set_out(self._rows.apply(self._out[:, :k]))
-        if self._any_stale:
-            self._stale[:] = False
-            self._any_stale = False
-        return self._out[: self.n_envs, k].copy()
+        fronts = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(front_command, dtype=float), (self.n_envs,))
+        )
+        if not np.isfinite(fronts).all():
+            raise ParameterError(f"front_command must be finite [V], got {fronts.tolist()}")
+        a = self._arrays
+        out = np.empty(self.n_envs)
+        _advance(a.state, a.history, fronts, a.table, a.rows, self.delay_steps, self.substeps, out)
+        return out
 
     @property
     def yaw_rate(self) -> NDArray[np.float64]:
         """Current reference yaw rate [rad/s], shape (n_envs,)."""
-        yaw = self._out[: self.n_envs, self._yaw_col].copy()
-        if self._any_stale:
-            idx = np.flatnonzero(self._stale)
-            yaw[idx] = (self._output[idx] * self.state[idx]).sum(axis=1)
-        return yaw
+        a = self._arrays
+        out = np.empty(self.n_envs)
+        _outputs(a.state, a.table, a.rows, out)
+        return out

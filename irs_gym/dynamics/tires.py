@@ -27,10 +27,11 @@ treadmill holds it) and its states ``[v, r, psi, y]``, with exact kinematics::
     y'           = U sin(psi) + v cos(psi)
 
 For small angles this is the linear model of :mod:`irs_gym.dynamics.bicycle`.
-:func:`rk4_chain_step` advances it, with the steer servos, by one plant step
-of the classical fourth-order Runge-Kutta method; the plant
-(:class:`~irs_gym.dynamics.plant.Plant`) calls it when ``ChainConfig.tire_model``
-is not ``"linear"``.
+The compiled control period (:mod:`irs_gym.dynamics.period`) integrates it,
+with the steer servos, by one classical fourth-order Runge-Kutta step per
+plant step when ``ChainConfig.tire_model`` is not ``"linear"``, calling the
+scalar functions of this module (:func:`chassis_rates`); the array functions
+here loop the same scalar functions over their rows.
 
 Every quantity of this model is a Pi group of the chassis (:mod:`irs_gym.similitude`)
 or ``F_max / (m U^2 / L)`` (the friction group), so it keeps dynamic similitude
@@ -39,43 +40,37 @@ when those match.
 
 from __future__ import annotations
 
-import functools
 import math
-from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from irs_gym.dynamics.actuator import clamp_rate
-from irs_gym.dynamics.bicycle import _chassis
-from irs_gym.dynamics.discretize import substep_sources
-from irs_gym.validation import check_choice, check_in_range
-from irs_gym.vehicles import GRAVITY, Chassis, Vehicle
+from irs_gym.validation import ParameterError, check_choice, check_in_range
+from irs_gym.vehicles import GRAVITY, Chassis, Vehicle, chassis_of
 
 __all__ = [
     "CHASSIS_PARAMETERS",
+    "DEFAULT_SHAPE",
     "TIRE_MODELS",
-    "NonlinearChain",
     "TireModel",
     "axle_forces",
     "brush_force",
     "chassis_derivative",
     "chassis_parameter_row",
+    "chassis_rates",
     "lateral_acceleration",
     "lateral_force",
     "linear_force",
-    "nonlinear_chain",
     "pacejka_force",
-    "rk4_chain_step",
     "saturation_slip",
-    "simulate_period",
     "slip_angles",
 ]
 
 TireModel = Literal["linear", "brush", "pacejka"]
 TIRE_MODELS: tuple[str, ...] = ("linear", "brush", "pacejka")
-"""The tire laws :func:`lateral_force` knows."""
+"""The tire laws :func:`lateral_force` knows (codes 0, 1, 2 in the compiled functions)."""
 
 _HALF_PI = 0.5 * math.pi
 
@@ -95,12 +90,52 @@ CHASSIS_PARAMETERS: tuple[str, ...] = (
 )
 """Columns of :func:`chassis_parameter_row` [kg, kg m^2, m, m, N/rad, N/rad, N, N, m/s]."""
 
-(_M, _IZ, _A, _B, _CF, _CR, _PF, _PR, _U) = range(len(CHASSIS_PARAMETERS))
-
 
 # --------------------------------------------------------------------------
-# Tire laws
+# Tire laws: scalar, compiled; the array functions below apply them elementwise
 # --------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _brush_scalar(alpha: float, stiffness: float, peak: float) -> float:
+    # With r = tan(alpha) / z_sl clipped to [-1, 1]:
+    # C z - C^2/(3 F) z|z| + C^3/(27 F^2) z^3 = 3 F r (1 - |r| + r^2 / 3), = F at |r| = 1.
+    # Past |alpha| = pi/2 (a spinning car) tan changes sign: the slip is clipped
+    # there first, so the tire slides with the sign of alpha.
+    z = math.tan(min(max(alpha, -_HALF_PI), _HALF_PI))
+    r = min(max(stiffness / (3.0 * peak) * z, -1.0), 1.0)
+    return 3.0 * peak * r * (1.0 - abs(r) + r * r / 3.0)
+
+
+@numba.njit(cache=True)
+def _pacejka_scalar(alpha: float, stiffness: float, peak: float, shape: float, e: float) -> float:
+    bx = stiffness / (shape * peak) * alpha
+    if e != 0.0:
+        bx = bx - e * (bx - math.atan(bx))
+    return peak * math.sin(shape * math.atan(bx))
+
+
+@numba.njit(cache=True)
+def _force_scalar(alpha: float, stiffness: float, peak: float, law: int, shape: float) -> float:
+    if law == 0:
+        return stiffness * alpha
+    if law == 1:
+        return _brush_scalar(alpha, stiffness, peak)
+    return _pacejka_scalar(alpha, stiffness, peak, shape, 0.0)
+
+
+@numba.vectorize(cache=True)
+def _brush_ufunc(alpha: float, stiffness: float, peak: float) -> float:
+    return _brush_scalar(alpha, stiffness, peak)
+
+
+@numba.vectorize(cache=True)
+def _pacejka_ufunc(alpha: float, stiffness: float, peak: float, shape: float, e: float) -> float:
+    return _pacejka_scalar(alpha, stiffness, peak, shape, e)
+
+
+def _floats(value: ArrayLike) -> NDArray[np.float64]:
+    return np.asarray(value, dtype=np.float64)
 
 
 def linear_force(slip: ArrayLike, stiffness: ArrayLike) -> NDArray[np.float64]:
@@ -118,7 +153,7 @@ def linear_force(slip: ArrayLike, stiffness: ArrayLike) -> NDArray[np.float64]:
     ndarray
         Lateral force [N].
     """
-    return np.asarray(stiffness, dtype=float) * np.asarray(slip, dtype=float)
+    return _floats(stiffness) * _floats(slip)
 
 
 def brush_force(
@@ -142,18 +177,7 @@ def brush_force(
         Lateral force [N]; slope ``C`` at zero slip, ``F_max sign(alpha)`` in
         full sliding.
     """
-    c = np.asarray(stiffness, dtype=float)
-    f_max = np.asarray(peak_force, dtype=float)
-    return _brush(np.asarray(slip, dtype=float), c / (3.0 * f_max), 3.0 * f_max)
-
-
-def _brush(alpha: NDArray, c_over_3f: NDArray, three_f: NDArray) -> NDArray:
-    # With r = tan(alpha) / z_sl clipped to [-1, 1]:
-    # C z - C^2/(3 F) z|z| + C^3/(27 F^2) z^3 = 3 F r (1 - |r| + r^2 / 3), = F at |r| = 1.
-    # Past |alpha| = pi/2 (a spinning car) tan changes sign: the slip is clipped
-    # there first, so the tire slides with the sign of alpha (same bits below).
-    r = np.clip(c_over_3f * np.tan(np.clip(alpha, -_HALF_PI, _HALF_PI)), -1.0, 1.0)
-    return three_f * r * (1.0 - np.abs(r) + r * r / 3.0)
+    return np.asarray(_brush_ufunc(_floats(slip), _floats(stiffness), _floats(peak_force)))
 
 
 def pacejka_force(
@@ -185,10 +209,7 @@ def pacejka_force(
     """
     s = check_in_range(shape, "shape", 1.0, 2.0, "-", high_inclusive=False)
     e = check_in_range(curvature, "curvature", -10.0, 1.0, "-")
-    alpha = np.asarray(slip, dtype=float)
-    d = np.asarray(peak_force, dtype=float)
-    bx = np.asarray(stiffness, dtype=float) / (s * d) * alpha
-    return d * np.sin(s * np.arctan(bx - e * (bx - np.arctan(bx))))
+    return np.asarray(_pacejka_ufunc(_floats(slip), _floats(stiffness), _floats(peak_force), s, e))
 
 
 def lateral_force(
@@ -286,7 +307,7 @@ def chassis_parameter_row(
     ndarray, shape (9,)
         ``[m, Iz, a, b, Cf, Cr, F_max_f, F_max_r, U]``.
     """
-    c = _chassis(vehicle)
+    c = chassis_of(vehicle)
     mu_g = c.friction_coefficient * gravity * c.mass / c.wheelbase
     return np.array(
         [
@@ -303,51 +324,137 @@ def chassis_parameter_row(
     )
 
 
-class _Chassis:
-    # The nonlinear single-track model on per-env columns, built once and
-    # evaluated many times (RK4 stages). Every public chassis function uses it.
-    def __init__(self, params: NDArray, model: str, shape: float) -> None:
-        check_choice(model, "model", TIRE_MODELS)
-        self.mass = params[:, _M]
-        self.inertia = params[:, _IZ]
-        self.speed = params[:, _U]
-        self.speed_col = params[:, _U : _U + 1]
-        self.lever = np.column_stack([params[:, _A], -params[:, _B]])  # yaw lever of F_f, F_r
-        stiffness = params[:, _CF : _CR + 1]
-        peak = params[:, _PF : _PR + 1]
-        self.model = model
-        if model == "linear":
-            self.k1 = stiffness
-        elif model == "brush":
-            self.k1, self.k2 = stiffness / (3.0 * peak), 3.0 * peak
+@numba.njit(cache=True)
+def _slips(
+    v: float, r: float, steer_f: float, steer_r: float, a: float, b: float, speed: float
+) -> tuple[float, float]:
+    return steer_f - math.atan((v + a * r) / speed), steer_r - math.atan((v + (-b) * r) / speed)
+
+
+@numba.njit(cache=True)
+def _wheel_forces(
+    v: float, r: float, steer_f: float, steer_r: float,
+    a: float, b: float, cf: float, cr: float, peak_f: float, peak_r: float, speed: float,
+    law: int, shape: float,
+) -> tuple[float, float]:  # fmt: skip
+    # Axle forces in the wheel frames [N].
+    alpha_f, alpha_r = _slips(v, r, steer_f, steer_r, a, b, speed)
+    return (
+        _force_scalar(alpha_f, cf, peak_f, law, shape),
+        _force_scalar(alpha_r, cr, peak_r, law, shape),
+    )
+
+
+@numba.njit(cache=True)
+def chassis_rates(
+    v: float, r: float, psi: float, steer_f: float, steer_r: float,
+    mass: float, inertia: float, a: float, b: float, cf: float, cr: float,
+    peak_f: float, peak_r: float, speed: float, law: int, shape: float,
+) -> tuple[float, float, float, float]:  # fmt: skip
+    """Time derivative of ``[v, r, psi, y]`` of the nonlinear chassis, one env (compiled).
+
+    Parameters
+    ----------
+    v, r, psi : float
+        Lateral velocity [m/s], yaw rate [rad/s], yaw angle [rad].
+    steer_f, steer_r : float
+        Steer angles [rad].
+    mass, inertia, a, b, cf, cr, peak_f, peak_r, speed : float
+        The columns of :func:`chassis_parameter_row`.
+    law : int
+        Tire law: 0 linear, 1 brush, 2 Pacejka (index in :data:`TIRE_MODELS`).
+    shape : float
+        Pacejka shape factor.
+
+    Returns
+    -------
+    tuple of 4 float
+        ``v', r', psi', y'`` (see the module docstring).
+    """
+    f_f, f_r = _wheel_forces(
+        v, r, steer_f, steer_r, a, b, cf, cr, peak_f, peak_r, speed, law, shape
+    )
+    f_f *= math.cos(steer_f)
+    f_r *= math.cos(steer_r)
+    dv = (f_f + f_r) / mass - speed * r
+    dr = (f_f * a + f_r * (-b)) / inertia
+    return dv, dr, r, speed * math.sin(psi) + v * math.cos(psi)
+
+
+@numba.njit(cache=True)
+def lateral_acceleration_scalar(
+    v: float, r: float, steer_f: float, steer_r: float,
+    mass: float, a: float, b: float, cf: float, cr: float,
+    peak_f: float, peak_r: float, speed: float, law: int, shape: float,
+) -> float:  # fmt: skip
+    """``a_y = (F_f cos delta_f + F_r cos delta_r) / m`` of one env [m/s^2] (compiled).
+
+    Parameters are as in :func:`chassis_rates`.
+
+    Returns
+    -------
+    float
+        Lateral acceleration [m/s^2].
+    """
+    f_f, f_r = _wheel_forces(
+        v, r, steer_f, steer_r, a, b, cf, cr, peak_f, peak_r, speed, law, shape
+    )
+    return (f_f * math.cos(steer_f) + f_r * math.cos(steer_r)) / mass
+
+
+@numba.njit(cache=True)
+def _rows(
+    x: NDArray, steer: NDArray, p: NDArray, law: int, shape: float, what: int, out: NDArray
+) -> None:
+    # The row loop of the array functions: what = 0 slips, 1 forces, 2 derivative, 3 a_y.
+    for i in range(x.shape[0]):
+        v, r = x[i, 0], x[i, 1]
+        sf, sr = steer[i, 0], steer[i, 1]
+        if what == 0:
+            out[i, 0], out[i, 1] = _slips(v, r, sf, sr, p[i, 2], p[i, 3], p[i, 8])
+        elif what == 1:
+            out[i, 0], out[i, 1] = _wheel_forces(
+                v, r, sf, sr, p[i, 2], p[i, 3], p[i, 4], p[i, 5], p[i, 6], p[i, 7], p[i, 8],
+                law, shape,
+            )  # fmt: skip
+        elif what == 2:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = chassis_rates(
+                v, r, x[i, 2], sf, sr, p[i, 0], p[i, 1], p[i, 2], p[i, 3], p[i, 4], p[i, 5],
+                p[i, 6], p[i, 7], p[i, 8], law, shape,
+            )  # fmt: skip
         else:
-            self.shape = check_in_range(shape, "shape", 1.0, 2.0, "-", high_inclusive=False)
-            self.k1, self.k2 = stiffness / (self.shape * peak), peak
+            out[i, 0] = lateral_acceleration_scalar(
+                v, r, sf, sr, p[i, 0], p[i, 2], p[i, 3], p[i, 4], p[i, 5], p[i, 6], p[i, 7],
+                p[i, 8], law, shape,
+            )  # fmt: skip
 
-    def slip(self, v: NDArray, r: NDArray, steer: NDArray) -> NDArray:
-        # v, r: (n, 1) columns; steer (n, 2)
-        return steer - np.arctan((v + self.lever * r) / self.speed_col)
 
-    def forces(self, v: NDArray, r: NDArray, steer: NDArray) -> NDArray:
-        alpha = self.slip(v, r, steer)
-        if self.model == "linear":
-            return self.k1 * alpha
-        if self.model == "brush":
-            return _brush(alpha, self.k1, self.k2)
-        return self.k2 * np.sin(self.shape * np.arctan(self.k1 * alpha))
-
-    def derivative(self, x: NDArray, steer: NDArray, out: NDArray) -> None:
-        # Writes [v', r', psi', y'] of x[:, :4] into out[:, :4].
-        f = self.forces(x[:, 0:1], x[:, 1:2], steer) * np.cos(steer)
-        v, r, psi = x[:, 0], x[:, 1], x[:, 2]
-        out[:, 0] = (f[:, 0] + f[:, 1]) / self.mass - self.speed * r
-        out[:, 1] = (f[:, 0] * self.lever[:, 0] + f[:, 1] * self.lever[:, 1]) / self.inertia
-        out[:, 2] = r
-        out[:, 3] = self.speed * np.sin(psi) + v * np.cos(psi)
+def _apply(
+    chassis_state: ArrayLike,
+    steer: ArrayLike,
+    params: ArrayLike,
+    model: str,
+    shape: float,
+    what: int,
+    columns: int,
+) -> NDArray[np.float64]:
+    check_choice(model, "model", TIRE_MODELS)
+    shape = check_in_range(shape, "shape", 1.0, 2.0, "-", high_inclusive=False)
+    x = np.atleast_2d(_floats(chassis_state))
+    n = x.shape[0]
+    delta = np.broadcast_to(_floats(steer), (n, 2))
+    p = np.broadcast_to(_floats(params), (n, len(CHASSIS_PARAMETERS)))
+    if x.shape[1] < (3 if what == 2 else 2):
+        raise ParameterError(f"chassis_state must have shape (n, 4), got {x.shape}")
+    out = np.empty((n, columns))
+    _rows(x, delta, p, TIRE_MODELS.index(model), shape, what, out)
+    return out
 
 
 def slip_angles(chassis_state: NDArray, steer: NDArray, params: NDArray) -> NDArray[np.float64]:
     """Front and rear slip angles of the nonlinear chassis [rad].
+
+    ``alpha_f = delta_f - atan((v + a r) / U)``, ``alpha_r = delta_r - atan((v - b r) / U)``.
 
     Parameters
     ----------
@@ -363,8 +470,7 @@ def slip_angles(chassis_state: NDArray, steer: NDArray, params: NDArray) -> NDAr
     ndarray, shape (n, 2)
         ``alpha_f, alpha_r``.
     """
-    x = np.asarray(chassis_state, dtype=float)
-    return _Chassis(params, "linear", DEFAULT_SHAPE).slip(x[:, 0:1], x[:, 1:2], steer)
+    return _apply(chassis_state, steer, params, "linear", DEFAULT_SHAPE, 0, 2)
 
 
 def axle_forces(
@@ -394,8 +500,7 @@ def axle_forces(
     ndarray, shape (n, 2)
         ``F_f, F_r`` in the wheel frames.
     """
-    x = np.asarray(chassis_state, dtype=float)
-    return _Chassis(params, model, shape).forces(x[:, 0:1], x[:, 1:2], steer)
+    return _apply(chassis_state, steer, params, model, shape, 1, 2)
 
 
 def chassis_derivative(
@@ -423,12 +528,9 @@ def chassis_derivative(
     Returns
     -------
     ndarray, shape (n, 4)
-        ``[v', r', psi', y']``.
+        ``[v', r', psi', y']`` (:func:`chassis_rates` per row).
     """
-    x = np.asarray(chassis_state, dtype=float)
-    out = np.empty((x.shape[0], 4))
-    _Chassis(params, model, shape).derivative(x, np.asarray(steer, dtype=float), out)
-    return out
+    return _apply(chassis_state, steer, params, model, shape, 2, 4)
 
 
 def lateral_acceleration(
@@ -458,211 +560,4 @@ def lateral_acceleration(
     ndarray, shape (n,)
         ``a_y`` [m/s^2].
     """
-    forces = axle_forces(chassis_state, steer, params, model, shape) * np.cos(steer)
-    return (forces[:, 0] + forces[:, 1]) / np.asarray(params)[:, _M]
-
-
-@dataclass(frozen=True)
-class NonlinearChain:
-    """What :func:`rk4_chain_step` needs for one (vehicle, speed), in one place.
-
-    Attributes
-    ----------
-    params : ndarray, shape (9,)
-        :func:`chassis_parameter_row`.
-    servo_a : ndarray, shape (4, 4)
-        Servo state matrix for ``[delta_f, delta_f', delta_r, delta_r']``.
-    servo_b : ndarray, shape (4, 2)
-        Servo input matrix for the delayed commands [V].
-    gain : ndarray, shape (2,)
-        Static steer gains [rad/V] (the steer angle without servo dynamics).
-    """
-
-    params: NDArray[np.float64]
-    servo_a: NDArray[np.float64]
-    servo_b: NDArray[np.float64]
-    gain: NDArray[np.float64]
-
-
-@functools.lru_cache(maxsize=4096)
-def nonlinear_chain(vehicle: Vehicle, speed: float) -> NonlinearChain:
-    """Build (and cache) the nonlinear-chain parameters of a vehicle at a speed.
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        Needs a front steer actuator; a missing rear one has zero gain.
-    speed : float
-        Forward speed [m/s].
-
-    Returns
-    -------
-    NonlinearChain
-        The parameters.
-    """
-    # Local import: chain imports this module for TIRE_MODELS.
-    from irs_gym.dynamics.chain import ChainConfig, chain_matrices
-
-    A, B = chain_matrices(vehicle, speed, ChainConfig())
-    rear = vehicle.rear_steer
-    front = vehicle.front_steer
-    assert front is not None  # chain_matrices required it
-    return NonlinearChain(
-        params=chassis_parameter_row(vehicle, speed),
-        servo_a=A[4:8, 4:8].copy(),
-        servo_b=B[4:8].copy(),
-        gain=np.array([front.gain, rear.gain if rear is not None else 0.0]),
-    )
-
-
-class _Chain:
-    # Chassis plus servos, for RK4: the servo rows of chain_matrices are
-    # angle' = rate, rate' = k_angle angle + k_rate rate + k_cmd cmd.
-    def __init__(
-        self,
-        params: NDArray,
-        gain: NDArray,
-        model: str,
-        shape: float,
-        servo_a: NDArray | None,
-        servo_b: NDArray | None,
-    ) -> None:
-        self.chassis = _Chassis(params, model, shape)
-        self.gain = gain
-        self.servo = servo_a is not None
-        if servo_a is not None and servo_b is not None:
-            self.k_angle = np.column_stack([servo_a[:, 1, 0], servo_a[:, 3, 2]])
-            self.k_rate = np.column_stack([servo_a[:, 1, 1], servo_a[:, 3, 3]])
-            self.k_cmd = np.column_stack([servo_b[:, 1, 0], servo_b[:, 3, 1]])
-
-    def derivative(self, x: NDArray, command: NDArray) -> NDArray:
-        out = np.empty_like(x)
-        if not self.servo:
-            self.chassis.derivative(x, self.gain * command, out)
-            return out
-        angle, rate = x[:, 4:8:2], x[:, 5:8:2]
-        self.chassis.derivative(x, angle, out)
-        out[:, 4:8:2] = rate
-        out[:, 5:8:2] = self.k_angle * angle + self.k_rate * rate + self.k_cmd * command
-        return out
-
-    def rk4(self, x: NDArray, command: NDArray, dt: float) -> NDArray:
-        k1 = self.derivative(x, command)
-        k2 = self.derivative(x + (0.5 * dt) * k1, command)
-        k3 = self.derivative(x + (0.5 * dt) * k2, command)
-        k4 = self.derivative(x + dt * k3, command)
-        return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-
-
-def rk4_chain_step(
-    state: NDArray,
-    command: NDArray,
-    dt: float,
-    params: NDArray,
-    gain: NDArray,
-    model: TireModel,
-    shape: float = DEFAULT_SHAPE,
-    servo_a: NDArray | None = None,
-    servo_b: NDArray | None = None,
-) -> NDArray[np.float64]:
-    """Advance the nonlinear chassis (and servos) by one step, classical RK4.
-
-    The command is held over the step.
-
-    Parameters
-    ----------
-    state : ndarray, shape (n, 8) or (n, 4)
-        ``[v, r, psi, y, delta_f, delta_f', delta_r, delta_r']`` with servos,
-        ``[v, r, psi, y]`` without.
-    command : ndarray, shape (n, 2)
-        Delayed, saturated commands [V].
-    dt : float
-        Step [s].
-    params : ndarray, shape (n, 9)
-        Rows of :func:`chassis_parameter_row`.
-    gain : ndarray, shape (n, 2)
-        Static steer gains [rad/V] (used without servos: ``delta = gain u``).
-    model : {"linear", "brush", "pacejka"}
-        Tire law.
-    shape : float, optional
-        Pacejka shape factor.
-    servo_a, servo_b : ndarray, shape (n, 4, 4) and (n, 4, 2), optional
-        Servo matrices (:class:`NonlinearChain`: the servo block of
-        :func:`~irs_gym.dynamics.chain.chain_matrices`); ``None`` for ideal steer.
-
-    Returns
-    -------
-    ndarray
-        The state after the step, same shape as ``state``.
-    """
-    chain = _Chain(params, gain, model, shape, servo_a, servo_b)
-    return chain.rk4(np.asarray(state, dtype=float), np.asarray(command, dtype=float), dt)
-
-
-def simulate_period(
-    state: NDArray,
-    inputs: NDArray,
-    delay_steps: int,
-    substeps: int,
-    dt: float,
-    params: NDArray,
-    gain: NDArray,
-    model: TireModel,
-    shape: float = DEFAULT_SHAPE,
-    servo_a: NDArray | None = None,
-    servo_b: NDArray | None = None,
-    rate_limit: NDArray | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One control period of the nonlinear chain, plant step by plant step.
-
-    Plant step ``j`` receives the stacked command of
-    :func:`~irs_gym.dynamics.discretize.substep_sources` (the delay line), is
-    integrated by :func:`rk4_chain_step`, and the servos' rate limits are then
-    applied as in the linear plant (:func:`~irs_gym.dynamics.actuator.clamp_rate`).
-
-    Parameters
-    ----------
-    state : ndarray, shape (n, 8) or (n, 4)
-        State at the period's start (see :func:`rk4_chain_step`).
-    inputs : ndarray, shape (n, H + 1, 2)
-        Stacked saturated commands ``[u[k], u[k-1], ..., u[k-H]]`` [V].
-    delay_steps : int
-        Delay in plant steps.
-    substeps : int
-        Plant steps per period.
-    dt : float
-        Plant step [s].
-    params : ndarray, shape (n, 9)
-        Rows of :func:`chassis_parameter_row`.
-    gain : ndarray, shape (n, 2)
-        Static steer gains [rad/V].
-    model : {"linear", "brush", "pacejka"}
-        Tire law.
-    shape : float, optional
-        Pacejka shape factor.
-    servo_a, servo_b : ndarray, optional
-        Servo matrices, shapes (n, 4, 4) and (n, 4, 2); ``None`` for ideal steer.
-    rate_limit : ndarray, shape (n, 2), optional
-        Servo rate limits [rad/s]; ``None`` applies none.
-
-    Returns
-    -------
-    state : ndarray
-        State at the period's end.
-    rate_limited : ndarray, shape (n, 2)
-        Fraction of plant steps in which each rate limit engaged.
-    """
-    chain = _Chain(params, gain, model, shape, servo_a, servo_b)
-    x = np.array(state, dtype=float)
-    count = np.zeros((x.shape[0], 2))
-    clamp = rate_limit is not None and chain.servo
-    for src in substep_sources(delay_steps, substeps):
-        x_next = chain.rk4(x, inputs[:, src], dt)
-        if clamp:
-            angle, rate, hit = clamp_rate(
-                x[:, 4:8:2], x_next[:, 4:8:2], x_next[:, 5:8:2], rate_limit, dt
-            )
-            x_next[:, 4:8:2], x_next[:, 5:8:2] = angle, rate
-            count += hit
-        x = x_next
-    return x, count / substeps
+    return _apply(chassis_state, steer, params, model, shape, 3, 1)[:, 0]

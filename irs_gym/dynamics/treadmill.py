@@ -107,6 +107,7 @@ import functools
 import math
 from dataclasses import dataclass, fields
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -117,18 +118,17 @@ from irs_gym.validation import (
     check_positive,
     check_positive_int,
 )
-from irs_gym.vehicles import Body
 
 __all__ = [
     "BeltParams",
     "PositionServoParams",
     "TreadmillState",
-    "body_corners",
+    "advance_belt",
+    "advance_belts",
+    "belt_constants_of",
     "car_pose",
-    "edge_margin",
     "friction_deceleration",
     "initial_state",
-    "off_belt",
     "step",
 ]
 
@@ -218,18 +218,6 @@ class BeltParams:
         """Half the belt width, the ``|y|`` limit of the belt [m]."""
         return 0.5 * self.width
 
-    @property
-    def _gain(self) -> float:
-        # tau_f (1 - exp(-dt / tau_f)): speed change per unit net acceleration [s].
-        tau = self.friction_time_constant
-        return -tau * math.expm1(-self.plant_step / tau)
-
-    @property
-    def _travel_gain(self) -> float:
-        # tau_f (dt - _gain): belt travel per unit net acceleration [s^2].
-        tau = self.friction_time_constant
-        return tau * (self.plant_step + tau * math.expm1(-self.plant_step / tau))
-
 
 @dataclass(frozen=True)
 class PositionServoParams:
@@ -318,27 +306,6 @@ class TreadmillState:
                 )
             shape = value.shape
             object.__setattr__(self, f.name, value)
-
-    @classmethod
-    def _unchecked(
-        cls,
-        position: NDArray[np.float64],
-        belt_speed: NDArray[np.float64],
-        integral: NDArray[np.float64],
-        speed_command: NDArray[np.float64],
-        drive_acceleration: NDArray[np.float64],
-    ) -> TreadmillState:
-        # A state from float64 arrays of one shape (n_envs,) known to be
-        # valid (a step's result), without __post_init__'s checks.
-        state = object.__new__(cls)
-        state.__dict__.update(
-            position=position,
-            belt_speed=belt_speed,
-            integral=integral,
-            speed_command=speed_command,
-            drive_acceleration=drive_acceleration,
-        )
-        return state
 
     @property
     def n_envs(self) -> int:
@@ -509,11 +476,8 @@ def step(
     <- v_b + tau_f (1 - e^{-dt/tau_f}) a`` (stopping at 0) and ``x <- x + (U
     cos psi - v sin psi) dt - (belt travel)``.
 
-    A period in which nothing saturates (``0 < v_ref <= v_top`` and ``0 <=
-    a_m <= a_max`` at every plant step) is computed with one precomputed
-    linear map; any other period plant step by plant step. Both give the same
-    result up to rounding, and each env's result does not depend on the
-    others in the batch.
+    Each env's result does not depend on the others in the batch (one
+    compiled loop per env, :func:`advance_belt`).
     """
     n = state.n_envs
     steps = check_positive_int(n_steps, "n_steps")
@@ -527,178 +491,149 @@ def step(
     else:
         ff = _batch(feedforward_speed, n, "feedforward_speed", "m/s")
     measured = (
-        None
+        np.full(n, np.nan)
         if position_measurement is None
         else _batch(position_measurement, n, "position_measurement", "m")
     )
-    car_travel = (u * np.cos(psi) - lat * np.sin(psi)) * belt.plant_step
-    return TreadmillState._unchecked(
-        *_advance(
-            belt,
-            _linear_period_map(belt, servo, steps, measured is not None),
-            servo,
-            steps,
-            state.position,
-            state.belt_speed,
-            state.integral,
-            ff,
-            car_travel,
-            measured,
-        )
-    )
+    out = np.empty((5, n))
+    travel = (u * np.cos(psi) - lat * np.sin(psi)) * belt.plant_step
+    advance_belts(
+        state.position, state.belt_speed, state.integral, ff, travel, measured, steps,
+        belt_constants_of(belt, servo), out,
+    )  # fmt: skip
+    return TreadmillState(*out)
 
 
-def _advance(
-    belt: BeltParams,
-    mapping: NDArray[np.float64],
-    servo: PositionServoParams,
+@numba.njit(cache=True)
+def advance_belts(
+    position: NDArray,
+    belt_speed: NDArray,
+    integral: NDArray,
+    ff: NDArray,
+    travel: NDArray,
+    measured: NDArray,
     steps: int,
-    x: NDArray[np.float64],
-    v: NDArray[np.float64],
-    integral: NDArray[np.float64],
-    ff: NDArray[np.float64],
-    car_travel: NDArray[np.float64],
-    measured: NDArray[np.float64] | None,
-) -> NDArray[np.float64]:
-    """Advance as :func:`step` does, on checked arrays of shape ``(n_envs,)``.
+    constants: NDArray,
+    out: NDArray,
+) -> None:
+    """:func:`advance_belt` for every env (compiled).
 
-    ``mapping`` is ``_linear_period_map(belt, servo, steps, measured is not None)``.
+    Parameters
+    ----------
+    position, belt_speed, integral, ff, travel, measured : ndarray, shape (n_envs,)
+        The arguments of :func:`advance_belt` per env.
+    steps : int
+        Plant steps.
+    constants : ndarray
+        :func:`belt_constants_of`.
+    out : ndarray, shape (5, n_envs)
+        Out: ``x, v_b, I, v_ref, a_m`` per env.
+    """
+    for i in range(position.shape[0]):
+        x, v, acc, v_ref, drive = advance_belt(
+            position[i], belt_speed[i], integral[i], ff[i], travel[i], measured[i], steps,
+            constants,
+        )  # fmt: skip
+        out[0, i], out[1, i], out[2, i], out[3, i], out[4, i] = x, v, acc, v_ref, drive
+
+
+@functools.lru_cache(maxsize=64)
+def belt_constants_of(belt: BeltParams, servo: PositionServoParams) -> NDArray[np.float64]:
+    """Return the constants :func:`advance_belt` takes, from the belt and servo parameters.
+
+    Parameters
+    ----------
+    belt : BeltParams
+        Belt parameters.
+    servo : PositionServoParams
+        Servo gains.
 
     Returns
     -------
-    ndarray, shape (5, n_envs)
-        ``x, v_b, I, v_ref, a_m`` after ``steps`` plant steps (the fields of
-        :class:`TreadmillState`, in order; its rows are contiguous).
+    ndarray, shape (11,)
+        ``dt, tau_f, tau_f (1 - e^{-dt/tau_f}), tau_f (dt - that), k_s - 1/tau_f, k_p, k_i,
+        x_set, v_top, a_max, c`` (read-only).
     """
-    n = x.shape[0]
-    # Fast path: while nothing saturates, the period is one linear map of the
-    # state and inputs; it also gives every plant step's command and drive
-    # acceleration, which tell whether the period stayed linear.
-    inputs = np.empty((n, 7))
-    inputs[:, 0] = x
-    inputs[:, 1] = v
-    inputs[:, 2] = integral
-    inputs[:, 3] = ff
-    inputs[:, 4] = car_travel
-    inputs[:, 5] = 0.0 if measured is None else measured
-    inputs[:, 6] = 1.0
-    out = np.einsum("ij,nj->ni", mapping, inputs)
-    raw, wanted = out[:, 3 : 3 + steps], out[:, 3 + steps :]
-    # (Whole-batch bounds first: the per-env test only when one is crossed.
-    # A NaN fails both.)
-    result = out[:, _result_columns(steps)].T.copy()
-    if not (
-        _min(raw, axis=None) > 0.0
-        and _max(raw, axis=None) <= belt.top_speed
-        and _min(wanted, axis=None) >= 0.0
-        and _max(wanted, axis=None) <= belt.drive_acceleration_limit
-    ):
-        linear = (
-            (raw > 0.0)
-            & (raw <= belt.top_speed)
-            & (wanted >= 0.0)
-            & (wanted <= belt.drive_acceleration_limit)
-        ).all(axis=1)
-        k = ~linear
-        result[:, k] = _step_nonlinear(
-            belt,
-            servo,
-            steps,
-            x[k],
-            v[k],
-            integral[k],
-            ff[k],
-            car_travel[k],
-            None if measured is None else measured[k],
-        )
-    return result
-
-
-_min, _max = np.minimum.reduce, np.maximum.reduce
-
-
-@functools.lru_cache(maxsize=64)
-def _result_columns(steps: int) -> NDArray[np.intp]:
-    # Columns of x, v_b, I and the last plant step's v_ref and a_m in the
-    # period map's product (see _linear_period_map).
-    return np.array([0, 1, 2, 2 + steps, 2 + 2 * steps])
-
-
-@functools.lru_cache(maxsize=64)
-def _linear_period_map(
-    belt: BeltParams, servo: PositionServoParams, steps: int, measured: bool
-) -> NDArray[np.float64]:
-    """Map ``[x, v_b, I, U_ff, car travel per step, measured x, 1]`` over a linear period.
-
-    Rows: ``x, v_b, I`` at the period's end, then the raw speed command of
-    every plant step, then the drive acceleration ``a_m`` of every plant step,
-    all for the unsaturated loop (``0 < v_ref <= v_top``, ``0 <= a_m <=
-    a_max``), where ``a_m = c + k_s v_ref - (k_s - 1/tau_f) v_b`` and the net
-    acceleration is ``k_s (v_ref - v_b)``.
-    """
-    basis = np.eye(7)
-    x, v, integral, ff, travel_in, meas, one = basis
     tau, dt = belt.friction_time_constant, belt.plant_step
-    ks, gain, travel_gain = belt.speed_loop_bandwidth, belt._gain, belt._travel_gain
-    raws, drives = [], []
-    for _ in range(steps):
-        e = (meas if measured else x) - servo.setpoint * one
-        raw = ff + servo.proportional_gain * e + servo.integral_gain * integral
-        raws.append(raw)
-        drives.append(belt.coulomb_deceleration * one + ks * raw - (ks - 1.0 / tau) * v)
-        a = ks * (raw - v)
-        integral = integral + dt * e
-        x = x + travel_in - (dt * v + travel_gain * a)
-        v = v + gain * a
-    mapping = np.vstack([x, v, integral, *raws, *drives])
-    mapping.setflags(write=False)
-    return mapping
+    gain = -tau * math.expm1(-dt / tau)  # speed change per unit net acceleration [s]
+    travel_gain = tau * (dt + tau * math.expm1(-dt / tau))  # belt travel per unit [s^2]
+    out = np.array(
+        [
+            dt, tau, gain, travel_gain, belt.speed_loop_bandwidth - 1.0 / tau,
+            servo.proportional_gain, servo.integral_gain, servo.setpoint, belt.top_speed,
+            belt.drive_acceleration_limit, belt.coulomb_deceleration,
+        ]
+    )  # fmt: skip
+    out.flags.writeable = False
+    return out
 
 
-def _step_nonlinear(
-    belt: BeltParams,
-    servo: PositionServoParams,
+@numba.njit(cache=True)
+def advance_belt(
+    x: float,
+    v: float,
+    integral: float,
+    ff: float,
+    travel_in: float,
+    measured: float,
     steps: int,
-    x: NDArray[np.float64],
-    v: NDArray[np.float64],
-    integral: NDArray[np.float64],
-    ff: NDArray[np.float64],
-    car_travel: NDArray[np.float64],
-    measured: NDArray[np.float64] | None,
-) -> tuple[NDArray[np.float64], ...]:
-    """Plant step by plant step with saturation, anti-windup and stopping."""
-    dt, tau = belt.plant_step, belt.friction_time_constant
-    gain, travel_gain = belt._gain, belt._travel_gain
-    drive_gain = belt.speed_loop_bandwidth - 1.0 / tau
-    kp, ki, x_set = servo.proportional_gain, servo.integral_gain, servo.setpoint
-    top, a_max, coulomb = belt.top_speed, belt.drive_acceleration_limit, belt.coulomb_deceleration
-    v_ref = drive = np.zeros_like(x)
+    constants: NDArray,
+) -> tuple[float, float, float, float, float]:
+    """One treadmill over ``steps`` plant steps (compiled; see :func:`step`'s notes).
+
+    Parameters
+    ----------
+    x, v, integral : float
+        Car position [m], belt speed [m/s], servo integral [m s].
+    ff : float
+        Speed fed forward [m/s] (0 without feedforward).
+    travel_in : float
+        The car's travel along ``x`` per plant step, ``(U cos psi - v sin psi) dt`` [m].
+    measured : float
+        Position the servo reads, held over the call [m]; NaN: the true one.
+    steps : int
+        Plant steps.
+    constants : ndarray
+        :func:`belt_constants_of`.
+
+    Returns
+    -------
+    tuple of 5 float
+        ``x, v_b, I, v_ref, a_m`` after the steps (the fields of
+        :class:`TreadmillState`; ``v_ref`` and ``a_m`` of the last plant step).
+    """
+    dt, tau, gain, travel_gain, drive_gain, kp, ki, x_set, top, a_max, coulomb = (
+        constants[0], constants[1], constants[2], constants[3], constants[4], constants[5],
+        constants[6], constants[7], constants[8], constants[9], constants[10],
+    )  # fmt: skip
+    use_measured = not math.isnan(measured)
+    v_ref = drive = 0.0
     for _ in range(steps):
-        e = (x if measured is None else measured) - x_set
+        e = (measured if use_measured else x) - x_set
         raw = ff + kp * e + ki * integral
-        v_ref = np.minimum(np.maximum(raw, 0.0), top)
+        v_ref = min(max(raw, 0.0), top)
         friction = coulomb + v / tau
-        # Friction feedforward for the commanded speed (none for a zero command:
-        # the drive switches off) plus the proportional correction.
-        friction_ff = (v_ref > 0.0) * (coulomb + v_ref / tau)
+        # Friction feedforward for the commanded speed (none for a zero
+        # command: the drive switches off) plus the proportional correction.
+        friction_ff = coulomb + v_ref / tau if v_ref > 0.0 else 0.0
         wanted = friction_ff + drive_gain * (v_ref - v)
-        drive = np.minimum(np.maximum(wanted, 0.0), a_max)
+        drive = min(max(wanted, 0.0), a_max)
         a = drive - friction
         # Anti-windup: no integration while saturated in the direction e pushes.
-        frozen = ((raw > top) | (wanted > a_max)) & (e > 0.0)
-        frozen |= ((raw < 0.0) | (wanted < 0.0)) & (e < 0.0)
-        integral = integral + (~frozen) * (e * dt)
+        frozen = ((raw > top or wanted > a_max) and e > 0.0) or (
+            (raw < 0.0 or wanted < 0.0) and e < 0.0
+        )
+        if not frozen:
+            integral = integral + e * dt
         v_new = v + gain * a
         travel = v * dt + travel_gain * a
-        stops = v_new < 0.0
-        if stops.any():
+        if v_new < 0.0:
             # Friction brings the belt to rest at t_s inside the step; it stays there.
-            vs, as_ = v[stops], a[stops]
-            t_stop = -tau * np.log1p(vs / (tau * as_))
-            travel[stops] = (vs + tau * as_) * t_stop + tau * vs
-            v_new[stops] = 0.0
+            t_stop = -tau * math.log1p(v / (tau * a))
+            travel = (v + tau * a) * t_stop + tau * v
+            v_new = 0.0
         v = v_new
-        x = x + car_travel - travel
+        x = x + travel_in - travel
     return x, v, integral, v_ref, drive
 
 
@@ -730,133 +665,3 @@ def car_pose(
         ],
         axis=1,
     )
-
-
-def body_corners(body: Body, pose: ArrayLike) -> NDArray[np.float64]:
-    """Return the four corners of the car's rectangular footprint in the belt frame.
-
-    The footprint is centred on the pose's point (the CG) and aligned with
-    its heading.
-
-    Parameters
-    ----------
-    body : Body
-        Footprint length and width [m] (``Vehicle.body``).
-    pose : array_like, shape (n_envs, 3)
-        ``[x, y, psi]`` per env [m, m, rad] (see :func:`car_pose`).
-
-    Returns
-    -------
-    ndarray, shape (n_envs, 4, 2)
-        ``(x, y)`` of the front-left, front-right, rear-right and rear-left
-        corners [m].
-    """
-    p = np.asarray(pose, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ParameterError(f"pose must have shape (n_envs, 3), got {p.shape}")
-    half_l, half_w = 0.5 * body.length, 0.5 * body.width
-    local = np.array([[half_l, half_w], [half_l, -half_w], [-half_l, -half_w], [-half_l, half_w]])
-    c, s = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
-    cx = p[:, 0:1] + c * local[:, 0] - s * local[:, 1]
-    cy = p[:, 1:2] + s * local[:, 0] + c * local[:, 1]
-    return np.stack([cx, cy], axis=2)
-
-
-def _corners(corners: ArrayLike) -> NDArray[np.float64]:
-    c = np.asarray(corners, dtype=float)
-    if c.ndim != 3 or c.shape[2] != 2:
-        raise ParameterError(f"corners must have shape (n_envs, n_corners, 2), got {c.shape}")
-    return c
-
-
-def off_belt(belt: BeltParams, corners: ArrayLike) -> NDArray[np.bool_]:
-    """Whether any corner of each car lies outside the belt rectangle.
-
-    A corner exactly on an edge is on the belt.
-
-    Parameters
-    ----------
-    belt : BeltParams
-        Belt size.
-    corners : array_like, shape (n_envs, n_corners, 2)
-        Corner coordinates [m] (see :func:`body_corners`).
-
-    Returns
-    -------
-    ndarray of bool, shape (n_envs,)
-        ``True`` where some corner has ``|x| > length / 2`` or ``|y| > width / 2``.
-    """
-    c = _corners(corners)
-    outside = (np.abs(c[..., 0]) > belt.half_length) | (np.abs(c[..., 1]) > belt.half_width)
-    return outside.any(axis=1)
-
-
-def edge_margin(belt: BeltParams, corners: ArrayLike) -> NDArray[np.float64]:
-    """Distance from each car's worst corner to the nearest belt edge [m].
-
-    Positive while every corner is on the belt, negative once one is off
-    (then it is minus the worst overshoot along ``x`` or ``y``); useful for
-    shaping rewards or warnings before :func:`off_belt` fires.
-
-    Parameters
-    ----------
-    belt : BeltParams
-        Belt size.
-    corners : array_like, shape (n_envs, n_corners, 2)
-        Corner coordinates [m] (see :func:`body_corners`).
-
-    Returns
-    -------
-    ndarray, shape (n_envs,)
-        ``min over corners of min(length / 2 - |x|, width / 2 - |y|)`` [m].
-    """
-    c = _corners(corners)
-    margin = np.minimum(belt.half_length - np.abs(c[..., 0]), belt.half_width - np.abs(c[..., 1]))
-    return margin.min(axis=1)
-
-
-@functools.lru_cache(maxsize=64)
-def _footprint_constants(
-    belt: BeltParams, body: Body
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    # For _pose_margin: the corners' along-heading offsets (the x column of
-    # body_corners' local), shape (4, 1); their across offsets for x and for
-    # y, shape (2, 4, 1); the belt's half length and half width, (2, 1, 1).
-    half_l, half_w = 0.5 * body.length, 0.5 * body.width
-    along = np.array([half_l, half_l, -half_l, -half_l])[:, None]
-    across = np.array([[half_w, -half_w, -half_w, half_w], [-half_w, half_w, half_w, -half_w]])
-    halves = np.array([belt.half_length, belt.half_width])[:, None, None]
-    for a in (along, across, halves):
-        a.setflags(write=False)
-    return along, across[:, :, None], halves
-
-
-def _pose_margin(
-    footprint: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
-    pose: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """``edge_margin(belt, body_corners(body, pose))`` to the bit, in fewer operations.
-
-    ``footprint`` is ``_footprint_constants(belt, body)`` and ``pose`` a
-    C-contiguous float64 array of shape ``(n_envs, 3)``. The car is off the
-    belt where the result is negative (:func:`off_belt`).
-
-    Notes
-    -----
-    Each corner coordinate is computed as in :func:`body_corners`, ``x + c
-    l_x - s l_y`` and ``y + s l_x + c l_y`` from left to right, here as ``y +
-    s l_x - c (-l_y)`` (the same numbers: negation is exact), so the x and y
-    coordinates of the four corners are one ``(2, 4, n_envs)`` expression
-    (envs last: the minimum over the corners and axes is then element-wise,
-    and exact in any order).
-    """
-    along, across, halves = footprint
-    n = pose.shape[0]
-    cs = np.empty((2, 1, n))
-    cs[0, 0] = np.cos(pose[:, 2])
-    cs[1, 0] = np.sin(pose[:, 2])
-    corners = pose.T[:2, None, :] + cs * along
-    corners -= cs[::-1] * across
-    np.abs(corners, out=corners)
-    margin = halves - corners
-    return _min(margin.reshape(8, n), axis=0)

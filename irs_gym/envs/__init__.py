@@ -11,21 +11,16 @@ id                      single env (entry point)        native vector env
 
 ``import irs_gym`` registers the ids; ``gymnasium.make("irs_gym:IRS/YawTracking-v0")``
 works without it. Every env runs on :class:`~irs_gym.envs.core.YawTrackingCore`:
-the single env is a core of one env, the vector env a core of N.
+the single env is a core of one env, the vector env a core of N; the
+treadmill env's core composes the treadmill stages.
 """
 
 from irs_gym.envs import drivers
 from irs_gym.envs.config import Randomization, RewardConfig, SensorConfig, YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
-from irs_gym.envs.treadmill import (
-    ConstantSpeed,
-    SpeedProfile,
-    SpeedRamp,
-    SpeedSteps,
-    TreadmillConfig,
-    TreadmillVectorEnv,
-    TreadmillWrapper,
-)
+from irs_gym.envs.speed_profiles import ConstantSpeed, SpeedProfile, SpeedRamp, SpeedSteps
+from irs_gym.envs.treadmill import TreadmillEnv, TreadmillVectorEnv, treadmill_config
+from irs_gym.envs.treadmill_config import TreadmillConfig
 from irs_gym.envs.vector import BicycleYawVectorEnv, YawTrackingVectorEnv
 from irs_gym.envs.yaw_tracking import BicycleYawEnv, YawTrackingEnv
 from irs_gym.observation import ObservationLayout
@@ -42,11 +37,12 @@ __all__ = [
     "SpeedRamp",
     "SpeedSteps",
     "TreadmillConfig",
+    "TreadmillEnv",
     "TreadmillVectorEnv",
-    "TreadmillWrapper",
     "YawTrackingConfig",
     "YawTrackingCore",
     "YawTrackingEnv",
     "YawTrackingVectorEnv",
     "drivers",
+    "treadmill_config",
 ]

@@ -34,10 +34,9 @@ target paths of the lateral driver: :class:`LaneChangePath`,
 
 from __future__ import annotations
 
-import abc
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -47,7 +46,6 @@ from irs_gym.validation import (
     ParameterError,
     check_finite,
     check_floats,
-    check_in_range,
     check_no_unknown_keys,
     check_nonnegative,
     check_positive,
@@ -73,82 +71,15 @@ __all__ = [
     "make_driver",
 ]
 
-_TWO_PI = 2.0 * math.pi
-
-
-def _range(value: Any, name: str, unit: str, *, positive: bool = True) -> tuple[float, float]:
-    # A (low, high) pair with low <= high; a number gives (x, x).
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        low = high = value
-    else:
-        try:
-            low, high = value
-        except (TypeError, ValueError):
-            raise ParameterError(
-                f"{name} must be a number or a (low, high) pair [{unit}], got {value!r}"
-            ) from None
-    check = check_positive if positive else check_nonnegative
-    low, high = check(low, f"{name}[0]", unit), check(high, f"{name}[1]", unit)
-    if low > high:
-        raise ParameterError(f"{name} must have low <= high [{unit}], got {value!r}")
-    return low, high
-
-
-def _time_array(t: NDArray[np.floating]) -> NDArray[np.float64]:
-    return np.asarray(t, dtype=float)
-
-
-def _log_uniform(rng: np.random.Generator, low: float, high: float, size: int | None = None) -> Any:
-    return np.exp(rng.uniform(math.log(low), math.log(high), size))
-
-
-# --------------------------------------------------------------------- base
-
-
-class Driver(abc.ABC):  # noqa: B024 (abstract by intent, its one method has a default)
-    """Base class of the front-steer drivers.
-
-    Subclasses are frozen dataclasses: their fields are the driver's options.
-    """
-
-    #: Whether :meth:`episode` draws from the generator.
-    randomized: ClassVar[bool] = False
-
-    def episode(self, rng: np.random.Generator) -> Driver:
-        """Return the fixed driver of one episode.
-
-        Parameters
-        ----------
-        rng : numpy.random.Generator
-            Generator the env derives from its ``np_random`` for this episode.
-
-        Returns
-        -------
-        Driver
-            ``self`` for a fixed driver; a fixed driver drawn from ``rng`` for
-            a randomized one.
-        """
-        return self
-
-
-class OpenLoopDriver(Driver):
-    """A driver whose command is a fixed function of time."""
-
-    @abc.abstractmethod
-    def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:
-        """Front command at times ``t``.
-
-        Parameters
-        ----------
-        t : ndarray
-            Times since the episode start [s].
-
-        Returns
-        -------
-        ndarray
-            Front command [V] (before the command limit), the shape of ``t``.
-        """
-
+from irs_gym.envs.driver_base import (
+    TWO_PI,
+    Driver,
+    OpenLoopDriver,
+    log_uniform,
+    time_array,
+    value_range,
+)
+from irs_gym.envs.lateral_driver import LaneChangePath, LateralPositionDriver, Path, RandomLanePath
 
 # -------------------------------------------------------------- fixed drivers
 
@@ -183,8 +114,8 @@ class SineDriver(OpenLoopDriver):
         object.__setattr__(self, "start", check_nonnegative(self.start, "sine start", "s"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        tau = _time_array(t) - self.start
-        value = self.amplitude * np.sin(_TWO_PI * self.frequency * tau + self.phase)
+        tau = time_array(t) - self.start
+        value = self.amplitude * np.sin(TWO_PI * self.frequency * tau + self.phase)
         return np.where(tau >= 0.0, value, 0.0)
 
 
@@ -208,7 +139,7 @@ class StepDriver(OpenLoopDriver):
         object.__setattr__(self, "start", check_nonnegative(self.start, "step start", "s"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        return np.where(_time_array(t) >= self.start, self.amplitude, 0.0)
+        return np.where(time_array(t) >= self.start, self.amplitude, 0.0)
 
 
 @dataclass(frozen=True)
@@ -246,12 +177,12 @@ class ChirpDriver(OpenLoopDriver):
         object.__setattr__(self, "start", check_nonnegative(self.start, "chirp start", "s"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        tau = _time_array(t) - self.start
+        tau = time_array(t) - self.start
         f0, f1, d = self.start_frequency, self.end_frequency, self.duration
         inside = np.clip(tau, 0.0, d)
         cycles = f0 * inside + 0.5 * (f1 - f0) / d * inside * inside
         cycles = cycles + f1 * np.maximum(tau - d, 0.0)
-        return np.where(tau >= 0.0, self.amplitude * np.sin(_TWO_PI * cycles), 0.0)
+        return np.where(tau >= 0.0, self.amplitude * np.sin(TWO_PI * cycles), 0.0)
 
 
 @dataclass(frozen=True)
@@ -295,14 +226,14 @@ class LaneChangeDriver(OpenLoopDriver):
             raise ParameterError(f"lane_change double must be a bool, got {self.double!r}")
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        t = _time_array(t)
+        t = time_array(t)
         d = self.duration
         tau = t - self.start
-        out = np.where((tau >= 0.0) & (tau < d), self.amplitude * np.sin(_TWO_PI * tau / d), 0.0)
+        out = np.where((tau >= 0.0) & (tau < d), self.amplitude * np.sin(TWO_PI * tau / d), 0.0)
         if self.double:
             tau2 = tau - d - self.hold
             out = out + np.where(
-                (tau2 >= 0.0) & (tau2 < d), -self.amplitude * np.sin(_TWO_PI * tau2 / d), 0.0
+                (tau2 >= 0.0) & (tau2 < d), -self.amplitude * np.sin(TWO_PI * tau2 / d), 0.0
             )
         return out
 
@@ -339,10 +270,10 @@ class SumOfSinesDriver(OpenLoopDriver):
         object.__setattr__(self, "phases", phases)
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        t = _time_array(t)
+        t = time_array(t)
         out = np.zeros_like(t)
         for a, f, p in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
-            out = out + a * np.sin(_TWO_PI * f * t + p)
+            out = out + a * np.sin(TWO_PI * f * t + p)
         return out
 
 
@@ -375,7 +306,7 @@ class StepSequenceDriver(OpenLoopDriver):
         object.__setattr__(self, "levels", levels)
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        t = _time_array(t)
+        t = time_array(t)
         idx = np.searchsorted(np.asarray(self.times), t, side="right")
         table = np.concatenate([[0.0], np.asarray(self.levels)])
         return table[idx]
@@ -411,14 +342,18 @@ class MultisineDriver(Driver):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "n_sines", check_positive_int(self.n_sines, "multisine n_sines"))
-        object.__setattr__(self, "amplitude", _range(self.amplitude, "multisine amplitude", "V"))
-        object.__setattr__(self, "frequency", _range(self.frequency, "multisine frequency", "Hz"))
+        object.__setattr__(
+            self, "amplitude", value_range(self.amplitude, "multisine amplitude", "V")
+        )
+        object.__setattr__(
+            self, "frequency", value_range(self.frequency, "multisine frequency", "Hz")
+        )
 
     def episode(self, rng: np.random.Generator) -> SumOfSinesDriver:  # noqa: D102
         total = rng.uniform(*self.amplitude)
         weights = rng.dirichlet(np.ones(self.n_sines))
-        freqs = _log_uniform(rng, *self.frequency, size=self.n_sines)
-        phases = rng.uniform(0.0, _TWO_PI, self.n_sines)
+        freqs = log_uniform(rng, *self.frequency, size=self.n_sines)
+        phases = rng.uniform(0.0, TWO_PI, self.n_sines)
         return SumOfSinesDriver(
             tuple((total * weights).tolist()), tuple(freqs.tolist()), tuple(phases.tolist())
         )
@@ -468,10 +403,10 @@ class RandomDriver(Driver):
     kinds: tuple[str, ...] = KINDS
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", _range(self.amplitude, "random amplitude", "V"))
-        object.__setattr__(self, "frequency", _range(self.frequency, "random frequency", "Hz"))
-        object.__setattr__(self, "hold", _range(self.hold, "random hold", "s"))
-        object.__setattr__(self, "sweep", _range(self.sweep, "random sweep", "s"))
+        object.__setattr__(self, "amplitude", value_range(self.amplitude, "random amplitude", "V"))
+        object.__setattr__(self, "frequency", value_range(self.frequency, "random frequency", "Hz"))
+        object.__setattr__(self, "hold", value_range(self.hold, "random hold", "s"))
+        object.__setattr__(self, "sweep", value_range(self.sweep, "random sweep", "s"))
         kinds = tuple(self.kinds) if not isinstance(self.kinds, str) else (self.kinds,)
         if not kinds or any(k not in self.KINDS for k in kinds):
             raise ParameterError(
@@ -493,286 +428,16 @@ class RandomDriver(Driver):
         if kind == "sine":
             return SineDriver(
                 amplitude=float(rng.uniform(a_low, a_high)),
-                frequency=float(_log_uniform(rng, *self.frequency)),
-                phase=float(rng.uniform(0.0, _TWO_PI)),
+                frequency=float(log_uniform(rng, *self.frequency)),
+                phase=float(rng.uniform(0.0, TWO_PI)),
             )
-        f_end = float(_log_uniform(rng, *self.frequency))
+        f_end = float(log_uniform(rng, *self.frequency))
         return ChirpDriver(
             amplitude=float(rng.uniform(a_low, a_high)),
             start_frequency=self.frequency[0],
             end_frequency=max(f_end, self.frequency[0]),
             duration=float(rng.uniform(*self.sweep)),
         )
-
-
-# ---------------------------------------------------------- treadmill paths
-
-
-class Path(abc.ABC):
-    """Target lateral position across the belt, a function of time [m]."""
-
-    #: Whether :meth:`episode` draws from the generator.
-    randomized: ClassVar[bool] = False
-
-    def episode(self, rng: np.random.Generator) -> Path:
-        """Return the fixed path of one episode (``self`` for a fixed path).
-
-        Parameters
-        ----------
-        rng : numpy.random.Generator
-            The episode's generator.
-
-        Returns
-        -------
-        Path
-            A fixed path.
-        """
-        return self
-
-    @abc.abstractmethod
-    def position(self, t: NDArray[np.floating]) -> tuple[NDArray[np.float64], ...]:
-        """Target lateral position, its rate and its acceleration at times ``t``.
-
-        Parameters
-        ----------
-        t : ndarray
-            Times since the episode start [s].
-
-        Returns
-        -------
-        position : ndarray
-            Target ``y`` [m], positive to the car's left.
-        rate : ndarray
-            Its time derivative [m/s].
-        acceleration : ndarray
-            Its second derivative [m/s^2].
-        """
-
-    @property
-    @abc.abstractmethod
-    def max_offset(self) -> float:
-        """Largest ``|y|`` the path can ask for [m]."""
-
-
-def _blend(t: NDArray[np.float64], times: NDArray, levels: NDArray, transition: NDArray) -> Any:
-    # Smooth (raised-cosine) transitions from level i-1 to level i starting at times[i].
-    # Position, rate and acceleration.
-    y = np.zeros_like(t)
-    rate = np.zeros_like(t)
-    accel = np.zeros_like(t)
-    prev = 0.0
-    for t0, level, d in zip(times, levels, transition, strict=True):
-        s = np.clip((t - t0) / d, 0.0, 1.0)
-        step = level - prev
-        y = y + step * 0.5 * (1.0 - np.cos(math.pi * s))
-        inside = (s > 0.0) & (s < 1.0)
-        w = math.pi / d
-        rate = rate + np.where(inside, step * 0.5 * w * np.sin(math.pi * s), 0.0)
-        accel = accel + np.where(inside, step * 0.5 * w * w * np.cos(math.pi * s), 0.0)
-        prev = level
-    return y, rate, accel
-
-
-@dataclass(frozen=True)
-class LaneChangePath(Path):
-    """Fixed lane changes between ``+offset`` and ``-offset`` across the belt.
-
-    The target starts on the centreline, moves to ``+offset`` at ``start``
-    and then alternates sides every ``interval`` seconds, each change a
-    raised-cosine blend of ``transition`` seconds.
-
-    Parameters
-    ----------
-    offset : float, optional
-        Lane offset from the belt centreline [m]. Default 0.25.
-    interval : float, optional
-        Time between lane changes [s]. Default 3.0.
-    transition : float, optional
-        Duration of one change [s]. Default 1.2.
-    start : float, optional
-        Time of the first change [s]. Default 1.0.
-    """
-
-    offset: float = 0.25
-    interval: float = 3.0
-    transition: float = 1.2
-    start: float = 1.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "offset", check_nonnegative(self.offset, "path offset", "m"))
-        object.__setattr__(self, "interval", check_positive(self.interval, "path interval", "s"))
-        object.__setattr__(
-            self, "transition", check_positive(self.transition, "path transition", "s")
-        )
-        object.__setattr__(self, "start", check_nonnegative(self.start, "path start", "s"))
-
-    @property
-    def max_offset(self) -> float:  # noqa: D102
-        return self.offset
-
-    def position(self, t: NDArray[np.floating]) -> tuple[NDArray, NDArray]:  # noqa: D102
-        t = _time_array(t)
-        n = max(1, math.ceil((float(t.max(initial=0.0)) - self.start) / self.interval) + 1)
-        times = self.start + self.interval * np.arange(n)
-        levels = self.offset * np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-        return _blend(t, times, levels, np.full(n, self.transition))
-
-
-@dataclass(frozen=True)
-class RandomLanePath(Path):
-    """Random lane changes, drawn per episode.
-
-    Target positions uniform in ``+-max_offset``, held uniform in ``interval``
-    seconds, each change a raised-cosine blend of a duration uniform in
-    ``transition``. The first change starts at 1 s.
-
-    Parameters
-    ----------
-    max_offset : float, optional
-        Largest target offset from the centreline [m]. Default 0.3.
-    interval : (float, float), optional
-        Range of the time between changes [s]. Default (2.0, 4.0).
-    transition : (float, float), optional
-        Range of a change's duration [s]. Default (0.8, 1.6).
-    """
-
-    randomized: ClassVar[bool] = True
-
-    max_offset: float = 0.3
-    interval: tuple[float, float] = (2.0, 4.0)
-    transition: tuple[float, float] = (0.8, 1.6)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "max_offset", check_nonnegative(self.max_offset, "path max_offset", "m")
-        )
-        object.__setattr__(self, "interval", _range(self.interval, "path interval", "s"))
-        object.__setattr__(self, "transition", _range(self.transition, "path transition", "s"))
-
-    def episode(self, rng: np.random.Generator) -> Path:  # noqa: D102
-        n = math.ceil(120.0 / self.interval[0]) + 1  # enough changes for 2 minutes
-        gaps = rng.uniform(*self.interval, size=n)
-        times = 1.0 + np.concatenate([[0.0], np.cumsum(gaps[:-1])])
-        levels = rng.uniform(-self.max_offset, self.max_offset, size=n)
-        transition = rng.uniform(*self.transition, size=n)
-        return _FixedLanePath(
-            tuple(times.tolist()), tuple(levels.tolist()), tuple(transition.tolist())
-        )
-
-    def position(self, t: NDArray[np.floating]) -> tuple[NDArray, NDArray]:  # noqa: D102
-        raise ParameterError("RandomLanePath must be drawn with episode(rng) before use")
-
-
-@dataclass(frozen=True)
-class _FixedLanePath(Path):
-    # One episode of RandomLanePath.
-    times: tuple[float, ...]
-    levels: tuple[float, ...]
-    transition: tuple[float, ...]
-
-    @property
-    def max_offset(self) -> float:
-        return max(abs(x) for x in self.levels)
-
-    def position(self, t: NDArray[np.floating]) -> tuple[NDArray, NDArray]:
-        return _blend(
-            _time_array(t),
-            np.asarray(self.times),
-            np.asarray(self.levels),
-            np.asarray(self.transition),
-        )
-
-
-_PATHS: dict[str, type[Path]] = {"lane_change": LaneChangePath, "random": RandomLanePath}
-
-
-@dataclass(frozen=True)
-class LateralPositionDriver(Driver):
-    """Treadmill driver: steers the front wheels to follow a target path across the belt.
-
-    A second-order lateral-position loop on the car's (measured) pose with
-    feedforward of the path's lateral acceleration, converted to a front
-    command through the nominal car's steady-state lateral-acceleration gain::
-
-        a_des = y_t'' + wn^2 (y_t - y) + 2 zeta wn (y_t' - U psi)
-        front_cmd = a_des / k_a(U),   k_a = U^2 / (L + K_us U^2) * front gain  [m/s^2 per V]
-
-    with ``U psi`` the kinematic lateral speed on the belt (the driver sees
-    position and heading, not the body's lateral velocity).
-
-    Parameters
-    ----------
-    path : Path or str, optional
-        Target path: a :class:`Path`, ``"random"`` (:class:`RandomLanePath`,
-        the default) or ``"lane_change"`` (:class:`LaneChangePath`).
-    natural_frequency : float, optional
-        ``wn`` of the lateral loop [rad/s]. Default 3.0.
-    damping : float, optional
-        ``zeta`` of the lateral loop [-]. Default 1.0.
-    """
-
-    path: Path = field(default_factory=RandomLanePath)
-    natural_frequency: float = 3.0
-    damping: float = 1.0
-
-    def __post_init__(self) -> None:
-        path = self.path
-        if isinstance(path, str):
-            if path not in _PATHS:
-                raise ParameterError(f"unknown path {path!r}; known paths: {sorted(_PATHS)}")
-            path = _PATHS[path]()
-        if not isinstance(path, Path):
-            raise ParameterError(f"path must be a Path or one of {sorted(_PATHS)}, got {path!r}")
-        object.__setattr__(self, "path", path)
-        object.__setattr__(
-            self,
-            "natural_frequency",
-            check_positive(self.natural_frequency, "lateral natural_frequency", "rad/s"),
-        )
-        object.__setattr__(
-            self, "damping", check_in_range(self.damping, "lateral damping", 0.0, 10.0, "-")
-        )
-
-    @property
-    def randomized(self) -> bool:  # type: ignore[override]
-        """Whether the path is drawn per episode."""
-        return self.path.randomized
-
-    def command(
-        self,
-        target: NDArray[np.float64],
-        target_rate: NDArray[np.float64],
-        target_accel: NDArray[np.float64],
-        lateral_position: NDArray[np.float64],
-        heading: NDArray[np.float64],
-        speed: NDArray[np.float64],
-        accel_gain: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """Front command for the current pose, batched.
-
-        Parameters
-        ----------
-        target, target_rate, target_accel : ndarray, shape (n_envs,)
-            Target lateral position [m], its rate [m/s] and acceleration [m/s^2].
-        lateral_position, heading : ndarray, shape (n_envs,)
-            Car's (measured) ``y`` [m] and heading [rad] on the belt.
-        speed : ndarray, shape (n_envs,)
-            Forward speed [m/s].
-        accel_gain : ndarray, shape (n_envs,)
-            Nominal steady-state lateral acceleration per front volt [m/s^2/V].
-
-        Returns
-        -------
-        ndarray, shape (n_envs,)
-            Front command [V] (before the command limit).
-        """
-        wn = self.natural_frequency
-        a_des = (
-            target_accel
-            + wn * wn * (target - lateral_position)
-            + 2.0 * self.damping * wn * (target_rate - speed * heading)
-        )
-        return a_des / accel_gain
 
 
 # ------------------------------------------------------------------ factory

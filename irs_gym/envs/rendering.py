@@ -123,7 +123,7 @@ class Renderer:
         """
         core = self.core
         self.view.cla()
-        if core.treadmill is not None:
+        if core.stages.world is not None:
             self._draw_treadmill(index)
         else:
             self._draw_car_view(index)
@@ -187,7 +187,7 @@ class Renderer:
 
     def _draw_treadmill(self, i: int) -> None:
         core = self.core
-        tm = core.treadmill
+        tm = core.stages.world
         assert tm is not None
         ax = self.view
         belt = tm.config.belt
@@ -201,13 +201,11 @@ class Renderer:
             )
         )
         # Stripes moving with the belt show its travel.
-        travel = (
-            0.0 if core.steps[i] == 0 else float(tm.state.belt_speed[i]) * core.steps[i] * core.dt
-        )
+        travel = 0.0 if core.steps[i] == 0 else float(tm.belt[1, i]) * core.steps[i] * core.dt
         for x in np.arange(-belt.half_length, belt.half_length, 0.3):
             xs = belt.half_length - ((belt.half_length - x + travel) % belt.length)
             ax.plot([xs, xs], [-belt.half_width, belt.half_width], color="#bdbdbd", lw=0.8)
-        pose = tm.true_pose(core.plant.state)[i]
+        pose = tm.pose[i]
         # Target path: behind and ahead of the car, placed where the belt carries it.
         plan = core.signals
         k = int(core.steps[i] - plan.start[i])
@@ -215,7 +213,8 @@ class Renderer:
         cols = np.arange(max(0, k - reach), min(plan.block, k + reach + 1))
         if cols.size:
             xs = pose[0] + (cols - k) * core.dt * float(core.speed[i])
-            ax.plot(xs, plan.values[i, cols, 0], color="#dd8452", lw=2, label="target path")
+            target = plan.values[i, cols, tm.signal_offset]
+            ax.plot(xs, target, color="#dd8452", lw=2, label="target path")
         # Sensor arm from its base to the car.
         arm = core.config.sensor.arm or sensor_arm.SensorArmParams()
         q = sensor_arm.inverse_kinematics(arm, pose[None, :], strict=False)[0]
@@ -246,7 +245,7 @@ class Renderer:
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
         ax.set_title(
-            f"belt {tm.state.belt_speed[i]:.2f} m/s   U {core.speed[i]:.2f} m/s   "
+            f"belt {tm.belt[1, i]:.2f} m/s   U {core.speed[i]:.2f} m/s   "
             f"t {core.steps[i] * core.dt:.2f} s",
             fontsize=8,
         )

@@ -37,13 +37,7 @@ from numpy.typing import NDArray
 
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
-from irs_gym.envs.yaw_tracking import (
-    RENDER_FPS,
-    BicycleYawEnv,
-    YawTrackingEnv,
-    check_action,
-    make_core_config,
-)
+from irs_gym.envs.yaw_tracking import RENDER_FPS, BicycleYawEnv, YawTrackingEnv, check_action
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 
@@ -114,7 +108,7 @@ class YawTrackingVectorEnv(VectorEnv):
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
-        cfg = make_core_config(config, options, self.SINGLE_ENV.DEFAULTS, self.ENV_NAME)
+        cfg = self.SINGLE_ENV.resolve_config(config, options)
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int):
                 raise ParameterError(

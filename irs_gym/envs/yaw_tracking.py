@@ -19,47 +19,10 @@ from irs_gym.envs.core import YawTrackingCore
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_no_unknown_keys
 
-__all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action", "make_core_config"]
+__all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action"]
 
 RENDER_FPS = 25
 """Frames per second of ``"human"`` rendering (the video rate, not the control rate)."""
-
-
-def make_core_config(
-    config: YawTrackingConfig | None,
-    options: dict[str, Any],
-    defaults: dict[str, Any],
-    env_name: str,
-) -> YawTrackingConfig:
-    """Resolve an env's configuration from ``config=`` or from its keyword options.
-
-    Parameters
-    ----------
-    config : YawTrackingConfig or None
-        A ready configuration (then ``options`` must be empty).
-    options : dict
-        The env's keyword options (see :data:`~irs_gym.envs.config.OPTIONS`).
-    defaults : dict
-        The env's own defaults for options not given.
-    env_name : str
-        Used in error messages.
-
-    Returns
-    -------
-    YawTrackingConfig
-        The validated configuration.
-    """
-    if config is not None:
-        if options:
-            raise ParameterError(
-                f"{env_name}: pass either config= or keyword options, not both "
-                f"(got options {sorted(options)})"
-            )
-        if not isinstance(config, YawTrackingConfig):
-            raise ParameterError(f"config must be a YawTrackingConfig, got {config!r}")
-        return config
-    check_no_unknown_keys(options, (*OPTIONS, "render_mode", "config"), f"{env_name} option")
-    return build_config(**{**defaults, **options})
 
 
 def _single_action(action: Any) -> float:
@@ -279,6 +242,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     }
     ENV_NAME: ClassVar[str] = "IRS/YawTracking-v0"
     DEFAULTS: ClassVar[dict[str, Any]] = {}
+    TREADMILL: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -292,10 +256,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self._configure(make_core_config(config, options, self.DEFAULTS, self.ENV_NAME))
-
-    def _configure(self, config: YawTrackingConfig) -> None:
-        # (Re)build the core from a configuration (the treadmill wrapper uses it).
+        config = self.resolve_config(config, options)
         self.config = config
         traces = 0
         if self.render_mode is not None:
@@ -307,6 +268,59 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self._renderer = None
+
+    @classmethod
+    def config_from_options(cls, options: dict[str, Any]) -> YawTrackingConfig:
+        """Validate the env's keyword options into a configuration (the env's defaults first).
+
+        Parameters
+        ----------
+        options : dict
+            The keyword options (see the class docs); an unknown one raises.
+
+        Returns
+        -------
+        YawTrackingConfig
+            The validated configuration.
+        """
+        check_no_unknown_keys(options, OPTIONS, f"{cls.ENV_NAME} option")
+        return build_config(**{**cls.DEFAULTS, **options})
+
+    @classmethod
+    def resolve_config(
+        cls, config: YawTrackingConfig | None, options: dict[str, Any]
+    ) -> YawTrackingConfig:
+        """Return the env's configuration from ``config=`` or from its keyword options.
+
+        Parameters
+        ----------
+        config : YawTrackingConfig or None
+            A ready configuration (then ``options`` must be empty); on the
+            treadmill exactly when the env is ``IRS/Treadmill-v0``.
+        options : dict
+            The keyword options.
+
+        Returns
+        -------
+        YawTrackingConfig
+            The validated configuration.
+        """
+        if config is None:
+            return cls.config_from_options(options)
+        if options:
+            raise ParameterError(
+                f"{cls.ENV_NAME}: pass either config= or keyword options, not both "
+                f"(got options {sorted(options)})"
+            )
+        if not isinstance(config, YawTrackingConfig):
+            raise ParameterError(f"config must be a YawTrackingConfig, got {config!r}")
+        if (config.treadmill is not None) != cls.TREADMILL:
+            where = "needs a treadmill configuration" if cls.TREADMILL else "takes no treadmill"
+            raise ParameterError(
+                f"{cls.ENV_NAME} {where} (IRS/Treadmill-v0 is the treadmill env); "
+                f"got config.treadmill={config.treadmill!r}"
+            )
+        return config
 
     # ------------------------------------------------------------ properties
     @property

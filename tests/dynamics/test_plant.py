@@ -425,8 +425,6 @@ def test_plant_refuses_bad_vehicles_speeds_and_commands():
     v = irs_gym.get_vehicle("irs2")
     with pytest.raises(ParameterError, match="chassis-only"):
         Plant(irs_gym.get_vehicle("f1tenth"), 5.0)
-    with pytest.raises(ParameterError, match="share one delay"):
-        Plant([v, v.replace(delay=0.02)], 3.0)
     with pytest.raises(ParameterError, match="at least one"):
         Plant([], 3.0)
     with pytest.raises(ParameterError, match="Vehicle objects"):
@@ -441,5 +439,5 @@ def test_plant_refuses_bad_vehicles_speeds_and_commands():
     plant = Plant(v, 3.0)
     with pytest.raises(ParameterError, match="commands must be finite"):
         plant.step(np.array([[math.nan, 0.0]]))
-    with pytest.raises(ParameterError, match=r"vehicle\.delay"):
+    with pytest.raises(ParameterError, match=r"vehicle\.delay must be at most"):
         plant.set_vehicle(0, v.replace(delay=0.02))

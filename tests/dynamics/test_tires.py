@@ -14,11 +14,8 @@ from irs_gym.dynamics.tires import (
     chassis_derivative,
     chassis_parameter_row,
     lateral_force,
-    nonlinear_chain,
     pacejka_force,
-    rk4_chain_step,
     saturation_slip,
-    simulate_period,
     slip_angles,
 )
 from irs_gym.validation import ParameterError
@@ -142,22 +139,25 @@ def test_slip_angles_use_the_exact_kinematics():
     assert alpha[0, 1] == pytest.approx(-0.05 - math.atan((0.5 - 0.155 * 2.0) / 3.0))
 
 
-def test_rk4_step_is_fourth_order():
+def test_the_nonlinear_plant_integrates_with_fourth_order_rk4():
+    # Error against a fine plant step falls 16x per halving of the step:
+    # classical RK4 (the plant runs no delay here, so every step is a whole
+    # number of plant steps).
     v = irs_gym.get_vehicle("irs2")
-    params = chassis_parameter_row(v, 3.0)[None, :]
-    gain = np.array([[0.35, 0.30]])
-    x0 = np.array([[0.1, 0.5, 0.0, 0.0]])
-    cmd = np.array([[0.8, -0.3]])
+    horizon = 0.05
 
-    def run(dt, n):
-        x = x0
-        for _ in range(n):
-            x = rk4_chain_step(x, cmd, dt, params, gain, "brush")
-        return x
+    def run(plant_step):
+        config = ChainConfig(plant_step=plant_step, delay=False, rate_limit=False,
+                             tire_model="brush")  # fmt: skip
+        n = round(horizon / plant_step)
+        plant = Plant(v, 3.0, config, substeps=n)
+        plant.state = np.array([[0.1, 0.5, 0.0, 0.0, 0.02, 0.0, -0.01, 0.0]])
+        plant.step([[0.8, -0.3]])
+        return plant.state[0]
 
-    ref = run(0.05 / 64, 64)
-    e1 = np.abs(run(0.05 / 4, 4) - ref).max()
-    e2 = np.abs(run(0.05 / 8, 8) - ref).max()
+    ref = run(horizon / 512)
+    e1 = np.abs(run(horizon / 16) - ref).max()
+    e2 = np.abs(run(horizon / 32) - ref).max()
     assert e1 / e2 == pytest.approx(16.0, rel=0.15)
 
 
@@ -185,34 +185,25 @@ def test_nonlinear_plant_equals_the_linear_plant_for_small_steer(model, rtol):
     assert np.max(np.abs(nl - lin).max(axis=(0, 1)) / scale) < rtol
 
 
-def test_rk4_path_with_the_linear_tire_law_reproduces_the_exact_zoh_plant():
+def test_rk4_path_with_the_linear_tire_law_is_the_exact_zoh_plant_to_small_angles():
+    # Brush tires with a friction so high that they are linear at these slips
+    # (force error C |alpha| / (3 F_max) ~ 1e-7), through the nonlinear path
+    # (RK4, exact kinematics), against the exact ZOH plant: they differ by atan
+    # and cos delta, at O(angle^2), and by RK4's O(dt^4) error.
     v = irs_gym.get_vehicle("irs2")
-    plant = Plant(v, 3.0)
-    chain = nonlinear_chain(v, 3.0)
-    x = np.zeros((1, 8))
-    history = np.zeros((1, plant.history, 2))
-    rk4, exact = [], []
+    exact = Plant(v, 3.0)
+    rk4_plant = Plant(v, 3.0, ChainConfig(tire_model="linear"))
+    brush = Plant(_slippery(v, 1e4), 3.0, ChainConfig(tire_model="brush"))
+    a, b = [], []
     for cmd in _random_commands(100, 1, scale=0.01, seed=2):
-        inputs = np.concatenate([cmd[:, None, :], history], axis=1)
-        x, _ = simulate_period(
-            x,
-            inputs,
-            plant.delay_steps,
-            plant.substeps,
-            0.001,
-            chain.params[None],
-            chain.gain[None],
-            "linear",
-            servo_a=chain.servo_a[None],
-            servo_b=chain.servo_b[None],
-        )
-        history = inputs[:, : plant.history]
-        plant.step(cmd)
-        rk4.append(x[0])
-        exact.append(plant.state[0])
-    rk4, exact = np.array(rk4), np.array(exact)
-    # Exact kinematics (atan, cos delta) differ from the linear model at O(angle^2).
-    assert np.max(np.abs(rk4 - exact).max(axis=0) / np.abs(exact).max(axis=0)) < 1e-5
+        exact.step(cmd)
+        rk4_plant.step(cmd)
+        brush.step(cmd)
+        a.append(exact.state[0])
+        b.append(brush.state[0])
+    a, b = np.array(a), np.array(b)
+    np.testing.assert_array_equal(rk4_plant.state, exact.state)  # "linear": the ZOH path
+    assert np.max(np.abs(b - a).max(axis=0) / np.abs(a).max(axis=0)) < 1e-5
 
 
 def test_nonlinear_plant_matches_an_independent_ode_solution():

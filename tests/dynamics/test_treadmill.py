@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import irs_gym
+from irs_gym.dynamics import footprint as fp
 from irs_gym.dynamics import treadmill as tm
 
 BELT = tm.BeltParams()
@@ -272,7 +273,7 @@ def test_initial_state_without_feedforward_commands_the_car_speed():
 
 
 def test_body_corners_of_unrotated_car_are_its_footprint():
-    corners = tm.body_corners(BODY, [[0.2, -0.1, 0.0]])
+    corners = fp.body_corners(BODY, [[0.2, -0.1, 0.0]])
     hl, hw = BODY.length / 2, BODY.width / 2
     expected = [
         [0.2 + hl, -0.1 + hw],
@@ -285,7 +286,7 @@ def test_body_corners_of_unrotated_car_are_its_footprint():
 
 def test_body_corners_rotate_with_heading_about_the_cg():
     pose = np.array([[0.1, 0.2, 0.7]])
-    corners = tm.body_corners(BODY, pose)[0]
+    corners = fp.body_corners(BODY, pose)[0]
     centred = corners - pose[0, :2]
     # Distances from the CG are the half-diagonal; the front edge points along psi.
     np.testing.assert_allclose(np.hypot(*centred.T), math.hypot(BODY.length, BODY.width) / 2)
@@ -309,9 +310,9 @@ def test_off_belt_fires_exactly_when_a_corner_crosses_the_side_edge(heading, sid
     y_edge = side * (BELT.half_width - reach)
     eps = 1e-9
     poses = np.array([[0.0, y_edge - side * eps, heading], [0.0, y_edge + side * eps, heading]])
-    corners = tm.body_corners(BODY, poses)
-    assert tm.off_belt(BELT, corners).tolist() == [False, True]
-    margin = tm.edge_margin(BELT, corners)
+    corners = fp.body_corners(BODY, poses)
+    assert fp.off_belt(BELT, corners).tolist() == [False, True]
+    margin = fp.edge_margin(BELT, corners)
     assert margin[0] == pytest.approx(eps, abs=1e-12)
     assert margin[1] == pytest.approx(-eps, abs=1e-12)
 
@@ -323,13 +324,13 @@ def test_off_belt_fires_exactly_when_a_corner_crosses_an_end(heading, end):
     x_edge = end * (BELT.half_length - reach)
     eps = 1e-9
     poses = np.array([[x_edge - end * eps, 0.0, heading], [x_edge + end * eps, 0.0, heading]])
-    assert tm.off_belt(BELT, tm.body_corners(BODY, poses)).tolist() == [False, True]
+    assert fp.off_belt(BELT, fp.body_corners(BODY, poses)).tolist() == [False, True]
 
 
 def test_corner_on_the_edge_is_on_the_belt():
     corners = np.array([[[BELT.half_length, BELT.half_width], [0.0, 0.0]]])
-    assert not tm.off_belt(BELT, corners)[0]
-    assert tm.edge_margin(BELT, corners)[0] == 0.0
+    assert not fp.off_belt(BELT, corners)[0]
+    assert fp.edge_margin(BELT, corners)[0] == 0.0
 
 
 def test_car_that_drives_faster_than_the_belt_can_run_leaves_over_the_front():
@@ -340,7 +341,7 @@ def test_car_that_drives_faster_than_the_belt_can_run_leaves_over_the_front():
     pose = tm.car_pose(state, 0.0, 0.0)
     assert state.belt_speed[0] == 3.0
     assert state.position[0] > belt.half_length
-    assert tm.off_belt(belt, tm.body_corners(BODY, pose))[0]
+    assert fp.off_belt(belt, fp.body_corners(BODY, pose))[0]
 
 
 # --------------------------------------------------------------- validation
@@ -392,16 +393,14 @@ def test_bad_state_and_inputs_raise_value_error_naming_them():
     with pytest.raises(ValueError, match="car_speed"):
         tm.step(BELT, SERVO, state, math.nan)
     with pytest.raises(ValueError, match="pose"):
-        tm.body_corners(BODY, [0.0, 0.0, 0.0])
+        fp.body_corners(BODY, [0.0, 0.0, 0.0])
 
 
-# ------------------------------------------- the env's fast footprint margin
+# ------------------------------------------- the compiled footprint margin
 @pytest.mark.parametrize("n", [1, 3, 64, 1000])
 @pytest.mark.parametrize("scale", [0.01, 1.0, 100.0])
-def test_fast_pose_margin_equals_edge_margin_of_the_corners_to_the_bit(n, scale):
-    from irs_gym.dynamics import treadmill as belt_model
-
-    belt = belt_model.BeltParams()
+def test_footprint_margin_of_one_pose_equals_edge_margin_of_its_corners_to_the_bit(n, scale):
+    belt = tm.BeltParams()
     body = irs_gym.get_vehicle("irs2").body
     rng = np.random.default_rng(n)
     pose = rng.normal(size=(n, 3)) * scale
@@ -409,8 +408,19 @@ def test_fast_pose_margin_equals_edge_margin_of_the_corners_to_the_bit(n, scale)
     if n >= 3:  # a corner exactly on each edge
         pose[0] = [belt.half_length - 0.5 * body.length, 0.0, 0.0]
         pose[1] = [0.0, belt.half_width - 0.5 * body.width, 0.0]
-    corners = belt_model.body_corners(body, pose)
-    expected = belt_model.edge_margin(belt, corners)
-    fast = belt_model._pose_margin(belt_model._footprint_constants(belt, body), pose)
-    assert fast.tobytes() == expected.tobytes()
-    np.testing.assert_array_equal(fast < 0, belt_model.off_belt(belt, corners))
+    corners = fp.body_corners(body, pose)
+    expected = fp.edge_margin(belt, corners)
+    margins = [
+        fp.footprint_margin(
+            x, y, psi, 0.5 * body.length, 0.5 * body.width, belt.half_length, belt.half_width
+        )
+        for x, y, psi in pose.tolist()
+    ]
+    assert np.array(margins).tobytes() == expected.tobytes()
+    np.testing.assert_array_equal(np.array(margins) < 0, fp.off_belt(belt, corners))
+    # The corners themselves: the rotation of the footprint about the CG.
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    hl, hw = 0.5 * body.length, 0.5 * body.width
+    np.testing.assert_allclose(
+        corners[:, 0], np.stack([pose[:, 0] + c * hl - s * hw, pose[:, 1] + s * hl + c * hw], 1)
+    )

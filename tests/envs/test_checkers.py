@@ -1,19 +1,13 @@
-"""Gymnasium's and Stable-Baselines3's env checkers on every id and on the wrapper.
+"""Gymnasium's and Stable-Baselines3's env checkers on every id.
 
-pytest runs with warnings as errors. Two warnings are expected and filtered
-here, each for a stated reason:
-
-* ``render_mode='human' needs an interactive matplotlib backend``: Gymnasium's
-  checker makes the env in every render mode, and on a headless machine the
-  ``"human"`` mode has no window (it warns, by design, and shows nothing);
-* ``is different from the unwrapped version``: Gymnasium's checker warns for
-  any wrapped env, and :class:`~irs_gym.envs.TreadmillWrapper` is a wrapper by
-  definition (its unwrapped env is checked unwrapped as well).
+pytest runs with warnings as errors. One warning is expected and filtered
+here: ``render_mode='human' needs an interactive matplotlib backend``:
+Gymnasium's checker makes the env in every render mode, and on a headless
+machine the ``"human"`` mode has no window (it warns, by design, and shows
+nothing).
 """
 
 from __future__ import annotations
-
-import warnings
 
 import gymnasium as gym
 import pytest
@@ -21,10 +15,8 @@ from gymnasium.utils.env_checker import check_env as gymnasium_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import irs_gym
-from irs_gym.envs import TreadmillWrapper
 
 HEADLESS_HUMAN = r".*render_mode='human' needs an interactive matplotlib backend"
-WRAPPED = r".*is different from the unwrapped version"
 
 OPTION_SETS = [
     {},
@@ -47,11 +39,8 @@ def test_sb3_checker_passes(env_id, options):
 
 
 @pytest.mark.filterwarnings(f"ignore:{HEADLESS_HUMAN}:UserWarning")
-def test_both_checkers_pass_on_the_treadmill_wrapper():
-    env = TreadmillWrapper(gym.make("IRS/YawTracking-v0"), speed_profile="ramp")
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=WRAPPED, category=UserWarning)
-        gymnasium_check_env(env)
+def test_both_checkers_pass_on_the_treadmill_env_with_a_speed_ramp():
+    env = gym.make("IRS/Treadmill-v0", speed_profile="ramp")
     gymnasium_check_env(env.unwrapped)
     sb3_check_env(env, warn=True)
-    sb3_check_env(TreadmillWrapper(irs_gym.envs.YawTrackingEnv()), warn=True)
+    sb3_check_env(irs_gym.envs.TreadmillEnv(speed_profile="ramp"), warn=True)

@@ -12,8 +12,8 @@ import irs_gym
 from irs_gym.envs import (
     BicycleYawEnv,
     BicycleYawVectorEnv,
+    TreadmillEnv,
     TreadmillVectorEnv,
-    TreadmillWrapper,
     YawTrackingEnv,
     YawTrackingVectorEnv,
 )
@@ -21,7 +21,7 @@ from irs_gym.envs import (
 EXPECTED = {
     "IRS/YawTracking-v0": (YawTrackingEnv, YawTrackingVectorEnv),
     "IRS/BicycleYaw-v0": (BicycleYawEnv, BicycleYawVectorEnv),
-    "IRS/Treadmill-v0": (TreadmillWrapper, TreadmillVectorEnv),
+    "IRS/Treadmill-v0": (TreadmillEnv, TreadmillVectorEnv),
 }
 
 

@@ -1,4 +1,4 @@
-"""IRS/Treadmill-v0 and TreadmillWrapper: belt underneath, speed profiles, lateral driver."""
+"""IRS/Treadmill-v0: belt underneath, speed profiles, lateral driver."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 
 import irs_gym
-from irs_gym.dynamics import treadmill as belt_model
+from irs_gym.dynamics import footprint
 from irs_gym.envs import (
     ConstantSpeed,
     SpeedRamp,
     SpeedSteps,
-    TreadmillWrapper,
+    TreadmillEnv,
     YawTrackingEnv,
+    treadmill_config,
 )
 from irs_gym.envs.drivers import LaneChangePath, LateralPositionDriver
 
@@ -31,8 +32,8 @@ def run(env, steps, action=0.0, seed=0):
     return infos
 
 
-def test_wrapper_adds_belt_pose_and_target_to_the_observation():
-    env = TreadmillWrapper(YawTrackingEnv())
+def test_treadmill_env_adds_belt_pose_and_target_to_the_observation():
+    env = TreadmillEnv()
     layout = env.unwrapped.observation_layout
     assert layout.treadmill
     assert layout.names[-2:] == ("belt_pose", "lateral_target")
@@ -43,12 +44,14 @@ def test_wrapper_adds_belt_pose_and_target_to_the_observation():
     assert isinstance(env.unwrapped.config.driver, LateralPositionDriver)
 
 
-def test_treadmill_id_is_the_wrapper_around_the_yaw_tracking_env():
+def test_treadmill_id_is_the_yaw_tracking_env_composed_with_the_treadmill_stages():
     env = gym.make("IRS/Treadmill-v0")
-    wrapper = env
-    while not isinstance(wrapper, TreadmillWrapper):
-        wrapper = wrapper.env
+    assert isinstance(env.unwrapped, TreadmillEnv)
     assert isinstance(env.unwrapped, YawTrackingEnv)
+    stages = env.unwrapped.core.stages
+    assert stages.world is not None and stages.driver is not None  # noqa: PT018
+    plain = gym.make("IRS/YawTracking-v0").unwrapped.core.stages
+    assert not plain.active
 
 
 def test_lateral_driver_follows_the_lane_changes_and_the_belt_holds_the_car():
@@ -117,7 +120,7 @@ def test_leaving_the_belt_terminates_with_the_off_belt_penalty():
         info["reward_tracking"] + info["reward_effort"] + info["reward_rate"] - 2.0 * steps_left
     )
     # Off exactly when a corner of the footprint passes an edge.
-    corners = belt_model.body_corners(
+    corners = footprint.body_corners(
         irs_gym.get_vehicle("irs2").body,
         np.array([[info["belt_x"], info["belt_y"], info["belt_heading"]]]),
     )
@@ -138,23 +141,23 @@ def test_sensor_arm_pose_is_what_the_driver_and_the_observation_see():
     assert not np.array_equal(pose.astype(float), true)
 
 
-def test_wrapper_passes_its_options_and_rejects_bad_ones():
-    env = TreadmillWrapper(
-        YawTrackingEnv(), speed_profile=3.3, off_belt_penalty=1.0, belt={"length": 3.0}
-    )
+def test_treadmill_env_passes_its_options_and_rejects_bad_ones():
+    env = TreadmillEnv(speed_profile=3.3, off_belt_penalty=1.0, belt={"length": 3.0})
     cfg = env.unwrapped.config.treadmill
     assert cfg.speed_profile == ConstantSpeed(3.3)
     assert cfg.belt.length == 3.0
     with pytest.raises(ValueError, match="already on the treadmill"):
-        TreadmillWrapper(env)
-    with pytest.raises(ValueError, match="unknown TreadmillWrapper option"):
-        TreadmillWrapper(YawTrackingEnv(), sped_profile=3.0)
-    with pytest.raises(ValueError, match="needs a yaw-tracking env"):
-        TreadmillWrapper(gym.make("Pendulum-v1"))
+        treadmill_config(env.config)
+    with pytest.raises(ValueError, match="IRS/Treadmill-v0 option"):
+        TreadmillEnv(sped_profile=3.0)
+    with pytest.raises(ValueError, match="needs a treadmill configuration"):
+        TreadmillEnv(config=YawTrackingEnv().config)
+    with pytest.raises(ValueError, match="takes no treadmill"):
+        YawTrackingEnv(config=env.config)
     with pytest.raises(ValueError, match="top speed"):
-        TreadmillWrapper(YawTrackingEnv(), speed_profile=7.0)
+        TreadmillEnv(speed_profile=7.0)
     with pytest.raises(ValueError, match="'lateral' or a LateralPositionDriver"):
-        TreadmillWrapper(YawTrackingEnv(), driver="sine")
+        TreadmillEnv(driver="sine")
     with pytest.raises(ValueError, match="speed_profile must be"):
         gym.make("IRS/Treadmill-v0", speed_profile="zigzag")
     with pytest.raises(ValueError, match="IRS/Treadmill-v0 option"):

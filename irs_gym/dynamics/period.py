@@ -1,0 +1,484 @@
+"""One control period of the steer chain and chassis, compiled: the simulator's one implementation.
+
+Every simulation of the IRS car, the public :class:`~irs_gym.dynamics.Plant`,
+the single env and the native vector env, advances the car through
+:func:`advance_env`, a per-env loop over the period's plant steps compiled by
+numba. Per plant step, in the order of the testbed's signal path:
+
+1. saturation: ``cmd = clip(cmd, -command_limit, command_limit)`` (once per
+   period: the command is held over it);
+2. delay: plant step ``j`` of the period receives the command issued
+   ``src_j = ceil((D - j) / P)`` control steps ago (``D`` the delay in plant
+   steps, ``P`` the plant steps per period; 0 once ``j >= D``), an exact
+   sample shift;
+3. linear servo + chassis: the exact zero-order-hold map of the joint
+   continuous system over one plant step
+   (:func:`~irs_gym.dynamics.chain.chain_matrices`, discretized by
+   :func:`~irs_gym.dynamics.discretize.zoh`); with saturating tires one
+   classical RK4 step of the nonlinear chassis
+   (:func:`~irs_gym.dynamics.tires.chassis_derivative`) and the servos;
+4. rate limit: each servo's rate is clipped to ``+-rate_limit`` and its angle
+   change over the step to ``+-rate_limit * plant_step``
+   (:func:`clamp_servo`).
+
+In a plant step where the clamp engages, the chassis has integrated the
+unclamped servo angle over that step (the clamp acts at the step's end); the
+difference is second order in the plant step.
+
+Why a compiled per-env loop
+---------------------------
+The loop is the model as written: no lifted map over the period, no
+fallback where the rate limit engages, no BLAS. It costs the same per env for
+one env and for 4096, it gives an env the same bits in any batch (each env's
+arithmetic is its own, in a fixed order), and it needs no thread settings.
+The joint map is block triangular (the servos do not see the chassis; ``v``
+and ``r`` do not see ``psi`` and ``y``), and the loop multiplies only the
+blocks that can be nonzero; :func:`chain_parameter_rows` checks that the
+others are exactly zero.
+
+State and parameters
+--------------------
+The state of an env is always 8 numbers, ``[v, r, psi, y, delta_f,
+delta_f_rate, delta_r, delta_r_rate]``. With ideal steer (no servo
+dynamics) the "servo" rows hold the steer angle of the last plant step,
+``gain * cmd``, and a zero rate, so the chassis rows are the 4-state ZOH of
+the chassis with the ideal steer and the steer angles read the same way.
+
+Each env's parameters are one row of a table (:data:`TABLE_COLUMNS`): the
+one-plant-step maps, the limits, the lateral-acceleration row, the steer
+gains and the nonlinear chassis' parameters. Envs that share a car and a
+speed share a row.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from irs_gym.dynamics import tires
+from irs_gym.dynamics.chain import ChainConfig, chain_matrices
+from irs_gym.dynamics.discretize import zoh
+from irs_gym.vehicles import Vehicle
+
+__all__ = [
+    "N_STATES",
+    "TABLE_COLUMNS",
+    "TIRE_LAW_CODES",
+    "advance",
+    "advance_env",
+    "chain_parameter_rows",
+    "clamp_servo",
+    "delay_source",
+]
+
+N_STATES = 8
+"""Length of an env's chain state ``[v, r, psi, y, delta_f, delta_f', delta_r, delta_r']``."""
+
+# Columns of a parameter row (see chain_parameter_rows).
+PHI = 0  # 64: one plant step's state map, phi[a, b] at PHI + 8 a + b
+GAMMA = 64  # 16: input map, gamma[a, c] at GAMMA + 2 a + c
+RATE_LIMIT = 80  # 2: front, rear [rad/s] (inf: none)
+COMMAND_LIMIT = 82  # 2: front, rear [V]
+ACCEL_STATE = 84  # 8: a_y = ACCEL_STATE . x + ACCEL_INPUT . u
+ACCEL_INPUT = 92  # 2
+GAIN = 94  # 2: steer gains [rad/V]
+CHASSIS = 96  # 9: tires.CHASSIS_PARAMETERS (m, Iz, a, b, Cf, Cr, F_max_f, F_max_r, U)
+SERVO = 105  # 6: angle'' = k_angle angle + k_rate angle' + k_cmd cmd, front then rear
+TABLE_COLUMNS = 111
+"""Columns of a parameter row."""
+
+TIRE_LAW_CODES: dict[str, int] = {"linear": 0, "brush": 1, "pacejka": 2}
+"""The kernel's code of each tire law (``ChainConfig.tire_model``)."""
+
+
+# ------------------------------------------------------------------ pieces
+
+
+@numba.njit(cache=True, inline="always")
+def delay_source(delay: int, substeps: int, j: int) -> int:
+    """Which stacked command feeds plant step ``j``: ``ceil((D - j) / P)``, 0 once ``j >= D``.
+
+    Parameters
+    ----------
+    delay : int
+        Delay ``D`` [plant steps].
+    substeps : int
+        Plant steps per control period ``P``.
+    j : int
+        Plant step of the period, ``0 .. P - 1``.
+
+    Returns
+    -------
+    int
+        0 for the current command, ``i`` for the one of ``i`` periods ago.
+    """
+    if j >= delay:
+        return 0
+    return (delay - j + substeps - 1) // substeps
+
+
+@numba.njit(cache=True, inline="always")
+def clamp_servo(
+    angle_before: float, angle_after: float, rate_after: float, rate_limit: float, plant_step: float
+) -> tuple[float, float, bool]:
+    """Apply a servo's gearing rate limit to one plant step.
+
+    The rate state is clipped to ``+-rate_limit`` and the angle change over
+    the step to ``+-rate_limit * plant_step``, so that neither the rate state
+    nor the finite-difference rate exceeds the limit.
+
+    Parameters
+    ----------
+    angle_before : float
+        Steer angle at the start of the step [rad].
+    angle_after, rate_after : float
+        Angle [rad] and rate [rad/s] at the end of the step, unclamped.
+    rate_limit : float
+        Rate limit [rad/s] (``inf``: none).
+    plant_step : float
+        Step [s].
+
+    Returns
+    -------
+    angle, rate : float
+        The clamped end-of-step angle and rate (the unclamped values where the
+        limit does not act: recomputing them would perturb their rounding).
+    engaged : bool
+        Whether the limit changed anything.
+    """
+    rate = min(max(rate_after, -rate_limit), rate_limit)
+    max_change = rate_limit * plant_step
+    change = angle_after - angle_before
+    clipped = min(max(change, -max_change), max_change)
+    angle = angle_after if clipped == change else angle_before + clipped
+    return angle, rate, (rate != rate_after) or (clipped != change)
+
+
+@numba.njit(cache=True, inline="always")
+def _linear_step(x: NDArray, row: NDArray, u0: float, u1: float) -> None:
+    # x <- phi x + gamma u over one plant step, on the blocks that can be
+    # nonzero (servo rows see only their own servo and command; v and r do
+    # not see psi and y; psi does not see y).
+    v, r, psi, y = x[0], x[1], x[2], x[3]
+    df, dfr, dr, drr = x[4], x[5], x[6], x[7]
+    for a in range(4):
+        p = PHI + 8 * a
+        g = GAMMA + 2 * a
+        s = row[p] * v + row[p + 1] * r
+        if a >= 2:
+            s += row[p + 2] * psi
+        if a == 3:
+            s += row[p + 3] * y
+        s += row[p + 4] * df + row[p + 5] * dfr + row[p + 6] * dr + row[p + 7] * drr
+        x[a] = s + row[g] * u0 + row[g + 1] * u1
+    p4, p5, p6, p7 = PHI + 32, PHI + 40, PHI + 48, PHI + 56
+    x[4] = row[p4 + 4] * df + row[p4 + 5] * dfr + row[GAMMA + 8] * u0
+    x[5] = row[p5 + 4] * df + row[p5 + 5] * dfr + row[GAMMA + 10] * u0
+    x[6] = row[p6 + 6] * dr + row[p6 + 7] * drr + row[GAMMA + 13] * u1
+    x[7] = row[p7 + 6] * dr + row[p7 + 7] * drr + row[GAMMA + 15] * u1
+
+
+@numba.njit(cache=True, inline="always")
+def _derivative(
+    x: NDArray,
+    u0: float,
+    u1: float,
+    row: NDArray,
+    servo: bool,
+    law: int,
+    shape: float,
+    out: NDArray,
+) -> None:
+    # d/dt of the 8-state chain with the nonlinear chassis: the chassis of
+    # tires.chassis_derivative at the servo angles (or gain * cmd with ideal
+    # steer), and the servos' linear rows.
+    if servo:
+        steer_f, steer_r = x[4], x[6]
+    else:
+        steer_f, steer_r = row[GAIN] * u0, row[GAIN + 1] * u1
+    c = CHASSIS
+    dv, dr, dpsi, dy = tires.chassis_rates(
+        x[0], x[1], x[2], steer_f, steer_r,
+        row[c], row[c + 1], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
+        row[c + 6], row[c + 7], row[c + 8], law, shape,
+    )  # fmt: skip
+    out[0], out[1], out[2], out[3] = dv, dr, dpsi, dy
+    if servo:
+        s = SERVO
+        out[4] = x[5]
+        out[5] = row[s] * x[4] + row[s + 1] * x[5] + row[s + 2] * u0
+        out[6] = x[7]
+        out[7] = row[s + 3] * x[6] + row[s + 4] * x[7] + row[s + 5] * u1
+    else:
+        out[4] = out[5] = out[6] = out[7] = 0.0
+
+
+@numba.njit(cache=True)
+def _rk4_step(
+    x: NDArray,
+    u0: float,
+    u1: float,
+    dt: float,
+    row: NDArray,
+    servo: bool,
+    law: int,
+    shape: float,
+    work: NDArray,
+) -> None:
+    # One classical RK4 step of the nonlinear chain, the command held; x in place.
+    k1, k2, k3, k4, y = work[0], work[1], work[2], work[3], work[4]
+    _derivative(x, u0, u1, row, servo, law, shape, k1)
+    for i in range(N_STATES):
+        y[i] = x[i] + (0.5 * dt) * k1[i]
+    _derivative(y, u0, u1, row, servo, law, shape, k2)
+    for i in range(N_STATES):
+        y[i] = x[i] + (0.5 * dt) * k2[i]
+    _derivative(y, u0, u1, row, servo, law, shape, k3)
+    for i in range(N_STATES):
+        y[i] = x[i] + dt * k3[i]
+    _derivative(y, u0, u1, row, servo, law, shape, k4)
+    for i in range(N_STATES):
+        x[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    if not servo:
+        x[4], x[5], x[6], x[7] = row[GAIN] * u0, 0.0, row[GAIN + 1] * u1, 0.0
+
+
+# ----------------------------------------------------------------- period
+
+
+@numba.njit(cache=True)
+def advance_env(
+    e: int,
+    state: NDArray,
+    history: NDArray,
+    front: float,
+    rear: float,
+    table_row: NDArray,
+    delay: int,
+    substeps: int,
+    plant_step: float,
+    saturate: bool,
+    rate_limit: bool,
+    servo: bool,
+    law: int,
+    shape: float,
+    flags: NDArray,
+    readouts: NDArray,
+    work: NDArray,
+) -> None:
+    """Advance env ``e`` by one control period (see the module docs).
+
+    Parameters
+    ----------
+    e : int
+        Env index (row of ``state``, ``history``, ``flags``, ``readouts``).
+    state : ndarray, shape (n_envs, 8)
+        Chain states, advanced in place.
+    history : ndarray, shape (n_envs, H + 1, 2)
+        Saturated commands, newest first; shifted by one and the period's
+        commands written into slot 0 [V].
+    front, rear : float
+        The period's commands before saturation [V].
+    table_row : ndarray, shape (TABLE_COLUMNS,)
+        The env's parameter row.
+    delay : int
+        The env's delay [plant steps]; ``ceil(delay / substeps) <= H``.
+    substeps : int
+        Plant steps per period.
+    plant_step : float
+        Plant step [s].
+    saturate, rate_limit, servo : bool
+        Whether the chain saturates commands, rate-limits the servos, has
+        servo dynamics.
+    law : int
+        Tire law (:data:`TIRE_LAW_CODES`).
+    shape : float
+        Pacejka shape factor.
+    flags : ndarray, shape (n_envs, 4)
+        Out: front/rear saturated (1.0 or 0.0), front/rear fraction of plant
+        steps rate-limited.
+    readouts : ndarray, shape (n_envs, 3)
+        Out: lateral acceleration at the period's end [m/s^2], the commands
+        of its last plant step (front, rear) [V].
+    work : ndarray, shape (5, 8)
+        Scratch space.
+    """
+    row = table_row
+    if saturate:
+        lf, lr = row[COMMAND_LIMIT], row[COMMAND_LIMIT + 1]
+        sf = min(max(front, -lf), lf)
+        sr = min(max(rear, -lr), lr)
+    else:
+        sf, sr = front, rear
+    flags[e, 0] = 1.0 if sf != front else 0.0
+    flags[e, 1] = 1.0 if sr != rear else 0.0
+    for i in range(history.shape[1] - 1, 0, -1):
+        history[e, i, 0] = history[e, i - 1, 0]
+        history[e, i, 1] = history[e, i - 1, 1]
+    history[e, 0, 0] = sf
+    history[e, 0, 1] = sr
+    x = state[e]
+    clamp = rate_limit and servo
+    rf, rr = row[RATE_LIMIT], row[RATE_LIMIT + 1]
+    hits_f = hits_r = 0
+    u0 = u1 = 0.0
+    for j in range(substeps):
+        src = delay_source(delay, substeps, j)
+        u0, u1 = history[e, src, 0], history[e, src, 1]
+        angle_f, angle_r = x[4], x[6]
+        if law == 0:
+            _linear_step(x, row, u0, u1)
+        else:
+            _rk4_step(x, u0, u1, plant_step, row, servo, law, shape, work)
+        if clamp:
+            x[4], x[5], hit = clamp_servo(angle_f, x[4], x[5], rf, plant_step)
+            hits_f += hit
+            x[6], x[7], hit = clamp_servo(angle_r, x[6], x[7], rr, plant_step)
+            hits_r += hit
+    flags[e, 2] = hits_f / substeps
+    flags[e, 3] = hits_r / substeps
+    readouts[e, 1] = u0
+    readouts[e, 2] = u1
+    if law == 0:
+        a = ACCEL_STATE
+        accel = row[ACCEL_INPUT] * u0 + row[ACCEL_INPUT + 1] * u1
+        for i in range(N_STATES):
+            accel += row[a + i] * x[i]
+    else:
+        c = CHASSIS
+        accel = tires.lateral_acceleration_scalar(
+            x[0], x[1], x[4], x[6],
+            row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
+            row[c + 6], row[c + 7], row[c + 8], law, shape,
+        )  # fmt: skip
+    readouts[e, 0] = accel
+
+
+@numba.njit(cache=True)
+def advance(
+    state: NDArray,
+    history: NDArray,
+    commands: NDArray,
+    table: NDArray,
+    rows: NDArray,
+    delays: NDArray,
+    substeps: int,
+    plant_step: float,
+    saturate: bool,
+    rate_limit: bool,
+    servo: bool,
+    law: int,
+    shape: float,
+    flags: NDArray,
+    readouts: NDArray,
+) -> None:
+    """Advance every env by one control period (:func:`advance_env` per env).
+
+    Parameters
+    ----------
+    state, history, flags, readouts
+        As in :func:`advance_env`, for all envs.
+    commands : ndarray, shape (n_envs, 2)
+        Front and rear commands [V], before saturation.
+    table : ndarray, shape (m, TABLE_COLUMNS)
+        Parameter rows.
+    rows : ndarray of int64, shape (n_envs,)
+        Each env's row of ``table``.
+    delays : ndarray of int64, shape (n_envs,)
+        Each env's delay [plant steps].
+    substeps, plant_step, saturate, rate_limit, servo, law, shape
+        As in :func:`advance_env`.
+    """
+    work = np.empty((5, N_STATES))
+    for e in range(state.shape[0]):
+        advance_env(
+            e, state, history, commands[e, 0], commands[e, 1], table[rows[e]], delays[e],
+            substeps, plant_step, saturate, rate_limit, servo, law, shape, flags, readouts, work,
+        )  # fmt: skip
+
+
+# ------------------------------------------------------------- parameters
+
+
+def chain_parameter_rows(
+    pairs: Sequence[tuple[Vehicle, float]], config: ChainConfig
+) -> NDArray[np.float64]:
+    """Parameter rows of many (vehicle, speed) pairs, the one-step maps computed together.
+
+    Parameters
+    ----------
+    pairs : sequence of (Vehicle, float)
+        Vehicles (with a front steer) and forward speeds [m/s].
+    config : ChainConfig
+        Chain configuration (plant step, servo dynamics).
+
+    Returns
+    -------
+    ndarray, shape (len(pairs), TABLE_COLUMNS)
+        One row per pair (see the module docs); read-only.
+
+    Raises
+    ------
+    RuntimeError
+        If a one-step map has a nonzero entry where the chain's structure has
+        a zero (the kernel skips those entries).
+    """
+    m = len(pairs)
+    servo = config.actuator_dynamics
+    ns = N_STATES if servo else 4
+    A = np.zeros((m, ns, ns))
+    B = np.zeros((m, ns, 2))
+    out = np.zeros((m, TABLE_COLUMNS))
+    for i, (vehicle, speed) in enumerate(pairs):
+        A[i], B[i] = chain_matrices(vehicle, speed, config)
+        front, rear = vehicle.front_steer, vehicle.rear_steer
+        assert front is not None  # chain_matrices required it
+        gain = (front.gain, rear.gain if rear is not None else 0.0)
+        out[i, GAIN : GAIN + 2] = gain
+        out[i, RATE_LIMIT] = front.rate_limit
+        out[i, RATE_LIMIT + 1] = rear.rate_limit if rear is not None else math.inf
+        out[i, COMMAND_LIMIT] = front.command_limit
+        out[i, COMMAND_LIMIT + 1] = (rear if rear is not None else front).command_limit
+        out[i, CHASSIS : CHASSIS + 9] = tires.chassis_parameter_row(vehicle, speed)
+        if servo:
+            out[i, SERVO : SERVO + 3] = (A[i, 5, 4], A[i, 5, 5], B[i, 5, 0])
+            out[i, SERVO + 3 : SERVO + 6] = (A[i, 7, 6], A[i, 7, 7], B[i, 7, 1])
+        # a_y = v' + U r from the continuous rows of v.
+        out[i, ACCEL_STATE : ACCEL_STATE + ns] = A[i, 0]
+        out[i, ACCEL_STATE + 1] += speed
+        out[i, ACCEL_INPUT : ACCEL_INPUT + 2] = B[i, 0]
+    phi, gamma = zoh(A, B, config.plant_step)
+    full_phi = np.zeros((m, N_STATES, N_STATES))
+    full_gamma = np.zeros((m, N_STATES, 2))
+    full_phi[:, :ns, :ns] = phi
+    full_gamma[:, :ns] = gamma
+    if not servo:
+        # Ideal steer: the "servo" angles hold gain * cmd of the last plant step.
+        full_gamma[:, 4, 0] = out[:, GAIN]
+        full_gamma[:, 6, 1] = out[:, GAIN + 1]
+    _check_structure(full_phi, full_gamma)
+    out[:, PHI : PHI + 64] = full_phi.reshape(m, 64)
+    out[:, GAMMA : GAMMA + 16] = full_gamma.reshape(m, 16)
+    out.flags.writeable = False
+    return out
+
+
+_PHI_ZERO = np.ones((N_STATES, N_STATES), bool)
+_PHI_ZERO[:2, :2] = _PHI_ZERO[:4, 4:] = False  # v, r rows: v, r and the servos
+_PHI_ZERO[2, :3] = _PHI_ZERO[3, :4] = False  # psi: v, r, psi; y: the chassis
+_PHI_ZERO[4:6, 4:6] = _PHI_ZERO[6:8, 6:8] = False  # each servo its own block
+_GAMMA_ZERO = np.zeros((N_STATES, 2), bool)
+_GAMMA_ZERO[4:6, 1] = _GAMMA_ZERO[6:8, 0] = True  # each servo its own command
+
+
+def _check_structure(phi: NDArray[np.float64], gamma: NDArray[np.float64]) -> None:
+    # The kernel's linear step skips the entries that the chain's structure
+    # makes zero; they must be exactly zero in the computed maps.
+    if np.any(phi[:, _PHI_ZERO] != 0.0) or np.any(gamma[:, _GAMMA_ZERO] != 0.0):
+        raise RuntimeError(
+            "a one-plant-step map has a nonzero entry outside the chain's block structure"
+        )

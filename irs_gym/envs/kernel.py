@@ -1,0 +1,400 @@
+"""The compiled control period of the yaw-tracking envs.
+
+:func:`step` advances every env of a :class:`~irs_gym.envs.core.YawTrackingCore`
+by one control period: the action becomes the rear command, the plant
+(:func:`irs_gym.dynamics.period.advance_env`) and the reference model
+(:func:`irs_gym.dynamics.reference.advance_env`) run the period, and the
+reward terms and the info of the period are written. :func:`observe` then
+forms the next observation: the measured yaw rate (the true one, or a sensor
+stage's estimate, plus the episode's noise), the coming period's front
+command (the driver's table, or a driver stage's command), the scaled error
+and the histories. Envs without stages do both in one call.
+
+Columns of the per-env float array ``env`` are the constants below; the
+``layout`` array gives the observation's history offsets and the
+``options`` arrays the scalars (:class:`KernelOptions` builds them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from irs_gym.dynamics import period, reference
+
+__all__ = [
+    "ENV_COLUMNS",
+    "INFO_BASE",
+    "KernelOptions",
+    "observe",
+    "step",
+]
+
+# Per-env float columns.
+U_PREV = 0  # the last clipped action [-]
+CLIPPED = 1  # clipped actions this episode
+SCALE = 2  # yaw_rate_scale of the coming period [rad/s]
+INV_SCALE = 3  # its inverse
+SPEED = 4  # forward speed of the coming period [m/s]
+FRONT = 5  # saturated front command of the coming period [V]
+FRONT_SATURATED = 6  # 1.0 where that command was saturated
+MEASURED_BASE = 7  # a sensor stage's yaw-rate estimate before noise [rad/s]
+FRONT_RAW = 8  # a driver stage's front command before saturation [V]
+REF_YAW = 9  # reference yaw rate at the period's end [rad/s]
+PERIOD_SCALE = 10  # yaw_rate_scale of the period just simulated [rad/s]
+PERIOD_SPEED = 11  # forward speed of the period just simulated [m/s]
+V_START = 12  # lateral velocity at the period's start [m/s]
+PSI_START = 13  # yaw angle at the period's start [rad]
+ENV_COLUMNS = 14
+"""Columns of the per-env float array."""
+
+INFO_BASE: tuple[str, ...] = (
+    "time",
+    "lateral_velocity",
+    "yaw_rate",
+    "yaw_angle",
+    "lateral_position",
+    "front_angle",
+    "rear_angle",
+    "lateral_acceleration",
+    "yaw_rate_measured",
+    "yaw_rate_ref",
+    "yaw_rate_scale",
+    "tracking_error",
+    "front_cmd",
+    "rear_cmd",
+    "speed",
+    "action_clipped_fraction",
+    "reward_tracking",
+    "reward_effort",
+    "reward_rate",
+    "action_clipped",
+    "front_saturated",
+    "rear_saturated",
+    "front_rate_limited",
+    "rear_rate_limited",
+)
+"""The info columns every env writes, in order (stages append theirs)."""
+
+(
+    _TIME, _V, _R, _PSI, _Y, _FRONT_ANGLE, _REAR_ANGLE, _ACCEL, _MEASURED, _REF, _SCALE,
+    _ERROR, _FRONT_CMD, _REAR_CMD, _SPEED, _FRACTION, _R_TRACK, _R_EFFORT, _R_RATE, _CLIPPED,
+    _SAT_F, _SAT_R, _RL_F, _RL_R,
+) = range(len(INFO_BASE))  # fmt: skip
+
+# options_i: plant kernel options, reference delay, observation offsets.
+(
+    _SUBSTEPS, _SATURATE, _RATE_LIMIT, _SERVO, _LAW, _REF_DELAY,
+    _REAR_HIST, _N_REAR, _FRONT_HIST, _N_FRONT, _YAW_HIST, _N_YAW, _N_OPTIONS_I,
+) = range(13)  # fmt: skip
+# options_f.
+(
+    _PLANT_STEP, _SHAPE, _REAR_SCALE, _NOISE_STD, _W_TRACK, _W_EFFORT, _W_RATE, _DT,
+    _FRONT_LIMIT, _N_OPTIONS_F,
+) = range(10)  # fmt: skip
+# Signal channels: driver front command (saturated), its saturation flag, unit noise.
+SIGNAL_FRONT, SIGNAL_SATURATED, SIGNAL_NOISE = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class KernelOptions:
+    """The scalar settings of :func:`step` and :func:`observe`, as the arrays they take.
+
+    Attributes
+    ----------
+    ints : ndarray of int64
+        Plant options, the reference delay, the observation's history offsets.
+    floats : ndarray of float64
+        Plant step, tire shape, rear scale, noise, reward weights, period,
+        front limit.
+    """
+
+    ints: NDArray[np.int64]
+    floats: NDArray[np.float64]
+
+    @classmethod
+    def build(
+        cls,
+        plant_options: tuple[int, float, bool, bool, bool, int, float],
+        reference_delay: int,
+        histories: tuple[tuple[int, int], tuple[int, int], tuple[int, int]],
+        rear_scale: float,
+        noise_std: float,
+        weights: tuple[float, float, float],
+        control_period: float,
+        front_limit: float,
+    ) -> KernelOptions:
+        """Pack the settings.
+
+        Parameters
+        ----------
+        plant_options : tuple
+            :attr:`irs_gym.dynamics.Plant.kernel_options`.
+        reference_delay : int
+            The reference model's delay [plant steps].
+        histories : tuple of 3 (start, length)
+            Offsets of ``rear_cmd_history``, ``front_cmd_history`` and
+            ``yaw_rate_history`` in the observation.
+        rear_scale : float
+            Rear command per unit action [V].
+        noise_std : float
+            Yaw-rate noise standard deviation [rad/s].
+        weights : tuple of 3 float
+            Negated reward weights of ``e^2``, ``u^2`` and ``du^2``.
+        control_period : float
+            [s].
+        front_limit : float
+            Front command limit of a driver stage's command [V] (``inf``: none).
+
+        Returns
+        -------
+        KernelOptions
+        """
+        substeps, plant_step, saturate, rate_limit, servo, law, shape = plant_options
+        ints = np.zeros(_N_OPTIONS_I, np.int64)
+        ints[[_SUBSTEPS, _SATURATE, _RATE_LIMIT, _SERVO, _LAW, _REF_DELAY]] = (
+            substeps, saturate, rate_limit, servo, law, reference_delay,
+        )  # fmt: skip
+        (r0, nr), (f0, nf), (y0, ny) = histories
+        ints[[_REAR_HIST, _N_REAR, _FRONT_HIST, _N_FRONT, _YAW_HIST, _N_YAW]] = (
+            r0, nr, f0, nf, y0, ny,
+        )  # fmt: skip
+        floats = np.zeros(_N_OPTIONS_F)
+        floats[[_PLANT_STEP, _SHAPE, _REAR_SCALE, _NOISE_STD, _DT, _FRONT_LIMIT]] = (
+            plant_step, shape, rear_scale, noise_std, control_period, front_limit,
+        )  # fmt: skip
+        floats[[_W_TRACK, _W_EFFORT, _W_RATE]] = weights
+        ints.flags.writeable = floats.flags.writeable = False
+        return cls(ints=ints, floats=floats)
+
+
+@numba.njit(cache=True)
+def _period_env(
+    e: int,
+    action: float,
+    env: NDArray,
+    steps: NDArray,
+    info: NDArray,
+    reward: NDArray,
+    p_state: NDArray,
+    p_history: NDArray,
+    p_table: NDArray,
+    p_rows: NDArray,
+    p_delays: NDArray,
+    p_flags: NDArray,
+    p_readouts: NDArray,
+    r_state: NDArray,
+    r_history: NDArray,
+    r_table: NDArray,
+    r_rows: NDArray,
+    oi: NDArray,
+    of: NDArray,
+    work: NDArray,
+) -> None:
+    # One env's period: commands, plant, reference, reward terms, info.
+    u = min(max(action, -1.0), 1.0)
+    clipped = u != action
+    front = env[e, FRONT]
+    env[e, V_START] = p_state[e, 0]
+    env[e, PSI_START] = p_state[e, 2]
+    period.advance_env(
+        e, p_state, p_history, front, u * of[_REAR_SCALE], p_table[p_rows[e]], p_delays[e],
+        oi[_SUBSTEPS], of[_PLANT_STEP], oi[_SATURATE] != 0, oi[_RATE_LIMIT] != 0,
+        oi[_SERVO] != 0, oi[_LAW], of[_SHAPE], p_flags, p_readouts, work,
+    )  # fmt: skip
+    r_ref = reference.advance_env(
+        e, r_state, r_history, front, r_table[r_rows[e]], oi[_REF_DELAY], oi[_SUBSTEPS]
+    )
+    env[e, REF_YAW] = r_ref
+    x = p_state[e]
+    inv = env[e, INV_SCALE]
+    error = (x[1] - r_ref) * inv
+    du = u - env[e, U_PREV]
+    track = error * error * of[_W_TRACK]
+    effort = u * u * of[_W_EFFORT]
+    rate = du * du * of[_W_RATE]
+    reward[e] = track + effort + rate
+    k = steps[e] + 1
+    steps[e] = k
+    count = env[e, CLIPPED] + clipped
+    env[e, CLIPPED] = count
+    env[e, U_PREV] = u
+    env[e, PERIOD_SCALE] = env[e, SCALE]
+    env[e, PERIOD_SPEED] = env[e, SPEED]
+    row = info[e]
+    row[_TIME] = k * of[_DT]
+    row[_V], row[_R], row[_PSI], row[_Y] = x[0], x[1], x[2], x[3]
+    row[_FRONT_ANGLE], row[_REAR_ANGLE] = x[4], x[6]
+    row[_ACCEL] = p_readouts[e, 0]
+    row[_REF] = r_ref
+    row[_SCALE] = env[e, SCALE]
+    row[_ERROR] = error
+    row[_FRONT_CMD] = p_history[e, 0, 0]
+    row[_REAR_CMD] = p_history[e, 0, 1]
+    row[_SPEED] = env[e, SPEED]
+    row[_FRACTION] = count / k
+    row[_R_TRACK], row[_R_EFFORT], row[_R_RATE] = track, effort, rate
+    row[_CLIPPED] = 1.0 if clipped else 0.0
+    row[_SAT_F] = env[e, FRONT_SATURATED]
+    row[_SAT_R] = p_flags[e, 1]
+    row[_RL_F], row[_RL_R] = p_flags[e, 2], p_flags[e, 3]
+
+
+@numba.njit(cache=True)
+def _shift(obs_row: NDArray, start: int, length: int, newest: float) -> None:
+    # A history entry of the observation moves one step on, newest first.
+    for i in range(start + length - 1, start, -1):
+        obs_row[i] = obs_row[i - 1]
+    if length > 0:
+        obs_row[start] = newest
+
+
+@numba.njit(cache=True)
+def _observe_env(
+    e: int,
+    env: NDArray,
+    steps: NDArray,
+    obs: NDArray,
+    info: NDArray,
+    p_state: NDArray,
+    p_history: NDArray,
+    signals: NDArray,
+    signal_start: NDArray,
+    oi: NDArray,
+    of: NDArray,
+    sensor_stage: bool,
+    driver_stage: bool,
+    histories: bool,
+) -> None:
+    # One env's next observation (histories move on unless at reset).
+    k = steps[e] - signal_start[e]
+    measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
+    if of[_NOISE_STD] > 0.0:
+        measured = measured + of[_NOISE_STD] * signals[e, k, SIGNAL_NOISE]
+    if driver_stage:
+        raw = env[e, FRONT_RAW]
+        limit = of[_FRONT_LIMIT]
+        front = min(max(raw, -limit), limit)
+        env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
+    else:
+        front = signals[e, k, SIGNAL_FRONT]
+        env[e, FRONT_SATURATED] = signals[e, k, SIGNAL_SATURATED]
+    o = obs[e]
+    if histories:
+        _shift(o, oi[_REAR_HIST], oi[_N_REAR], p_history[e, 0, 1])
+        _shift(o, oi[_FRONT_HIST], oi[_N_FRONT], p_history[e, 0, 0])
+        _shift(o, oi[_YAW_HIST], oi[_N_YAW], o[0])
+    r_ref = env[e, REF_YAW]
+    o[0] = measured
+    o[1] = r_ref
+    o[2] = (r_ref - measured) * env[e, INV_SCALE]
+    o[3] = front
+    o[4] = env[e, SPEED]
+    env[e, FRONT] = front
+    info[e, _MEASURED] = measured
+
+
+@numba.njit(cache=True)
+def step(
+    actions: NDArray,
+    env: NDArray,
+    steps: NDArray,
+    obs: NDArray,
+    info: NDArray,
+    reward: NDArray,
+    p_state: NDArray,
+    p_history: NDArray,
+    p_table: NDArray,
+    p_rows: NDArray,
+    p_delays: NDArray,
+    p_flags: NDArray,
+    p_readouts: NDArray,
+    r_state: NDArray,
+    r_history: NDArray,
+    r_table: NDArray,
+    r_rows: NDArray,
+    signals: NDArray,
+    signal_start: NDArray,
+    oi: NDArray,
+    of: NDArray,
+    observe_now: bool,
+) -> None:
+    """Advance every env by one control period; with ``observe_now`` also observe.
+
+    Parameters
+    ----------
+    actions : ndarray, shape (n_envs,)
+        Normalized rear commands, finite; clipped to [-1, 1].
+    env : ndarray, shape (n_envs, ENV_COLUMNS)
+        Per-env floats (module constants).
+    steps : ndarray of int64, shape (n_envs,)
+        Control steps taken; incremented.
+    obs, info, reward : ndarray
+        Observations (n_envs, size), info columns (n_envs, >= len(INFO_BASE)),
+        rewards (n_envs,); written.
+    p_state, p_history, p_table, p_rows, p_delays, p_flags, p_readouts : ndarray
+        The plant's arrays (:class:`irs_gym.dynamics.plant.PlantArrays`).
+    r_state, r_history, r_table, r_rows : ndarray
+        The reference model's arrays (:class:`irs_gym.dynamics.reference.ReferenceArrays`).
+    signals, signal_start : ndarray
+        The episode signals (:class:`irs_gym.envs.signals.EpisodeSignals`).
+    oi, of : ndarray
+        :class:`KernelOptions` ``ints`` and ``floats``.
+    observe_now : bool
+        Form the next observation too (no stage runs in between).
+    """
+    work = np.empty((5, period.N_STATES))
+    for e in range(actions.shape[0]):
+        _period_env(
+            e, actions[e], env, steps, info, reward, p_state, p_history, p_table, p_rows,
+            p_delays, p_flags, p_readouts, r_state, r_history, r_table, r_rows, oi, of, work,
+        )  # fmt: skip
+        if observe_now:
+            _observe_env(
+                e, env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of,
+                False, False, True,
+            )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def observe(
+    envs: NDArray,
+    env: NDArray,
+    steps: NDArray,
+    obs: NDArray,
+    info: NDArray,
+    p_state: NDArray,
+    p_history: NDArray,
+    signals: NDArray,
+    signal_start: NDArray,
+    oi: NDArray,
+    of: NDArray,
+    sensor_stage: bool,
+    driver_stage: bool,
+    histories: bool,
+) -> None:
+    """Form the observation of the listed envs (after a period, or at reset).
+
+    Parameters
+    ----------
+    envs : ndarray of int64
+        Env indices.
+    env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of
+        As in :func:`step`.
+    sensor_stage : bool
+        The measured yaw rate before noise is ``env[:, MEASURED_BASE]`` (a
+        sensor stage wrote it), not the true yaw rate.
+    driver_stage : bool
+        The coming front command is ``env[:, FRONT_RAW]`` (a driver stage
+        wrote it), saturated here, not the driver table's.
+    histories : bool
+        Move the observation histories on (False at reset, where they are zero).
+    """
+    for i in range(envs.shape[0]):
+        _observe_env(
+            envs[i], env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of,
+            sensor_stage, driver_stage, histories,
+        )  # fmt: skip

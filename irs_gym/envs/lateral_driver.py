@@ -1,0 +1,292 @@
+"""The treadmill's driver: target paths across the belt and the lateral-position loop.
+
+:class:`LateralPositionDriver` (``driver="lateral"``, the treadmill's) steers
+the front wheels so that the car follows a target :class:`Path` across the
+belt: :class:`LaneChangePath` (fixed) or :class:`RandomLanePath` (drawn per
+episode). Paths are in metres [m] across the belt, positive to the car's left.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irs_gym.envs.driver_base import Driver, time_array, value_range
+from irs_gym.validation import ParameterError, check_in_range, check_nonnegative, check_positive
+
+__all__ = ["LaneChangePath", "LateralPositionDriver", "Path", "RandomLanePath"]
+
+
+# ---------------------------------------------------------- treadmill paths
+
+
+class Path(abc.ABC):
+    """Target lateral position across the belt, a function of time [m]."""
+
+    #: Whether :meth:`episode` draws from the generator.
+    randomized: ClassVar[bool] = False
+
+    def episode(self, rng: np.random.Generator) -> Path:
+        """Return the fixed path of one episode (``self`` for a fixed path).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The episode's generator.
+
+        Returns
+        -------
+        Path
+            A fixed path.
+        """
+        return self
+
+    @abc.abstractmethod
+    def position(self, t: NDArray[np.floating]) -> tuple[NDArray[np.float64], ...]:
+        """Target lateral position, its rate and its acceleration at times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray
+            Times since the episode start [s].
+
+        Returns
+        -------
+        position : ndarray
+            Target ``y`` [m], positive to the car's left.
+        rate : ndarray
+            Its time derivative [m/s].
+        acceleration : ndarray
+            Its second derivative [m/s^2].
+        """
+
+    @property
+    @abc.abstractmethod
+    def max_offset(self) -> float:
+        """Largest ``|y|`` the path can ask for [m]."""
+
+
+def _blend(t: NDArray[np.float64], times: NDArray, levels: NDArray, transition: NDArray) -> Any:
+    # Smooth (raised-cosine) transitions from level i-1 to level i starting at times[i].
+    # Position, rate and acceleration.
+    y = np.zeros_like(t)
+    rate = np.zeros_like(t)
+    accel = np.zeros_like(t)
+    prev = 0.0
+    for t0, level, d in zip(times, levels, transition, strict=True):
+        s = np.clip((t - t0) / d, 0.0, 1.0)
+        step = level - prev
+        y = y + step * 0.5 * (1.0 - np.cos(math.pi * s))
+        inside = (s > 0.0) & (s < 1.0)
+        w = math.pi / d
+        rate = rate + np.where(inside, step * 0.5 * w * np.sin(math.pi * s), 0.0)
+        accel = accel + np.where(inside, step * 0.5 * w * w * np.cos(math.pi * s), 0.0)
+        prev = level
+    return y, rate, accel
+
+
+@dataclass(frozen=True)
+class LaneChangePath(Path):
+    """Fixed lane changes between ``+offset`` and ``-offset`` across the belt.
+
+    The target starts on the centreline, moves to ``+offset`` at ``start``
+    and then alternates sides every ``interval`` seconds, each change a
+    raised-cosine blend of ``transition`` seconds.
+
+    Parameters
+    ----------
+    offset : float, optional
+        Lane offset from the belt centreline [m]. Default 0.25.
+    interval : float, optional
+        Time between lane changes [s]. Default 3.0.
+    transition : float, optional
+        Duration of one change [s]. Default 1.2.
+    start : float, optional
+        Time of the first change [s]. Default 1.0.
+    """
+
+    offset: float = 0.25
+    interval: float = 3.0
+    transition: float = 1.2
+    start: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "offset", check_nonnegative(self.offset, "path offset", "m"))
+        object.__setattr__(self, "interval", check_positive(self.interval, "path interval", "s"))
+        object.__setattr__(
+            self, "transition", check_positive(self.transition, "path transition", "s")
+        )
+        object.__setattr__(self, "start", check_nonnegative(self.start, "path start", "s"))
+
+    @property
+    def max_offset(self) -> float:  # noqa: D102
+        return self.offset
+
+    def position(self, t: NDArray[np.floating]) -> tuple[NDArray, NDArray]:  # noqa: D102
+        t = time_array(t)
+        n = max(1, math.ceil((float(t.max(initial=0.0)) - self.start) / self.interval) + 1)
+        times = self.start + self.interval * np.arange(n)
+        levels = self.offset * np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+        return _blend(t, times, levels, np.full(n, self.transition))
+
+
+@dataclass(frozen=True)
+class RandomLanePath(Path):
+    """Random lane changes, drawn per episode.
+
+    Target positions uniform in ``+-max_offset``, held uniform in ``interval``
+    seconds, each change a raised-cosine blend of a duration uniform in
+    ``transition``. The first change starts at 1 s.
+
+    Parameters
+    ----------
+    max_offset : float, optional
+        Largest target offset from the centreline [m]. Default 0.3.
+    interval : (float, float), optional
+        Range of the time between changes [s]. Default (2.0, 4.0).
+    transition : (float, float), optional
+        Range of a change's duration [s]. Default (0.8, 1.6).
+    """
+
+    randomized: ClassVar[bool] = True
+
+    max_offset: float = 0.3
+    interval: tuple[float, float] = (2.0, 4.0)
+    transition: tuple[float, float] = (0.8, 1.6)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "max_offset", check_nonnegative(self.max_offset, "path max_offset", "m")
+        )
+        object.__setattr__(self, "interval", value_range(self.interval, "path interval", "s"))
+        object.__setattr__(self, "transition", value_range(self.transition, "path transition", "s"))
+
+    def episode(self, rng: np.random.Generator) -> Path:  # noqa: D102
+        n = math.ceil(120.0 / self.interval[0]) + 1  # enough changes for 2 minutes
+        gaps = rng.uniform(*self.interval, size=n)
+        times = 1.0 + np.concatenate([[0.0], np.cumsum(gaps[:-1])])
+        levels = rng.uniform(-self.max_offset, self.max_offset, size=n)
+        transition = rng.uniform(*self.transition, size=n)
+        return _FixedLanePath(
+            tuple(times.tolist()), tuple(levels.tolist()), tuple(transition.tolist())
+        )
+
+    def position(self, t: NDArray[np.floating]) -> tuple[NDArray, NDArray]:  # noqa: D102
+        raise ParameterError("RandomLanePath must be drawn with episode(rng) before use")
+
+
+@dataclass(frozen=True)
+class _FixedLanePath(Path):
+    # One episode of RandomLanePath.
+    times: tuple[float, ...]
+    levels: tuple[float, ...]
+    transition: tuple[float, ...]
+
+    @property
+    def max_offset(self) -> float:
+        return max(abs(x) for x in self.levels)
+
+    def position(self, t: NDArray[np.floating]) -> tuple[NDArray, NDArray]:
+        return _blend(
+            time_array(t),
+            np.asarray(self.times),
+            np.asarray(self.levels),
+            np.asarray(self.transition),
+        )
+
+
+_PATHS: dict[str, type[Path]] = {"lane_change": LaneChangePath, "random": RandomLanePath}
+
+
+@dataclass(frozen=True)
+class LateralPositionDriver(Driver):
+    """Treadmill driver: steers the front wheels to follow a target path across the belt.
+
+    A second-order lateral-position loop on the car's (measured) pose with
+    feedforward of the path's lateral acceleration, converted to a front
+    command through the nominal car's steady-state lateral-acceleration gain::
+
+        a_des = y_t'' + wn^2 (y_t - y) + 2 zeta wn (y_t' - U psi)
+        front_cmd = a_des / k_a(U),   k_a = U^2 / (L + K_us U^2) * front gain  [m/s^2 per V]
+
+    with ``U psi`` the kinematic lateral speed on the belt (the driver sees
+    position and heading, not the body's lateral velocity).
+
+    Parameters
+    ----------
+    path : Path or str, optional
+        Target path: a :class:`Path`, ``"random"`` (:class:`RandomLanePath`,
+        the default) or ``"lane_change"`` (:class:`LaneChangePath`).
+    natural_frequency : float, optional
+        ``wn`` of the lateral loop [rad/s]. Default 3.0.
+    damping : float, optional
+        ``zeta`` of the lateral loop [-]. Default 1.0.
+    """
+
+    path: Path = field(default_factory=RandomLanePath)
+    natural_frequency: float = 3.0
+    damping: float = 1.0
+
+    def __post_init__(self) -> None:
+        path = self.path
+        if isinstance(path, str):
+            if path not in _PATHS:
+                raise ParameterError(f"unknown path {path!r}; known paths: {sorted(_PATHS)}")
+            path = _PATHS[path]()
+        if not isinstance(path, Path):
+            raise ParameterError(f"path must be a Path or one of {sorted(_PATHS)}, got {path!r}")
+        object.__setattr__(self, "path", path)
+        object.__setattr__(
+            self,
+            "natural_frequency",
+            check_positive(self.natural_frequency, "lateral natural_frequency", "rad/s"),
+        )
+        object.__setattr__(
+            self, "damping", check_in_range(self.damping, "lateral damping", 0.0, 10.0, "-")
+        )
+
+    @property
+    def randomized(self) -> bool:  # type: ignore[override]
+        """Whether the path is drawn per episode."""
+        return self.path.randomized
+
+    def command(
+        self,
+        target: NDArray[np.float64],
+        target_rate: NDArray[np.float64],
+        target_accel: NDArray[np.float64],
+        lateral_position: NDArray[np.float64],
+        heading: NDArray[np.float64],
+        speed: NDArray[np.float64],
+        accel_gain: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Front command for the current pose, batched.
+
+        Parameters
+        ----------
+        target, target_rate, target_accel : ndarray, shape (n_envs,)
+            Target lateral position [m], its rate [m/s] and acceleration [m/s^2].
+        lateral_position, heading : ndarray, shape (n_envs,)
+            Car's (measured) ``y`` [m] and heading [rad] on the belt.
+        speed : ndarray, shape (n_envs,)
+            Forward speed [m/s].
+        accel_gain : ndarray, shape (n_envs,)
+            Nominal steady-state lateral acceleration per front volt [m/s^2/V].
+
+        Returns
+        -------
+        ndarray, shape (n_envs,)
+            Front command [V] (before the command limit).
+        """
+        wn = self.natural_frequency
+        a_des = (
+            target_accel
+            + wn * wn * (target - lateral_position)
+            + 2.0 * self.damping * wn * (target_rate - speed * heading)
+        )
+        return a_des / accel_gain

@@ -1,0 +1,322 @@
+"""The stages an env composes around its control period: world, sensor, driver, rules.
+
+:class:`~irs_gym.envs.core.YawTrackingCore` runs the compiled period of the
+plant and the reference model, then the stages its configuration asks for,
+each with one job and one small interface (:class:`Stage`):
+
+=========  =============================================  ===================================
+role       stage                                          without it
+=========  =============================================  ===================================
+world      :class:`~irs_gym.envs.treadmill_stage.         no belt: the car's pose is its
+           TreadmillWorld` (belt, servo, pose, off-belt,  bicycle-model ``y`` and ``psi``
+           speed profile)
+sensor     :class:`ArmSensor` (the three-link arm's       the yaw rate is measured
+           measured pose, yaw rate from its heading)      directly
+driver     :class:`~irs_gym.envs.treadmill_stage.         the open-loop driver's command,
+           LateralDriver` (front command from the pose)   precomputed per episode
+rules      :class:`SideslipRule` (spin-out termination)   no termination
+=========  =============================================  ===================================
+
+After the period: the world advances and may terminate episodes; the rules
+check; then the sensor measures, the driver commands the coming period, the
+core's compiled observation runs, and the stages write their observation and
+info entries. The yaw-rate noise is the core's (added to whatever the sensor
+measures), so every sensor gets it alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irs_gym.dynamics import sensor_arm
+from irs_gym.envs import kernel
+from irs_gym.envs.config import YawTrackingConfig
+
+if TYPE_CHECKING:
+    from irs_gym.envs.core import YawTrackingCore
+    from irs_gym.envs.signals import SignalSource
+    from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
+
+__all__ = ["ArmSensor", "SideslipRule", "Stage", "Stages", "build_stages"]
+
+
+class Stage:
+    """What every stage has: its info entries, the columns they got, its reset.
+
+    Attributes
+    ----------
+    info_floats, info_bools : tuple of str
+        The info entries the stage writes (floats, then booleans).
+    columns : dict of str to int
+        Each entry's column in the core's info array (set by :meth:`bind`).
+    """
+
+    info_floats: tuple[str, ...] = ()
+    info_bools: tuple[str, ...] = ()
+
+    def bind(self, columns: dict[str, int]) -> None:
+        """Remember the info columns of the stage's entries."""
+        self.columns = {name: columns[name] for name in (*self.info_floats, *self.info_bools)}
+
+    def reset(self, core: YawTrackingCore, mask: NDArray[np.bool_]) -> None:
+        """Put the envs in ``mask`` at their episode start (default: nothing to do)."""
+
+
+class ArmSensor(Stage):
+    """The sensor arm: the pose it reports and the yaw rate differenced from its heading.
+
+    Without a world the car is taken at the belt centre: only its heading
+    matters for the yaw-rate estimate.
+
+    Parameters
+    ----------
+    config : YawTrackingConfig
+        The env configuration (``sensor.arm``, ``sensor.yaw_rate_filter``).
+    n_envs : int
+        Batch size.
+
+    Attributes
+    ----------
+    measured_pose : ndarray, shape (n_envs, 3)
+        The arm's measurement of the last observation's pose [m, m, rad].
+    """
+
+    def __init__(self, config: YawTrackingConfig, n_envs: int) -> None:
+        arm = config.sensor.arm
+        assert arm is not None
+        self.arm = arm
+        self.filter = sensor_arm.YawRateFilterParams(
+            sample_time=config.control_period, time_constant=config.sensor.yaw_rate_filter
+        )
+        self.estimate = sensor_arm.yaw_rate_initial_state(np.zeros(n_envs))
+        self.measured_pose = np.zeros((n_envs, 3))
+
+    def measure(
+        self,
+        core: YawTrackingCore,
+        rows: NDArray[np.int64],
+        pose: NDArray[np.float64] | None,
+        reset: bool,
+    ) -> None:
+        """Measure the pose and the yaw rate (before noise, into the core's env array).
+
+        Parameters
+        ----------
+        core : YawTrackingCore
+            The core.
+        rows : ndarray of int64
+            The envs to measure (all after a period; the reset envs at reset).
+        pose : ndarray, shape (n_envs, 3) or None
+            The world's true pose, or None (no world).
+        reset : bool
+            The envs in ``rows`` start an episode: their estimators restart at
+            the measured heading with a zero rate.
+        """
+        state = core.plant.arrays.state
+        if pose is None:
+            pose = np.zeros((core.n_envs, 3))
+            pose[:, 2] = state[:, 2]
+        measured = sensor_arm.measured_pose(self.arm, pose)
+        heading = measured[:, 2]
+        if not reset:
+            self.estimate = sensor_arm.yaw_rate_step(self.filter, self.estimate, heading)
+        else:
+            mask = np.zeros(core.n_envs, bool)
+            mask[rows] = True
+            old = self.estimate
+            self.estimate = sensor_arm.YawRateState(
+                heading=np.where(mask, heading, old.heading), rate=np.where(mask, 0.0, old.rate)
+            )
+        self.measured_pose[rows] = measured[rows]
+        core.env[rows, kernel.MEASURED_BASE] = self.estimate.rate[rows]
+
+
+class SideslipRule(Stage):
+    """Terminate where the body sideslip ``|atan2(v, U)|`` passes the limit.
+
+    The step the car spins out earns ``reward_spin = -sideslip_penalty *
+    steps_left``.
+
+    Parameters
+    ----------
+    limit : float
+        Sideslip limit [rad].
+    penalty : float
+        Penalty per control step left [-].
+    """
+
+    info_floats = ("sideslip", "reward_spin")
+    info_bools = ("spun",)
+
+    def __init__(self, limit: float, penalty: float) -> None:
+        self.limit = limit
+        self.penalty = penalty
+
+    def after_period(self, core: YawTrackingCore, terminated: NDArray[np.bool_]) -> None:
+        """Check every env; add the penalty to the reward; mark spun-out envs terminated."""
+        _, _, speed = core.period_start
+        sideslip = np.arctan2(core.plant.arrays.state[:, 0], speed)
+        spun = np.abs(sideslip) > self.limit
+        left = np.maximum(core.max_steps - core.steps, 0)
+        penalty = np.where(spun, -self.penalty * left, 0.0)
+        col = self.columns
+        core.info[:, col["sideslip"]] = sideslip
+        core.info[:, col["reward_spin"]] = penalty
+        core.info[:, col["spun"]] = spun
+        core.reward += penalty
+        terminated |= spun
+
+
+@dataclass
+class Stages:
+    """The stages of one core, by role (``None``: the role's default, see the module docs).
+
+    Attributes
+    ----------
+    world : TreadmillWorld or None
+    sensor : ArmSensor or None
+    driver : LateralDriver or None
+    rules : tuple of SideslipRule
+    """
+
+    world: TreadmillWorld | None = None
+    sensor: ArmSensor | None = None
+    driver: LateralDriver | None = None
+    rules: tuple[SideslipRule, ...] = ()
+
+    @property
+    def all(self) -> tuple[Stage, ...]:
+        """The stages present, in the order they run."""
+        present = (self.world, self.sensor, self.driver, *self.rules)
+        return tuple(s for s in present if s is not None)
+
+    @property
+    def active(self) -> bool:
+        """Whether any stage runs between the period and the observation."""
+        return bool(self.all)
+
+    @property
+    def info_names(self) -> tuple[str, ...]:
+        """The stages' info entries: every float entry, then every boolean one."""
+        floats = tuple(name for s in self.all for name in s.info_floats)
+        return floats + self.info_bools
+
+    @property
+    def info_bools(self) -> tuple[str, ...]:
+        """The stages' boolean info entries."""
+        return tuple(name for s in self.all for name in s.info_bools)
+
+    @property
+    def signal_channels(self) -> int:
+        """Per-episode signal channels the world needs (its target path)."""
+        return self.world.signal_channels if self.world is not None else 0
+
+    def bind(self, columns: dict[str, int], signal_offset: int) -> None:
+        """Give every stage its info columns, and the world its first signal channel."""
+        for stage in self.all:
+            stage.bind(columns)
+        if self.world is not None:
+            self.world.signal_offset = signal_offset
+
+    def observation_bounds(self) -> dict[str, tuple[NDArray, NDArray]]:
+        """Bounds of the observation entries the stages add (the world's)."""
+        return self.world.observation_bounds() if self.world is not None else {}
+
+    def episode_source(
+        self,
+        i: int,
+        speed: float,
+        driver_rng: np.random.Generator,
+        noise: np.random.Generator | None,
+        channels: int,
+    ) -> tuple[SignalSource | None, float]:
+        """Return the world's episode signals for env ``i`` (None without a world), its speed.
+
+        Parameters
+        ----------
+        i : int
+            Env index.
+        speed : float
+            The episode's drawn speed [m/s].
+        driver_rng : numpy.random.Generator
+            The episode's driver generator.
+        noise : numpy.random.Generator or None
+            The episode's sensor-noise generator.
+        channels : int
+            Signal channels of the core.
+
+        Returns
+        -------
+        source : callable or None
+            The episode's signal source, or None (the open-loop driver's).
+        speed : float
+            The episode's speed at t = 0 [m/s] (the world's speed profile may set it).
+        """
+        if self.world is None:
+            return None, speed
+        return self.world.episode_source(i, speed, driver_rng, noise, channels)
+
+    def reset(self, core: YawTrackingCore, mask: NDArray[np.bool_]) -> None:
+        """Put every stage's envs in ``mask`` at their episode start."""
+        for stage in self.all:
+            stage.reset(core, mask)
+
+    def after_period(self, core: YawTrackingCore, terminated: NDArray[np.bool_]) -> None:
+        """Advance the world and check the rules after the compiled period."""
+        if self.world is not None:
+            self.world.after_period(core, terminated)
+        for rule in self.rules:
+            rule.after_period(core, terminated)
+
+    def sense_and_drive(self, core: YawTrackingCore, rows: NDArray[np.int64], reset: bool) -> None:
+        """Measure (sensor) and command the coming period (driver) for the listed envs.
+
+        ``reset``: the envs in ``rows`` start an episode.
+        """
+        pose = self.world.pose if self.world is not None else None
+        if self.sensor is not None:
+            self.sensor.measure(core, rows, pose, reset)
+            pose = self.sensor.measured_pose
+        if self.driver is not None:
+            assert pose is not None
+            self.driver.command(core, rows, pose)
+
+    def write_observation(self, core: YawTrackingCore, rows: NDArray[np.int64]) -> None:
+        """Write the world's observation and info entries of the listed envs."""
+        if self.world is not None:
+            pose = self.sensor.measured_pose if self.sensor is not None else self.world.pose
+            self.world.write_observation(core, rows, pose)
+
+
+def build_stages(config: YawTrackingConfig, n_envs: int) -> Stages:
+    """Build the stages a configuration asks for.
+
+    Parameters
+    ----------
+    config : YawTrackingConfig
+        The env configuration.
+    n_envs : int
+        Batch size.
+
+    Returns
+    -------
+    Stages
+        World and driver with ``config.treadmill``, the arm sensor with
+        ``config.sensor.arm``, the sideslip rule with ``config.sideslip_limit``.
+    """
+    stages = Stages()
+    if config.treadmill is not None:
+        from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
+
+        stages.world = TreadmillWorld(config, n_envs)
+        stages.driver = LateralDriver(config, n_envs, stages.world)
+    if config.sensor.arm is not None:
+        stages.sensor = ArmSensor(config, n_envs)
+    if config.sideslip_limit is not None and math.isfinite(config.sideslip_limit):
+        stages.rules = (SideslipRule(config.sideslip_limit, config.sideslip_penalty),)
+    return stages
