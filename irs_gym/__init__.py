@@ -2,25 +2,21 @@
 
 Import ``irs_gym`` to register the environments (``IRS/YawTracking-v0``,
 ``IRS/BicycleYaw-v0``, ``IRS/Treadmill-v0``) and to reach the vehicle
-catalogue and the plant models.
+catalogue, the plant models and the analysis tools.
+
+The import is light: it registers the ids (their entry points are strings)
+and loads nothing else. The subpackages (``irs_gym.envs``,
+``irs_gym.analysis``, ``irs_gym.dynamics``) and the convenience names below
+(``irs_gym.Plant``, ``irs_gym.pi_groups``, ...) load on first use (PEP 562).
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 from gymnasium.envs.registration import register as _register
 from gymnasium.envs.registration import registry as _registry
-
-from irs_gym import envs, identification, similitude
-from irs_gym.dynamics import BicycleModel, ChainConfig, Plant, plant_transfer_function
-from irs_gym.similitude import pi_groups
-from irs_gym.validation import ParameterError
-from irs_gym.vehicles import (
-    Body,
-    Chassis,
-    SteerActuator,
-    Vehicle,
-    get_vehicle,
-    list_vehicles,
-    register_vehicle,
-)
 
 __version__ = "0.1.0"
 
@@ -50,6 +46,33 @@ for _id, _entry, _vector in (
     if _id not in _registry:  # re-imports (e.g. importlib.reload) must not warn
         _register(id=_id, entry_point=_entry, vector_entry_point=_vector, max_episode_steps=1000)
 
+LAZY_SUBMODULES: tuple[str, ...] = (
+    "analysis",
+    "dynamics",
+    "envs",
+    "observation",
+    "validation",
+    "vehicles",
+)
+"""Subpackages and modules reachable as attributes, imported on first access."""
+
+LAZY_NAMES: dict[str, str] = {
+    "BicycleModel": "irs_gym.dynamics",
+    "ChainConfig": "irs_gym.dynamics",
+    "Plant": "irs_gym.dynamics",
+    "plant_transfer_function": "irs_gym.dynamics",
+    "pi_groups": "irs_gym.analysis.similitude",
+    "ParameterError": "irs_gym.validation",
+    "Body": "irs_gym.vehicles",
+    "Chassis": "irs_gym.vehicles",
+    "SteerActuator": "irs_gym.vehicles",
+    "Vehicle": "irs_gym.vehicles",
+    "get_vehicle": "irs_gym.vehicles",
+    "list_vehicles": "irs_gym.vehicles",
+    "register_vehicle": "irs_gym.vehicles",
+}
+"""Convenience names and the module that defines each, imported on first access."""
+
 __all__ = [
     "ENV_IDS",
     "BicycleModel",
@@ -61,12 +84,45 @@ __all__ = [
     "SteerActuator",
     "Vehicle",
     "__version__",
+    "analysis",
     "envs",
     "get_vehicle",
-    "identification",
     "list_vehicles",
     "pi_groups",
     "plant_transfer_function",
     "register_vehicle",
-    "similitude",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Resolve a lazy submodule or convenience name on first access (PEP 562).
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`LAZY_SUBMODULES` or :data:`LAZY_NAMES`.
+
+    Returns
+    -------
+    object
+        The submodule, or the object the name stands for; cached in the
+        module's namespace, so each resolves once.
+
+    Raises
+    ------
+    AttributeError
+        For any other name.
+    """
+    if name in LAZY_SUBMODULES:
+        value: Any = importlib.import_module(f"{__name__}.{name}")
+    elif name in LAZY_NAMES:
+        value = getattr(importlib.import_module(LAZY_NAMES[name]), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """List the module's names, the lazy ones included."""
+    return sorted(set(globals()) | set(LAZY_SUBMODULES) | set(LAZY_NAMES))

@@ -80,19 +80,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.analysis.pi_twin import ScaleMap, friction_matched_speed, pi_matched_vehicle
+from irs_gym.analysis.similitude import PI_GROUPS, friction_group, pi_groups
+from irs_gym.analysis.similitude_study import nonlinear_similitude_study
 from irs_gym.dynamics.tires import TIRE_MODELS
 from irs_gym.envs.config import SensorConfig, YawTrackingConfig
 from irs_gym.envs.drivers import Driver, LateralPositionDriver, OpenLoopDriver
 from irs_gym.observation import ObservationLayout
-from irs_gym.similitude import (
-    PI_GROUPS,
-    ScaleMap,
-    friction_group,
-    friction_matched_speed,
-    nonlinear_similitude_study,
-    pi_groups,
-    pi_matched_vehicle,
-)
 from irs_gym.validation import (
     ParameterError,
     check_choice,

@@ -10,8 +10,8 @@ import pytest
 
 import baselines
 import irs_gym
+from irs_gym.analysis.frequency_response import model_frequency_response
 from irs_gym.dynamics.reference import reference_transfer_function
-from irs_gym.identification import model_frequency_response
 from train.frequency import (
     FREQUENCIES_HZ,
     SETTLE_TIME,

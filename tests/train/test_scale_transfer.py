@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 import irs_gym
+from irs_gym.analysis.pi_twin import ScaleMap
+from irs_gym.analysis.similitude import friction_group, pi_groups
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.envs.drivers import RandomDriver, SineDriver, StepDriver
 from irs_gym.observation import ObservationLayout
-from irs_gym.similitude import ScaleMap, friction_group, pi_groups
 from train.envs import make_native_vector_env
 from train.evaluate import resolve_policies
 from train.rollout import rollout

@@ -15,10 +15,12 @@ import numpy as np
 import pytest
 
 import irs_gym
-from irs_gym.identification import (
-    compare_frequency_responses,
+from irs_gym.analysis.env_identification import (
     env_frequency_response,
     env_model_frequency_response,
+)
+from irs_gym.analysis.frequency_response import (
+    compare_frequency_responses,
     model_frequency_response,
 )
 
