@@ -8,13 +8,16 @@ import scipy.signal
 
 import irs_gym
 from irs_gym.analysis.frequency_response import (
+    check_frequencies,
     compare_frequency_responses,
     empirical_frequency_response,
     model_frequency_response,
     plant_frequency_response,
     stepped_sine_response,
+    zero_order_hold_response,
 )
 from irs_gym.dynamics import ChainConfig, Plant
+from irs_gym.validation import ParameterError
 
 FREQS = 2 * math.pi * np.array([0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 9.0, 10.0])
 
@@ -109,3 +112,22 @@ def test_chirp_welch_estimate_is_coherent_and_within_2_db_5_deg():
     # Welch leaks on a chirp: coarser than the stepped sine, but in the band.
     assert np.max(np.abs(20 * np.log10(np.abs(ratio)))) < 2.0
     assert np.max(np.abs(np.degrees(np.angle(ratio)))) < 5.0
+
+
+def test_zero_order_hold_response_is_the_mean_of_exp_minus_jwt_over_one_period():
+    # (1/T) int_0^T exp(-j w t) dt = (1 - exp(-j w T)) / (j w T): the held sample's spectrum.
+    T = 0.01
+    w = np.array([0.1, 10.0, 100.0, 300.0])
+    np.testing.assert_allclose(
+        zero_order_hold_response(w, T), (1 - np.exp(-1j * w * T)) / (1j * w * T), rtol=1e-12
+    )
+    with pytest.raises(ParameterError, match="sample_time"):
+        zero_order_hold_response(w, 0.0)
+
+
+def test_check_frequencies_accepts_a_scalar_and_rejects_nonpositive_values():
+    np.testing.assert_array_equal(check_frequencies(2.0), [2.0])
+    with pytest.raises(ParameterError, match="frequencies"):
+        check_frequencies([1.0, 0.0])
+    with pytest.raises(ParameterError, match="frequencies"):
+        check_frequencies([[1.0, 2.0]])

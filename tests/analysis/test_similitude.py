@@ -7,10 +7,12 @@ import pytest
 import irs_gym
 from irs_gym.analysis.similitude import (
     PI_GROUPS,
+    chassis_of,
     dimensionless_matrices,
     dimensionless_state_space,
     friction_group,
     normalized_poles,
+    pi_group_values,
     pi_groups,
     time_scale,
 )
@@ -89,3 +91,22 @@ def test_dimensionless_step_response_equals_the_dimensional_one_in_normalized_ti
 def test_dimensionless_matrices_reject_missing_groups():
     with pytest.raises(ParameterError, match="yaw_inertia"):
         dimensionless_matrices({k: 0.5 for k in PI_GROUPS[:-1]})
+
+
+def test_chassis_of_takes_a_vehicle_or_a_chassis_and_nothing_else():
+    v = irs_gym.get_vehicle("irs2")
+    assert chassis_of(v) is v.chassis
+    assert chassis_of(v.chassis) is v.chassis
+    with pytest.raises(ParameterError, match="vehicle must be a Vehicle or Chassis"):
+        chassis_of("irs2")
+
+
+def test_pi_group_values_are_in_the_papers_order_and_checked():
+    g = pi_groups(irs2_chassis(), 3.0)
+    np.testing.assert_array_equal(pi_group_values(g), [g[k] for k in PI_GROUPS])
+    with pytest.raises(ParameterError, match="unknown"):
+        pi_group_values({**g, "speed": 1.0})
+    with pytest.raises(ParameterError, match="yaw_inertia"):
+        pi_group_values({**g, "yaw_inertia": 0.0})
+    with pytest.raises(ParameterError, match="mapping"):
+        pi_group_values([0.4, 0.6, 0.3, 0.4, 0.25])
