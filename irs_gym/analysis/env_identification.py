@@ -34,7 +34,9 @@ from irs_gym.validation import ParameterError, check_choice, check_positive
 __all__ = ["env_frequency_response", "env_model_frequency_response"]
 
 
-def _env_config(env: str | YawTrackingConfig, env_options: dict[str, Any] | None) -> Any:
+def _env_config(
+    env: str | YawTrackingConfig, env_options: dict[str, Any] | None
+) -> YawTrackingConfig:
     # The configuration of an IRS env id (with options) or a ready one, checked
     # to be one car at one speed with the front command open loop.
     if isinstance(env, YawTrackingConfig):
@@ -134,7 +136,7 @@ def env_frequency_response(
     w = check_frequencies(frequencies)
     period = config.control_period
 
-    def run(cfg: Any, actions: NDArray[np.float64]) -> NDArray[np.float64]:
+    def run(cfg: YawTrackingConfig, actions: NDArray[np.float64]) -> NDArray[np.float64]:
         # Yaw rate of the observation after each step of the given actions.
         venv = YawTrackingVectorEnv(num_envs=actions.shape[0], config=cfg)
         obs, _ = venv.reset(seed=0)

@@ -175,6 +175,117 @@ def _pole_distance(groups_a: Mapping[str, float], groups_b: Mapping[str, float])
     return float(np.max(np.abs(pa - pb)) / np.max(np.abs(pb)))
 
 
+@dataclass(frozen=True)
+class _MatchingProblem:
+    # The least-squares problem of match_pi_groups. The unknowns z lie in
+    # [0, 1]: the speed (unless fixed) as a fraction of its bounds, then each
+    # ballast mass as a fraction of its maximum.
+    base: Chassis
+    target_groups: dict[str, float]
+    positions: NDArray[np.float64]
+    max_masses: NDArray[np.float64]
+    speed_low: float
+    speed_high: float
+    fixed_speed: float | None
+    sqrt_weights: NDArray[np.float64]
+    log_target: NDArray[np.float64]
+    load_exponent: float
+
+    def ballasted(self, masses: NDArray[np.float64]) -> Chassis | None:
+        try:
+            return add_point_masses(self.base, masses, self.positions, self.load_exponent)
+        except ParameterError:
+            return None  # CG pushed out of the wheelbase
+
+    def best_speed(self, c: Chassis) -> float:
+        # Speed that best fits the two stiffness groups in the log sense, clipped.
+        if self.fixed_speed is not None:
+            return self.fixed_speed
+        g = self.target_groups
+        u2 = [
+            c.cornering_stiffness_front * c.wheelbase / (c.mass * g["front_stiffness"]),
+            c.cornering_stiffness_rear * c.wheelbase / (c.mass * g["rear_stiffness"]),
+        ]
+        return float(np.clip(math.sqrt(math.sqrt(u2[0] * u2[1])), self.speed_low, self.speed_high))
+
+    def unpack(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        if self.fixed_speed is None:
+            return self.speed_low + z[0] * (self.speed_high - self.speed_low), z[
+                1:
+            ] * self.max_masses
+        return self.fixed_speed, z * self.max_masses
+
+    def residual(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        u, masses = self.unpack(z)
+        c = self.ballasted(masses)
+        if c is None:
+            return np.full(len(PI_GROUPS), 1e3)
+        g = pi_groups(c, u)
+        return self.sqrt_weights * (np.log([g[k] for k in PI_GROUPS]) - self.log_target)
+
+    def start(self, frac: float) -> NDArray[np.float64]:
+        # Every mass at frac of its maximum, the speed that best fits that car.
+        start_m = np.full(self.positions.shape, frac)
+        if self.fixed_speed is not None:
+            return start_m
+        c0 = self.ballasted(start_m * self.max_masses) or self.base
+        lo, hi = self.speed_low, self.speed_high
+        return np.concatenate([[(self.best_speed(c0) - lo) / (hi - lo)], start_m])
+
+
+def _matching_problem(
+    base: Chassis,
+    target: Vehicle | Chassis | Mapping[str, float],
+    target_speed: float | None,
+    positions: ArrayLike,
+    max_mass: float | ArrayLike,
+    speed_bounds: tuple[float, float],
+    speed: float | None,
+    weights: Mapping[str, float] | None,
+    cornering_load_exponent: float,
+) -> _MatchingProblem:
+    # The arguments of match_pi_groups, checked, as its least-squares problem.
+    if isinstance(target, Mapping):
+        if target_speed is not None:
+            raise ParameterError("target_speed must be None when target is a mapping of groups")
+        target_groups = dict(zip(PI_GROUPS, pi_group_values(target), strict=True))
+    else:
+        if target_speed is None:
+            raise ParameterError("target_speed [m/s] is required when target is a car")
+        target_groups = pi_groups(target, target_speed)
+    x_i = np.atleast_1d(np.asarray(positions, dtype=float))
+    if x_i.ndim != 1 or x_i.size < 1 or not np.all(np.isfinite(x_i)):
+        raise ParameterError(f"positions must be a non-empty 1-D array of finite [m], got {x_i}")
+    m_max = np.broadcast_to(np.asarray(max_mass, dtype=float), x_i.shape).copy()
+    if not (np.all(np.isfinite(m_max)) and np.all(m_max > 0)):
+        raise ParameterError(f"max_mass must be finite numbers > 0 [kg], got {m_max}")
+    lo = check_positive(speed_bounds[0], "speed_bounds[0]", "m/s")
+    hi = check_positive(speed_bounds[1], "speed_bounds[1]", "m/s")
+    if not lo < hi:
+        raise ParameterError(f"speed_bounds must be increasing, got {speed_bounds}")
+    fixed_speed = None if speed is None else check_positive(speed, "speed", "m/s")
+    w = {k: 1.0 for k in PI_GROUPS}
+    if weights is not None:
+        unknown = sorted(set(weights) - set(PI_GROUPS))
+        if unknown:
+            raise ParameterError(f"weights has unknown groups {unknown}; known: {list(PI_GROUPS)}")
+        w.update({k: check_nonnegative(v, f"weights[{k!r}]", "-") for k, v in weights.items()})
+    return _MatchingProblem(
+        base=base,
+        target_groups=target_groups,
+        positions=x_i,
+        max_masses=m_max,
+        speed_low=lo,
+        speed_high=hi,
+        fixed_speed=fixed_speed,
+        sqrt_weights=np.sqrt([w[k] for k in PI_GROUPS]),
+        log_target=np.log([target_groups[k] for k in PI_GROUPS]),
+        load_exponent=check_in_range(
+            cornering_load_exponent, "cornering_load_exponent", 0.0, 2.0, "-"
+        ),
+    )
+
+
 def match_pi_groups(
     scale: Vehicle | Chassis,
     target: Vehicle | Chassis | Mapping[str, float],
@@ -230,90 +341,43 @@ def match_pi_groups(
     >>> bool(match.max_relative_error < 0.5)
     True
     """
-    base = chassis_of(scale)
-    if isinstance(target, Mapping):
-        if target_speed is not None:
-            raise ParameterError("target_speed must be None when target is a mapping of groups")
-        target_groups = dict(zip(PI_GROUPS, pi_group_values(target), strict=True))
-    else:
-        if target_speed is None:
-            raise ParameterError("target_speed [m/s] is required when target is a car")
-        target_groups = pi_groups(target, target_speed)
-    x_i = np.atleast_1d(np.asarray(positions, dtype=float))
-    if x_i.ndim != 1 or x_i.size < 1 or not np.all(np.isfinite(x_i)):
-        raise ParameterError(f"positions must be a non-empty 1-D array of finite [m], got {x_i}")
-    m_max = np.broadcast_to(np.asarray(max_mass, dtype=float), x_i.shape).copy()
-    if not (np.all(np.isfinite(m_max)) and np.all(m_max > 0)):
-        raise ParameterError(f"max_mass must be finite numbers > 0 [kg], got {m_max}")
-    lo = check_positive(speed_bounds[0], "speed_bounds[0]", "m/s")
-    hi = check_positive(speed_bounds[1], "speed_bounds[1]", "m/s")
-    if not lo < hi:
-        raise ParameterError(f"speed_bounds must be increasing, got {speed_bounds}")
-    fixed_speed = None if speed is None else check_positive(speed, "speed", "m/s")
-    w = {k: 1.0 for k in PI_GROUPS}
-    if weights is not None:
-        unknown = sorted(set(weights) - set(PI_GROUPS))
-        if unknown:
-            raise ParameterError(f"weights has unknown groups {unknown}; known: {list(PI_GROUPS)}")
-        w.update({k: check_nonnegative(v, f"weights[{k!r}]", "-") for k, v in weights.items()})
-    sqrt_w = np.sqrt([w[k] for k in PI_GROUPS])
-    log_target = np.log([target_groups[k] for k in PI_GROUPS])
-    k_exp = check_in_range(cornering_load_exponent, "cornering_load_exponent", 0.0, 2.0, "-")
-
-    def ballasted(masses: NDArray[np.float64]) -> Chassis | None:
-        try:
-            return add_point_masses(base, masses, x_i, k_exp)
-        except ParameterError:
-            return None  # CG pushed out of the wheelbase
-
-    def best_speed(c: Chassis) -> float:
-        # Speed that best fits the two stiffness groups in the log sense, clipped.
-        if fixed_speed is not None:
-            return fixed_speed
-        u2 = [
-            c.cornering_stiffness_front * c.wheelbase / (c.mass * target_groups["front_stiffness"]),
-            c.cornering_stiffness_rear * c.wheelbase / (c.mass * target_groups["rear_stiffness"]),
-        ]
-        return float(np.clip(math.sqrt(math.sqrt(u2[0] * u2[1])), lo, hi))
-
-    def unpack(z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        if fixed_speed is None:
-            return lo + z[0] * (hi - lo), z[1:] * m_max
-        return fixed_speed, z * m_max
-
-    def residual(z: NDArray[np.float64]) -> NDArray[np.float64]:
-        u, masses = unpack(z)
-        c = ballasted(masses)
-        if c is None:
-            return np.full(len(PI_GROUPS), 1e3)
-        g = pi_groups(c, u)
-        return sqrt_w * (np.log([g[k] for k in PI_GROUPS]) - log_target)
-
-    n_speed = 1 if fixed_speed is None else 0
+    problem = _matching_problem(
+        chassis_of(scale),
+        target,
+        target_speed,
+        positions,
+        max_mass,
+        speed_bounds,
+        speed,
+        weights,
+        cornering_load_exponent,
+    )
     best = None
     for frac in (0.0, 0.25, 0.5, 0.75, 1.0):
-        start_m = np.full(x_i.shape, frac)
-        c0 = ballasted(start_m * m_max) or base
-        z0 = start_m
-        if n_speed:
-            z0 = np.concatenate([[(best_speed(c0) - lo) / (hi - lo)], start_m])
         sol = scipy.optimize.least_squares(
-            residual, z0, bounds=(0.0, 1.0), x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12
+            problem.residual,
+            problem.start(frac),
+            bounds=(0.0, 1.0),
+            x_scale=1.0,
+            xtol=1e-12,
+            ftol=1e-12,
+            gtol=1e-12,
         )
         if best is None or sol.cost < best.cost:
             best = sol
     assert best is not None
-    u, masses = unpack(best.x)
-    chassis = ballasted(masses)
+    u, masses = problem.unpack(best.x)
+    chassis = problem.ballasted(masses)
     if chassis is None:  # every start diverged out of the wheelbase: report no ballast
-        masses = np.zeros_like(x_i)
-        chassis = base
+        masses = np.zeros_like(problem.positions)
+        chassis = problem.base
     groups = pi_groups(chassis, u)
+    target_groups = problem.target_groups
     rel = {k: groups[k] / target_groups[k] - 1.0 for k in PI_GROUPS}
     return PiMatch(
         speed=float(u),
         masses=np.asarray(masses, dtype=float),
-        positions=x_i,
+        positions=problem.positions,
         chassis=chassis,
         groups=groups,
         target_groups=target_groups,
