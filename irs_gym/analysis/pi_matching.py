@@ -210,9 +210,8 @@ class _MatchingProblem:
 
     def unpack(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         if self.fixed_speed is None:
-            return self.speed_low + z[0] * (self.speed_high - self.speed_low), z[
-                1:
-            ] * self.max_masses
+            lo, hi = self.speed_low, self.speed_high
+            return lo + z[0] * (hi - lo), z[1:] * self.max_masses
         return self.fixed_speed, z * self.max_masses
 
     def residual(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
