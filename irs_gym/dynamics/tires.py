@@ -33,7 +33,7 @@ plant step when ``ChainConfig.tire_model`` is not ``"linear"``, calling the
 scalar functions of this module (:func:`chassis_rates`); the array functions
 here loop the same scalar functions over their rows.
 
-Every quantity of this model is a Pi group of the chassis (:mod:`irs_gym.similitude`)
+Every quantity of this model is a Pi group of the chassis (:mod:`irs_gym.analysis.similitude`)
 or ``F_max / (m U^2 / L)`` (the friction group), so it keeps dynamic similitude
 when those match.
 """

@@ -2,7 +2,7 @@
 
 :class:`~irs_gym.envs.core.YawTrackingCore` runs the compiled period of the
 plant and the reference model, then the stages its configuration asks for,
-each with one job and one small interface (:class:`Stage`):
+each with one job and one small interface (:class:`~irs_gym.envs.stage.Stage`):
 
 =========  =============================================  ===================================
 role       stage                                          without it
@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,35 +35,11 @@ from numpy.typing import NDArray
 from irs_gym.dynamics import sensor_arm
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
+from irs_gym.envs.signals import SignalSource
+from irs_gym.envs.stage import CoreView, Stage
+from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
 
-if TYPE_CHECKING:
-    from irs_gym.envs.core import YawTrackingCore
-    from irs_gym.envs.signals import SignalSource
-    from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
-
-__all__ = ["ArmSensor", "SideslipRule", "Stage", "Stages", "build_stages"]
-
-
-class Stage:
-    """What every stage has: its info entries, the columns they got, its reset.
-
-    Attributes
-    ----------
-    info_floats, info_bools : tuple of str
-        The info entries the stage writes (floats, then booleans).
-    columns : dict of str to int
-        Each entry's column in the core's info array (set by :meth:`bind`).
-    """
-
-    info_floats: tuple[str, ...] = ()
-    info_bools: tuple[str, ...] = ()
-
-    def bind(self, columns: dict[str, int]) -> None:
-        """Remember the info columns of the stage's entries."""
-        self.columns = {name: columns[name] for name in (*self.info_floats, *self.info_bools)}
-
-    def reset(self, core: YawTrackingCore, mask: NDArray[np.bool_]) -> None:
-        """Put the envs in ``mask`` at their episode start (default: nothing to do)."""
+__all__ = ["ArmSensor", "SideslipRule", "Stages", "build_stages"]
 
 
 class ArmSensor(Stage):
@@ -98,7 +73,7 @@ class ArmSensor(Stage):
 
     def measure(
         self,
-        core: YawTrackingCore,
+        core: CoreView,
         rows: NDArray[np.int64],
         pose: NDArray[np.float64] | None,
         reset: bool,
@@ -107,7 +82,7 @@ class ArmSensor(Stage):
 
         Parameters
         ----------
-        core : YawTrackingCore
+        core : CoreView
             The core.
         rows : ndarray of int64
             The envs to measure (all after a period; the reset envs at reset).
@@ -157,7 +132,7 @@ class SideslipRule(Stage):
         self.limit = limit
         self.penalty = penalty
 
-    def after_period(self, core: YawTrackingCore, terminated: NDArray[np.bool_]) -> None:
+    def after_period(self, core: CoreView, terminated: NDArray[np.bool_]) -> None:
         """Check every env; add the penalty to the reward; mark spun-out envs terminated."""
         _, _, speed = core.period_start
         sideslip = np.arctan2(core.plant.arrays.state[:, 0], speed)
@@ -261,19 +236,19 @@ class Stages:
             return None, speed
         return self.world.episode_source(i, speed, driver_rng, noise, channels)
 
-    def reset(self, core: YawTrackingCore, mask: NDArray[np.bool_]) -> None:
+    def reset(self, core: CoreView, mask: NDArray[np.bool_]) -> None:
         """Put every stage's envs in ``mask`` at their episode start."""
         for stage in self.all:
             stage.reset(core, mask)
 
-    def after_period(self, core: YawTrackingCore, terminated: NDArray[np.bool_]) -> None:
+    def after_period(self, core: CoreView, terminated: NDArray[np.bool_]) -> None:
         """Advance the world and check the rules after the compiled period."""
         if self.world is not None:
             self.world.after_period(core, terminated)
         for rule in self.rules:
             rule.after_period(core, terminated)
 
-    def sense_and_drive(self, core: YawTrackingCore, rows: NDArray[np.int64], reset: bool) -> None:
+    def sense_and_drive(self, core: CoreView, rows: NDArray[np.int64], reset: bool) -> None:
         """Measure (sensor) and command the coming period (driver) for the listed envs.
 
         ``reset``: the envs in ``rows`` start an episode.
@@ -286,7 +261,7 @@ class Stages:
             assert pose is not None
             self.driver.command(core, rows, pose)
 
-    def write_observation(self, core: YawTrackingCore, rows: NDArray[np.int64]) -> None:
+    def write_observation(self, core: CoreView, rows: NDArray[np.int64]) -> None:
         """Write the world's observation and info entries of the listed envs."""
         if self.world is not None:
             pose = self.sensor.measured_pose if self.sensor is not None else self.world.pose
@@ -311,8 +286,6 @@ def build_stages(config: YawTrackingConfig, n_envs: int) -> Stages:
     """
     stages = Stages()
     if config.treadmill is not None:
-        from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
-
         stages.world = TreadmillWorld(config, n_envs)
         stages.driver = LateralDriver(config, n_envs, stages.world)
     if config.sensor.arm is not None:

@@ -14,7 +14,6 @@ Both are stages of :class:`~irs_gym.envs.core.YawTrackingCore`
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
@@ -25,14 +24,11 @@ from irs_gym.dynamics.footprint import footprint_margin
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
+from irs_gym.envs.signals import SignalSource
 from irs_gym.envs.speed_profiles import speed_table
-from irs_gym.envs.stages import Stage
+from irs_gym.envs.stage import CoreView, Stage
 from irs_gym.envs.treadmill_config import lateral_accel_gain
 from irs_gym.validation import ParameterError
-
-if TYPE_CHECKING:
-    from irs_gym.envs.core import YawTrackingCore
-    from irs_gym.envs.signals import SignalSource
 
 __all__ = ["LateralDriver", "TreadmillWorld"]
 
@@ -205,7 +201,7 @@ class TreadmillWorld(Stage):
 
         return source, speed
 
-    def reset(self, core: YawTrackingCore, mask: NDArray[np.bool_]) -> None:
+    def reset(self, core: CoreView, mask: NDArray[np.bool_]) -> None:
         """Put the envs in ``mask`` at the set point on a belt running at their speed."""
         fresh = belt_model.initial_state(self.config.belt, self.config.servo, core.speed[mask])
         for row, field in enumerate(
@@ -218,12 +214,11 @@ class TreadmillWorld(Stage):
         self.off[mask] = False
         f = self.footprint
         self.margin[mask] = [
-            footprint_margin(x, 0.0, 0.0, f[0], f[1], f[2], f[3])
-            for x in fresh.position.tolist()
+            footprint_margin(x, 0.0, 0.0, f[0], f[1], f[2], f[3]) for x in fresh.position.tolist()
         ]
 
     # -------------------------------------------------------------- step
-    def after_period(self, core: YawTrackingCore, terminated: NDArray[np.bool_]) -> None:
+    def after_period(self, core: CoreView, terminated: NDArray[np.bool_]) -> None:
         """Advance the belts; place the cars; end off-belt episodes; set the coming speeds."""
         v0, psi0, speed = core.period_start
         servo = self.config.servo
@@ -251,7 +246,7 @@ class TreadmillWorld(Stage):
         return profile.at(steps * self.dt)
 
     def write_observation(
-        self, core: YawTrackingCore, rows: NDArray[np.int64], pose: NDArray[np.float64]
+        self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]
     ) -> None:
         """Write ``belt_pose`` (``pose``: the measured one) and ``lateral_target``, and the info."""
         slices = core.layout.slices
@@ -289,9 +284,7 @@ class LateralDriver(Stage):
         self._gain = np.zeros(n_envs)
         self._gain_speed = np.full(n_envs, np.nan)
 
-    def command(
-        self, core: YawTrackingCore, rows: NDArray[np.int64], pose: NDArray[np.float64]
-    ) -> None:
+    def command(self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]) -> None:
         """Write the coming period's front command (before saturation) of the listed envs."""
         speed = core.speed[rows]
         changed = speed != self._gain_speed[rows]
