@@ -2,8 +2,10 @@
 
 Every simulation of the IRS car, the public :class:`~irs_gym.dynamics.Plant`,
 the single env and the native vector env, advances the car through
-:func:`advance_env`, a per-env loop over the period's plant steps compiled by
-numba. Per plant step, in the order of the testbed's signal path:
+:func:`advance_linear` (the linear bicycle model) or
+:func:`advance_tires` (saturating tires), a per-env loop over the period's
+plant steps compiled by numba. Per plant step, in the order of the
+testbed's signal path:
 
 1. saturation: ``cmd = clip(cmd, -command_limit, command_limit)`` (once per
    period: the command is held over it);
@@ -68,8 +70,9 @@ __all__ = [
     "N_STATES",
     "TABLE_COLUMNS",
     "TIRE_LAW_CODES",
-    "advance",
-    "advance_env",
+    "advance_linear",
+    "advance_tires",
+    "advance_tires_env",
     "chain_parameter_rows",
     "clamp_servo",
     "delay_source",
@@ -159,30 +162,110 @@ def clamp_servo(
 
 
 @numba.njit(cache=True, inline="always")
-def _linear_step(x: NDArray, row: NDArray, u0: float, u1: float) -> None:
-    # x <- phi x + gamma u over one plant step, on the blocks that can be
-    # nonzero (servo rows see only their own servo and command; v and r do
-    # not see psi and y; psi does not see y).
-    v, r, psi, y = x[0], x[1], x[2], x[3]
-    df, dfr, dr, drr = x[4], x[5], x[6], x[7]
-    for a in range(4):
-        p = PHI + 8 * a
-        g = GAMMA + 2 * a
-        s = row[p] * v + row[p + 1] * r
-        if a >= 2:
-            s += row[p + 2] * psi
-        if a == 3:
-            s += row[p + 3] * y
-        s += row[p + 4] * df + row[p + 5] * dfr + row[p + 6] * dr + row[p + 7] * drr
-        x[a] = s + row[g] * u0 + row[g + 1] * u1
-    p4, p5, p6, p7 = PHI + 32, PHI + 40, PHI + 48, PHI + 56
-    x[4] = row[p4 + 4] * df + row[p4 + 5] * dfr + row[GAMMA + 8] * u0
-    x[5] = row[p5 + 4] * df + row[p5 + 5] * dfr + row[GAMMA + 10] * u0
-    x[6] = row[p6 + 6] * dr + row[p6 + 7] * drr + row[GAMMA + 13] * u1
-    x[7] = row[p7 + 6] * dr + row[p7 + 7] * drr + row[GAMMA + 15] * u1
+def _begin_period(
+    e: int,
+    history: NDArray,
+    front: float,
+    rear: float,
+    table: NDArray,
+    ri: int,
+    saturate: bool,
+    flags: NDArray,
+) -> None:
+    # Saturation of the period's commands, then the delay line moves on: the
+    # saturated commands enter slot 0.
+    if saturate:
+        lf, lr = table[ri, COMMAND_LIMIT], table[ri, COMMAND_LIMIT + 1]
+        sf = min(max(front, -lf), lf)
+        sr = min(max(rear, -lr), lr)
+    else:
+        sf, sr = front, rear
+    flags[e, 0] = 1.0 if sf != front else 0.0
+    flags[e, 1] = 1.0 if sr != rear else 0.0
+    for i in range(history.shape[1] - 1, 0, -1):
+        history[e, i, 0] = history[e, i - 1, 0]
+        history[e, i, 1] = history[e, i - 1, 1]
+    history[e, 0, 0] = sf
+    history[e, 0, 1] = sr
 
 
 @numba.njit(cache=True, inline="always")
+def _linear_step(
+    table: NDArray, ri: int, x: tuple, u0: float, u1: float
+) -> tuple[float, float, float, float, float, float, float, float]:
+    # One plant step's exact map on the blocks that can be nonzero (servo rows
+    # see only their own servo and command; v and r do not see psi and y; psi
+    # does not see y): x = (v, r, psi, y, df, dfr, dr, drr).
+    v, r, psi, y, df, dfr, dr, drr = x
+    t, p, g = table, PHI, GAMMA
+    s0 = t[ri, p + 4] * df + t[ri, p + 5] * dfr + t[ri, p + 6] * dr + t[ri, p + 7] * drr
+    s1 = t[ri, p + 12] * df + t[ri, p + 13] * dfr + t[ri, p + 14] * dr + t[ri, p + 15] * drr
+    s2 = t[ri, p + 20] * df + t[ri, p + 21] * dfr + t[ri, p + 22] * dr + t[ri, p + 23] * drr
+    s3 = t[ri, p + 28] * df + t[ri, p + 29] * dfr + t[ri, p + 30] * dr + t[ri, p + 31] * drr
+    nv = t[ri, p] * v + t[ri, p + 1] * r + s0 + t[ri, g] * u0 + t[ri, g + 1] * u1
+    nr = t[ri, p + 8] * v + t[ri, p + 9] * r + s1 + t[ri, g + 2] * u0 + t[ri, g + 3] * u1
+    npsi = t[ri, p + 16] * v + t[ri, p + 17] * r + t[ri, p + 18] * psi
+    npsi = npsi + s2 + t[ri, g + 4] * u0 + t[ri, g + 5] * u1
+    ny = t[ri, p + 24] * v + t[ri, p + 25] * r + t[ri, p + 26] * psi + t[ri, p + 27] * y
+    ny = ny + s3 + t[ri, g + 6] * u0 + t[ri, g + 7] * u1
+    return (
+        nv,
+        nr,
+        npsi,
+        ny,
+        t[ri, p + 36] * df + t[ri, p + 37] * dfr + t[ri, g + 8] * u0,
+        t[ri, p + 44] * df + t[ri, p + 45] * dfr + t[ri, g + 10] * u0,
+        t[ri, p + 54] * dr + t[ri, p + 55] * drr + t[ri, g + 13] * u1,
+        t[ri, p + 62] * dr + t[ri, p + 63] * drr + t[ri, g + 15] * u1,
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _clamp_step(
+    before: tuple, x: tuple, rf: float, rr: float, dt: float
+) -> tuple[tuple[float, float, float, float, float, float, float, float], bool, bool]:
+    # The rate clamp of both servos on one plant step's result.
+    df, dfr, hit_f = clamp_servo(before[4], x[4], x[5], rf, dt)
+    dr, drr, hit_r = clamp_servo(before[6], x[6], x[7], rr, dt)
+    return (x[0], x[1], x[2], x[3], df, dfr, dr, drr), hit_f, hit_r
+
+
+@numba.njit(cache=True, inline="always")
+def _load(state: NDArray, e: int) -> tuple[float, float, float, float, float, float, float, float]:
+    return (
+        state[e, 0], state[e, 1], state[e, 2], state[e, 3],
+        state[e, 4], state[e, 5], state[e, 6], state[e, 7],
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, inline="always")
+def _end_period(
+    e: int,
+    x: tuple,
+    hits_f: int,
+    hits_r: int,
+    u0: float,
+    u1: float,
+    state: NDArray,
+    table: NDArray,
+    ri: int,
+    substeps: int,
+    flags: NDArray,
+    readouts: NDArray,
+) -> None:
+    # Store the state, the rate-limited fractions, the last inputs and a_y.
+    accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
+    for i in range(N_STATES):
+        state[e, i] = x[i]
+        accel += table[ri, ACCEL_STATE + i] * x[i]
+    flags[e, 2] = hits_f / substeps
+    flags[e, 3] = hits_r / substeps
+    readouts[e, 0] = accel
+    readouts[e, 1] = u0
+    readouts[e, 2] = u1
+
+
+@numba.njit(cache=True)
 def _derivative(
     x: NDArray,
     u0: float,
@@ -194,8 +277,8 @@ def _derivative(
     out: NDArray,
 ) -> None:
     # d/dt of the 8-state chain with the nonlinear chassis: the chassis of
-    # tires.chassis_derivative at the servo angles (or gain * cmd with ideal
-    # steer), and the servos' linear rows.
+    # tires.chassis_rates at the servo angles (or gain * cmd with ideal steer),
+    # and the servos' linear rows.
     if servo:
         steer_f, steer_r = x[4], x[6]
     else:
@@ -247,17 +330,15 @@ def _rk4_step(
         x[4], x[5], x[6], x[7] = row[GAIN] * u0, 0.0, row[GAIN + 1] * u1, 0.0
 
 
-# ----------------------------------------------------------------- period
-
-
 @numba.njit(cache=True)
-def advance_env(
+def advance_tires_env(
     e: int,
     state: NDArray,
     history: NDArray,
     front: float,
     rear: float,
-    table_row: NDArray,
+    table: NDArray,
+    ri: int,
     delay: int,
     substeps: int,
     plant_step: float,
@@ -270,59 +351,38 @@ def advance_env(
     readouts: NDArray,
     work: NDArray,
 ) -> None:
-    """Advance env ``e`` by one control period (see the module docs).
+    """Advance env ``e`` of the saturating-tire chain by one control period (RK4 per plant step).
 
     Parameters
     ----------
     e : int
-        Env index (row of ``state``, ``history``, ``flags``, ``readouts``).
-    state : ndarray, shape (n_envs, 8)
-        Chain states, advanced in place.
-    history : ndarray, shape (n_envs, H + 1, 2)
-        Saturated commands, newest first; shifted by one and the period's
-        commands written into slot 0 [V].
+        Env index.
+    state, history : ndarray
+        As in :func:`advance_linear`.
     front, rear : float
         The period's commands before saturation [V].
-    table_row : ndarray, shape (TABLE_COLUMNS,)
-        The env's parameter row.
+    table : ndarray
+        Parameter rows.
+    ri : int
+        The env's row of ``table``.
     delay : int
-        The env's delay [plant steps]; ``ceil(delay / substeps) <= H``.
-    substeps : int
-        Plant steps per period.
-    plant_step : float
-        Plant step [s].
-    saturate, rate_limit, servo : bool
-        Whether the chain saturates commands, rate-limits the servos, has
-        servo dynamics.
+        The env's delay [plant steps].
+    substeps, plant_step, saturate, rate_limit
+        As in :func:`advance_linear`.
+    servo : bool
+        Whether the chain has servo dynamics (else ideal steer, ``gain * cmd``).
     law : int
-        Tire law (:data:`TIRE_LAW_CODES`).
+        Tire law (:data:`TIRE_LAW_CODES`, 1 or 2).
     shape : float
         Pacejka shape factor.
-    flags : ndarray, shape (n_envs, 4)
-        Out: front/rear saturated (1.0 or 0.0), front/rear fraction of plant
-        steps rate-limited.
-    readouts : ndarray, shape (n_envs, 3)
-        Out: lateral acceleration at the period's end [m/s^2], the commands
-        of its last plant step (front, rear) [V].
+    flags, readouts
+        As in :func:`advance_linear`.
     work : ndarray, shape (5, 8)
         Scratch space.
     """
-    row = table_row
-    if saturate:
-        lf, lr = row[COMMAND_LIMIT], row[COMMAND_LIMIT + 1]
-        sf = min(max(front, -lf), lf)
-        sr = min(max(rear, -lr), lr)
-    else:
-        sf, sr = front, rear
-    flags[e, 0] = 1.0 if sf != front else 0.0
-    flags[e, 1] = 1.0 if sr != rear else 0.0
-    for i in range(history.shape[1] - 1, 0, -1):
-        history[e, i, 0] = history[e, i - 1, 0]
-        history[e, i, 1] = history[e, i - 1, 1]
-    history[e, 0, 0] = sf
-    history[e, 0, 1] = sr
+    _begin_period(e, history, front, rear, table, ri, saturate, flags)
     x = state[e]
-    clamp = rate_limit and servo
+    row = table[ri]
     rf, rr = row[RATE_LIMIT], row[RATE_LIMIT + 1]
     hits_f = hits_r = 0
     u0 = u1 = 0.0
@@ -330,11 +390,8 @@ def advance_env(
         src = delay_source(delay, substeps, j)
         u0, u1 = history[e, src, 0], history[e, src, 1]
         angle_f, angle_r = x[4], x[6]
-        if law == 0:
-            _linear_step(x, row, u0, u1)
-        else:
-            _rk4_step(x, u0, u1, plant_step, row, servo, law, shape, work)
-        if clamp:
+        _rk4_step(x, u0, u1, plant_step, row, servo, law, shape, work)
+        if rate_limit and servo:
             x[4], x[5], hit = clamp_servo(angle_f, x[4], x[5], rf, plant_step)
             hits_f += hit
             x[6], x[7], hit = clamp_servo(angle_r, x[6], x[7], rr, plant_step)
@@ -343,23 +400,98 @@ def advance_env(
     flags[e, 3] = hits_r / substeps
     readouts[e, 1] = u0
     readouts[e, 2] = u1
-    if law == 0:
-        a = ACCEL_STATE
-        accel = row[ACCEL_INPUT] * u0 + row[ACCEL_INPUT + 1] * u1
-        for i in range(N_STATES):
-            accel += row[a + i] * x[i]
-    else:
-        c = CHASSIS
-        accel = tires.lateral_acceleration_scalar(
-            x[0], x[1], x[4], x[6],
-            row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
-            row[c + 6], row[c + 7], row[c + 8], law, shape,
-        )  # fmt: skip
-    readouts[e, 0] = accel
+    c = CHASSIS
+    readouts[e, 0] = tires.lateral_acceleration_scalar(
+        x[0], x[1], x[4], x[6],
+        row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
+        row[c + 6], row[c + 7], row[c + 8], law, shape,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True)
-def advance(
+def advance_linear(
+    state: NDArray,
+    history: NDArray,
+    commands: NDArray,
+    table: NDArray,
+    rows: NDArray,
+    delays: NDArray,
+    substeps: int,
+    plant_step: float,
+    saturate: bool,
+    rate_limit: bool,
+    flags: NDArray,
+    readouts: NDArray,
+) -> None:
+    """Advance every env of the linear chain by one control period (see the module docs).
+
+    The envs go two at a time, their states in local variables over the
+    period: the two envs' arithmetic is independent, so the processor
+    overlaps it (each env's own operations are the same, in the same order,
+    whatever its partner; an odd last env is its own partner).
+
+    Parameters
+    ----------
+    state : ndarray, shape (n_envs, 8)
+        Chain states, advanced in place.
+    history : ndarray, shape (n_envs, H + 1, 2)
+        Saturated commands, newest first; shifted by one and the period's
+        commands written into slot 0 [V].
+    commands : ndarray, shape (n_envs, 2)
+        Front and rear commands [V], before saturation.
+    table : ndarray, shape (m, TABLE_COLUMNS)
+        Parameter rows.
+    rows : ndarray of int64, shape (n_envs,)
+        Each env's row of ``table``.
+    delays : ndarray of int64, shape (n_envs,)
+        Each env's delay [plant steps]; ``ceil(delay / substeps) <= H``.
+    substeps : int
+        Plant steps per period.
+    plant_step : float
+        Plant step [s].
+    saturate, rate_limit : bool
+        Whether the chain saturates commands and rate-limits the servos
+        (rate-limit only with servo dynamics).
+    flags : ndarray, shape (n_envs, 4)
+        Out: front/rear saturated (1.0 or 0.0), front/rear fraction of plant
+        steps rate-limited.
+    readouts : ndarray, shape (n_envs, 3)
+        Out: lateral acceleration at the period's end [m/s^2], the commands
+        of its last plant step (front, rear) [V].
+    """
+    n = state.shape[0]
+    for a in range(0, n, 2):
+        b = min(a + 1, n - 1)
+        ra, rb = rows[a], rows[b]
+        _begin_period(a, history, commands[a, 0], commands[a, 1], table, ra, saturate, flags)
+        if b != a:
+            _begin_period(b, history, commands[b, 0], commands[b, 1], table, rb, saturate, flags)
+        xa, xb = _load(state, a), _load(state, b)
+        rfa, rra = table[ra, RATE_LIMIT], table[ra, RATE_LIMIT + 1]
+        rfb, rrb = table[rb, RATE_LIMIT], table[rb, RATE_LIMIT + 1]
+        hfa = hra = hfb = hrb = 0
+        ua0 = ua1 = ub0 = ub1 = 0.0
+        for j in range(substeps):
+            sa = delay_source(delays[a], substeps, j)
+            sb = delay_source(delays[b], substeps, j)
+            ua0, ua1 = history[a, sa, 0], history[a, sa, 1]
+            ub0, ub1 = history[b, sb, 0], history[b, sb, 1]
+            na = _linear_step(table, ra, xa, ua0, ua1)
+            nb = _linear_step(table, rb, xb, ub0, ub1)
+            if rate_limit:
+                na, hit_f, hit_r = _clamp_step(xa, na, rfa, rra, plant_step)
+                hfa += hit_f
+                hra += hit_r
+                nb, hit_f, hit_r = _clamp_step(xb, nb, rfb, rrb, plant_step)
+                hfb += hit_f
+                hrb += hit_r
+            xa, xb = na, nb
+        _end_period(a, xa, hfa, hra, ua0, ua1, state, table, ra, substeps, flags, readouts)
+        _end_period(b, xb, hfb, hrb, ub0, ub1, state, table, rb, substeps, flags, readouts)
+
+
+@numba.njit(cache=True)
+def advance_tires(
     state: NDArray,
     history: NDArray,
     commands: NDArray,
@@ -376,27 +508,15 @@ def advance(
     flags: NDArray,
     readouts: NDArray,
 ) -> None:
-    """Advance every env by one control period (:func:`advance_env` per env).
+    """Advance every env of the saturating-tire chain by one period (:func:`advance_tires_env`).
 
-    Parameters
-    ----------
-    state, history, flags, readouts
-        As in :func:`advance_env`, for all envs.
-    commands : ndarray, shape (n_envs, 2)
-        Front and rear commands [V], before saturation.
-    table : ndarray, shape (m, TABLE_COLUMNS)
-        Parameter rows.
-    rows : ndarray of int64, shape (n_envs,)
-        Each env's row of ``table``.
-    delays : ndarray of int64, shape (n_envs,)
-        Each env's delay [plant steps].
-    substeps, plant_step, saturate, rate_limit, servo, law, shape
-        As in :func:`advance_env`.
+    Parameters are as in :func:`advance_linear`, and ``servo``, ``law`` and
+    ``shape`` as in :func:`advance_tires_env`.
     """
     work = np.empty((5, N_STATES))
     for e in range(state.shape[0]):
-        advance_env(
-            e, state, history, commands[e, 0], commands[e, 1], table[rows[e]], delays[e],
+        advance_tires_env(
+            e, state, history, commands[e, 0], commands[e, 1], table, rows[e], delays[e],
             substeps, plant_step, saturate, rate_limit, servo, law, shape, flags, readouts, work,
         )  # fmt: skip
 

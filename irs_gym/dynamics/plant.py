@@ -7,7 +7,7 @@ per env [V]; the plant holds them for ``substeps`` plant steps of
 ``config.plant_step``. The period itself is the compiled kernel of
 :mod:`irs_gym.dynamics.period` (see there for the order of the signal path
 and why it is written as a compiled loop); the envs run the same kernel,
-fused into their own step (:attr:`Plant.arrays`).
+through :meth:`Plant.advance`, and read its arrays (:attr:`Plant.arrays`).
 
 Each (vehicle, speed) pair's parameter row (the exact one-plant-step ZOH
 maps and the limits) is computed once, many pairs in one stacked matrix
@@ -57,12 +57,10 @@ class PlantStepFlags:
 
 
 class PlantArrays(NamedTuple):
-    """The arrays the compiled period works on, for code that fuses it into a larger kernel.
+    """The arrays the compiled period works on: the plant's own storage, updated in place.
 
-    The envs advance their plant inside their own compiled step with
-    :func:`irs_gym.dynamics.period.advance_env` on these arrays (the same
-    function :meth:`Plant.step` calls); they are the plant's own storage,
-    updated in place. ``table`` is replaced when it grows, so read
+    The envs read the state, delay line, flags and readouts in their own
+    compiled step after :meth:`Plant.advance`. ``table`` is replaced when it grows, so read
     :attr:`Plant.arrays` again after :meth:`Plant.set_speeds` or
     :meth:`Plant.set_vehicles`.
 
@@ -158,6 +156,7 @@ class Plant:
         self.history = history_length(self.max_delay_steps, self.substeps)
         self.n_states = period.N_STATES if self.config.actuator_dynamics else 4
         self._law = period.TIRE_LAW_CODES[self.config.tire_model]
+        self._clamp = self.config.rate_limit and self.config.actuator_dynamics
         self._table = ParameterTable(
             n,
             period.TABLE_COLUMNS,
@@ -190,24 +189,6 @@ class Plant:
     def arrays(self) -> PlantArrays:
         """The plant's storage as the compiled period takes it (see :class:`PlantArrays`)."""
         return self._arrays
-
-    @property
-    def kernel_options(self) -> tuple[int, float, bool, bool, bool, int, float]:
-        """The scalar arguments of :func:`~irs_gym.dynamics.period.advance_env` for this chain.
-
-        ``(substeps, plant_step, saturate, rate_limit, servo, tire law code,
-        tire shape)``.
-        """
-        c = self.config
-        return (
-            self.substeps,
-            c.plant_step,
-            c.saturation,
-            c.rate_limit,
-            c.actuator_dynamics,
-            self._law,
-            c.tire_shape,
-        )
 
     @property
     def state(self) -> NDArray[np.float64]:
@@ -387,12 +368,35 @@ class Plant:
         cmd = np.ascontiguousarray(cmd.reshape(self.n_envs, 2))
         if not np.isfinite(cmd).all():
             raise ParameterError(f"commands must be finite [V], got {cmd.tolist()}")
+        self.advance(cmd)
         a = self._arrays
-        period.advance(
-            a.state, a.history, cmd, a.table, a.rows, a.delays, *self.kernel_options,
-            a.flags, a.readouts,
-        )  # fmt: skip
         return PlantStepFlags(saturated=a.flags[:, :2] != 0.0, rate_limited=a.flags[:, 2:].copy())
+
+    def advance(self, commands: NDArray[np.float64]) -> None:
+        """Advance every env by one control period from checked commands (no copies, no flags).
+
+        :meth:`step` without its checks and its return value, for callers that
+        have validated the commands (the envs): the period's flags are in
+        ``arrays.flags`` afterwards.
+
+        Parameters
+        ----------
+        commands : ndarray of float64, shape (n_envs, 2), C-contiguous
+            Finite front and rear commands [V].
+        """
+        a = self._arrays
+        c = self.config
+        if self._law == 0:
+            period.advance_linear(
+                a.state, a.history, commands, a.table, a.rows, a.delays, self.substeps,
+                c.plant_step, c.saturation, self._clamp, a.flags, a.readouts,
+            )  # fmt: skip
+        else:
+            period.advance_tires(
+                a.state, a.history, commands, a.table, a.rows, a.delays, self.substeps,
+                c.plant_step, c.saturation, self._clamp, c.actuator_dynamics, self._law,
+                c.tire_shape, a.flags, a.readouts,
+            )  # fmt: skip
 
     # --------------------------------------------------------------- readouts
     @property

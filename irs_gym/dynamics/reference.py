@@ -10,9 +10,10 @@ communication delay, which no rear-steer controller can remove::
 with ``N_f`` and ``wn`` the bicycle model's front numerator and natural
 frequency at the reference speed. Units: yaw rate [rad/s] per front command [V].
 
-:class:`ReferenceModel` simulates it batched, compiled (numba), with the
-exact one-plant-step ZOH map and the delay as an exact sample shift
-(:func:`advance_env`, which the envs fuse into their own step);
+:class:`ReferenceModel` simulates it batched, compiled (numba): being
+linear, its control period is one exact map (the one-plant-step ZOH composed
+over the period, the delay an exact sample shift; :func:`advance_env`, which
+the envs call in their own compiled step);
 :func:`reference_transfer_function` gives the rational model a controller
 design uses (delay as a Pade factor).
 """
@@ -37,18 +38,17 @@ from irs_gym.dynamics.actuator import (
     servo_transfer_function,
 )
 from irs_gym.dynamics.bicycle import BicycleModel, yaw_rate_polynomials
-from irs_gym.dynamics.discretize import history_length, zoh
+from irs_gym.dynamics.discretize import history_length, lift
 from irs_gym.dynamics.parameter_table import ParameterTable
-from irs_gym.dynamics.period import delay_source
 from irs_gym.validation import ParameterError, check_in_range, check_positive, check_positive_int
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
-    "REFERENCE_COLUMNS",
     "ReferenceArrays",
     "ReferenceConfig",
     "ReferenceModel",
     "advance_env",
+    "reference_columns",
     "reference_matrices",
     "reference_parameter_rows",
     "reference_transfer_function",
@@ -197,18 +197,30 @@ def reference_transfer_function(
     return tf
 
 
-# Columns of a parameter row: one plant step's map, input map, output row.
-PHI = 0  # 16: phi[a, b] at PHI + 4 a + b
-GAMMA = 16  # 4
-OUTPUT = 20  # 4: r_ref = OUTPUT . x
-REFERENCE_COLUMNS = 24
-"""Columns of a reference parameter row."""
+# Columns of a parameter row: the period's state map, output row, input maps.
+PHI = 0  # 16: phi_P[a, b] at PHI + 4 a + b
+OUTPUT = 16  # 4: r_ref = OUTPUT . x
+GAMMA = 20  # 4 (H + 1): gamma_i[a], the map of the command of i periods ago, at GAMMA + 4 i + a
+
+
+def reference_columns(history: int) -> int:
+    """Columns of a reference parameter row with ``history`` past commands in the delay."""
+    return GAMMA + 4 * (history + 1)
 
 
 def reference_parameter_rows(
-    pairs: Sequence[tuple[Vehicle, float]], config: ReferenceConfig, plant_step: float
+    pairs: Sequence[tuple[Vehicle, float]],
+    config: ReferenceConfig,
+    plant_step: float,
+    substeps: int,
+    delay: int,
 ) -> NDArray[np.float64]:
-    """Parameter rows of many (vehicle, speed) pairs, the one-step maps computed together.
+    """Parameter rows of many (vehicle, speed) pairs, the period maps computed together.
+
+    The reference model is linear: its control period is one exact map, the
+    ZOH of one plant step composed over the period with the delayed command
+    held per plant step (:func:`~irs_gym.dynamics.discretize.lift`),
+    ``x[k+1] = Phi_P x[k] + sum_i Gamma_i f[k-i]``.
 
     Parameters
     ----------
@@ -218,34 +230,43 @@ def reference_parameter_rows(
         Reference settings.
     plant_step : float
         Plant step [s].
+    substeps : int
+        Plant steps per control period.
+    delay : int
+        Delay [plant steps].
 
     Returns
     -------
-    ndarray, shape (len(pairs), REFERENCE_COLUMNS)
-        ``phi`` (4 x 4), ``gamma`` (4) and the output row ``C`` (4); read-only.
+    ndarray, shape (len(pairs), reference_columns(history))
+        ``Phi_P`` (4 x 4), the output row ``C`` (4), then ``Gamma_i`` (4 each);
+        read-only.
     """
     systems = [reference_matrices(v, s, config) for v, s in pairs]
-    phi, gamma = zoh(
-        np.stack([a for a, _, _ in systems]), np.stack([b for _, b, _ in systems]), plant_step
+    maps = lift(
+        np.stack([a for a, _, _ in systems]),
+        np.stack([b for _, b, _ in systems]),
+        plant_step,
+        substeps,
+        delay,
     )
     m = len(pairs)
-    out = np.zeros((m, REFERENCE_COLUMNS))
-    out[:, PHI : PHI + 16] = phi.reshape(m, 16)
-    out[:, GAMMA : GAMMA + 4] = gamma[:, :, 0]
+    history = history_length(delay, substeps)
+    out = np.zeros((m, reference_columns(history)))
+    out[:, PHI : PHI + 16] = maps.phi_period.reshape(m, 16)
     out[:, OUTPUT : OUTPUT + 4] = np.stack([c[0] for _, _, c in systems])
+    out[:, GAMMA:] = np.swapaxes(maps.gamma_period, 1, 2).reshape(m, -1)
     out.flags.writeable = False
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def advance_env(
     e: int,
     state: NDArray,
     history: NDArray,
     front: float,
-    table_row: NDArray,
-    delay: int,
-    substeps: int,
+    table: NDArray,
+    ri: int,
 ) -> float:
     """Advance env ``e``'s reference model by one control period; return ``r_ref`` [rad/s].
 
@@ -259,48 +280,54 @@ def advance_env(
         Front commands, newest first; shifted and ``front`` written into slot 0 [V].
     front : float
         The period's (saturated) front command [V].
-    table_row : ndarray, shape (REFERENCE_COLUMNS,)
-        The env's parameter row.
-    delay : int
-        Delay [plant steps].
-    substeps : int
-        Plant steps per period.
+    table : ndarray, shape (m, reference_columns(H))
+        Parameter rows.
+    ri : int
+        The env's row of ``table``.
 
     Returns
     -------
     float
         The reference yaw rate at the period's end [rad/s].
     """
-    for i in range(history.shape[1] - 1, 0, -1):
+    n_hist = history.shape[1]
+    for i in range(n_hist - 1, 0, -1):
         history[e, i] = history[e, i - 1]
     history[e, 0] = front
-    x = state[e]
-    row = table_row
-    for j in range(substeps):
-        u = history[e, delay_source(delay, substeps, j)]
-        x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
-        for a in range(4):
-            p = PHI + 4 * a
-            x[a] = (
-                row[p] * x0
-                + row[p + 1] * x1
-                + row[p + 2] * x2
-                + row[p + 3] * x3
-                + (row[GAMMA + a] * u)
-            )
-    return output(x, row)
+    x0, x1, x2, x3 = state[e, 0], state[e, 1], state[e, 2], state[e, 3]
+    y0 = table[ri, PHI] * x0 + table[ri, PHI + 1] * x1 + table[ri, PHI + 2] * x2
+    y1 = table[ri, PHI + 4] * x0 + table[ri, PHI + 5] * x1 + table[ri, PHI + 6] * x2
+    y2 = table[ri, PHI + 8] * x0 + table[ri, PHI + 9] * x1 + table[ri, PHI + 10] * x2
+    y3 = table[ri, PHI + 12] * x0 + table[ri, PHI + 13] * x1 + table[ri, PHI + 14] * x2
+    y0 += table[ri, PHI + 3] * x3
+    y1 += table[ri, PHI + 7] * x3
+    y2 += table[ri, PHI + 11] * x3
+    y3 += table[ri, PHI + 15] * x3
+    for i in range(n_hist):
+        f = history[e, i]
+        g = GAMMA + 4 * i
+        y0 += table[ri, g] * f
+        y1 += table[ri, g + 1] * f
+        y2 += table[ri, g + 2] * f
+        y3 += table[ri, g + 3] * f
+    state[e, 0], state[e, 1], state[e, 2], state[e, 3] = y0, y1, y2, y3
+    return output(state, e, table, ri)
 
 
-@numba.njit(cache=True)
-def output(x: NDArray, table_row: NDArray) -> float:
-    """Return the reference yaw rate ``C x`` of one state [rad/s] (compiled).
+@numba.njit(cache=True, inline="always")
+def output(state: NDArray, e: int, table: NDArray, ri: int) -> float:
+    """Return env ``e``'s reference yaw rate ``C x`` [rad/s] (compiled).
 
     Parameters
     ----------
-    x : ndarray, shape (4,)
-        Reference state.
-    table_row : ndarray, shape (REFERENCE_COLUMNS,)
-        Its parameter row.
+    state : ndarray, shape (n_envs, 4)
+        Reference states.
+    e : int
+        Env index.
+    table : ndarray
+        Parameter rows.
+    ri : int
+        The env's row of ``table``.
 
     Returns
     -------
@@ -309,27 +336,29 @@ def output(x: NDArray, table_row: NDArray) -> float:
     """
     o = OUTPUT
     return (
-        table_row[o] * x[0]
-        + table_row[o + 1] * x[1]
-        + table_row[o + 2] * x[2]
-        + (table_row[o + 3] * x[3])
+        table[ri, o] * state[e, 0]
+        + table[ri, o + 1] * state[e, 1]
+        + (table[ri, o + 2] * state[e, 2])
+        + table[ri, o + 3] * state[e, 3]
     )
 
 
 @numba.njit(cache=True)
-def _advance(state, history, fronts, table, rows, delay, substeps, out):
+def _advance(
+    state: NDArray, history: NDArray, fronts: NDArray, table: NDArray, rows: NDArray, out: NDArray
+) -> None:
     for e in range(state.shape[0]):
-        out[e] = advance_env(e, state, history, fronts[e], table[rows[e]], delay, substeps)
+        out[e] = advance_env(e, state, history, fronts[e], table, rows[e])
 
 
 @numba.njit(cache=True)
-def _outputs(state, table, rows, out):
+def _outputs(state: NDArray, table: NDArray, rows: NDArray, out: NDArray) -> None:
     for e in range(state.shape[0]):
-        out[e] = output(state[e], table[rows[e]])
+        out[e] = output(state, e, table, rows[e])
 
 
 class ReferenceArrays(NamedTuple):
-    """The arrays of :func:`advance_env`, for code that fuses it into a larger kernel.
+    """The arrays of :func:`advance_env`, for code that calls it in a larger kernel.
 
     Attributes
     ----------
@@ -337,7 +366,7 @@ class ReferenceArrays(NamedTuple):
         Reference states.
     history : ndarray, shape (n_envs, history + 1)
         Front commands, newest first [V].
-    table : ndarray, shape (m, REFERENCE_COLUMNS)
+    table : ndarray, shape (m, reference_columns(history))
         Parameter rows (replaced when the table grows: read
         :attr:`ReferenceModel.arrays` again after :meth:`ReferenceModel.set_speeds`).
     rows : ndarray of int64, shape (n_envs,)
@@ -380,9 +409,8 @@ class ReferenceModel:
 
     Notes
     -----
-    One control period is :func:`advance_env` per env: the exact ZOH map of
-    one plant step applied ``substeps`` times, the delayed front command held
-    over each plant step.
+    One control period is :func:`advance_env` per env: the exact period map
+    of :func:`reference_parameter_rows`.
     """
 
     def __init__(
@@ -415,9 +443,15 @@ class ReferenceModel:
         self.history = history_length(self.delay_steps, self.substeps)
         self._table = ParameterTable(
             n,
-            REFERENCE_COLUMNS,
-            functools.partial(reference_parameter_rows, config=self.config, plant_step=plant_step),
-            key=("reference", self.config, self.plant_step),
+            reference_columns(self.history),
+            functools.partial(
+                reference_parameter_rows,
+                config=self.config,
+                plant_step=plant_step,
+                substeps=self.substeps,
+                delay=self.delay_steps,
+            ),
+            key=("reference", self.config, self.plant_step, self.substeps, self.delay_steps),
         )
         self._arrays = ReferenceArrays(
             state=np.zeros((n, 4)),
@@ -532,7 +566,7 @@ class ReferenceModel:
             raise ParameterError(f"front_command must be finite [V], got {fronts.tolist()}")
         a = self._arrays
         out = np.empty(self.n_envs)
-        _advance(a.state, a.history, fronts, a.table, a.rows, self.delay_steps, self.substeps, out)
+        _advance(a.state, a.history, fronts, a.table, a.rows, out)
         return out
 
     @property

@@ -211,6 +211,12 @@ class YawTrackingCore:
         self.noise_std = config.sensor.yaw_rate_noise
         self.info_names = kernel.INFO_BASE + self.stages.info_names
         self.info_columns = {name: i for i, name in enumerate(self.info_names)}
+        self._pair_names = tuple(name for pair in _PAIRS.values() for name in pair)
+        self._pair_columns = tuple(self.info_columns[name] for name in self._pair_names)
+        self._bool_info = ("action_clipped", *self.stages.info_bools)
+        self._float_info = tuple(
+            name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
+        )
         self.stages.bind(self.info_columns, 3)
         self.signals = EpisodeSignals(n, self.horizon, 3 + self.stages.signal_channels)
         self._signal_bound = 0  # upper bound of steps - signals.start over the envs
@@ -221,7 +227,7 @@ class YawTrackingCore:
             for name in ("rear_cmd_history", "front_cmd_history", "yaw_rate_history")
         )
         self.options = kernel.KernelOptions.build(
-            self.plant.kernel_options,
+            config.substeps,
             self.reference.delay_steps,
             histories,  # type: ignore[arg-type]
             self.rear_scale,
@@ -233,11 +239,13 @@ class YawTrackingCore:
         self.env = np.zeros((n, kernel.ENV_COLUMNS))
         self.steps = np.zeros(n, np.int64)
         self.obs = np.zeros((n, self.layout.size))
-        self.info = np.zeros((n, len(self.info_names)))
+        self.info = np.zeros((len(self.info_names), n))  # one row per entry
         self.reward = np.zeros(n)
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
         self._action = np.zeros(1)
+        self._driver_draws = config.driver.randomized
+        self._commands = np.zeros((n, 2))
         self._set_speeds(np.full(n, speed0), None)
         self.keep_traces = int(keep_traces)
         if self.keep_traces:
@@ -328,6 +336,7 @@ class YawTrackingCore:
             rng = self.rngs[i]
             if rng is None:
                 raise ParameterError(f"env {i} has no random generator; reset it with a seed")
+            # (Four child seeds always; a generator only where something draws.)
             seeds = rng.integers(0, _SEED_BOUND, size=4).tolist()
             if isinstance(cfg.speed, tuple):
                 speeds[i] = np.random.default_rng(seeds[0]).uniform(*cfg.speed)
@@ -337,7 +346,7 @@ class YawTrackingCore:
                 vehicles[i] = cfg.randomize.sample(
                     cfg.plant_vehicle, np.random.default_rng(seeds[1])
                 )
-            driver_rng = np.random.default_rng(seeds[2])
+            driver_rng = np.random.default_rng(seeds[2]) if self._driver_draws else None
             noise = np.random.default_rng(seeds[3]) if self.noise_std > 0 else None
             source, speeds[i] = self.stages.episode_source(
                 i, float(speeds[i]), driver_rng, noise, channels
@@ -352,8 +361,9 @@ class YawTrackingCore:
             self.plant.set_vehicles(list(vehicles), list(vehicles.values()))
         self.plant.reset(mask)
         self.reference.reset(mask)
-        for array in (self.env, self.obs, self.info):
-            array[mask] = 0.0
+        self.env[mask] = 0.0
+        self.obs[mask] = 0.0
+        self.info[:, mask] = 0.0
         self.steps[mask] = 0
         self._set_speeds(speeds, mask)
         self._signal_bound = int((self.steps - self.signals.start).max())
@@ -363,8 +373,8 @@ class YawTrackingCore:
         self.stages.reset(self, mask)
         self._observe(rows, histories=False)
         info = self.info
-        info[rows, self.info_columns["yaw_rate_scale"]] = self.scale[rows]
-        info[rows, self.info_columns["speed"]] = self.speed[rows]
+        info[self.info_columns["yaw_rate_scale"], rows] = self.scale[rows]
+        info[self.info_columns["speed"], rows] = self.speed[rows]
 
     def set_speeds(self, speeds: NDArray[np.float64]) -> None:
         """Set the forward speed of the coming period of every env [m/s] (a speed profile).
@@ -416,20 +426,9 @@ class YawTrackingCore:
         terminated : ndarray of bool, shape (n_envs,)
         truncated : ndarray of bool, shape (n_envs,)
         """
-        self._refill_signals()
-        staged = self.stages.active
-        kernel.step(
-            np.ascontiguousarray(actions, dtype=np.float64), self.env, self.steps, self.obs,
-            self.info, self.reward, *self.plant.arrays, *self.reference.arrays,
-            self.signals.values, self.signals.start, self.options.ints, self.options.floats,
-            not staged,
-        )  # fmt: skip
-        terminated = np.zeros(self.n_envs, bool)
-        if staged:
-            self.stages.after_period(self, terminated)
-            self._observe(self._all, histories=True)
-        if self.keep_traces:
-            self._record_traces()
+        terminated = self._period(np.ascontiguousarray(actions, dtype=np.float64))
+        if terminated is None:
+            terminated = np.zeros(self.n_envs, bool)
         return self.reward.copy(), terminated, self.steps >= self.max_steps
 
     def step_single(self, action: float) -> tuple[float, bool, bool]:
@@ -447,8 +446,33 @@ class YawTrackingCore:
         truncated : bool
         """
         self._action[0] = action
-        reward, terminated, truncated = self.step(self._action)
-        return float(reward[0]), bool(terminated[0]), bool(truncated[0])
+        terminated = self._period(self._action)
+        done = terminated is not None and bool(terminated[0])
+        return float(self.reward[0]), done, int(self.steps[0]) >= self.max_steps
+
+    def _period(self, actions: NDArray[np.float64]) -> NDArray[np.bool_] | None:
+        # One control period: commands, the plant's period, the rest; then the
+        # stages and the observation. Returns the terminated flags (None: no
+        # stage can terminate).
+        self._refill_signals()
+        plant, ref = self.plant.arrays, self.reference.arrays
+        kernel.begin(actions, self.env, self._commands, plant.state, self.options.floats)
+        self.plant.advance(self._commands)
+        staged = self.stages.active
+        kernel.finish(
+            self.env, self.steps, self.obs, self.info, self.reward, plant.state, plant.history,
+            plant.flags, plant.readouts, ref.state, ref.history, ref.table, ref.rows,
+            self.signals.values, self.signals.start, self.options.ints, self.options.floats,
+            not staged,
+        )  # fmt: skip
+        terminated = None
+        if staged:
+            terminated = np.zeros(self.n_envs, bool)
+            self.stages.after_period(self, terminated)
+            self._observe(self._all, histories=True)
+        if self.keep_traces:
+            self._record_traces()
+        return terminated
 
     def _observe(self, rows: NDArray[np.int64], histories: bool) -> None:
         # The stages' measurement and driver command, then the observation.
@@ -466,7 +490,7 @@ class YawTrackingCore:
         col = self.info_columns
         tr[:, :, :-1] = tr[:, :, 1:]
         for j, name in enumerate(("yaw_rate", "yaw_rate_ref", "front_cmd", "rear_cmd")):
-            tr[:, j, -1] = self.info[:, col[name]]
+            tr[:, j, -1] = self.info[col[name]]
 
     # ----------------------------------------------------------- output
     def observation(self) -> NDArray[np.float32]:
@@ -478,27 +502,26 @@ class YawTrackingCore:
         return self.obs[0].astype(np.float32)
 
     def info_batch(self) -> dict[str, NDArray]:
-        """Return the info as per-env arrays (new arrays), without masks."""
-        values = self.info.T.copy()
-        out: dict[str, NDArray] = {}
+        """Return the info as per-env arrays (views of one new copy), without masks."""
+        values = self.info.copy()
         col = self.info_columns
-        for name in self.info_names:
-            out[name] = values[col[name]]
-        for name in ("action_clipped", *self.stages.info_bools):
+        out: dict[str, NDArray] = {name: values[col[name]] for name in self._float_info}
+        for name in self._bool_info:
             out[name] = values[col[name]] != 0.0
-        for pair, (first, second) in _PAIRS.items():
-            out.pop(first), out.pop(second)
-            out[pair] = self.info[:, [col[first], col[second]]]
-        out["saturated"] = out["saturated"] != 0.0
+        c = self._pair_columns
+        out["saturated"] = np.stack([values[c[0]] != 0.0, values[c[1]] != 0.0], axis=1)
+        out["rate_limited"] = np.stack([values[c[2]], values[c[3]]], axis=1)
         return out
 
     def info_single(self, i: int = 0) -> dict[str, object]:
         """Return the info of env ``i``: Python scalars, 2-element arrays for the pairs."""
-        out: dict[str, object] = dict(zip(self.info_names, self.info[i].tolist(), strict=True))
-        for name in ("action_clipped", *self.stages.info_bools):
+        values = self.info[:, i].tolist()
+        out: dict[str, object] = dict(zip(self.info_names, values, strict=True))
+        for name in self._bool_info:
             out[name] = out[name] != 0.0
-        front, rear = out.pop("front_saturated"), out.pop("rear_saturated")
-        out["saturated"] = np.array([front != 0.0, rear != 0.0])
-        front, rear = out.pop("front_rate_limited"), out.pop("rear_rate_limited")
-        out["rate_limited"] = np.array([front, rear])
+        c = self._pair_columns
+        out["saturated"] = np.array([values[c[0]] != 0.0, values[c[1]] != 0.0])
+        out["rate_limited"] = np.array([values[c[2]], values[c[3]]])
+        for name in self._pair_names:
+            del out[name]
         return out

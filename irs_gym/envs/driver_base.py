@@ -76,16 +76,18 @@ class Driver(abc.ABC):  # noqa: B024 (abstract by intent, its one method has a d
     Subclasses are frozen dataclasses: their fields are the driver's options.
     """
 
-    #: Whether :meth:`episode` draws from the generator.
+    #: Whether :meth:`episode` draws from the generator (the envs pass ``None``
+    #: to a driver that does not).
     randomized: ClassVar[bool] = False
 
-    def episode(self, rng: np.random.Generator) -> Driver:
+    def episode(self, rng: np.random.Generator | None) -> Driver:
         """Return the fixed driver of one episode.
 
         Parameters
         ----------
-        rng : numpy.random.Generator
-            Generator the env derives from its ``np_random`` for this episode.
+        rng : numpy.random.Generator or None
+            Generator the env derives from its ``np_random`` for this episode
+            (``None`` when :attr:`randomized` is false).
 
         Returns
         -------

@@ -1,14 +1,15 @@
-"""The compiled control period of the yaw-tracking envs.
+"""The compiled steps of the yaw-tracking envs, around the plant's period.
 
-:func:`step` advances every env of a :class:`~irs_gym.envs.core.YawTrackingCore`
-by one control period: the action becomes the rear command, the plant
-(:func:`irs_gym.dynamics.period.advance_env`) and the reference model
-(:func:`irs_gym.dynamics.reference.advance_env`) run the period, and the
-reward terms and the info of the period are written. :func:`observe` then
-forms the next observation: the measured yaw rate (the true one, or a sensor
-stage's estimate, plus the episode's noise), the coming period's front
-command (the driver's table, or a driver stage's command), the scaled error
-and the histories. Envs without stages do both in one call.
+A control period of :class:`~irs_gym.envs.core.YawTrackingCore` is three
+compiled calls: :func:`begin` turns the actions into the period's commands,
+the plant runs the period (:meth:`irs_gym.dynamics.Plant.advance`), and
+:func:`finish` runs the reference model
+(:func:`irs_gym.dynamics.reference.advance_env`) and writes the reward terms
+and the info of the period. :func:`observe` then forms the next observation:
+the measured yaw rate (the true one, or a sensor stage's estimate, plus the
+episode's noise), the coming period's front command (the driver's table, or
+a driver stage's command), the scaled error and the histories; envs without
+stages observe inside :func:`finish`.
 
 Columns of the per-env float array ``env`` are the constants below; the
 ``layout`` array gives the observation's history offsets and the
@@ -23,14 +24,15 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics import period, reference
+from irs_gym.dynamics import reference
 
 __all__ = [
     "ENV_COLUMNS",
     "INFO_BASE",
     "KernelOptions",
+    "begin",
+    "finish",
     "observe",
-    "step",
 ]
 
 # Per-env float columns.
@@ -48,7 +50,9 @@ PERIOD_SCALE = 10  # yaw_rate_scale of the period just simulated [rad/s]
 PERIOD_SPEED = 11  # forward speed of the period just simulated [m/s]
 V_START = 12  # lateral velocity at the period's start [m/s]
 PSI_START = 13  # yaw angle at the period's start [rad]
-ENV_COLUMNS = 14
+ACTION = 14  # the period's clipped action [-]
+ACTION_CLIPPED = 15  # 1.0 where the action was clipped
+ENV_COLUMNS = 16
 """Columns of the per-env float array."""
 
 INFO_BASE: tuple[str, ...] = (
@@ -85,16 +89,13 @@ INFO_BASE: tuple[str, ...] = (
     _SAT_F, _SAT_R, _RL_F, _RL_R,
 ) = range(len(INFO_BASE))  # fmt: skip
 
-# options_i: plant kernel options, reference delay, observation offsets.
+# options_i: plant steps per period, reference delay, observation offsets.
 (
-    _SUBSTEPS, _SATURATE, _RATE_LIMIT, _SERVO, _LAW, _REF_DELAY,
-    _REAR_HIST, _N_REAR, _FRONT_HIST, _N_FRONT, _YAW_HIST, _N_YAW, _N_OPTIONS_I,
-) = range(13)  # fmt: skip
+    _SUBSTEPS, _REF_DELAY, _REAR_HIST, _N_REAR, _FRONT_HIST, _N_FRONT, _YAW_HIST, _N_YAW,
+    _N_OPTIONS_I,
+) = range(9)  # fmt: skip
 # options_f.
-(
-    _PLANT_STEP, _SHAPE, _REAR_SCALE, _NOISE_STD, _W_TRACK, _W_EFFORT, _W_RATE, _DT,
-    _FRONT_LIMIT, _N_OPTIONS_F,
-) = range(10)  # fmt: skip
+_REAR_SCALE, _NOISE_STD, _W_TRACK, _W_EFFORT, _W_RATE, _DT, _FRONT_LIMIT, _N_OPTIONS_F = range(8)
 # Signal channels: driver front command (saturated), its saturation flag, unit noise.
 SIGNAL_FRONT, SIGNAL_SATURATED, SIGNAL_NOISE = 0, 1, 2
 
@@ -118,7 +119,7 @@ class KernelOptions:
     @classmethod
     def build(
         cls,
-        plant_options: tuple[int, float, bool, bool, bool, int, float],
+        substeps: int,
         reference_delay: int,
         histories: tuple[tuple[int, int], tuple[int, int], tuple[int, int]],
         rear_scale: float,
@@ -131,8 +132,8 @@ class KernelOptions:
 
         Parameters
         ----------
-        plant_options : tuple
-            :attr:`irs_gym.dynamics.Plant.kernel_options`.
+        substeps : int
+            Plant steps per period.
         reference_delay : int
             The reference model's delay [plant steps].
         histories : tuple of 3 (start, length)
@@ -153,18 +154,12 @@ class KernelOptions:
         -------
         KernelOptions
         """
-        substeps, plant_step, saturate, rate_limit, servo, law, shape = plant_options
         ints = np.zeros(_N_OPTIONS_I, np.int64)
-        ints[[_SUBSTEPS, _SATURATE, _RATE_LIMIT, _SERVO, _LAW, _REF_DELAY]] = (
-            substeps, saturate, rate_limit, servo, law, reference_delay,
-        )  # fmt: skip
         (r0, nr), (f0, nf), (y0, ny) = histories
-        ints[[_REAR_HIST, _N_REAR, _FRONT_HIST, _N_FRONT, _YAW_HIST, _N_YAW]] = (
-            r0, nr, f0, nf, y0, ny,
-        )  # fmt: skip
+        ints[:] = (substeps, reference_delay, r0, nr, f0, nf, y0, ny)
         floats = np.zeros(_N_OPTIONS_F)
-        floats[[_PLANT_STEP, _SHAPE, _REAR_SCALE, _NOISE_STD, _DT, _FRONT_LIMIT]] = (
-            plant_step, shape, rear_scale, noise_std, control_period, front_limit,
+        floats[[_REAR_SCALE, _NOISE_STD, _DT, _FRONT_LIMIT]] = (
+            rear_scale, noise_std, control_period, front_limit,
         )  # fmt: skip
         floats[[_W_TRACK, _W_EFFORT, _W_RATE]] = weights
         ints.flags.writeable = floats.flags.writeable = False
@@ -172,18 +167,43 @@ class KernelOptions:
 
 
 @numba.njit(cache=True)
-def _period_env(
+def begin(actions: NDArray, env: NDArray, commands: NDArray, p_state: NDArray, of: NDArray) -> None:
+    """Turn every env's action into the period's commands (front from the last observation).
+
+    Parameters
+    ----------
+    actions : ndarray, shape (n_envs,)
+        Normalized rear commands, finite; clipped to [-1, 1].
+    env : ndarray, shape (n_envs, ENV_COLUMNS)
+        Per-env floats: ``ACTION``, ``ACTION_CLIPPED``, ``V_START`` and
+        ``PSI_START`` are written.
+    commands : ndarray, shape (n_envs, 2)
+        Out: front and rear commands [V].
+    p_state : ndarray, shape (n_envs, 8)
+        The plant's state at the period's start.
+    of : ndarray
+        :class:`KernelOptions` ``floats``.
+    """
+    for e in range(actions.shape[0]):
+        action = actions[e]
+        u = min(max(action, -1.0), 1.0)
+        env[e, ACTION] = u
+        env[e, ACTION_CLIPPED] = 1.0 if u != action else 0.0
+        env[e, V_START] = p_state[e, 0]
+        env[e, PSI_START] = p_state[e, 2]
+        commands[e, 0] = env[e, FRONT]
+        commands[e, 1] = u * of[_REAR_SCALE]
+
+
+@numba.njit(cache=True, inline="always")
+def _finish_env(
     e: int,
-    action: float,
     env: NDArray,
     steps: NDArray,
     info: NDArray,
     reward: NDArray,
     p_state: NDArray,
     p_history: NDArray,
-    p_table: NDArray,
-    p_rows: NDArray,
-    p_delays: NDArray,
     p_flags: NDArray,
     p_readouts: NDArray,
     r_state: NDArray,
@@ -192,26 +212,12 @@ def _period_env(
     r_rows: NDArray,
     oi: NDArray,
     of: NDArray,
-    work: NDArray,
 ) -> None:
-    # One env's period: commands, plant, reference, reward terms, info.
-    u = min(max(action, -1.0), 1.0)
-    clipped = u != action
-    front = env[e, FRONT]
-    env[e, V_START] = p_state[e, 0]
-    env[e, PSI_START] = p_state[e, 2]
-    period.advance_env(
-        e, p_state, p_history, front, u * of[_REAR_SCALE], p_table[p_rows[e]], p_delays[e],
-        oi[_SUBSTEPS], of[_PLANT_STEP], oi[_SATURATE] != 0, oi[_RATE_LIMIT] != 0,
-        oi[_SERVO] != 0, oi[_LAW], of[_SHAPE], p_flags, p_readouts, work,
-    )  # fmt: skip
-    r_ref = reference.advance_env(
-        e, r_state, r_history, front, r_table[r_rows[e]], oi[_REF_DELAY], oi[_SUBSTEPS]
-    )
+    # One env after the plant's period: the reference, the reward terms, the info.
+    r_ref = reference.advance_env(e, r_state, r_history, env[e, FRONT], r_table, r_rows[e])
     env[e, REF_YAW] = r_ref
-    x = p_state[e]
-    inv = env[e, INV_SCALE]
-    error = (x[1] - r_ref) * inv
+    u = env[e, ACTION]
+    error = (p_state[e, 1] - r_ref) * env[e, INV_SCALE]
     du = u - env[e, U_PREV]
     track = error * error * of[_W_TRACK]
     effort = u * u * of[_W_EFFORT]
@@ -219,40 +225,41 @@ def _period_env(
     reward[e] = track + effort + rate
     k = steps[e] + 1
     steps[e] = k
+    clipped = env[e, ACTION_CLIPPED]
     count = env[e, CLIPPED] + clipped
     env[e, CLIPPED] = count
     env[e, U_PREV] = u
     env[e, PERIOD_SCALE] = env[e, SCALE]
     env[e, PERIOD_SPEED] = env[e, SPEED]
-    row = info[e]
-    row[_TIME] = k * of[_DT]
-    row[_V], row[_R], row[_PSI], row[_Y] = x[0], x[1], x[2], x[3]
-    row[_FRONT_ANGLE], row[_REAR_ANGLE] = x[4], x[6]
-    row[_ACCEL] = p_readouts[e, 0]
-    row[_REF] = r_ref
-    row[_SCALE] = env[e, SCALE]
-    row[_ERROR] = error
-    row[_FRONT_CMD] = p_history[e, 0, 0]
-    row[_REAR_CMD] = p_history[e, 0, 1]
-    row[_SPEED] = env[e, SPEED]
-    row[_FRACTION] = count / k
-    row[_R_TRACK], row[_R_EFFORT], row[_R_RATE] = track, effort, rate
-    row[_CLIPPED] = 1.0 if clipped else 0.0
-    row[_SAT_F] = env[e, FRONT_SATURATED]
-    row[_SAT_R] = p_flags[e, 1]
-    row[_RL_F], row[_RL_R] = p_flags[e, 2], p_flags[e, 3]
+    info[_TIME, e] = k * of[_DT]
+    info[_V, e], info[_R, e] = p_state[e, 0], p_state[e, 1]
+    info[_PSI, e], info[_Y, e] = p_state[e, 2], p_state[e, 3]
+    info[_FRONT_ANGLE, e], info[_REAR_ANGLE, e] = p_state[e, 4], p_state[e, 6]
+    info[_ACCEL, e] = p_readouts[e, 0]
+    info[_REF, e] = r_ref
+    info[_SCALE, e] = env[e, SCALE]
+    info[_ERROR, e] = error
+    info[_FRONT_CMD, e] = p_history[e, 0, 0]
+    info[_REAR_CMD, e] = p_history[e, 0, 1]
+    info[_SPEED, e] = env[e, SPEED]
+    info[_FRACTION, e] = count / k
+    info[_R_TRACK, e], info[_R_EFFORT, e], info[_R_RATE, e] = track, effort, rate
+    info[_CLIPPED, e] = clipped
+    info[_SAT_F, e] = env[e, FRONT_SATURATED]
+    info[_SAT_R, e] = p_flags[e, 1]
+    info[_RL_F, e], info[_RL_R, e] = p_flags[e, 2], p_flags[e, 3]
 
 
-@numba.njit(cache=True)
-def _shift(obs_row: NDArray, start: int, length: int, newest: float) -> None:
-    # A history entry of the observation moves one step on, newest first.
+@numba.njit(cache=True, inline="always")
+def _shift(obs: NDArray, e: int, start: int, length: int, newest: float) -> None:
+    # A history entry of env e's observation moves one step on, newest first.
     for i in range(start + length - 1, start, -1):
-        obs_row[i] = obs_row[i - 1]
+        obs[e, i] = obs[e, i - 1]
     if length > 0:
-        obs_row[start] = newest
+        obs[e, start] = newest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _observe_env(
     e: int,
     env: NDArray,
@@ -273,33 +280,31 @@ def _observe_env(
     k = steps[e] - signal_start[e]
     measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
     if of[_NOISE_STD] > 0.0:
-        measured = measured + of[_NOISE_STD] * signals[e, k, SIGNAL_NOISE]
+        measured = measured + of[_NOISE_STD] * signals[k, e, SIGNAL_NOISE]
     if driver_stage:
         raw = env[e, FRONT_RAW]
         limit = of[_FRONT_LIMIT]
         front = min(max(raw, -limit), limit)
         env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
     else:
-        front = signals[e, k, SIGNAL_FRONT]
-        env[e, FRONT_SATURATED] = signals[e, k, SIGNAL_SATURATED]
-    o = obs[e]
+        front = signals[k, e, SIGNAL_FRONT]
+        env[e, FRONT_SATURATED] = signals[k, e, SIGNAL_SATURATED]
     if histories:
-        _shift(o, oi[_REAR_HIST], oi[_N_REAR], p_history[e, 0, 1])
-        _shift(o, oi[_FRONT_HIST], oi[_N_FRONT], p_history[e, 0, 0])
-        _shift(o, oi[_YAW_HIST], oi[_N_YAW], o[0])
+        _shift(obs, e, oi[_REAR_HIST], oi[_N_REAR], p_history[e, 0, 1])
+        _shift(obs, e, oi[_FRONT_HIST], oi[_N_FRONT], p_history[e, 0, 0])
+        _shift(obs, e, oi[_YAW_HIST], oi[_N_YAW], obs[e, 0])
     r_ref = env[e, REF_YAW]
-    o[0] = measured
-    o[1] = r_ref
-    o[2] = (r_ref - measured) * env[e, INV_SCALE]
-    o[3] = front
-    o[4] = env[e, SPEED]
+    obs[e, 0] = measured
+    obs[e, 1] = r_ref
+    obs[e, 2] = (r_ref - measured) * env[e, INV_SCALE]
+    obs[e, 3] = front
+    obs[e, 4] = env[e, SPEED]
     env[e, FRONT] = front
-    info[e, _MEASURED] = measured
+    info[_MEASURED, e] = measured
 
 
 @numba.njit(cache=True)
-def step(
-    actions: NDArray,
+def finish(
     env: NDArray,
     steps: NDArray,
     obs: NDArray,
@@ -307,9 +312,6 @@ def step(
     reward: NDArray,
     p_state: NDArray,
     p_history: NDArray,
-    p_table: NDArray,
-    p_rows: NDArray,
-    p_delays: NDArray,
     p_flags: NDArray,
     p_readouts: NDArray,
     r_state: NDArray,
@@ -322,21 +324,19 @@ def step(
     of: NDArray,
     observe_now: bool,
 ) -> None:
-    """Advance every env by one control period; with ``observe_now`` also observe.
+    """Finish every env's period after the plant's; with ``observe_now`` also observe.
 
     Parameters
     ----------
-    actions : ndarray, shape (n_envs,)
-        Normalized rear commands, finite; clipped to [-1, 1].
     env : ndarray, shape (n_envs, ENV_COLUMNS)
         Per-env floats (module constants).
     steps : ndarray of int64, shape (n_envs,)
         Control steps taken; incremented.
     obs, info, reward : ndarray
-        Observations (n_envs, size), info columns (n_envs, >= len(INFO_BASE)),
+        Observations (n_envs, size), info entries (>= len(INFO_BASE), n_envs),
         rewards (n_envs,); written.
-    p_state, p_history, p_table, p_rows, p_delays, p_flags, p_readouts : ndarray
-        The plant's arrays (:class:`irs_gym.dynamics.plant.PlantArrays`).
+    p_state, p_history, p_flags, p_readouts : ndarray
+        The plant's arrays after its period (:class:`irs_gym.dynamics.plant.PlantArrays`).
     r_state, r_history, r_table, r_rows : ndarray
         The reference model's arrays (:class:`irs_gym.dynamics.reference.ReferenceArrays`).
     signals, signal_start : ndarray
@@ -346,11 +346,10 @@ def step(
     observe_now : bool
         Form the next observation too (no stage runs in between).
     """
-    work = np.empty((5, period.N_STATES))
-    for e in range(actions.shape[0]):
-        _period_env(
-            e, actions[e], env, steps, info, reward, p_state, p_history, p_table, p_rows,
-            p_delays, p_flags, p_readouts, r_state, r_history, r_table, r_rows, oi, of, work,
+    for e in range(env.shape[0]):
+        _finish_env(
+            e, env, steps, info, reward, p_state, p_history, p_flags, p_readouts, r_state,
+            r_history, r_table, r_rows, oi, of,
         )  # fmt: skip
         if observe_now:
             _observe_env(

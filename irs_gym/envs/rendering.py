@@ -213,7 +213,7 @@ class Renderer:
         cols = np.arange(max(0, k - reach), min(plan.block, k + reach + 1))
         if cols.size:
             xs = pose[0] + (cols - k) * core.dt * float(core.speed[i])
-            target = plan.values[i, cols, tm.signal_offset]
+            target = plan.values[cols, i, tm.signal_offset]
             ax.plot(xs, target, color="#dd8452", lw=2, label="target path")
         # Sensor arm from its base to the car.
         arm = core.config.sensor.arm or sensor_arm.SensorArmParams()

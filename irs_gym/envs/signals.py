@@ -2,10 +2,11 @@
 
 A driver's command, a treadmill target path and the unit sensor noise are
 functions of the episode's control step, drawn at reset. :class:`EpisodeSignals`
-holds them for ``n_envs`` episodes as an array ``values[env, step - start,
+holds them for ``n_envs`` episodes as an array ``values[step - start, env,
 channel]``: at reset each env computes its first block, and an env that runs
 past its block computes the next one (only episodes longer than a block do).
-The compiled step reads ``values`` by index.
+The compiled step reads ``values`` by index; steps are the leading axis, so
+the envs of one step, read together, lie together in memory.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ class EpisodeSignals:
 
     Attributes
     ----------
-    values : ndarray, shape (n_envs, block, channels)
+    values : ndarray, shape (block, n_envs, channels)
         The current block of each env.
     start : ndarray of int64, shape (n_envs,)
         The control step of each env's first row in ``values``.
@@ -49,7 +50,7 @@ class EpisodeSignals:
 
     def __init__(self, n_envs: int, horizon: int, channels: int) -> None:
         self.block = min(horizon + 2, MAX_BLOCK)
-        self.values = np.zeros((n_envs, self.block, channels))
+        self.values = np.zeros((self.block, n_envs, channels))
         self.start = np.zeros(n_envs, np.int64)
         self._sources: list[SignalSource | None] = [None] * n_envs
 
@@ -57,7 +58,7 @@ class EpisodeSignals:
         """Start env ``i``'s episode with the signals of ``source`` (first block computed)."""
         self._sources[i] = source
         self.start[i] = 0
-        self.values[i] = source(0, self.block)
+        self.values[:, i] = source(0, self.block)
 
     def refill(self, steps: NDArray[np.int64]) -> None:
         """Compute the next block of every env whose step ``steps[i] + 1`` lies past its block.
@@ -72,7 +73,7 @@ class EpisodeSignals:
             if source is None:
                 raise RuntimeError(f"env {i} has no episode signals (reset it first)")
             self.start[i] = steps[i]
-            self.values[i] = source(int(steps[i]), self.block)
+            self.values[:, i] = source(int(steps[i]), self.block)
 
     def needs_refill(self, steps: NDArray[np.int64]) -> bool:
         """Whether some env's next step lies past its block."""

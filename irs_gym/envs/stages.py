@@ -140,9 +140,9 @@ class SideslipRule(Stage):
         left = np.maximum(core.max_steps - core.steps, 0)
         penalty = np.where(spun, -self.penalty * left, 0.0)
         col = self.columns
-        core.info[:, col["sideslip"]] = sideslip
-        core.info[:, col["reward_spin"]] = penalty
-        core.info[:, col["spun"]] = spun
+        core.info[col["sideslip"]] = sideslip
+        core.info[col["reward_spin"]] = penalty
+        core.info[col["spun"]] = spun
         core.reward += penalty
         terminated |= spun
 

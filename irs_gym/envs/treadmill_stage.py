@@ -232,7 +232,7 @@ class TreadmillWorld(Stage):
         terminated |= self.off
         left = np.maximum(self.horizon - core.steps, 0)
         penalty = np.where(self.off, -self.config.off_belt_penalty * left, 0.0)
-        core.info[:, self.columns["reward_off_belt"]] = penalty
+        core.info[self.columns["reward_off_belt"]] = penalty
         core.reward += penalty
         if self.config.speed_profile is not None:
             core.set_speeds(self.speed_at(core.steps))
@@ -254,13 +254,13 @@ class TreadmillWorld(Stage):
         core.obs[rows, slices["lateral_target"].start] = self.target[rows]
         self.servo_pose[rows] = pose[rows]
         info, col = core.info, self.columns
-        info[rows, col["belt_speed"]] = self.belt[1, rows]
-        info[rows, col["belt_x"]] = self.pose[rows, 0]
-        info[rows, col["belt_y"]] = self.pose[rows, 1]
-        info[rows, col["belt_heading"]] = self.pose[rows, 2]
-        info[rows, col["lateral_target"]] = self.target[rows]
-        info[rows, col["edge_margin"]] = self.margin[rows]
-        info[rows, col["off_belt"]] = self.off[rows]
+        info[col["belt_speed"], rows] = self.belt[1, rows]
+        info[col["belt_x"], rows] = self.pose[rows, 0]
+        info[col["belt_y"], rows] = self.pose[rows, 1]
+        info[col["belt_heading"], rows] = self.pose[rows, 2]
+        info[col["lateral_target"], rows] = self.target[rows]
+        info[col["edge_margin"], rows] = self.margin[rows]
+        info[col["off_belt"], rows] = self.off[rows]
 
 
 class LateralDriver(Stage):
@@ -297,7 +297,7 @@ class LateralDriver(Stage):
             self._gain_speed[envs] = speed[changed]
         signals = core.signals
         first = self.world.signal_offset
-        plan = signals.values[rows, core.steps[rows] - signals.start[rows], first : first + 3]
+        plan = signals.values[core.steps[rows] - signals.start[rows], rows, first : first + 3]
         self.world.target[rows] = plan[:, 0]
         core.env[rows, kernel.FRONT_RAW] = self.driver.command(
             plan[:, 0], plan[:, 1], plan[:, 2], pose[rows, 1], pose[rows, 2], speed,
