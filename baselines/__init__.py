@@ -21,8 +21,7 @@ deterministic=True) -> (action, state)`` (see :mod:`baselines.policy`).
 
 from baselines import adaptive_dac, classic, dac, scheduled_dac  # noqa: F401  (registration)
 from baselines.dac_design import DACDesign, design_dac
-from baselines.policy import Policy, PolicyContext, list_policies, make_policy, register_policy
-from baselines.polynomial import (
+from baselines.errors import (
     CausalityError,
     CommonFactorError,
     InfeasibleDesignError,
@@ -30,6 +29,7 @@ from baselines.polynomial import (
     UnstableCancellationError,
     UnstableClosedLoopError,
 )
+from baselines.policy import Policy, PolicyContext, list_policies, make_policy, register_policy
 
 __all__ = [
     "CausalityError",

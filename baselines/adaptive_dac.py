@@ -72,6 +72,7 @@ from numpy.typing import ArrayLike, NDArray
 from baselines.dac import design_for_context
 from baselines.dac_design import DACDesign, DesignModel, design_from_model
 from baselines.discretize import DiscreteLTI
+from baselines.errors import InfeasibleDesignError
 from baselines.estimation import (
     PARAMETER_NAMES,
     bicycle_parameters,
@@ -81,7 +82,6 @@ from baselines.estimation import (
     state_variable_filter,
 )
 from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
-from baselines.polynomial import InfeasibleDesignError
 from irs_gym.dynamics.actuator import delay_steps, servo_matrices, servo_transfer_function
 from irs_gym.dynamics.discretize import lift, substep_sources
 from irs_gym.validation import ParameterError, check_in_range, check_positive

@@ -51,20 +51,9 @@ import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from baselines.discretize import DiscreteLTI, sampled_loop_poles, tustin
-from baselines.polynomial import (
-    CausalityError,
-    MRCPolynomials,
-    UnstableCancellationError,
-    UnstableClosedLoopError,
-    add_rational,
-    cancel_common_roots,
-    degree,
-    mrc_design,
-    observer_degree,
-    poly_from_roots,
-    split_zeros,
-    trim,
-)
+from baselines.errors import CausalityError, UnstableCancellationError, UnstableClosedLoopError
+from baselines.mrc import MRCPolynomials, mrc_design, observer_degree, split_zeros
+from baselines.polynomial import add_rational, cancel_common_roots, degree, poly_from_roots, trim
 from irs_gym.dynamics.actuator import delay_steps, pade_delay
 from irs_gym.dynamics.chain import plant_transfer_function
 from irs_gym.dynamics.discretize import lift

@@ -3,8 +3,8 @@ import pytest
 
 import baselines
 from baselines.adaptive_dac import MODES
+from baselines.errors import InfeasibleDesignError
 from baselines.estimation import bicycle_parameters
-from baselines.polynomial import InfeasibleDesignError
 
 from .helpers import make_env, nrmse, rollout
 

@@ -6,14 +6,14 @@ import pytest
 
 import irs_gym
 from baselines.dac_design import DesignModel, design_dac, design_from_model, vehicle_model
-from baselines.polynomial import (
+from baselines.errors import (
     CausalityError,
     CommonFactorError,
     ModelFollowingError,
     UnstableCancellationError,
     UnstableClosedLoopError,
-    degree,
 )
+from baselines.polynomial import degree
 from irs_gym.dynamics import plant_transfer_function
 from irs_gym.dynamics.reference import reference_transfer_function
 
