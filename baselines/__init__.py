@@ -19,7 +19,13 @@ Every policy has ``predict(obs, state=None, episode_start=None,
 deterministic=True) -> (action, state)`` (see :mod:`baselines.policy`).
 """
 
-from baselines import adaptive_dac, classic, dac, scheduled_dac  # noqa: F401  (registration)
+from baselines import (  # noqa: F401  (registration)
+    adaptive_dac,
+    classic,
+    dac,
+    robust_dac,
+    scheduled_dac,
+)
 from baselines.dac_design import DACDesign, design_dac
 from baselines.errors import (
     CausalityError,

@@ -8,11 +8,23 @@ both channels share the delay).
 ``"open_loop"``
     Rear command 0: the car as the driver steers it.
 ``"p"``
-    ``u = K_s (r_ref - r)`` on the env's reference yaw rate. ``|K_s|`` is by
-    default the magnitude of the DC gain ``S(0) / R(0)`` of the DAC's
-    feedback term (the paper's rule, 0.05 V/(rad/s) on its car); the sign is
-    that of the rear path's DC yaw gain (negative for a 4WS car), which makes
-    the loop negative feedback.
+    ``u = K_s (r_ref - r)`` on the env's reference yaw rate (the paper's eq.
+    60). The sign of ``K_s`` is that of the rear path's DC yaw gain ``G_r(0)``
+    (negative for a 4WS car: a positive rear angle yaws the car right), so the
+    loop is negative feedback whatever the magnitude rule gives. ``|K_s|`` is
+    by default the paper's rule, the magnitude of the DC gain ``S(0) / R(0)``
+    of the feedback term of the ``"dac"`` design (with the same observer
+    options): 0.092 V/(rad/s) for irs2 at 3.0 m/s with the default observer
+    (the paper's car, with other parameters, had 0.05 V/(rad/s)). A design
+    whose feedback has (almost) no DC gain gives no P gain, and is refused.
+``"p_tuned"``
+    The same law with the ``|K_s|`` that minimizes the NRMSE on the nominal
+    car at the design speed among the gains with a 6 dB gain margin (a 1-D
+    search, :mod:`baselines.p_tuning`): 0.565 V/(rad/s) for irs2 at 3.0 m/s, 10
+    ms (NRMSE 7.1 % on the paper's sine; the NRMSE falls with the gain right up
+    to the stability limit 1.130, where it is 4.6 %: ``gain_margin=1``). So
+    that "DAC beats P" is measured against the best fieldable P, not only the
+    paper's rule.
 ``"feedforward"``
     ``delta_r = k(U) delta_f`` with ``k(U)`` the zero steady-state sideslip
     ratio (:meth:`~irs_gym.dynamics.BicycleModel.steady_state_sideslip_rear_ratio`)
@@ -39,6 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baselines.dac import design_for_context
+from baselines.dac_design import DACDesign
+from baselines.p_tuning import tune_p_gain
 from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.validation import ParameterError, check_finite, check_nonnegative, check_positive
@@ -191,6 +205,8 @@ class ProportionalPolicy(Policy):
         ``K_s`` [V/(rad/s)].
     rule_design : DACDesign or None
         The DAC design whose feedback DC gain set ``gain`` (None if given).
+    tuning : tuple of float or None
+        ``p_tuned``'s search result ``(gain, nrmse, stability limit)``.
     """
 
     name = "p"
@@ -199,7 +215,8 @@ class ProportionalPolicy(Policy):
         super().__init__(context)
         self.gain = check_nonnegative(gain, "gain", "V/(rad/s)")
         self.signed_gain = math.copysign(self.gain, sign)
-        self.rule_design = None
+        self.rule_design: DACDesign | None = None
+        self.tuning: tuple[float, float, float] | None = None
 
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, None]:
         error = self.read(obs, "yaw_rate_ref") - self.read(obs, "yaw_rate")
@@ -339,6 +356,10 @@ class YawFeedbackPolicy(Policy):
 # --------------------------------------------------------------------------
 
 
+_MIN_DC_LOOP_GAIN = 1e-3
+"""Smallest DC loop gain ``|K_s G_r(0)|`` [-] the paper's P rule may give."""
+
+
 def make_p(
     context: PolicyContext,
     *,
@@ -365,6 +386,12 @@ def make_p(
     -------
     ProportionalPolicy
         The policy (``policy.rule_design`` holds the DAC design of the rule).
+
+    Raises
+    ------
+    ParameterError
+        If the rule's DAC design has (almost) no DC feedback (``|S(0)/R(0)
+        G_r(0)| < 1e-3``): then the paper's rule gives no P gain; pass ``gain``.
     """
     speed = context.vehicle.design_speed if design_speed is None else design_speed
     design = design_for_context(
@@ -372,14 +399,53 @@ def make_p(
     )
     sign = math.copysign(1.0, design.rear_dc_gain)
     rule_gain = abs(design.feedback_dc_gain)
+    if gain is None and rule_gain * abs(design.rear_dc_gain) < _MIN_DC_LOOP_GAIN:
+        raise ParameterError(
+            f"p: the DAC designed with this observer has almost no DC feedback (S(0)/R(0) = "
+            f"{design.feedback_dc_gain:.3g} V/(rad/s)), so the paper's rule gives no P gain; "
+            "pass gain= [V/(rad/s)] or another observer"
+        )
     policy = ProportionalPolicy(context, rule_gain if gain is None else gain, sign)
     if gain is None:
         policy.rule_design = design
     return policy
 
 
+def make_p_tuned(
+    context: PolicyContext, *, design_speed: float | None = None, gain_margin: float = 2.0
+) -> ProportionalPolicy:
+    """Build ``"p_tuned"``: the P gain with the least nominal NRMSE (see :mod:`baselines.p_tuning`).
+
+    Parameters
+    ----------
+    context : PolicyContext
+        The env's configuration.
+    design_speed : float, optional
+        Speed of the nominal car of the search [m/s]; default the vehicle's
+        design speed.
+    gain_margin : float, optional
+        Gain margin the tuned loop keeps on the nominal car [-], >= 1; default
+        2 (6 dB). 1 admits gains up to the stability limit.
+
+    Returns
+    -------
+    ProportionalPolicy
+        The policy; ``policy.tuning`` holds ``(gain, nrmse, stability limit)``.
+    """
+    speed = context.vehicle.design_speed if design_speed is None else design_speed
+    gain, score, limit = tune_p_gain(context, speed, gain_margin)
+    design = design_for_context(context, speed)
+    policy = ProportionalPolicy(context, gain, math.copysign(1.0, design.rear_dc_gain))
+    policy.name = "p_tuned"
+    policy.tuning = (gain, score, limit)
+    return policy
+
+
 register_policy("open_loop", OpenLoopPolicy, "rear command 0")
 register_policy("p", make_p, "P-control on the reference yaw-rate error (paper's gain rule)")
+register_policy(
+    "p_tuned", make_p_tuned, "P-control with the gain of least nominal NRMSE (1-D search)"
+)
 register_policy("feedforward", FeedforwardPolicy, "rear = k(U) front, zero steady sideslip")
 register_policy(
     "feedforward_filtered",

@@ -1,39 +1,35 @@
-"""The DAC policies: ``"dac"`` and ``"dac_no_actuator"`` (paper, Sec. IV).
+"""The DAC policies: ``"dac"``, ``"dac_inverse"`` and ``"dac_no_actuator"`` (paper, Sec. IV).
 
-``"dac"`` runs the model-reference Driver-Assisted Control of
-:mod:`baselines.dac_design`, designed at one speed (default the vehicle's
-design speed, 3.0 m/s for irs2) from the nominal vehicle and the env's
-reference settings, at the env's control period. ``"dac_no_actuator"`` is the
-same design with the servos replaced by their DC gains in the design plant and
-in the design's own reference model (the paper's Fig. 15 study); the env still
-scores it against its full reference model.
+All three run the Driver-Assisted Control design of :mod:`baselines.dac_design`,
+made at one speed (default the vehicle's design speed, 3.0 m/s for irs2) from
+the nominal vehicle and the env's reference settings, in continuous time and
+discretized by Tustin's method at the env's control period. Per step the policy
+reads ``front_cmd`` (the driver's command for the coming period) and
+``yaw_rate`` (measured) and returns the rear command.
 
-Per step the policy reads ``front_cmd`` (the driver's command for the coming
-period) and ``yaw_rate`` (measured) and returns the rear command. Two
-realizations of the same continuous law, both Tustin-discretized:
-
-``"model_error"`` (default)
-    ``u = F1 f + (S / R) (y_m - y)`` with ``F1 = (G_m - G_f) / G_r`` and the
-    model output ``y_m`` from the exact ZOH model of the design's reference
-    (the delay as a sample shift, as the env computes its reference). In the
-    nominal linear plant ``y_m - y`` stays at the feedforward's
-    discretization error, so the feedback adds no error of its own.
-``"rst"``
-    The paper's ``R u = T f - S y`` plus the compensator ``C f``.
-
-Choice of the default observer ``A0 = (s + 20)^3`` (irs2 at 3.0 m/s, 10 ms,
-measured during development with ``design_dac(..., observer_bandwidth=w0)``
-on the linear plant and a 0.5 Hz sine): for ``w0 = 10, 15, 18, 20, 22, 25,
-40, 80`` rad/s the sensitivity peak of the feedback loop (exact delay and
-ZOH) is 10.4, 1.70, 1.22, 1.10, 1.04, 1.24, 1.30, 1.15; ``R`` has an
-unstable root for ``w0 <= 16``; ``S(0) / R(0)`` is -0.14 V/(rad/s) at 20
-(negative feedback) and positive above about 21.5 rad/s, which makes an
-as-built car with 15 % less rear cornering stiffness and 10 % more yaw
-inertia track worse than with no feedback at all (NRMSE 9.5 % at ``w0 = 20``,
-13.6 % at 40, 11.2 % with the feedforward alone). The paper's design places
-the feedback poles at the model's poles (``A0 A_m``), which for this car
-gives a weak feedback: the DAC is feedforward-heavy, exact on the nominal car
-and fragile on an as-built one.
+``"dac"``: the paper's controller
+    The two-degree-of-freedom polynomial law ``R u = T f - S y`` plus the
+    known-disturbance compensator ``C f`` on the driver's front command (the
+    paper's eqs. 37-45), realized as one Tustin filter from ``[f, y]`` to
+    ``u``. Its observer polynomial ``A0 = (s + w0)^3`` is an option; the
+    default ``w0 = 20.4`` rad/s minimizes the worst nominal sensitivity peak
+    over 2.0-4.5 m/s (:mod:`baselines.observer`). On the nominal car at its
+    design speed it tracks the reference to a few tenths of a percent (0.5 Hz
+    sine, 10 ms: NRMSE 0.21 %), the error of the sampled, Tustin-discretized
+    continuous design.
+``"dac_inverse"``: an idealized upper bound
+    The same continuous law written around the model output, ``u = F1 f + (S /
+    R) (y_m - y)`` with ``F1 = (G_m - G_f) / G_r`` (Tustin) and ``y_m`` from an
+    exact zero-order-hold copy of the env's own reference model (the delay as
+    a sample shift, as the env computes its scoring reference). On the nominal
+    car ``y_m - y`` stays at the feedforward's discretization error (0.0011 %
+    NRMSE at 3.0 m/s): an exact model inverse that knows the scoring
+    reference to the bit, which no controller on the testbed had. Use it as
+    the ceiling of model-based feedforward, not as the paper's DAC.
+``"dac_no_actuator"``
+    ``"dac"``'s design with the servos replaced by their DC gains in the
+    design plant and in the design's own reference model (the paper's Fig. 15
+    study); the env still scores it against its full reference model.
 """
 
 from __future__ import annotations
@@ -55,11 +51,13 @@ __all__ = [
     "DACPolicy",
     "design_for_context",
     "make_dac",
+    "make_dac_inverse",
     "make_dac_no_actuator",
 ]
 
-REALIZATIONS = ("model_error", "rst")
-"""Discrete realizations of the DAC law (see the module docstring)."""
+REALIZATIONS = ("rst", "model_error")
+"""Discrete realizations of the DAC law: ``"rst"`` (the paper's form, ``"dac"``) and
+``"model_error"`` (exact inverse with the reference copy, ``"dac_inverse"``)."""
 
 Array = NDArray[np.float64]
 
@@ -123,11 +121,11 @@ class DACBank:
     ----------
     designs : sequence of DACDesign
         The members (same control period and delay).
-    realization : {"model_error", "rst"}, optional
-        Discrete realization (see :mod:`baselines.dac`).
+    realization : {"rst", "model_error"}, optional
+        Discrete realization (see :data:`REALIZATIONS`).
     """
 
-    def __init__(self, designs: Sequence[DACDesign], realization: str = "model_error") -> None:
+    def __init__(self, designs: Sequence[DACDesign], realization: str = "rst") -> None:
         if not designs:
             raise ParameterError("a DAC bank needs at least one design")
         self.designs = tuple(designs)
@@ -239,8 +237,8 @@ class BankPolicy(Policy):
         The env's configuration.
     designs : sequence of DACDesign
         The bank's members.
-    realization : {"model_error", "rst"}, optional
-        Discrete realization of every member.
+    realization : {"rst", "model_error"}
+        Discrete realization of every member (see :data:`REALIZATIONS`).
     """
 
     def __init__(
@@ -258,7 +256,7 @@ class BankPolicy(Policy):
 
 
 class DACPolicy(BankPolicy):
-    """The paper's DAC as a policy (see :mod:`baselines.dac`).
+    """A DAC design as a policy (see :mod:`baselines.dac`).
 
     Parameters
     ----------
@@ -266,8 +264,8 @@ class DACPolicy(BankPolicy):
         The env's configuration.
     design : DACDesign
         The design it runs.
-    realization : {"model_error", "rst"}, optional
-        Discrete realization.
+    realization : {"rst", "model_error"}, optional
+        Discrete realization (see :data:`REALIZATIONS`).
     name : str, optional
         Registry name shown in ``repr``.
 
@@ -276,18 +274,21 @@ class DACPolicy(BankPolicy):
     design : DACDesign
         Polynomials ``R, S, T, A0, A_m, B+, B-``, the compensator, the
         closed-loop poles (continuous and sampled) and the discrete filters.
+    realization : str
+        The discrete realization it runs.
     """
 
     def __init__(
         self,
         context: PolicyContext,
         design: DACDesign,
-        realization: str = "model_error",
+        realization: str = "rst",
         name: str = "dac",
     ) -> None:
         super().__init__(context, [design], realization)
         self.name = name
         self.design = design
+        self.realization = self.bank.realization
 
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, PolicyState]:
         assert state is not None
@@ -295,19 +296,19 @@ class DACPolicy(BankPolicy):
         return u[:, 0], new
 
 
-def _dac_factory(actuator: bool, name: str, summary: str) -> Callable[..., DACPolicy]:
+def _dac_factory(
+    actuator: bool, realization: str, name: str, summary: str
+) -> Callable[..., DACPolicy]:
     def make(
         context: PolicyContext,
         *,
         design_speed: float | None = None,
-        realization: str = "model_error",
         observer_poles: ArrayLike | None = None,
         observer_bandwidth: float | None = None,
         min_damping: float = 0.5,
         pade_order: int = 1,
         common_factor_rtol: float = 1e-3,
     ) -> DACPolicy:
-        check_choice(realization, "realization", REALIZATIONS)
         speed = context.vehicle.design_speed if design_speed is None else design_speed
         design = design_for_context(
             context,
@@ -330,10 +331,9 @@ def _dac_factory(actuator: bool, name: str, summary: str) -> Callable[..., DACPo
         The env's configuration.
     design_speed : float, optional
         Design speed [m/s]; default the vehicle's design speed.
-    realization : {{"model_error", "rst"}}, optional
-        Discrete realization (see :mod:`baselines.dac`).
     observer_poles, observer_bandwidth, min_damping, pade_order, common_factor_rtol
-        Design options (see :func:`~baselines.dac_design.design_from_model`).
+        Design options (see :func:`~baselines.dac_design.design_from_model`);
+        the default observer is ``(s + 20.4)^3`` (:mod:`baselines.observer`).
 
     Returns
     -------
@@ -343,10 +343,18 @@ def _dac_factory(actuator: bool, name: str, summary: str) -> Callable[..., DACPo
     return make
 
 
-_DAC_SUMMARY = "model-reference DAC of the paper (servos, delay modelled)"
+_DAC_SUMMARY = (
+    "the paper's 2-DOF polynomial DAC, R u = T f - S y + C f (servos, delay modelled; Tustin)"
+)
+_INVERSE_SUMMARY = (
+    "idealized DAC: exact inverse feedforward + feedback on an exact copy of the scoring "
+    "reference (an upper bound, not the paper's controller)"
+)
 _NO_ACTUATOR_SUMMARY = "DAC designed with the servos replaced by their DC gains (paper's Fig. 15)"
-make_dac = _dac_factory(True, "dac", _DAC_SUMMARY)
-make_dac_no_actuator = _dac_factory(False, "dac_no_actuator", _NO_ACTUATOR_SUMMARY)
+make_dac = _dac_factory(True, "rst", "dac", _DAC_SUMMARY)
+make_dac_inverse = _dac_factory(True, "model_error", "dac_inverse", _INVERSE_SUMMARY)
+make_dac_no_actuator = _dac_factory(False, "rst", "dac_no_actuator", _NO_ACTUATOR_SUMMARY)
 
 register_policy("dac", make_dac, _DAC_SUMMARY)
+register_policy("dac_inverse", make_dac_inverse, _INVERSE_SUMMARY)
 register_policy("dac_no_actuator", make_dac_no_actuator, _NO_ACTUATOR_SUMMARY)

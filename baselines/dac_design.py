@@ -33,12 +33,13 @@ Pade zero (it cancels) and ``G_r``'s bicycle zero lies in the left half plane;
 their poles are that zero and the front servo poles (and ``A_m``'s).
 
 Both forms are discretized by Tustin's method at the env's control period
-(:class:`DACDesign` holds both; the policy runs the model-error form by
-default, with ``y_m`` from the exact zero-order-hold model of the reference,
-so that the sampled feedback sees no discretization mismatch in the nominal
-case). The design is checked for stability in closed loop with the exact ZOH
-model of the design plant and its delay
-(:func:`~baselines.discretize.sampled_loop_poles`).
+(:class:`DACDesign` holds both). The paper's controller is the first,
+``rst_controller`` (the ``"dac"`` policy); the second with ``y_m`` from the
+exact zero-order-hold model of the reference (``feedforward_filter``,
+``feedback_filter``, ``reference_model``) is an idealized exact inverse with an
+internal copy of the env's scoring reference (the ``"dac_inverse"`` policy).
+The design is checked for stability in closed loop with the exact ZOH model of
+the design plant and its delay (:func:`~baselines.discretize.sampled_loop_poles`).
 """
 
 from __future__ import annotations
@@ -74,14 +75,14 @@ __all__ = [
 Array = NDArray[np.float64]
 Polys = tuple[Array, Array]
 
-DEFAULT_OBSERVER_BANDWIDTH = 20.0
+DEFAULT_OBSERVER_BANDWIDTH = 20.4
 """Default observer pole ``-w0`` of the DAC design [rad/s]: ``A0 = (s + w0)^k``.
 
-Chosen on irs2 at 3.0 m/s (numbers in :mod:`baselines.dac`): with ``w0 = 20``
-the feedback ``S / R`` is stable, has a sensitivity peak of 1.10 and a
-negative-feedback DC gain; below about 17 rad/s ``R`` has an unstable root
-(an unstable controller), above about 21.5 rad/s the DC feedback turns
-positive, which amplifies a model mismatch at low frequency."""
+The paper's text makes no choice (its polynomials are images). This is the
+``w0`` that minimizes the worst nominal sensitivity peak of the designs over
+the benchmark's speed range 2.0-4.5 m/s (irs2, 10 ms; 1.152, against 1.175 at
+20 and 1.221 at 21 rad/s): the criterion and its numbers are in
+:mod:`baselines.observer`."""
 
 
 def _polys(tf: object) -> Polys:
@@ -187,6 +188,30 @@ class SampledModel:
     def history(self) -> int:
         """``H``: past inputs still inside the delay."""
         return self.gamma.shape[1] - 1
+
+    def frequency_response(self, omega: ArrayLike, period: float) -> NDArray[np.complex128]:
+        """Return the sampled frequency response ``output (zI - phi)^-1 sum_i gamma_i z^-i``.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies [rad/s].
+        period : float
+            The control period ``h`` the model is lifted to [s]; ``z = exp(j w h)``.
+
+        Returns
+        -------
+        ndarray of complex, shape (len(omega),)
+            Output per held input.
+        """
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        z = np.exp(1j * w * check_positive(period, "period", "s"))
+        n = self.phi.shape[0]
+        powers = z[:, None] ** -np.arange(self.history + 1)[None, :]
+        inputs = powers @ self.gamma.T  # (len(w), n)
+        systems = z[:, None, None] * np.eye(n)[None] - self.phi[None]
+        states = np.linalg.solve(systems, inputs[..., None])[..., 0]
+        return states @ self.output
 
     @classmethod
     def from_transfer_function(

@@ -5,8 +5,10 @@ A policy has the shape of a Stable-Baselines3 model::
     action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
 
 ``obs`` is one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)``
-laid out as :class:`~irs_gym.observation.ObservationLayout` says;
-``action`` is ``float32`` of shape ``(1,)`` or ``(n_envs, 1)``: the rear
+laid out as :class:`~irs_gym.observation.ObservationLayout` says. Every
+policy checks it once, in :meth:`Policy.predict`: anything but a finite real
+array of that shape is refused with a :class:`~irs_gym.validation.ParameterError`
+that says what is wrong. ``action`` is ``float32`` of shape ``(1,)`` or ``(n_envs, 1)``: the rear
 command divided by the rear actuator's command limit, clipped to ``[-1, 1]``
 (as SB3 clips to a ``Box``). ``state`` holds the filter states of a dynamic
 controller, one row per env: pass back what the last call returned; ``None``
@@ -202,7 +204,12 @@ class Policy(ABC):
             )
         out = {}
         for key, ref in template.items():
-            value = np.asarray(state[key], dtype=float)
+            try:
+                value = np.asarray(state[key], dtype=float)
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"{self.name} state[{key!r}] must be a float array, got {state[key]!r}"
+                ) from None
             if value.shape != ref.shape:
                 raise ParameterError(
                     f"{self.name} state[{key!r}] has shape {value.shape}, expected {ref.shape} "
@@ -240,21 +247,16 @@ class Policy(ABC):
         state : dict or None
             The new state (``None`` for a stateless policy).
         """
-        obs = np.asarray(observation, dtype=np.float64)
+        obs = self.check_observation(observation)
         single = obs.ndim == 1
         batch = obs[None, :] if single else obs
-        if batch.ndim != 2 or batch.shape[1] != self.layout.size:
-            raise ParameterError(
-                f"observation must have shape ({self.layout.size},) or (n_envs, "
-                f"{self.layout.size}), got {obs.shape}"
-            )
         n = batch.shape[0]
         current = self.initial_state(n)
         if current is not None:
             if state is not None:
                 current = self._check_state(state, n)
             if episode_start is not None:
-                mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+                mask = _episode_mask(episode_start)
                 if mask.size == 1 and n > 1:
                     mask = np.full(n, bool(mask[0]))
                 if mask.shape != (n,):
@@ -267,6 +269,59 @@ class Policy(ABC):
         action = np.clip(volts / self.context.rear_command_limit, -1.0, 1.0).astype(np.float32)
         action = action.reshape(n, 1)
         return (action[0] if single else action), new_state
+
+    def check_observation(self, observation: ArrayLike) -> NDArray[np.float64]:
+        """Validate one observation or a batch and return it as float64.
+
+        Parameters
+        ----------
+        observation : array_like, shape (obs_dim,) or (n_envs, obs_dim)
+            Env observation(s): real numbers.
+
+        Returns
+        -------
+        ndarray of float64
+            The observation(s), same shape.
+
+        Raises
+        ------
+        ParameterError
+            If it is not an array of real numbers (a dict, a string, ``None``,
+            objects, complex numbers), has the wrong shape, or holds a NaN or
+            an infinity (the message names the first such entry).
+        """
+        size = self.layout.size
+        expected = f"shape ({size},) or (n_envs, {size})"
+        if observation is None or isinstance(observation, dict | str | bytes):
+            raise ParameterError(
+                f"{self.name}: observation must be an array of real numbers of {expected}, "
+                f"got {type(observation).__name__}"
+            )
+        try:
+            raw = np.asarray(observation)
+        except (TypeError, ValueError) as err:
+            raise ParameterError(
+                f"{self.name}: observation must be an array of real numbers of {expected} ({err})"
+            ) from None
+        if raw.dtype.kind not in "iuf":
+            raise ParameterError(
+                f"{self.name}: observation must hold real numbers (int or float), got dtype "
+                f"{raw.dtype}"
+            )
+        if raw.ndim not in (1, 2) or raw.shape[-1] != size or raw.size == 0:
+            raise ParameterError(f"{self.name}: observation must have {expected}, got {raw.shape}")
+        obs = raw.astype(np.float64)
+        bad = ~np.isfinite(obs)
+        if bad.any():
+            index = tuple(int(i) for i in np.argwhere(bad)[0])
+            column = index[-1]
+            entry = next(k for k, sl in self.layout.slices.items() if sl.start <= column < sl.stop)
+            where = f"env {index[0]}, " if obs.ndim == 2 else ""
+            raise ParameterError(
+                f"{self.name}: observation must be finite, got {obs[index]} at {where}index "
+                f"{column} ({entry!r})"
+            )
+        return obs
 
     @abstractmethod
     def _act(
@@ -291,6 +346,19 @@ class Policy(ABC):
             ``(n_envs,)`` for scalar entries, else ``(n_envs, length)``.
         """
         return self.layout.read(obs, name)
+
+
+def _episode_mask(episode_start: ArrayLike) -> NDArray[np.bool_]:
+    # episode_start as a flat bool array (bools or 0/1 numbers).
+    try:
+        raw = np.asarray(episode_start)
+    except (TypeError, ValueError) as err:
+        raise ParameterError(f"episode_start must be an array of bools ({err})") from None
+    if raw.dtype.kind not in "biu" and not (
+        raw.dtype.kind == "f" and np.all(np.isin(raw, (0.0, 1.0)))
+    ):
+        raise ParameterError(f"episode_start must be an array of bools, got dtype {raw.dtype}")
+    return raw.astype(bool).reshape(-1)
 
 
 def _column(mask: NDArray[np.bool_], like: NDArray[np.float64]) -> NDArray[np.bool_]:

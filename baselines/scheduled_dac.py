@@ -2,19 +2,27 @@
 
 The testbed paper's proposed next step (Sec. IV): since the DAC degrades off
 its design speed, design one per speed from the (offline-identified) model
-and schedule on the measured speed. Here a bank of DAC designs at the speeds
-``U_1 < ... < U_M`` (default 1.5 to 5.0 m/s every 0.5 m/s, widened to cover
-the env's speed range) runs side by side: every member filters the same
-front command and measured yaw rate and keeps its own states, and each
-follows the reference model at its own speed. The applied rear command is the
-linear interpolation of the two members that bracket the observed ``speed``::
+and schedule on the measured speed. Here a bank of DAC designs (the paper's
+polynomial form, as ``"dac"``) at the speeds ``U_1 < ... < U_M`` (default 1.5
+to 5.0 m/s every 0.5 m/s, widened on that grid to cover the env's speed range)
+runs side by side: every member filters the same front command and measured
+yaw rate and keeps its own states, and each follows the reference model at its
+own speed. The applied rear command is the linear interpolation of the two
+members that bracket the observed ``speed``::
 
     u = (1 - w) u_j + w u_{j+1},   w = (U - U_j) / (U_{j+1} - U_j)
 
-(the nearest end member outside the bank). Because every member is always
-running and the weights are continuous in ``U``, the command does not jump
-when the speed crosses a bank node (bumpless). At a node the policy equals
-the DAC designed at that speed.
+Because every member is always running and the weights are continuous in
+``U``, the command does not jump when the speed crosses a bank node
+(bumpless). At a node the policy equals the DAC designed at that speed.
+
+The bank is the policy's speed range: a policy is refused
+(:class:`~irs_gym.validation.ParameterError`, naming the bank's range) for an
+env whose speeds leave the bank, and ``predict`` refuses an observed speed
+outside it, instead of extrapolating a design to speeds it was not made for.
+The default bank's grid starts at 0.5 m/s at the lowest and holds at most
+:data:`MAX_BANK_SIZE` designs; give ``speeds`` for anything else (every bank
+speed needs a feasible DAC design).
 """
 
 from __future__ import annotations
@@ -27,15 +35,28 @@ from numpy.typing import ArrayLike, NDArray
 
 from baselines.dac import REALIZATIONS, BankPolicy, design_for_context
 from baselines.dac_design import DACDesign
+from baselines.errors import InfeasibleDesignError
 from baselines.policy import PolicyContext, PolicyState, register_policy
 from irs_gym.validation import ParameterError, check_choice
 
-__all__ = ["DEFAULT_BANK", "ScheduledDACPolicy", "bank_speeds", "interpolation_weights"]
+__all__ = [
+    "DEFAULT_BANK",
+    "MAX_BANK_SIZE",
+    "ScheduledDACPolicy",
+    "bank_speeds",
+    "interpolation_weights",
+]
 
 Array = NDArray[np.float64]
 
 DEFAULT_BANK = (1.5, 5.0, 0.5)
 """Default bank: lowest speed, highest speed, spacing [m/s]."""
+
+MAX_BANK_SIZE = 64
+"""Most designs a bank may hold (every member runs at every step)."""
+
+_SPEED_RTOL = 1e-9
+"""Relative slack [-] of the bank-range check (float rounding of a node speed)."""
 
 
 def bank_speeds(speed_range: tuple[float, float]) -> tuple[float, ...]:
@@ -49,14 +70,30 @@ def bank_speeds(speed_range: tuple[float, float]) -> tuple[float, ...]:
     Returns
     -------
     tuple of float
-        Speeds every 0.5 m/s from ``min(1.5, low)`` (rounded down to the grid)
-        to ``max(5.0, high)`` (rounded up).
+        Speeds every 0.5 m/s from ``min(1.5, low)`` (rounded down to the grid,
+        at least 0.5) to ``max(5.0, high)`` (rounded up).
+
+    Raises
+    ------
+    ParameterError
+        If the range is not finite and positive, or the bank would hold more
+        than :data:`MAX_BANK_SIZE` designs.
     """
+    low_speed, high_speed = (float(u) for u in speed_range)
+    if not (np.isfinite(low_speed) and np.isfinite(high_speed) and 0 < low_speed <= high_speed):
+        raise ParameterError(
+            f"speed_range must be finite speeds 0 < low <= high [m/s], got {speed_range!r}"
+        )
     low, high, step = DEFAULT_BANK
-    low = min(low, step * np.floor(speed_range[0] / step))
-    high = max(high, step * np.ceil(speed_range[1] / step))
-    low = max(low, step)
+    low = max(min(low, step * np.floor(low_speed / step)), step)
+    high = max(high, step * np.ceil(high_speed / step))
     count = round((high - low) / step) + 1
+    if count > MAX_BANK_SIZE:
+        raise ParameterError(
+            f"scheduled_dac: a default bank every {step} m/s from {low} to {high} m/s would hold "
+            f"{count} DAC designs (at most {MAX_BANK_SIZE}); give speeds= for an env whose "
+            f"speeds reach {high_speed} m/s"
+        )
     return tuple(float(u) for u in np.round(low + step * np.arange(count), 10))
 
 
@@ -99,8 +136,8 @@ class ScheduledDACPolicy(BankPolicy):
         One design per bank speed, in increasing speed order.
     speeds : sequence of float
         The bank speeds [m/s], strictly increasing.
-    realization : {"model_error", "rst"}, optional
-        Discrete realization of every member.
+    realization : {"rst", "model_error"}, optional
+        Discrete realization of every member (see :data:`~baselines.dac.REALIZATIONS`).
 
     Attributes
     ----------
@@ -117,11 +154,16 @@ class ScheduledDACPolicy(BankPolicy):
         context: PolicyContext,
         designs: Sequence[DACDesign],
         speeds: Sequence[float],
-        realization: str = "model_error",
+        realization: str = "rst",
     ) -> None:
         super().__init__(context, designs, realization)
         self.speeds = np.asarray(speeds, dtype=float)
         self.designs = tuple(designs)
+
+    @property
+    def speed_range(self) -> tuple[float, float]:
+        """Lowest and highest bank speed [m/s]: where the policy may run."""
+        return float(self.speeds[0]), float(self.speeds[-1])
 
     def weights(self, speeds: ArrayLike) -> Array:
         """Blending weights of the bank members at the given speeds.
@@ -129,14 +171,28 @@ class ScheduledDACPolicy(BankPolicy):
         Parameters
         ----------
         speeds : array_like, shape (n,)
-            Speeds [m/s].
+            Speeds [m/s], inside :attr:`speed_range`.
 
         Returns
         -------
         ndarray, shape (n, M)
             See :func:`interpolation_weights`.
+
+        Raises
+        ------
+        ParameterError
+            If a speed lies outside the bank.
         """
-        return interpolation_weights(self.speeds, np.atleast_1d(np.asarray(speeds, dtype=float)))
+        values = np.atleast_1d(np.asarray(speeds, dtype=float))
+        low, high = self.speed_range
+        outside = ~((values >= low * (1 - _SPEED_RTOL)) & (values <= high * (1 + _SPEED_RTOL)))
+        if outside.any():
+            raise ParameterError(
+                f"scheduled_dac: observed speed {values[outside][0]!r} m/s is outside its bank "
+                f"{low}-{high} m/s (it does not extrapolate its designs; build it with speeds= "
+                "covering the env's speeds)"
+            )
+        return interpolation_weights(self.speeds, values)
 
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, PolicyState]:
         assert state is not None
@@ -148,7 +204,7 @@ def make_scheduled_dac(
     context: PolicyContext,
     *,
     speeds: Sequence[float] | None = None,
-    realization: str = "model_error",
+    realization: str = "rst",
     observer_poles: ArrayLike | None = None,
     observer_bandwidth: float | None = None,
     min_damping: float = 0.5,
@@ -162,9 +218,12 @@ def make_scheduled_dac(
     context : PolicyContext
         The env's configuration.
     speeds : sequence of float, optional
-        Bank speeds [m/s], strictly increasing; default :func:`bank_speeds`.
-    realization : {"model_error", "rst"}, optional
-        Discrete realization of every member.
+        Bank speeds [m/s], strictly increasing, at most :data:`MAX_BANK_SIZE`,
+        covering the env's speed range; default :func:`bank_speeds`.
+    realization : {"rst", "model_error"}, optional
+        Discrete realization of every member: ``"rst"`` (default) is the
+        paper's form, as ``"dac"``; ``"model_error"`` a bank of the idealized
+        ``"dac_inverse"`` (see :mod:`baselines.dac`).
     observer_poles, observer_bandwidth, min_damping, pade_order, common_factor_rtol
         Design options of every member (see
         :func:`~baselines.dac_design.design_from_model`).
@@ -173,33 +232,59 @@ def make_scheduled_dac(
     -------
     ScheduledDACPolicy
         The policy.
+
+    Raises
+    ------
+    ParameterError
+        Bad ``speeds``, an env speed range outside the bank, or a bank speed
+        without a feasible DAC design.
     """
     check_choice(realization, "realization", REALIZATIONS)
     if speeds is None:
         nodes = bank_speeds(context.speed_range)
     else:
-        nodes = tuple(float(u) for u in np.atleast_1d(np.asarray(speeds, dtype=float)))
-        if not nodes or not all(np.isfinite(nodes)) or min(nodes) <= 0:
+        try:
+            values = np.atleast_1d(np.asarray(speeds, dtype=float))
+        except (TypeError, ValueError):
+            raise ParameterError(f"speeds must be a list of speeds [m/s], got {speeds!r}") from None
+        nodes = tuple(float(u) for u in values)
+        if values.ndim != 1 or not nodes or not all(np.isfinite(nodes)) or min(nodes) <= 0:
             raise ParameterError(f"speeds must be finite speeds > 0 [m/s], got {speeds!r}")
         if any(b <= a for a, b in itertools.pairwise(nodes)):
             raise ParameterError(f"speeds must be strictly increasing [m/s], got {speeds!r}")
-    designs = [
-        design_for_context(
-            context,
-            u,
-            observer_poles=observer_poles,
-            observer_bandwidth=observer_bandwidth,
-            min_damping=min_damping,
-            pade_order=pade_order,
-            common_factor_rtol=common_factor_rtol,
+        if len(nodes) > MAX_BANK_SIZE:
+            raise ParameterError(
+                f"speeds holds {len(nodes)} bank speeds; a bank holds at most {MAX_BANK_SIZE}"
+            )
+    low, high = context.speed_range
+    if low < nodes[0] * (1 - _SPEED_RTOL) or high > nodes[-1] * (1 + _SPEED_RTOL):
+        raise ParameterError(
+            f"scheduled_dac: the env's speeds {low}-{high} m/s leave the bank "
+            f"{nodes[0]}-{nodes[-1]} m/s; give speeds= covering them"
         )
-        for u in nodes
-    ]
+    designs = []
+    for u in nodes:
+        try:
+            designs.append(
+                design_for_context(
+                    context,
+                    u,
+                    observer_poles=observer_poles,
+                    observer_bandwidth=observer_bandwidth,
+                    min_damping=min_damping,
+                    pade_order=pade_order,
+                    common_factor_rtol=common_factor_rtol,
+                )
+            )
+        except InfeasibleDesignError as err:
+            raise ParameterError(
+                f"scheduled_dac: no DAC design at the bank speed {u} m/s ({err})"
+            ) from err
     return ScheduledDACPolicy(context, designs, nodes, realization)
 
 
 register_policy(
     "scheduled_dac",
     make_scheduled_dac,
-    "bank of DAC designs (1.5-5.0 m/s) interpolated on the measured speed, bumpless",
+    "bank of DAC designs (1.5-5.0 m/s, the paper's form) interpolated on the measured speed",
 )

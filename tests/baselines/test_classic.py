@@ -1,13 +1,15 @@
 import control
 import numpy as np
 import pytest
+import scipy.optimize
 
 import baselines
 import irs_gym
 from baselines.classic import zero_sideslip_filter, zero_sideslip_yaw_gain
 from irs_gym.dynamics import BicycleModel, bicycle_matrices
+from irs_gym.validation import ParameterError
 
-from .helpers import episode_nrmse, make_env
+from .helpers import episode_nrmse, make_env, rear_path_state_space, sampled_loop_eigenvalues
 
 IRS2 = irs_gym.get_vehicle("irs2")
 KF, KR = IRS2.front_steer.gain, IRS2.rear_steer.gain
@@ -106,12 +108,83 @@ def test_p_gain_is_the_dac_feedback_dc_gain_with_negative_feedback_sign():
     policy = baselines.make_policy("p", env)
     dac = baselines.make_policy("dac", env)
     assert policy.gain == pytest.approx(abs(dac.design.feedback_dc_gain))
+    assert policy.gain == pytest.approx(0.0920, abs=5e-4)
     assert policy.signed_gain < 0  # the rear path's yaw gain is negative
     action, _ = policy.predict(_obs(env, yaw_rate_ref=0.5, yaw_rate=0.3))
     assert action[0] == pytest.approx(policy.signed_gain * 0.2, rel=1e-6)
     manual = baselines.make_policy("p", env, gain=0.05)
     assert manual.signed_gain == -0.05
     assert manual.rule_design is None
+
+
+def _rear_dc_gain(car, speed):
+    # Independent: the steady state of the hand-written rear path.
+    sys = rear_path_state_space(car, speed)
+    return float(np.real(control.dcgain(sys)))
+
+
+OBSERVERS = [
+    {"observer_bandwidth": w0}
+    for w0 in (18.0, 19.0, 20.0, 20.4, 21.0, 21.5, 21.7, 22.0, 25.0, 30.0, 50.0, 80.0, 150.0)
+] + [
+    {"observer_poles": [-15.0, -25.0, -40.0]},
+    {"observer_poles": [-20.0, -30.0 + 10.0j, -30.0 - 10.0j]},
+    {"observer_poles": [-60.0, -70.0, -80.0, -90.0]},
+]
+
+
+@pytest.mark.parametrize("observer", OBSERVERS, ids=lambda o: str(next(iter(o.values()))))
+def test_p_gain_is_negative_feedback_for_every_observer(observer):
+    # The DAC's own DC feedback S(0)/R(0) changes sign with the observer (positive above
+    # about 21.6 rad/s); the P gain keeps the sign of the rear path: loop gain K G_r(0) > 0.
+    env = make_env(speed=3.0)
+    policy = baselines.make_policy("p", env, **observer)
+    loop_dc_gain = policy.signed_gain * _rear_dc_gain(IRS2, 3.0)
+    assert loop_dc_gain > 0
+    assert policy.gain == pytest.approx(abs(policy.rule_design.feedback_dc_gain))
+    # And the nominal loop u = -K r is stable (sampled as the env runs it).
+    controller = control.ss([], [], [], [[0.0, -policy.signed_gain]], 0.01)
+    assert np.max(np.abs(sampled_loop_eigenvalues(IRS2, 3.0, controller))) < 1.0
+
+
+def test_an_observer_without_dc_feedback_gives_no_p_gain_and_is_refused():
+    from baselines.dac_design import design_dac
+
+    w0 = scipy.optimize.brentq(
+        lambda w: design_dac(IRS2, 3.0, 0.01, observer_bandwidth=w).feedback_dc_gain, 21.0, 22.0
+    )
+    with pytest.raises(ParameterError, match="no P gain"):
+        baselines.make_policy("p", make_env(), observer_bandwidth=w0)
+
+
+def test_p_tuned_gain_is_the_least_nrmse_within_a_6_db_gain_margin():
+    env = make_env(speed=3.0, driver="sine")
+    policy = baselines.make_policy("p_tuned", env)
+    gain, score, limit = policy.tuning
+    assert policy.signed_gain == -gain
+    # The stability limit, independently: the sampled loop with python-control.
+    for factor, stable in ((0.999, True), (1.001, False)):
+        controller = control.ss([], [], [], [[0.0, factor * limit]], 0.01)
+        radius = np.max(np.abs(sampled_loop_eigenvalues(IRS2, 3.0, controller)))
+        assert (radius < 1.0) == stable
+    assert gain <= limit / 2.0
+    assert gain == pytest.approx(0.565, abs=2e-3)
+    # The search's score is the episode NRMSE, and smaller gains do worse.
+    nrmse_at = {
+        g: episode_nrmse("p", {"gain": g}, speed=3.0, driver="sine") for g in (gain, 0.8 * gain)
+    }
+    assert nrmse_at[gain] == pytest.approx(score, rel=1e-9)
+    assert nrmse_at[0.8 * gain] > score
+    assert score == pytest.approx(0.0707, abs=1e-3)
+
+
+def test_p_tuned_without_a_margin_goes_to_the_stability_limit():
+    policy = baselines.make_policy("p_tuned", make_env(speed=3.0), gain_margin=1.0)
+    gain, score, limit = policy.tuning
+    assert gain == pytest.approx(limit, rel=1e-3)
+    assert score < 0.05
+    with pytest.raises(ParameterError, match="gain_margin"):
+        baselines.make_policy("p_tuned", make_env(), gain_margin=0.5)
 
 
 def test_p_control_with_a_large_gain_is_negative_feedback():

@@ -12,20 +12,34 @@ STEP = {"driver": "step", "driver_options": {"amplitude": 0.3, "start": 0.5}}
 
 
 @pytest.mark.parametrize("maneuver", [SINE, STEP], ids=["sine", "step"])
-@pytest.mark.parametrize("realization", ["model_error", "rst"])
-def test_dac_follows_the_reference_in_the_linear_plant(maneuver, realization):
-    error = episode_nrmse(
-        "dac", {"realization": realization}, chain="linear", speed=3.0, **maneuver
-    )
-    assert error < 0.01
+@pytest.mark.parametrize("name", ["dac", "dac_inverse"])
+def test_dac_follows_the_reference_in_the_linear_plant(maneuver, name):
+    assert episode_nrmse(name, chain="linear", speed=3.0, **maneuver) < 0.01
 
 
-def test_dac_beats_p_control_threefold_and_the_no_actuator_design_on_the_full_chain():
+def test_dac_is_the_papers_form_a_few_tenths_of_a_percent_from_the_reference():
+    # The check: nominal car, 0.5 Hz sine at 3.0 m/s, 10 ms.
+    assert 0.001 < episode_nrmse("dac", speed=3.0, **SINE) < 0.006
+
+
+def test_dac_inverse_is_the_idealized_exact_inverse():
+    assert episode_nrmse("dac_inverse", speed=3.0, **SINE) < 1e-4
+
+
+def test_dac_beats_p_and_p_tuned_threefold_and_the_no_actuator_design_on_the_full_chain():
     dac = episode_nrmse("dac", speed=3.0, **SINE)
-    p = episode_nrmse("p", speed=3.0, **SINE)
-    no_actuator = episode_nrmse("dac_no_actuator", speed=3.0, **SINE)
-    assert dac <= p / 3.0
-    assert dac < no_actuator
+    assert dac <= episode_nrmse("p", speed=3.0, **SINE) / 3.0
+    assert dac <= episode_nrmse("p_tuned", speed=3.0, **SINE) / 3.0
+    assert dac < episode_nrmse("dac_no_actuator", speed=3.0, **SINE)
+
+
+def test_dac_and_dac_inverse_run_one_design_in_two_realizations():
+    env = make_env(speed=3.0)
+    dac = baselines.make_policy("dac", env)
+    inverse = baselines.make_policy("dac_inverse", env)
+    assert (dac.realization, inverse.realization) == ("rst", "model_error")
+    np.testing.assert_allclose(dac.design.r, inverse.design.r)
+    np.testing.assert_allclose(dac.design.a0, np.poly([-20.4] * 3))
 
 
 def test_dac_designed_at_3_degrades_at_3_5():
@@ -73,8 +87,8 @@ def test_dac_state_is_reset_by_episode_start():
 
 def test_dac_options_are_validated():
     env = make_env()
-    with pytest.raises(ParameterError, match="realization"):
-        baselines.make_policy("dac", env, realization="direct")
+    with pytest.raises(ParameterError, match="unknown 'dac' policy option"):
+        baselines.make_policy("dac", env, realization="model_error")
     with pytest.raises(ParameterError, match="design_speed"):
         baselines.make_policy("dac", env, design_speed=-1.0)
     with pytest.raises(ParameterError, match="unknown 'dac' policy option"):

@@ -1,11 +1,19 @@
 import dataclasses
 import math
 
+import control
 import numpy as np
 import pytest
+import scipy.signal
 
 import irs_gym
-from baselines.dac_design import DesignModel, design_dac, design_from_model, vehicle_model
+from baselines.dac_design import (
+    DesignModel,
+    SampledModel,
+    design_dac,
+    design_from_model,
+    vehicle_model,
+)
 from baselines.errors import (
     CausalityError,
     CommonFactorError,
@@ -140,7 +148,7 @@ def test_sampled_reference_model_matches_the_env_reference_model(design):
 
 def test_feedback_dc_gain_is_negative_feedback_at_the_default_observer(design):
     assert design.rear_dc_gain < 0
-    assert design.feedback_dc_gain == pytest.approx(-0.1409, abs=5e-4)
+    assert design.feedback_dc_gain == pytest.approx(-0.0920, abs=5e-4)
 
 
 def test_no_actuator_design_uses_dc_gains_in_plant_and_reference():
@@ -212,3 +220,65 @@ def test_default_design_is_a_stable_controller_across_the_bank_speeds(speed):
     assert np.all(np.roots(d.r).real < 0)
     for lti in (d.feedforward_filter, d.feedback_filter, d.rst_controller):
         assert np.all(np.abs(np.linalg.eigvals(lti.a)) < 1.0)
+
+
+# ------------------------------------------------- a DAC solved by hand
+
+
+def _hand_model():
+    # Rear  G_r = 2 (s + 4) / ((s + 1)(s + 2)),  front G_f = 3 (s + 5) / ((s + 1)(s + 2)),
+    # model G_m = 4 / (s + 2)^2, no delay.
+    a = np.array([1.0, 3.0, 2.0])
+    return DesignModel(
+        rear=(np.array([2.0, 8.0]), a),
+        front=(np.array([3.0, 15.0]), a),
+        reference=(np.array([4.0]), np.array([1.0, 4.0, 4.0])),
+        delay=0.0,
+    )
+
+
+def test_rst_polynomials_are_the_hand_solved_diophantine_solution():
+    # B+ = s + 4 (cancelled), B- = 2, B_m' = 2. Causality: deg A0 >= 2*2 - 2 - 1 - 1 = 0, so
+    # A0 = 1 and the Diophantine equation A R' + B- S = A0 A_m reads
+    #   (s^2 + 3 s + 2) r0 + 2 (s1 s + s0) = s^2 + 4 s + 4
+    # => r0 = 1 (s^2), 3 + 2 s1 = 4 (s^1), 2 + 2 s0 = 4 (s^0): R' = 1, S = s/2 + 1,
+    # R = B+ R' = s + 4, T = A0 B_m' = 2; the compensator C = -G_f / G_r = -1.5 (s + 5) / (s + 4).
+    d = design_from_model(_hand_model(), 0.01)
+    np.testing.assert_allclose(d.a0, [1.0])
+    np.testing.assert_allclose(d.b_plus, [1.0, 4.0])
+    np.testing.assert_allclose(d.b_minus, [2.0])
+    np.testing.assert_allclose(d.mrc.r_prime, [1.0], atol=1e-12)
+    np.testing.assert_allclose(d.s, [0.5, 1.0], rtol=1e-12)
+    np.testing.assert_allclose(d.r, [1.0, 4.0], rtol=1e-12)
+    np.testing.assert_allclose(d.t, [2.0], rtol=1e-12)
+    num, den = d.compensator
+    np.testing.assert_allclose(num / den[0], [-1.5, -7.5], rtol=1e-12)
+    np.testing.assert_allclose(den / den[0], [1.0, 4.0], rtol=1e-12)
+    assert d.feedback_dc_gain == pytest.approx(1.0 / 4.0)
+
+
+def test_rst_controller_is_the_tustin_equivalent_of_the_hand_solved_law():
+    # u = (T/R + C) f - (S/R) y; Tustin by scipy's bilinear transform at h = 10 ms.
+    h = 0.01
+    d = design_from_model(_hand_model(), h)
+    tr = scipy.signal.bilinear([2.0], [1.0, 4.0], fs=1 / h)
+    sr = scipy.signal.bilinear([0.5, 1.0], [1.0, 4.0], fs=1 / h)
+    cc = scipy.signal.bilinear([-1.5, -7.5], [1.0, 4.0], fs=1 / h)
+    w = np.array([0.1, 1.0, 10.0, 100.0])
+    fr = d.rst_controller.frequency_response(w)[:, 0, :]
+    _, f_tr = scipy.signal.freqz(*tr, worN=w * h)
+    _, f_sr = scipy.signal.freqz(*sr, worN=w * h)
+    _, f_cc = scipy.signal.freqz(*cc, worN=w * h)
+    np.testing.assert_allclose(fr[:, 0], f_tr + f_cc, rtol=1e-10)
+    np.testing.assert_allclose(fr[:, 1], -f_sr, rtol=1e-10)
+
+
+def test_sampled_model_frequency_response_matches_python_control_zoh():
+    # A delay of one control period: H(z) = z^-1 c2d(G, zoh)(z).
+    g = control.tf([2.0, 8.0], [1.0, 3.0, 2.0])
+    model = SampledModel.from_transfer_function([2.0, 8.0], [1.0, 3.0, 2.0], 0.01, 0.001, 10)
+    gd = control.c2d(control.ss(g), 0.01, "zoh")
+    w = np.array([0.1, 1.0, 10.0, 200.0])
+    z = np.exp(1j * w * 0.01)
+    expected = np.array([complex(gd(x)) for x in z]) / z
+    np.testing.assert_allclose(model.frequency_response(w, 0.01), expected, rtol=1e-9)

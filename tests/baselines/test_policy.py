@@ -20,11 +20,14 @@ def test_registry_lists_every_policy_of_the_issue():
     assert set(ALL) == {
         "adaptive_dac",
         "dac",
+        "dac_inverse",
         "dac_no_actuator",
         "feedforward",
         "feedforward_filtered",
         "open_loop",
         "p",
+        "p_tuned",
+        "robust_dac",
         "scheduled_dac",
         "yaw_feedback",
     }
@@ -67,8 +70,8 @@ def test_batch_predict_equals_one_by_one_on_the_vector_env(name):
         speed=(2.5, 4.0),
         **DRIVER,
     )
-    # The adaptive DAC redesigns often here, so that per-env redesigns are compared too.
-    fast = {"redesign_interval": 0.05, "pe_window": 0.1, "pe_threshold": 0.0, "pe_tolerance": 1e3}
+    # The adaptive DAC redesigns inside this run, so that per-env redesigns are compared too.
+    fast = {"identification_window": 0.2, "pe_threshold": 0.0, "pe_tolerance": 1e9}
     fast = fast if name == "adaptive_dac" else {}
     policy = baselines.make_policy(name, venv, **fast)
     obs, _ = venv.reset(seed=5)
@@ -105,6 +108,40 @@ def test_predict_does_not_change_the_state_it_is_given(name):
         np.testing.assert_array_equal(state[key], value)
 
 
+BAD_OBSERVATIONS = {
+    "nan": lambda size: np.full(size, np.nan),
+    "inf in a batch": lambda size: np.vstack([np.zeros(size), np.r_[np.zeros(size - 1), np.inf]]),
+    "dict": lambda size: {"yaw_rate": 0.0},
+    "string": lambda size: "0" * size,
+    "none": lambda size: None,
+    "complex": lambda size: np.zeros(size, complex),
+    "objects": lambda size: np.array([object()] * size),
+    "ragged": lambda size: [[0.0] * size, [0.0]],
+    "3-d": lambda size: np.zeros((1, 1, size)),
+    "empty batch": lambda size: np.zeros((0, size)),
+}
+
+
+@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("case", sorted(BAD_OBSERVATIONS))
+def test_every_policy_refuses_bad_observations_with_a_parameter_error(name, case):
+    env = make_env()
+    policy = baselines.make_policy(name, env)
+    size = env.unwrapped.observation_layout.size
+    with pytest.raises(ParameterError, match="observation"):
+        policy.predict(BAD_OBSERVATIONS[case](size))
+
+
+def test_non_finite_observation_error_names_the_entry():
+    env = make_env()
+    policy = baselines.make_policy("adaptive_dac", env)
+    layout = env.unwrapped.observation_layout
+    obs = np.zeros((2, layout.size))
+    obs[1, layout.slices["front_cmd"]] = np.nan
+    with pytest.raises(ParameterError, match=r"env 1, index 3 \('front_cmd'\)"):
+        policy.predict(obs)
+
+
 def test_bad_observations_and_states_raise():
     env = make_env()
     policy = baselines.make_policy("dac", env)
@@ -118,6 +155,10 @@ def test_bad_observations_and_states_raise():
         policy.predict(np.zeros(size), {"x": np.zeros(1)})
     with pytest.raises(ParameterError, match="episode_start"):
         policy.predict(np.zeros((3, size)), None, episode_start=np.array([True, False]))
+    with pytest.raises(ParameterError, match="episode_start"):
+        policy.predict(np.zeros(size), None, episode_start="yes")
+    with pytest.raises(ParameterError, match="state"):
+        policy.predict(np.zeros(size), {"controller": "x"})
 
 
 def test_actions_are_clipped_like_sb3_clips_to_the_box():

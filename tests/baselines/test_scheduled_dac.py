@@ -82,3 +82,33 @@ def test_speeds_option_is_validated(env):
         baselines.make_policy("scheduled_dac", env, speeds=[0.0, 2.0])
     custom = baselines.make_policy("scheduled_dac", env, speeds=[3.0, 4.0])
     assert len(custom.designs) == 2
+
+
+def test_env_speeds_outside_the_default_bank_are_refused_naming_the_bank():
+    # Issue 15: 0.05 m/s used to build silently and score 321 %; 1e4 m/s raised MemoryError.
+    with pytest.raises(ParameterError, match=r"leave the bank 0\.5-5\.0 m/s"):
+        baselines.make_policy("scheduled_dac", make_env(speed=0.05))
+    with pytest.raises(ParameterError, match="at most 64"):
+        baselines.make_policy("scheduled_dac", make_env(speed=1e4))
+    with pytest.raises(ParameterError, match=r"leave the bank 3\.0-4\.0 m/s"):
+        baselines.make_policy("scheduled_dac", make_env(speed=(2.5, 4.0)), speeds=[3.0, 4.0])
+
+
+def test_default_bank_widens_on_its_grid_to_cover_the_env():
+    policy = baselines.make_policy("scheduled_dac", make_env(speed=(0.8, 6.2)))
+    assert policy.speed_range == (0.5, 6.5)
+
+
+def test_observed_speed_outside_the_bank_is_refused(env, scheduled):
+    layout = env.unwrapped.observation_layout
+    obs = np.zeros(layout.size, np.float32)
+    obs[layout.slices["speed"]] = 5.0
+    scheduled.predict(obs)  # the bank's edge
+    obs[layout.slices["speed"]] = 7.0
+    with pytest.raises(ParameterError, match=r"outside its bank 1\.5-5\.0 m/s"):
+        scheduled.predict(obs)
+
+
+def test_a_bank_speed_without_a_dac_design_is_refused():
+    with pytest.raises(ParameterError, match=r"no DAC design at the bank speed 0\.05"):
+        baselines.make_policy("scheduled_dac", make_env(speed=0.05), speeds=[0.05, 1.0])
