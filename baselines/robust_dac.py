@@ -13,10 +13,14 @@ achieved ``gamma`` and the robust-stability margin in
 control period. Per step it reads ``front_cmd`` and ``yaw_rate`` only.
 
 On the 20 cars of the as-built protocol (sensor arm, 0.01 rad/s noise, 0.5 Hz
-sine at 3.0 m/s) its worst NRMSE is a few percent where the fixed DAC's is
-above 40 % (``benchmarks/classical_competitors.py``); on the nominal car it
-gives up some precision to the DAC (its model matching is a weighted
-compromise, not an inverse).
+sine at 3.0 m/s, last 10 s of 30 s) its NRMSE is 3.2 % median and 5.3 % worst,
+where the fixed DAC's is 11 % and 46 % (``benchmarks/classical_competitors.py``).
+On the nominal car it gives up precision to the DAC (1.0 % at 3.0 m/s: its
+model matching is a weighted compromise, not an inverse). Like every
+fixed-speed design it follows its design speed's reference model, and it does
+so closely: at 2.0 m/s, where the env's reference differs from the 3.0 m/s one
+by about 15 %, its NRMSE is 15 % (the DAC, whose weak feedback lets the car's
+own speed dependence through, 7.5 %).
 """
 
 from __future__ import annotations

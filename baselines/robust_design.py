@@ -28,11 +28,14 @@ over stabilizing controllers. The weights (:class:`RobustWeights`):
     of the uncertainty set, times 1.1 (0.66 for +-15 %).
 ``W_u = (r_inf s/w_c + r_0) / (s/w_c + 1)``
     A first-order cover of the rear path's relative error ``|G_r'/G_r - 1|``
-    over the same cars (times 1.1): ``r_0 = 0.54`` at low frequency, ``r_inf =
-    0.97`` above the servos (their natural frequency and damping vary), ``w_c``
-    the highest corner that still covers every sampled car. Penalizing ``u``
-    by it bounds the rear command the loop may spend where the rear path is
-    least known.
+    over the same cars (times 1.1), ``r_0`` from the low frequencies, ``r_inf``
+    from the largest error, ``w_c`` the highest corner that still covers every
+    sampled car; flat at ``r_inf`` when no first-order rise covers them. For
+    +-15 % the sampled error is 0.71 at low frequency, dips to 0.48 near 10
+    rad/s and rises to 0.80 above the servos (their natural frequency and
+    damping vary), so the cover is flat: ``W_u = 0.88``. Penalizing ``u`` by it
+    bounds the rear command the loop may spend where the rear path is least
+    known.
 ``W_n = sigma_n``
     Sensor noise: 0.003 rad/s, the RMS of the protocol's 0.01 rad/s white
     noise plus the sensor arm's quantization (about 0.012 rad/s at 100 Hz)
@@ -44,13 +47,19 @@ over stabilizing controllers. The weights (:class:`RobustWeights`):
     ``w_b``.
 
 The performance bandwidth is the one free choice: the default
-:data:`DEFAULT_BANDWIDTH` minimizes the worst NRMSE on 20 *design* cars (env
-seeds 1000-1019 of the as-built protocol; the checks use seeds 0-19):
-``python benchmarks/classical_competitors.py --robust-bandwidth`` prints that
-scan. With it the synthesis reaches ``gamma = 0.23`` (weights met with a
-margin of four), and the input complementary sensitivity stays within the rear
-cover, ``||W_u T_i|| = 0.86 < 1``: robust stability of the loop for every
-rear path inside the cover (small gain).
+:data:`DEFAULT_BANDWIDTH` = 16 rad/s minimizes the worst NRMSE on 20 *design*
+cars (env seeds 1000-1019 of the as-built protocol; the checks use seeds
+0-19): 6.74 % at 10, 6.62 at 12, 5.98 at 14, **5.87 at 16**, 5.94 at 18, 5.88 at
+20, 7.43 at 28, 7.04 % at 40 rad/s (``python benchmarks/classical_competitors.py
+--robust-bandwidth``). With it the synthesis reaches ``gamma = 0.25`` (the
+weighted closed loop meets its bounds with a margin of four). The input
+complementary sensitivity against the rear cover is ``||W_u T_i|| = 1.19``:
+above 1, so the unstructured small-gain test does not certify stability for
+every rear path inside the cover (a disk of radius 0.88 around the nominal at
+every frequency, far larger than the set of cars, whose parameters move the
+paths together). Stability is verified per car instead: every one of the 20
+cars of the checks and 400 more random cars of the set give a stable sampled
+loop (``--robust-stability 400``).
 
 The controller (about 21 states) loses its modes faster than ten times the
 Nyquist frequency (residualized: an artifact of the near-singular measured
@@ -111,7 +120,8 @@ class UncertaintyBounds:
     front_dc : float
         ``delta_f``: the front path's low-frequency bound, with the margin [-].
     rear_cover : (float, float, float)
-        ``(r_0, r_inf, w_c)`` of the rear path's first-order cover ([-], [-], [rad/s]).
+        ``(r_0, r_inf, w_c)`` of the rear path's first-order cover ([-], [-], [rad/s]);
+        ``r_0 = r_inf`` (flat) when no first-order rise covers the samples.
     """
 
     frequencies: Array
@@ -185,12 +195,12 @@ def uncertainty_bounds(
     r0 = _COVER_MARGIN * float(worst["rear"][w <= 1.0].max())
     rinf = max(_COVER_MARGIN * float(worst["rear"].max()), r0)
     target = _COVER_MARGIN * worst["rear"]
-    corner = w[0]
-    for wc in w[::-1]:  # the highest corner that still covers every car
-        if np.all(_cover(r0, rinf, float(wc), w) >= target - 1e-12):
-            corner = float(wc)
-            break
-    return UncertaintyBounds(w, worst["front"], worst["rear"], front_dc, (r0, rinf, float(corner)))
+    covering = [float(wc) for wc in w if np.all(_cover(r0, rinf, float(wc), w) >= target - 1e-12)]
+    if covering:
+        corner = max(covering)  # the highest corner that still covers every car
+    else:
+        r0, corner = rinf, float(w[0])  # no first-order rise covers: a flat cover at r_inf
+    return UncertaintyBounds(w, worst["front"], worst["rear"], front_dc, (r0, rinf, corner))
 
 
 @dataclass(frozen=True)
