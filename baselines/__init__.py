@@ -4,15 +4,20 @@
 from the env's own configuration; ``list_policies()`` names them:
 
 ==========================  ===========================================================
-``"dac"``                   model-reference Driver-Assisted Control (paper, Sec. IV)
+``"dac"``                   the paper's Driver-Assisted Control: 2-DOF polynomial (RST)
+                            law plus the known-disturbance compensator (Sec. IV)
+``"dac_inverse"``           idealized DAC: exact inverse feedforward, feedback on an
+                            exact copy of the scoring reference (an upper bound)
 ``"dac_no_actuator"``       the DAC designed with the servos as DC gains
-``"p"``                     P-control on the reference yaw-rate error
+``"p"``                     P-control on the reference yaw-rate error (paper's rule)
+``"p_tuned"``               P-control with the gain of least nominal NRMSE
 ``"open_loop"``             rear command 0
 ``"feedforward"``           rear = k(U) front (zero steady-state sideslip)
 ``"feedforward_filtered"``  first-order lead/lag of the feedforward
 ``"yaw_feedback"``          rear from the measured yaw rate
 ``"scheduled_dac"``         bank of DAC designs interpolated on the measured speed
-``"adaptive_dac"``          RLS-estimated model, DAC redesigned online
+``"adaptive_dac"``          RLS identification of the car driven, then DAC redesigned
+``"robust_dac"``            H-infinity 2-DOF model matching for the as-built set
 ==========================  ===========================================================
 
 Every policy has ``predict(obs, state=None, episode_start=None,

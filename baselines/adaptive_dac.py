@@ -230,12 +230,13 @@ class AdaptiveDACPolicy(Policy):
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, PolicyState]:
         assert state is not None
         s = {k: v.copy() for k, v in state.items()}
+        n = obs.shape[0]
         front = self.read(obs, "front_cmd")
         yaw = self.read(obs, "yaw_rate")
-        n = obs.shape[0]
         identifying = s["elapsed"] < self.window_steps
         # 1. Steer estimates over the period just simulated.
-        history = self.read(obs, "rear_cmd_history")
+        # (A history of length 1 reads as one column: keep the env axis first.)
+        history = self.read(obs, "rear_cmd_history").reshape(n, -1)
         applied = history[:, 0] if history.shape[1] else s["last_command"]
         s["rear_delay"] = np.concatenate([applied[:, None], s["rear_delay"][:, :-1]], axis=1)
         s["servo"], angles = self._servo.step(s["servo"], s["front_delay"], s["rear_delay"])

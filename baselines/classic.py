@@ -16,7 +16,10 @@ both channels share the delay).
     of the feedback term of the ``"dac"`` design (with the same observer
     options): 0.092 V/(rad/s) for irs2 at 3.0 m/s with the default observer
     (the paper's car, with other parameters, had 0.05 V/(rad/s)). A design
-    whose feedback has (almost) no DC gain gives no P gain, and is refused.
+    whose feedback has (almost) no DC gain gives no P gain, and is refused
+    (pass ``gain``): so it is on the ideal chain (``IRS/BicycleYaw-v0``,
+    ``chain="ideal"``), where ``S(0) = 0`` exactly because the reference keeps
+    the car's natural frequency.
 ``"p_tuned"``
     The same law with the ``|K_s|`` that minimizes the NRMSE on the nominal
     car at the design speed among the gains with a 6 dB gain margin (a 1-D

@@ -46,6 +46,9 @@ Array = NDArray[np.float64]
 _GRID = 24
 """Gains per search pass."""
 
+_EPISODE = 10.0
+"""Episode length of the search [s] (the envs' default)."""
+
 
 def _rear_model(context: PolicyContext, speed: float) -> SampledModel:
     # Exact ZOH model of the nominal rear path (servo if simulated) with its delay.
@@ -117,6 +120,8 @@ def _nrmse_of_gains(context: PolicyContext, speed: float, gains: Array, sign: fl
         reference=context.reference,
         chain=context.chain,
         driver="sine",
+        episode_length=_EPISODE,
+        max_episode_steps=round(_EPISODE / context.control_period),
     )
     try:
         layout = venv.observation_layout

@@ -202,3 +202,12 @@ def test_adaptive_options_are_validated():
         baselines.make_policy("adaptive_dac", env, trace_max=1.0)
     with pytest.raises(ValueError, match="identification_window"):
         baselines.make_policy("adaptive_dac", env, identification_window=0.0)
+
+
+def test_adaptive_dac_runs_with_one_rear_command_inside_the_delay():
+    # At a 20 ms period the 15 ms delay holds one past rear command: a history of length 1.
+    env = make_env(control_period=0.02, speed=3.0, driver="sine")
+    policy = baselines.make_policy("adaptive_dac", env, identification_window=1.0)
+    run = rollout(policy, env, steps=100)
+    assert np.all(np.isfinite(run["action"]))
+    assert run["state"][-1]["mode"][0] in (MODES["adapted"], MODES["kept"])

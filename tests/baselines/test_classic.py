@@ -199,3 +199,11 @@ def test_classic_policies_refuse_nonpositive_speeds_in_the_observation():
     policy = baselines.make_policy("feedforward", env)
     with pytest.raises(ValueError, match="speed"):
         policy.predict(_obs(env, speed=0.0))
+
+
+def test_p_rule_is_refused_on_the_ideal_chain_where_the_dac_has_no_dc_feedback():
+    # Without servos and delay, S(0) = A_m(0) - D(0) = 0: the reference keeps the car's wn.
+    env = make_env(chain="ideal")
+    with pytest.raises(ParameterError, match="pass gain="):
+        baselines.make_policy("p", env)
+    assert baselines.make_policy("p", env, gain=0.1).signed_gain == -0.1
