@@ -37,13 +37,12 @@ from numpy.typing import NDArray
 
 from baselines.discretize import DiscreteLTI
 from irs_gym.dynamics.bicycle import yaw_rate_polynomials
-from irs_gym.validation import ParameterError, check_in_range, check_positive
+from irs_gym.validation import check_in_range, check_positive
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
     "PARAMETER_NAMES",
     "bicycle_parameters",
-    "information_update",
     "regressor",
     "rls_update",
     "state_variable_filter",
@@ -183,25 +182,3 @@ def rls_update(
     forget = trace / lam <= trace_max
     cov = np.where(forget[:, None, None], cov / lam, cov)
     return theta, cov, error
-
-
-def information_update(information: Array, phi: Array, memory: float) -> Array:
-    """Exponentially weighted information matrix ``M = mu M + (1 - mu) phi phi'``.
-
-    Parameters
-    ----------
-    information : ndarray, shape (n, p, p)
-        Current matrices.
-    phi : ndarray, shape (n, p)
-        Regressors.
-    memory : float
-        ``mu`` in [0, 1).
-
-    Returns
-    -------
-    ndarray, shape (n, p, p)
-        Updated matrices.
-    """
-    if not 0.0 <= memory < 1.0:
-        raise ParameterError(f"memory must be in [0, 1), got {memory!r}")
-    return memory * information + (1.0 - memory) * np.einsum("ni,nj->nij", phi, phi)

@@ -5,7 +5,6 @@ import scipy.signal
 import irs_gym
 from baselines.estimation import (
     bicycle_parameters,
-    information_update,
     regressor,
     rls_update,
     state_variable_filter,
@@ -75,13 +74,3 @@ def test_rls_recovers_a_linear_model_and_caps_the_covariance():
         theta, cov, _ = rls_update(theta, cov, np.zeros((1, 3)), np.zeros(1), 0.99, 1e4)
     assert np.trace(cov[0]) <= 1e4
     np.testing.assert_allclose(theta, truth, atol=1e-4)
-
-
-def test_information_update_is_an_exponential_average():
-    m = np.zeros((1, 2, 2))
-    phi = np.array([[1.0, 2.0]])
-    for _ in range(500):
-        m = information_update(m, phi, 0.9)
-    np.testing.assert_allclose(m[0], np.outer(phi[0], phi[0]), rtol=1e-9)
-    with pytest.raises(ValueError, match="memory"):
-        information_update(m, phi, 1.0)
