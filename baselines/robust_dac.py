@@ -13,7 +13,7 @@ achieved ``gamma`` and the robust-stability margin in
 control period. Per step it reads ``front_cmd`` and ``yaw_rate`` only.
 
 On the 20 cars of the as-built protocol (sensor arm, 0.01 rad/s noise, 0.5 Hz
-sine at 3.0 m/s, last 10 s of 30 s) its NRMSE is 3.2 % median and 5.3 % worst,
+sine at 3.0 m/s, last 10 s of 30 s) its NRMSE is 3.2 % median and 5.7 % worst,
 where the fixed DAC's is 11 % and 46 % (``benchmarks/classical_competitors.py``).
 On the nominal car it gives up precision to the DAC (1.0 % at 3.0 m/s: its
 model matching is a weighted compromise, not an inverse). Like every
