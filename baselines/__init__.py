@@ -4,25 +4,35 @@
 from the env's own configuration; ``list_policies()`` names them:
 
 ==========================  ===========================================================
-``"dac"``                   model-reference Driver-Assisted Control (paper, Sec. IV)
+``"dac"``                   the paper's Driver-Assisted Control: 2-DOF polynomial (RST)
+                            law plus the known-disturbance compensator (Sec. IV)
+``"dac_inverse"``           idealized DAC: exact inverse feedforward, feedback on an
+                            exact copy of the scoring reference (an upper bound)
 ``"dac_no_actuator"``       the DAC designed with the servos as DC gains
-``"p"``                     P-control on the reference yaw-rate error
+``"p"``                     P-control on the reference yaw-rate error (paper's rule)
+``"p_tuned"``               P-control with the gain of least nominal NRMSE
 ``"open_loop"``             rear command 0
 ``"feedforward"``           rear = k(U) front (zero steady-state sideslip)
 ``"feedforward_filtered"``  first-order lead/lag of the feedforward
 ``"yaw_feedback"``          rear from the measured yaw rate
 ``"scheduled_dac"``         bank of DAC designs interpolated on the measured speed
-``"adaptive_dac"``          RLS-estimated model, DAC redesigned online
+``"adaptive_dac"``          RLS identification of the car driven, then DAC redesigned
+``"robust_dac"``            H-infinity 2-DOF model matching for the as-built set
 ==========================  ===========================================================
 
 Every policy has ``predict(obs, state=None, episode_start=None,
 deterministic=True) -> (action, state)`` (see :mod:`baselines.policy`).
 """
 
-from baselines import adaptive_dac, classic, dac, scheduled_dac  # noqa: F401  (registration)
+from baselines import (  # noqa: F401  (registration)
+    adaptive_dac,
+    classic,
+    dac,
+    robust_dac,
+    scheduled_dac,
+)
 from baselines.dac_design import DACDesign, design_dac
-from baselines.policy import Policy, PolicyContext, list_policies, make_policy, register_policy
-from baselines.polynomial import (
+from baselines.errors import (
     CausalityError,
     CommonFactorError,
     InfeasibleDesignError,
@@ -30,6 +40,7 @@ from baselines.polynomial import (
     UnstableCancellationError,
     UnstableClosedLoopError,
 )
+from baselines.policy import Policy, PolicyContext, list_policies, make_policy, register_policy
 
 __all__ = [
     "CausalityError",
