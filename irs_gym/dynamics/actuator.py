@@ -12,13 +12,16 @@ space, transfer function, Pade factor) and the per-plant-step nonlinearities.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.validation import check_nonnegative, check_positive_int
 from irs_gym.vehicles import SteerActuator
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "clamp_rate",
@@ -65,6 +68,8 @@ def servo_transfer_function(actuator: SteerActuator) -> control.TransferFunction
     control.TransferFunction
         ``gain wn^2 / (s^2 + 2 zeta wn s + wn^2)``.
     """
+    import control  # (lazy: python-control imports matplotlib)
+
     wn, zeta = actuator.natural_frequency, actuator.damping
     return control.tf([actuator.gain * wn * wn], [1.0, 2.0 * zeta * wn, wn * wn])
 
@@ -85,6 +90,8 @@ def pade_delay(delay: float, order: int = 1) -> control.TransferFunction:
         All-pass approximation whose numerator holds the non-minimum-phase
         zeros.
     """
+    import control  # (lazy: python-control imports matplotlib)
+
     delay = check_nonnegative(delay, "delay", "s")
     order = check_positive_int(order, "pade_order")
     if delay == 0.0:

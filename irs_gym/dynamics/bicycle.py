@@ -20,14 +20,16 @@ so the rear path's yaw gain is negative.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.validation import check_choice, check_positive
 from irs_gym.vehicles import Chassis, Vehicle, chassis_of
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "Axle",
@@ -195,6 +197,8 @@ class BicycleModel:
             States ``v, r, psi, y``; inputs ``delta_f, delta_r`` [rad];
             outputs equal to the states.
         """
+        import control  # (lazy: python-control imports matplotlib)
+
         return control.ss(
             self.A,
             self.B,
@@ -218,6 +222,8 @@ class BicycleModel:
         control.TransferFunction
             ``r(s) / delta(s)`` [(rad/s)/rad].
         """
+        import control  # (lazy: python-control imports matplotlib)
+
         num, den = yaw_rate_polynomials(self.chassis, self.speed, axle)
         return control.tf(num, den)
 

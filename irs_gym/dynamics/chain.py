@@ -8,8 +8,8 @@ python-control transfer function, with the delay as a Pade factor.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -24,6 +24,9 @@ from irs_gym.validation import (
     check_positive,
 )
 from irs_gym.vehicles import SteerActuator, Vehicle
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "CHASSIS_STATES",
@@ -220,6 +223,8 @@ def plant_transfer_function(
     control.TransferFunction
         The chain's transfer function.
     """
+    import control  # (lazy: python-control imports matplotlib)
+
     check_choice(axle, "axle", AXLES)
     vehicle.require_actuators(rear=(axle == "rear"))
     servo = vehicle.front_steer if axle == "front" else vehicle.rear_steer

@@ -24,9 +24,8 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-import control
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +41,9 @@ from irs_gym.dynamics.discretize import history_length, lift
 from irs_gym.dynamics.parameter_table import ParameterTable
 from irs_gym.validation import ParameterError, check_in_range, check_positive, check_positive_int
 from irs_gym.vehicles import Vehicle
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "ReferenceArrays",
@@ -183,6 +185,8 @@ def reference_transfer_function(
     control.TransferFunction
         ``G_ref(s)`` with the delay as ``pade(s)``.
     """
+    import control  # (lazy: python-control imports matplotlib)
+
     config = config if config is not None else ReferenceConfig()
     vehicle.require_actuators(rear=False)
     front = vehicle.front_steer

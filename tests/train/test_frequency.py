@@ -69,9 +69,9 @@ def test_open_loop_response_is_the_models_front_channel(speed: float) -> None:
     )
 
 
-def test_dac_matches_the_reference_at_its_design_speed() -> None:
+def test_the_exact_inverse_dac_matches_the_reference_at_its_design_speed() -> None:
     venv = _venv(3.0)
-    h, h_ref = measure_closed_loop(baselines.make_policy("dac", venv), venv, 0)
+    h, h_ref = measure_closed_loop(baselines.make_policy("dac_inverse", venv), venv, 0)
     score = frequency_score(h[:, 0], h_ref[:, 0])
     for f in ("0.5", "1", "2"):
         assert abs(score[f"gain_error_db_{f}hz"]) < 0.01
