@@ -425,10 +425,7 @@ def advance_linear(
 ) -> None:
     """Advance every env of the linear chain by one control period (see the module docs).
 
-    The envs go two at a time, their states in local variables over the
-    period: the two envs' arithmetic is independent, so the processor
-    overlaps it (each env's own operations are the same, in the same order,
-    whatever its partner; an odd last env is its own partner).
+    Each env's state lives in local variables over the period.
 
     Parameters
     ----------
@@ -459,35 +456,23 @@ def advance_linear(
         Out: lateral acceleration at the period's end [m/s^2], the commands
         of its last plant step (front, rear) [V].
     """
-    n = state.shape[0]
-    for a in range(0, n, 2):
-        b = min(a + 1, n - 1)
-        ra, rb = rows[a], rows[b]
-        _begin_period(a, history, commands[a, 0], commands[a, 1], table, ra, saturate, flags)
-        if b != a:
-            _begin_period(b, history, commands[b, 0], commands[b, 1], table, rb, saturate, flags)
-        xa, xb = _load(state, a), _load(state, b)
-        rfa, rra = table[ra, RATE_LIMIT], table[ra, RATE_LIMIT + 1]
-        rfb, rrb = table[rb, RATE_LIMIT], table[rb, RATE_LIMIT + 1]
-        hfa = hra = hfb = hrb = 0
-        ua0 = ua1 = ub0 = ub1 = 0.0
+    for e in range(state.shape[0]):
+        ri = rows[e]
+        _begin_period(e, history, commands[e, 0], commands[e, 1], table, ri, saturate, flags)
+        x = _load(state, e)
+        rf, rr = table[ri, RATE_LIMIT], table[ri, RATE_LIMIT + 1]
+        hits_f = hits_r = 0
+        u0 = u1 = 0.0
         for j in range(substeps):
-            sa = delay_source(delays[a], substeps, j)
-            sb = delay_source(delays[b], substeps, j)
-            ua0, ua1 = history[a, sa, 0], history[a, sa, 1]
-            ub0, ub1 = history[b, sb, 0], history[b, sb, 1]
-            na = _linear_step(table, ra, xa, ua0, ua1)
-            nb = _linear_step(table, rb, xb, ub0, ub1)
+            src = delay_source(delays[e], substeps, j)
+            u0, u1 = history[e, src, 0], history[e, src, 1]
+            new = _linear_step(table, ri, x, u0, u1)
             if rate_limit:
-                na, hit_f, hit_r = _clamp_step(xa, na, rfa, rra, plant_step)
-                hfa += hit_f
-                hra += hit_r
-                nb, hit_f, hit_r = _clamp_step(xb, nb, rfb, rrb, plant_step)
-                hfb += hit_f
-                hrb += hit_r
-            xa, xb = na, nb
-        _end_period(a, xa, hfa, hra, ua0, ua1, state, table, ra, substeps, flags, readouts)
-        _end_period(b, xb, hfb, hrb, ub0, ub1, state, table, rb, substeps, flags, readouts)
+                new, hit_f, hit_r = _clamp_step(x, new, rf, rr, plant_step)
+                hits_f += hit_f
+                hits_r += hit_r
+            x = new
+        _end_period(e, x, hits_f, hits_r, u0, u1, state, table, ri, substeps, flags, readouts)
 
 
 @numba.njit(cache=True)
