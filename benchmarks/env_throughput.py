@@ -122,7 +122,9 @@ def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, flo
     rows = []
     for n in VECTOR_SIZES:
         k = max(20, min(steps, env_steps // n))
-        irs = gym.make_vec("IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point")
+        irs = gym.make_vec(
+            "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point"
+        )
         cart = CartPoleVectorEnv(num_envs=n)
         a_irs = np.full((n, 1), 0.1, np.float32)
         a_cart = np.ones(n, np.int64)

@@ -48,6 +48,7 @@ for _id, _entry, _vector in (
 
 LAZY_SUBMODULES: tuple[str, ...] = (
     "analysis",
+    "catalogue",
     "dynamics",
     "envs",
     "observation",
@@ -67,9 +68,9 @@ LAZY_NAMES: dict[str, str] = {
     "Chassis": "irs_gym.vehicles",
     "SteerActuator": "irs_gym.vehicles",
     "Vehicle": "irs_gym.vehicles",
-    "get_vehicle": "irs_gym.vehicles",
-    "list_vehicles": "irs_gym.vehicles",
-    "register_vehicle": "irs_gym.vehicles",
+    "get_vehicle": "irs_gym.catalogue",
+    "list_vehicles": "irs_gym.catalogue",
+    "register_vehicle": "irs_gym.catalogue",
 }
 """Convenience names and the module that defines each, imported on first access."""
 

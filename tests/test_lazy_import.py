@@ -79,9 +79,9 @@ def test_the_analysis_algebra_does_not_load_the_envs():
 
 def test_convenience_names_are_the_objects_of_their_modules():
     from irs_gym.analysis.similitude import pi_groups
+    from irs_gym.catalogue import get_vehicle
     from irs_gym.dynamics import BicycleModel, Plant
     from irs_gym.validation import ParameterError
-    from irs_gym.vehicles import get_vehicle
 
     assert irs_gym.pi_groups is pi_groups
     assert irs_gym.Plant is Plant

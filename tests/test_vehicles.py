@@ -4,9 +4,10 @@ import math
 import pytest
 
 import irs_gym
-from irs_gym import vehicles
+from irs_gym import catalogue
+from irs_gym.catalogue import get_vehicle, list_vehicles
 from irs_gym.validation import ParameterError
-from irs_gym.vehicles import Body, Chassis, SteerActuator, Vehicle, get_vehicle, list_vehicles
+from irs_gym.vehicles import Body, Chassis, SteerActuator, Vehicle
 
 G = 9.81
 # Unit conversions of the DOT figures CommonRoad converts (exact definitions).
@@ -227,16 +228,16 @@ def test_unknown_vehicle_name_lists_the_known_ones(bad):
 
 
 def test_register_vehicle_adds_and_refuses_duplicates(monkeypatch):
-    monkeypatch.setattr(vehicles, "_CATALOGUE", dict(vehicles._CATALOGUE))
+    monkeypatch.setattr(catalogue, "_CATALOGUE", dict(catalogue._CATALOGUE))
     car = make_vehicle(name="my_car")
-    vehicles.register_vehicle(car)
+    catalogue.register_vehicle(car)
     assert get_vehicle("my_car") is car
     with pytest.raises(ParameterError, match="already"):
-        vehicles.register_vehicle(make_vehicle(name="my_car"))
-    vehicles.register_vehicle(make_vehicle(name="my_car", delay=0.0), overwrite=True)
+        catalogue.register_vehicle(make_vehicle(name="my_car"))
+    catalogue.register_vehicle(make_vehicle(name="my_car", delay=0.0), overwrite=True)
     assert get_vehicle("my_car").delay == 0.0
     with pytest.raises(ParameterError, match="must be a Vehicle"):
-        vehicles.register_vehicle("irs2")
+        catalogue.register_vehicle("irs2")
 
 
 # ----------------------------------------------------------- derived quantities

@@ -412,8 +412,8 @@ def _figure_nrmse(
 def _figure_bode(vehicle_name: str, speed: float, path: Path) -> None:
     import control
 
+    from irs_gym.catalogue import get_vehicle
     from irs_gym.dynamics import plant_transfer_function
-    from irs_gym.vehicles import get_vehicle
 
     plt = _plt()
     vehicle = get_vehicle(vehicle_name)

@@ -83,6 +83,7 @@ from numpy.typing import NDArray
 from irs_gym.analysis.pi_twin import ScaleMap, friction_matched_speed, pi_matched_vehicle
 from irs_gym.analysis.similitude import PI_GROUPS, friction_group, pi_groups
 from irs_gym.analysis.similitude_study import nonlinear_similitude_study
+from irs_gym.catalogue import get_vehicle
 from irs_gym.dynamics.tires import TIRE_MODELS
 from irs_gym.envs.config import SensorConfig, YawTrackingConfig
 from irs_gym.envs.drivers import Driver, LateralPositionDriver, OpenLoopDriver
@@ -93,7 +94,7 @@ from irs_gym.validation import (
     check_positive,
     check_positive_int,
 )
-from irs_gym.vehicles import Vehicle, get_vehicle
+from irs_gym.vehicles import Vehicle
 from train.cli import ArgumentParser, float_list, run_cli, status
 from train.envs import make_native_vector_env
 from train.protocol import get_condition, get_maneuver

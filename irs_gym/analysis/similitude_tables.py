@@ -21,8 +21,9 @@ from irs_gym.analysis.similitude import (
     normalized_poles,
     pi_groups,
 )
+from irs_gym.catalogue import get_vehicle, list_vehicles
 from irs_gym.validation import ParameterError, check_positive
-from irs_gym.vehicles import Vehicle, get_vehicle, list_vehicles
+from irs_gym.vehicles import Vehicle
 
 __all__ = [
     "SCALE_WHEELBASE_LIMIT",
@@ -79,7 +80,7 @@ def similitude_table(
     ----------
     vehicles : sequence of Vehicle or str, optional
         The cars (catalogue names or vehicles). Default: every catalogue car
-        (:func:`~irs_gym.vehicles.list_vehicles`).
+        (:func:`~irs_gym.catalogue.list_vehicles`).
     speeds : mapping of str to float, optional
         Speed per vehicle name [m/s]; a car not in it runs at its
         ``design_speed`` (IRS cars at their treadmill design speed, full-size

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from irs_gym.catalogue import get_vehicle
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
 from irs_gym.dynamics.sensor_arm import SensorArmParams
@@ -28,7 +29,7 @@ from irs_gym.validation import (
     check_positive,
     dataclass_from,
 )
-from irs_gym.vehicles import Vehicle, get_vehicle
+from irs_gym.vehicles import Vehicle
 
 if TYPE_CHECKING:
     from irs_gym.envs.treadmill_config import TreadmillConfig
