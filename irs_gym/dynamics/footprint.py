@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from irs_gym.dynamics.treadmill import BeltParams
+from irs_gym.dynamics.treadmill_params import BeltParams
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Body
 
