@@ -35,6 +35,10 @@ if TYPE_CHECKING:
     from irs_gym.envs.treadmill_config import TreadmillConfig
 
 __all__ = [
+    "MAX_CONTROL_PERIOD",
+    "MAX_EPISODE_LENGTH",
+    "MAX_HISTORY",
+    "MAX_SPEED",
     "OPTIONS",
     "Randomization",
     "RewardConfig",
@@ -45,6 +49,18 @@ __all__ = [
 
 _STEP_TOLERANCE = 1e-9
 """Relative slack [-] when checking that a time is a whole number of steps."""
+
+MAX_EPISODE_LENGTH = 86400.0
+"""Longest ``episode_length`` [s] (a day of simulated time; memory does not grow with it)."""
+
+MAX_HISTORY = 1000
+"""Longest observation ``history`` [control steps]."""
+
+MAX_SPEED = 100.0
+"""Highest forward ``speed`` [m/s] (a car's model must also be stable there)."""
+
+MAX_CONTROL_PERIOD = 1.0
+"""Longest ``control_period`` [s]."""
 
 
 def _whole_steps(value: float, step: float, name: str, step_name: str) -> int:
@@ -224,15 +240,32 @@ class YawTrackingConfig:
                 )
         object.__setattr__(self, "speed", _speed(self.speed))
         object.__setattr__(
-            self, "control_period", check_positive(self.control_period, "control_period", "s")
-        )
+            self,
+            "control_period",
+            check_in_range(
+                self.control_period, "control_period", 0.0, MAX_CONTROL_PERIOD, "s",
+                low_inclusive=False,
+            ),
+        )  # fmt: skip
         _whole_steps(self.control_period, self.chain.plant_step, "control_period", "plant step")
         object.__setattr__(
-            self, "episode_length", check_positive(self.episode_length, "episode_length", "s")
-        )
+            self,
+            "episode_length",
+            check_in_range(
+                self.episode_length, "episode_length", 0.0, MAX_EPISODE_LENGTH, "s",
+                low_inclusive=False,
+            ),
+        )  # fmt: skip
         _whole_steps(self.episode_length, self.control_period, "episode_length", "control period")
-        if isinstance(self.history, bool) or not isinstance(self.history, int) or self.history < 0:
-            raise ParameterError(f"history must be an int >= 0, got {self.history!r}")
+        if (
+            isinstance(self.history, bool)
+            or not isinstance(self.history, int)
+            or not 0 <= self.history <= MAX_HISTORY
+        ):
+            raise ParameterError(
+                f"history must be an int in [0, {MAX_HISTORY}] [control steps], "
+                f"got {self.history!r}"
+            )
         if self.sideslip_limit is not None:
             object.__setattr__(
                 self,
@@ -272,16 +305,21 @@ class YawTrackingConfig:
         return (self.speed, self.speed)
 
 
+def _one_speed(value: Any, name: str) -> float:
+    return check_in_range(value, name, 0.0, MAX_SPEED, "m/s", low_inclusive=False)
+
+
 def _speed(value: Any) -> float | tuple[float, float]:
     if isinstance(value, int | float) and not isinstance(value, bool):
-        return check_positive(value, "speed", "m/s")
+        return _one_speed(value, "speed")
     try:
         low, high = value
     except (TypeError, ValueError):
         raise ParameterError(
-            f"speed must be a number > 0 or a (low, high) range [m/s], got {value!r}"
+            f"speed must be a number in (0, {MAX_SPEED:g}] or a (low, high) range [m/s], "
+            f"got {value!r}"
         ) from None
-    low, high = check_positive(low, "speed[0]", "m/s"), check_positive(high, "speed[1]", "m/s")
+    low, high = _one_speed(low, "speed[0]"), _one_speed(high, "speed[1]")
     if low > high:
         raise ParameterError(f"speed range must have low <= high [m/s], got {value!r}")
     return (low, high)

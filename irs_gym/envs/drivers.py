@@ -485,6 +485,10 @@ def make_driver(driver: str | Driver, options: dict[str, Any] | None = None) -> 
     if not isinstance(driver, str) or driver not in DRIVERS:
         raise ParameterError(f"driver must be a Driver or one of {sorted(DRIVERS)}, got {driver!r}")
     cls = DRIVERS[driver]
+    if options is not None and not isinstance(options, dict):
+        raise ParameterError(
+            f"driver_options must be a dict of the {driver!r} driver's options, got {options!r}"
+        )
     options = dict(options or {})
     known = [f for f in cls.__dataclass_fields__ if not f.startswith("_")]  # type: ignore[attr-defined]
     check_no_unknown_keys(options, known, f"{driver!r} driver option")

@@ -142,6 +142,7 @@ class YawTrackingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, bool)
+        self._started = np.zeros(num_envs, bool)  # reset at least once
         self._renderer = None
 
     # ------------------------------------------------------------ properties
@@ -201,6 +202,7 @@ class YawTrackingVectorEnv(VectorEnv):
                 core.rngs[i], _ = seeding.np_random(seeds[i])
         core.reset(envs)
         self._autoreset[mask] = False
+        self._started[mask] = True
         return core.observation(), self._infos(None if mask.all() else mask)
 
     def step(
@@ -208,6 +210,11 @@ class YawTrackingVectorEnv(VectorEnv):
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray, NDArray, dict[str, Any]]:
         """Step every env (autoreset per ``autoreset_mode``); see the module docs."""
         n = self.num_envs
+        if not self._started.all():
+            never = np.flatnonzero(~self._started).tolist()
+            raise gym.error.ResetNeeded(
+                f"{self.ENV_NAME}: call reset() before step(); envs {never} were never reset"
+            )
         auto = self._autoreset
         any_auto = bool(auto.any())
         a = np.asarray(actions, dtype=np.float64)

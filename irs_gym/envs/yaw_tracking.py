@@ -52,9 +52,25 @@ def check_action(action: Any, n_envs: int) -> NDArray[np.float64]:
     Raises
     ------
     ValueError
-        If an action is NaN or infinite, or the shape is wrong.
+        If an action is missing (``None``), not a real number (complex,
+        text, objects), NaN or infinite, or the shape is wrong.
     """
-    a = np.asarray(action, dtype=np.float64)
+    if action is None:
+        raise ParameterError(
+            f"action must be {n_envs} normalized rear command(s) in [-1, 1], got None"
+        )
+    try:
+        raw = np.asarray(action)
+    except (TypeError, ValueError) as err:
+        raise ParameterError(
+            f"action must be an array of real numbers, got {action!r}: {err}"
+        ) from None
+    if raw.dtype.kind not in "fiub":
+        raise ParameterError(
+            "action must be real numbers (a normalized rear command in [-1, 1]), got an array "
+            f"of dtype {raw.dtype}: {action!r}"
+        )
+    a = raw.astype(np.float64, copy=False)
     if a.shape != (n_envs,):
         if a.size != n_envs:
             raise ParameterError(
@@ -191,7 +207,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     |---|---|---|
     | ``vehicle`` | ``"irs2"`` | nominal car, catalogue name or ``Vehicle``; needs a rear steer |
     | ``plant_vehicle`` | ``vehicle`` | as-built car actually simulated |
-    | ``speed`` | design (3.0) | [m/s], or ``(low, high)`` drawn per episode |
+    | ``speed`` | design (3.0) | [m/s] in (0, 100], or ``(low, high)`` drawn per episode |
     | ``driver`` | ``"random"`` | a name of ``irs_gym.envs.drivers.DRIVERS`` or a ``Driver`` |
     | ``driver_options`` | ``{}`` | the named driver's fields, e.g. ``{"amplitude": 0.5}`` |
     | ``reference`` | default | ``ReferenceConfig`` or dict (``damping``, ``dc_gain_scale``, |
@@ -202,9 +218,9 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | ``sensor_arm`` | ``False`` | yaw rate from the quantized sensor arm: ``True``, encoder |
     | | | counts per revolution (int) or ``SensorArmParams`` |
     | ``yaw_rate_filter`` | 0 | low-pass time constant of the arm's estimate [s] |
-    | ``control_period`` | 0.01 | [s], a whole number of 1 ms plant steps |
-    | ``episode_length`` | 10.0 | [s], a whole number of control periods |
-    | ``history`` | 0 | observation history length ``h`` |
+    | ``control_period`` | 0.01 | [s] in (0, 1], a whole number of 1 ms plant steps |
+    | ``episode_length`` | 10.0 | [s] in (0, 86400], a whole number of control periods |
+    | ``history`` | 0 | observation history length ``h``, in [0, 1000] |
     | ``chain`` | ``"full"`` | ``"full"``, ``"linear"``, ``"ideal"``, ``ChainConfig`` or dict |
     | ``rate_limit``, ``saturation`` | the chain's | override the chain's rate limit / saturation |
     | ``tire_model`` | ``"linear"`` | ``"brush"`` or ``"pacejka"``: saturating tires (force |
