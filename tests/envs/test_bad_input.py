@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import irs_gym  # noqa: F401  (registration)
+import irs_gym
 from irs_gym.envs.config import MAX_EPISODE_LENGTH, MAX_HISTORY, MAX_SPEED
 from irs_gym.validation import ParameterError
 
