@@ -85,11 +85,14 @@ def test_speeds_option_is_validated(env):
 
 
 def test_env_speeds_outside_the_default_bank_are_refused_naming_the_bank():
-    # Issue 15: 0.05 m/s used to build silently and score 321 %; 1e4 m/s raised MemoryError.
+    # Issue 15: 0.05 m/s used to build silently and score 321 %; 1e4 m/s raised MemoryError
+    # (the env now refuses speeds above 100 m/s itself).
     with pytest.raises(ParameterError, match=r"leave the bank 0\.5-5\.0 m/s"):
         baselines.make_policy("scheduled_dac", make_env(speed=0.05))
     with pytest.raises(ParameterError, match="at most 64"):
-        baselines.make_policy("scheduled_dac", make_env(speed=1e4))
+        baselines.make_policy("scheduled_dac", make_env(speed=90.0))
+    with pytest.raises(ParameterError, match=r"speed must be in \(0, 100\]"):
+        make_env(speed=1e4)
     with pytest.raises(ParameterError, match=r"leave the bank 3\.0-4\.0 m/s"):
         baselines.make_policy("scheduled_dac", make_env(speed=(2.5, 4.0)), speeds=[3.0, 4.0])
 
