@@ -14,18 +14,14 @@ chain), reference computations:
   input) over the same horizon, batch 1 only (they simulate one system).
 
 Ratios are reference time / Plant time (> 1: the Plant is faster). The Plant
-is timed with gentle commands (the rate limit never engages, so every period
-is one lifted map) and with aggressive commands (the rate limit engages in
-every env, which falls back to plant step by plant step). Last, the cost of a
-speed change to speeds the map cache has not seen.
+(the compiled per-env period of :mod:`irs_gym.dynamics.period`) is timed with
+gentle commands (the rate limit never engages) and with aggressive commands
+(the rate limit engages in every env). Last, the cost of a speed change to
+speeds the parameter cache has not seen (one stacked matrix exponential).
 
-Usage::
+Usage (no thread variables needed: the period uses no BLAS)::
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/plant_throughput.py \
-        [--control-steps-1 2000] [--control-steps-4096 100]
-
-On a small shared machine, OpenBLAS's threads make ``expm`` (the map cache
-misses) up to ten times slower; one BLAS thread gives repeatable numbers.
+    python benchmarks/plant_throughput.py [--control-steps-1 2000] [--control-steps-4096 100]
 """
 
 from __future__ import annotations
@@ -203,7 +199,7 @@ def report_speed_change(n_envs: int) -> None:
     hit = time.process_time() - start
     print(
         f"\nspeed change, batch {n_envs}: {miss:.3f} s to {n_envs} new speeds "
-        f"({1e3 * miss / n_envs:.2f} ms per env: exact ZOH + lift per (vehicle, speed)), "
+        f"({1e3 * miss / n_envs:.2f} ms per env: the exact ZOH per (vehicle, speed)), "
         f"{hit:.4f} s when cached"
     )
 
@@ -223,10 +219,10 @@ def main(args: Args | None = None) -> None:
         parser.add_argument("--repeats", type=int, default=Args.repeats)
         ns = parser.parse_args()
         args = Args(ns.control_steps_1, ns.control_steps_4096, ns.repeats)
+    threads = [k for k in os.environ if k.endswith("_NUM_THREADS")]
     print(
         f"numpy {np.__version__}, python-control {control.__version__}, "
-        f"irs_gym {irs_gym.__version__}, "
-        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
+        f"irs_gym {irs_gym.__version__}, thread variables set: {threads or 'none'}"
     )
     report(1, args.control_steps_1, args.repeats)
     report(4096, args.control_steps_4096, args.repeats)

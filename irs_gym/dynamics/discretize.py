@@ -23,6 +23,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.blas import single_threaded
+
 __all__ = ["LiftedMaps", "history_length", "lift", "substep_sources", "zoh"]
 
 
@@ -51,7 +53,8 @@ def zoh(
     M = np.zeros((*A.shape[:-2], n + m, n + m))
     M[..., :n, :n] = A * dt
     M[..., :n, n:] = B * dt
-    E = scipy.linalg.expm(M)
+    with single_threaded():  # tiny matrices: BLAS threads only wait for each other
+        E = scipy.linalg.expm(M)
     return E[..., :n, :n].copy(), E[..., :n, n:].copy()
 
 
