@@ -187,7 +187,13 @@ class YawTrackingCore:
             raise ParameterError(f"max_episode_steps must be >= 1, got {max_episode_steps!r}")
         speed0 = config.speed_range[0]
         chain = config.chain
-        self.plant = Plant([config.plant_vehicle] * n, speed0, chain, config.substeps)
+        self.plant = Plant(
+            [config.plant_vehicle] * n,
+            speed0,
+            chain,
+            config.substeps,
+            max_delay=config.randomize.longest_delay(config.plant_vehicle),
+        )
         self.reference = ReferenceModel(
             [config.vehicle] * n,
             speed0,
@@ -327,6 +333,7 @@ class YawTrackingCore:
         if not envs:
             return
         cfg = self.config
+        chain = cfg.chain
         mask = np.zeros(self.n_envs, bool)
         mask[envs] = True
         speeds = self.speed.copy()
@@ -344,7 +351,7 @@ class YawTrackingCore:
                 speeds[i] = cfg.speed
             if cfg.randomize.active:
                 vehicles[i] = cfg.randomize.sample(
-                    cfg.plant_vehicle, np.random.default_rng(seeds[1])
+                    cfg.plant_vehicle, np.random.default_rng(seeds[1]), chain.plant_step
                 )
             driver_rng = np.random.default_rng(seeds[2]) if self._driver_draws else None
             noise = np.random.default_rng(seeds[3]) if self.noise_std > 0 else None
