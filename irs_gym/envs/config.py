@@ -433,7 +433,7 @@ def build_config(
     driver: str | Driver = "random",
     driver_options: dict[str, Any] | None = None,
     reference: ReferenceConfig | dict[str, Any] | None = None,
-    randomize: float | dict[str, float] | Randomization | None = None,
+    randomize: float | str | dict[str, Any] | Randomization | None = None,
     yaw_rate_noise: float = 0.0,
     sensor_arm: bool | int | SensorArmParams | None = False,
     yaw_rate_filter: float = 0.0,
@@ -470,8 +470,8 @@ def build_config(
     reference : ReferenceConfig or dict, optional
         Reference-model settings (``damping``, ``dc_gain_scale``, ``speed``
         to freeze it, ``actuator``).
-    randomize : float or dict, optional
-        Domain randomization fractions (see :class:`Randomization`).
+    randomize : float, str or dict, optional
+        Domain randomization of the as-built car (see :class:`Randomization`).
     yaw_rate_noise : float, optional
         Yaw-rate noise standard deviation [rad/s].
     sensor_arm : bool, int or SensorArmParams, optional

@@ -114,10 +114,11 @@ class Randomization:
 
         Parameters
         ----------
-        value : None, float, dict or Randomization
+        value : None, float, str, dict or Randomization
             ``None`` or 0: none; a fraction: that fraction for every chassis
-            and servo field (not the delay); a dict: field -> fraction or
-            ``(low, high)``.
+            and servo field (not the delay); ``"as_built"`` or
+            ``"as_built_ood"``: :data:`AS_BUILT`, :data:`AS_BUILT_OOD`; a dict:
+            field -> fraction or ``(low, high)``.
 
         Returns
         -------
@@ -130,13 +131,20 @@ class Randomization:
             return value
         if isinstance(value, dict):
             return cls(tuple(value.items()))
+        if isinstance(value, str):
+            presets = {"as_built": AS_BUILT, "as_built_ood": AS_BUILT_OOD}
+            if value not in presets:
+                raise ParameterError(
+                    f"randomize must be one of {sorted(presets)} as a name, got {value!r}"
+                )
+            return presets[value]
         if isinstance(value, int | float) and not isinstance(value, bool):
             fraction = check_in_range(value, "randomize", 0.0, 1.0, "-", high_inclusive=False)
             fields = [f for f in cls.FIELDS if f != "delay"]
             return cls(tuple((f, fraction) for f in fields)) if fraction > 0 else cls()
         raise ParameterError(
-            "randomize must be None, a fraction in [0, 1), or a dict field -> fraction or "
-            f"(low, high); got {value!r}"
+            "randomize must be None, a fraction in [0, 1), 'as_built', 'as_built_ood' or a dict "
+            f"field -> fraction or (low, high); got {value!r}"
         )
 
     @property

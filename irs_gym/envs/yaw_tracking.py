@@ -212,8 +212,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | ``driver_options`` | ``{}`` | the named driver's fields, e.g. ``{"amplitude": 0.5}`` |
     | ``reference`` | default | ``ReferenceConfig`` or dict (``damping``, ``dc_gain_scale``, |
     | | | ``speed`` to freeze it, ``actuator``) |
-    | ``randomize`` | ``None`` | one +- fraction for every chassis and actuator field, or a |
-    | | | dict field -> fraction (see ``Randomization``) |
+    | ``randomize`` | ``None`` | the as-built car per episode: one +- fraction for every |
+    | | | chassis and servo field, ``"as_built"`` (identification |
+    | | | uncertainty), ``"as_built_ood"``, or a dict field -> fraction |
+    | | | or (low, high) (see ``Randomization``; the wheelbase is kept) |
     | ``yaw_rate_noise`` | 0 | yaw-rate noise standard deviation [rad/s] |
     | ``sensor_arm`` | ``False`` | yaw rate from the quantized sensor arm: ``True``, encoder |
     | | | counts per revolution (int) or ``SensorArmParams`` |

@@ -102,3 +102,12 @@ def test_the_draw_stream_does_not_depend_on_which_fields_are_randomized():
 def test_bad_ranges_are_refused_naming_the_field(value, message):
     with pytest.raises(ParameterError, match=message):
         Randomization.parse(value)
+
+
+def test_the_presets_are_reachable_by_name_through_the_env_option():
+    env = gym.make("IRS/YawTracking-v0", randomize="as_built_ood")
+    assert env.unwrapped.config.randomize == AS_BUILT_OOD
+    assert env.unwrapped.core.plant.history == 3  # 25 ms of delay fit
+    assert Randomization.parse("as_built") == AS_BUILT
+    with pytest.raises(ParameterError, match="as_built"):
+        Randomization.parse("asbuilt")
