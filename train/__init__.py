@@ -1,15 +1,20 @@
-"""Command-line programs of irs-gym: training, evaluation, benchmark report.
+"""The programs of irs-gym: training, evaluation, benchmark report, sweeps.
 
-=======================  ==============================================================
-``irs-train``            :mod:`train.train`: SB3 training, run folders (:mod:`train.runs`)
-``irs-eval``             :mod:`train.evaluate`: the evaluation protocol
-                         (:mod:`train.protocol`), metrics (:mod:`train.rollout`) and the
-                         frequency score (:mod:`train.frequency`)
-``irs-bench``            :mod:`train.bench`: train, evaluate, report (:mod:`train.report`)
-=======================  ==============================================================
+Subpackages by job, bottom-up:
 
-Building blocks: :mod:`train.vec_env` (the SB3 adapter of the native vector
-envs), :mod:`train.hyperparams` (rl-baselines3-zoo files), :mod:`train.residual`
-(residual policies), :mod:`train.learned` (a run as a policy),
-:mod:`train.env_options`, :mod:`train.envs`, :mod:`train.algos`, :mod:`train.cli`.
+=======================  ====================================================================
+:mod:`train.common`      command-line plumbing, file writers, versions
+:mod:`train.training`    SB3 training: run folders, hyperparameters, algorithms, vector envs,
+                         residual policies (``irs-train``)
+:mod:`train.evaluation`  the evaluation protocol, rollouts and metrics, the frequency score,
+                         learned policies, the scale transfer (``irs-eval``,
+                         ``irs-scale-transfer``)
+:mod:`train.report`      the benchmark report: tables, figures, Markdown and HTML
+:mod:`train.sweep`       the benchmark grid as independent cells on Ray (``irs-sweep``)
+:mod:`train.bench`       the benchmark: train, evaluate, report (``irs-bench``)
+:mod:`train.commands`    the console programs, one module each
+=======================  ====================================================================
+
+Data folders: ``train/hyperparams/<algo>.yml`` (rl-baselines3-zoo format) and
+``train/sweeps/*.yml`` (sweep specs).
 """

@@ -15,7 +15,8 @@ TINY_ENV = {"episode_length": 1.0}
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A PPO run of 1024 steps on 4 native envs (1 s episodes, as-built randomization)."""
-    from train.train import TrainConfig, run_training
+    from train.training.config import TrainConfig
+    from train.training.session import run_training
 
     out = tmp_path_factory.mktemp("runs") / "ppo_tiny"
     return run_training(

@@ -1,1 +1,1 @@
-"""Shipped sweep specs of ``irs-sweep`` (YAML files; see :mod:`train.sweep_spec`)."""
+"""Shipped sweep specs of ``irs-sweep`` (YAML files; see :mod:`train.sweep.spec`)."""

@@ -1,0 +1,167 @@
+"""irs-eval: the grid, the metrics against independent recomputation, the files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from train.evaluation.frequency import FREQUENCY_COLUMNS
+from train.evaluation.grid import EvalSettings, evaluate_grid
+from train.evaluation.policies import resolve_policies
+from train.evaluation.results import COLUMNS, run_evaluation
+from train.evaluation.rollout import METRICS
+
+SMALL = {
+    "speeds": (3.0, 3.5),
+    "maneuvers": ("sine", "lane_change"),
+    "conditions": ("nominal", "as_built"),
+    "seeds": 2,
+    "trace_speeds": (3.0,),
+    "frequency_speeds": (3.0,),
+}
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory: pytest.TempPathFactory, tiny_run: Path) -> Path:
+    out = tmp_path_factory.mktemp("eval")
+    run_evaluation(["dac", "open_loop", f"ppo={tiny_run}"], out=out, progress=False, **SMALL)
+    return out
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_metrics_csv_and_json_have_the_documented_columns(results: Path) -> None:
+    rows = _csv(results / "metrics.csv")
+    assert list(rows[0]) == list(COLUMNS)
+    assert set(METRICS) <= set(COLUMNS)
+    # 3 policies x 2 maneuvers x 2 conditions x 2 speeds x 2 seeds
+    assert len(rows) == 3 * 2 * 2 * 2 * 2
+    data = json.loads((results / "metrics.json").read_text())
+    assert list(data["columns"]) == list(COLUMNS)
+    assert all(desc for desc in data["columns"].values())
+    assert len(data["rows"]) == len(rows)
+    assert data["settings"]["speeds"] == [3.0, 3.5]
+    assert {p["label"] for p in data["policies"]} == {"dac", "open_loop", "ppo"}
+    freq = _csv(results / "frequency.csv")
+    assert set(FREQUENCY_COLUMNS) <= set(freq[0])
+    assert len(freq) == 3 * 2 * 1 * 2
+    assert {r["kind"] for r in rows} == {"baseline", "learned"}
+
+
+def test_nrmse_recomputed_from_the_traces(results: Path) -> None:
+    rows = _csv(results / "metrics.csv")
+    traces = _csv(results / "traces.csv")
+    for row in rows:
+        if row["seed"] != "0" or row["speed"] != "3.0":
+            continue
+        sel = [
+            t for t in traces
+            if (t["policy"], t["maneuver"], t["condition"], t["speed"])
+            == (row["policy"], row["maneuver"], row["condition"], row["speed"])
+        ]  # fmt: skip
+        r = np.array([float(t["yaw_rate"]) for t in sel])
+        ref = np.array([float(t["yaw_rate_ref"]) for t in sel])
+        expected = math.sqrt(np.mean((r - ref) ** 2)) / math.sqrt(np.mean(ref**2))
+        assert float(row["nrmse"]) == pytest.approx(expected, rel=1e-9)
+        assert float(row["peak_error"]) == pytest.approx(np.max(np.abs(r - ref)), rel=1e-9)
+        rear = np.array([float(t["rear_cmd"]) for t in sel])
+        assert float(row["rear_cmd_rms"]) == pytest.approx(math.sqrt(np.mean(rear**2)), rel=1e-9)
+
+
+def test_dac_is_almost_exact_at_its_design_speed_on_the_nominal_car(results: Path) -> None:
+    rows = _csv(results / "metrics.csv")
+    dac = {
+        (r["maneuver"], r["condition"], float(r["speed"])): float(r["nrmse"])
+        for r in rows
+        if r["policy"] == "dac" and r["seed"] == "0"
+    }
+    assert dac[("sine", "nominal", 3.0)] < 1e-3  # DESIGN.md: well under 1 %
+    assert dac[("sine", "nominal", 3.5)] > 10 * dac[("sine", "nominal", 3.0)]
+    openl = [float(r["nrmse"]) for r in rows if r["policy"] == "open_loop"]
+    assert min(openl) > 0.05  # no rear steer is far from the reference
+
+
+def test_as_built_seeds_are_different_cars_and_nominal_seeds_are_not(results: Path) -> None:
+    rows = _csv(results / "metrics.csv")
+
+    def nrmse(condition: str, seed: str) -> float:
+        return next(
+            float(r["nrmse"]) for r in rows
+            if (r["policy"], r["maneuver"], r["condition"], r["speed"], r["seed"])
+            == ("open_loop", "sine", condition, "3.0", seed)
+        )  # fmt: skip
+
+    assert nrmse("nominal", "0") == nrmse("nominal", "1")
+    assert nrmse("as_built", "0") != nrmse("as_built", "1")
+    cars = _csv(results / "cars.csv")
+    assert [c["seed"] for c in cars] == ["0", "1"]
+    factors = [float(v) for c in cars for k, v in c.items() if k != "seed"]
+    assert all(0.85 <= f <= 1.15 for f in factors)
+    assert any(abs(f - 1) > 0.01 for f in factors)
+
+
+def test_treadmill_metrics_only_on_the_treadmill(results: Path) -> None:
+    rows = _csv(results / "metrics.csv")
+    for r in rows:
+        if r["maneuver"] == "lane_change":
+            assert 0.0 < float(r["max_lateral_excursion"]) < 0.61  # half the belt width
+            assert r["belt_departures"] in ("0.0", "1.0")
+        else:
+            assert r["max_lateral_excursion"] == ""
+            assert r["belt_departures"] == ""
+
+
+def test_a_learned_policy_trained_without_the_treadmill_runs_on_it(tiny_run: Path) -> None:
+    result = evaluate_grid(
+        resolve_policies([str(tiny_run)]),
+        EvalSettings(speeds=(3.0,), maneuvers=("lane_change",), conditions=("nominal",),
+                     seeds=1, frequency=False),
+        progress=False,
+    )  # fmt: skip
+    assert result.rows[0]["policy"] == tiny_run.name
+    assert result.rows[0]["steps"] > 0
+
+
+def test_unknown_policy_maneuver_and_condition_raise(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="neither a baseline"):
+        resolve_policies(["not_a_controller"])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="not a run folder"):
+        resolve_policies([str(tmp_path / "empty")])
+    with pytest.raises(ValueError, match="unique"):
+        resolve_policies(["dac", "dac"])
+    with pytest.raises(ValueError, match="maneuver"):
+        EvalSettings(maneuvers=("slalom",))
+    with pytest.raises(ValueError, match="condition"):
+        EvalSettings(conditions=("worn",))
+
+
+def test_a_treadmill_trained_run_skips_the_other_envs(tmp_path: Path) -> None:
+    from tests.train.conftest import TINY_PPO
+    from train.training.config import TrainConfig
+    from train.training.session import run_training
+
+    out = run_training(
+        TrainConfig(
+            env_id="IRS/Treadmill-v0", timesteps=128, n_envs=2, env_kwargs={"episode_length": 1.0},
+            hyperparams=TINY_PPO, eval_freq=0, checkpoint_freq=0, out=str(tmp_path / "t"),
+            progress_bar=False, tensorboard=False,
+        )
+    )  # fmt: skip
+    result = evaluate_grid(
+        resolve_policies([str(out)]),
+        EvalSettings(speeds=(3.0,), maneuvers=("sine", "lane_change"), conditions=("nominal",),
+                     seeds=1, frequency_speeds=(3.0,)),
+        progress=False,
+    )  # fmt: skip
+    assert {r["maneuver"] for r in result.rows} == {"lane_change"}
+    assert result.frequency == []
+    assert len(result.skipped) == 2

@@ -1,0 +1,226 @@
+"""What ``irs-bench`` runs: :class:`BenchConfig`, its training jobs and the two presets.
+
+:func:`quick_config` is the quick benchmark (one PPO run, six baselines, a
+coarse grid, about 5 minutes on 2 CPU cores); :func:`full_config` the
+multi-seed benchmark of every algorithm. :mod:`train.bench.run` runs them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from irs_gym.validation import ParameterError, check_positive_int
+from train.evaluation.protocol import CONDITIONS, MANEUVERS
+
+if TYPE_CHECKING:
+    from train.evaluation.scale_transfer import ScaleTransferSettings
+
+__all__ = [
+    "QUICK_BASELINES",
+    "QUICK_TIMESTEPS",
+    "TRAIN_ENV_KWARGS",
+    "BenchConfig",
+    "TrainJob",
+    "full_config",
+    "quick_config",
+    "quick_scale_transfer",
+]
+
+QUICK_BASELINES: tuple[str, ...] = (
+    "open_loop",
+    "p",
+    "dac",
+    "dac_no_actuator",
+    "scheduled_dac",
+    "adaptive_dac",
+)
+"""Scripted controllers of the benchmark."""
+
+TRAIN_ENV_KWARGS: dict[str, Any] = {"speed": (2.0, 4.5), **CONDITIONS["as_built"].env_kwargs()}
+"""Training env options on top of the hyperparameter file's: speed and as-built randomization."""
+
+QUICK_TIMESTEPS = 200_000
+"""PPO budget of the quick benchmark [env steps]."""
+
+
+def quick_scale_transfer() -> ScaleTransferSettings:
+    """Return the quick benchmark's scale transfer: a 5 s ``sine`` at 3.0 m/s, one seed."""
+    from train.evaluation.scale_transfer import ScaleTransferSettings
+
+    return ScaleTransferSettings(episode_length=5.0, study_duration=20.0)
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    """One policy the benchmark trains.
+
+    Parameters
+    ----------
+    label : str
+        Name in the results (and the run folder's name under ``runs/``).
+    algo : str
+        Algorithm.
+    seed : int
+        Training seed.
+    timesteps : int or None
+        Budget (None: the hyperparameter file's).
+    residual : str or None
+        Base controller of a residual policy.
+    group : str
+        Name the report aggregates the label under (the algorithm).
+    """
+
+    label: str
+    algo: str
+    seed: int
+    timesteps: int | None
+    residual: str | None = None
+    group: str = ""
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """What ``irs-bench`` runs.
+
+    Parameters
+    ----------
+    out : str
+        Output folder.
+    jobs : tuple of TrainJob
+        Policies to train.
+    baselines : tuple of str
+        Scripted controllers.
+    env_id : str
+        Training env.
+    train_env_kwargs : dict
+        Training env options (on top of the hyperparameter file's).
+    speeds, maneuvers, conditions : tuple
+        Evaluation grid.
+    seeds : int
+        Evaluation seeds per cell.
+    frequency_speeds : tuple of float
+        Speeds of the frequency score.
+    scale_transfer : ScaleTransferSettings or None
+        The scale transfer of every controller to the full-size twins
+        (:mod:`train.evaluation.scale_transfer`); None skips it.
+    workers : int
+        Processes (2: the baselines are evaluated while the policy trains).
+    retrain : bool
+        Train anew even if the output folder holds the runs.
+    progress : bool
+        Progress bars.
+    full : bool
+        The multi-seed benchmark: its cells run on :mod:`train.sweep.run` (Ray
+        when installed, else in-process).
+    backend : str
+        Sweep backend of ``--full``: ``"auto"``, ``"ray"`` or ``"local"``.
+    address : str or None
+        Ray cluster address of ``--full`` (``"auto"``, ``"host:port"``,
+        ``"ray://host:port"``); None starts a local Ray.
+    command : str
+        The command line, for the report.
+    """
+
+    out: str = "irs_bench_output"
+    jobs: tuple[TrainJob, ...] = (TrainJob("ppo", "ppo", 0, QUICK_TIMESTEPS, group="ppo"),)
+    baselines: tuple[str, ...] = QUICK_BASELINES
+    env_id: str = "IRS/YawTracking-v0"
+    train_env_kwargs: dict[str, Any] = field(default_factory=lambda: dict(TRAIN_ENV_KWARGS))
+    speeds: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
+    maneuvers: tuple[str, ...] = ("sine", "lane_change")
+    conditions: tuple[str, ...] = ("nominal", "as_built")
+    seeds: int = 3
+    frequency_speeds: tuple[float, ...] = (3.0, 3.5)
+    scale_transfer: ScaleTransferSettings | None = field(default_factory=quick_scale_transfer)
+    workers: int = 2
+    retrain: bool = False
+    progress: bool = True
+    full: bool = False
+    backend: str = "auto"
+    address: str | None = None
+    command: str = "irs-bench"
+
+    def __post_init__(self) -> None:
+        check_positive_int(self.workers, "jobs")
+        labels = [j.label for j in self.jobs]
+        if len(set(labels)) != len(labels):
+            raise ParameterError(f"training labels must be unique, got {labels}")
+
+    def eval_settings(self) -> Any:
+        """Return the evaluation grid as :class:`train.evaluation.grid.EvalSettings`."""
+        from train.evaluation.grid import EvalSettings
+
+        return EvalSettings(
+            speeds=self.speeds,
+            maneuvers=self.maneuvers,
+            conditions=self.conditions,
+            seeds=self.seeds,
+            frequency_speeds=self.frequency_speeds,
+        )
+
+
+def quick_config(**changes: Any) -> BenchConfig:
+    """Return the quick benchmark's configuration, with ``changes`` applied."""
+    return dataclasses.replace(BenchConfig(), **changes)
+
+
+def full_config(
+    algos: Sequence[str] | None = None,
+    train_seeds: int = 3,
+    timesteps: int | None = None,
+    residual: bool = True,
+    **changes: Any,
+) -> BenchConfig:
+    """Return the multi-seed benchmark's configuration.
+
+    Parameters
+    ----------
+    algos : sequence of str, optional
+        Algorithms (default every one available).
+    train_seeds : int, optional
+        Training seeds per algorithm.
+    timesteps : int, optional
+        Budget per run (default each hyperparameter file's).
+    residual : bool, optional
+        Also train PPO as a residual on the DAC (``ppo_residual``).
+    **changes
+        Other :class:`BenchConfig` fields.
+
+    Returns
+    -------
+    BenchConfig
+        The configuration.
+    """
+    from train.evaluation.grid import EvalSettings
+    from train.evaluation.scale_transfer import ScaleTransferSettings
+    from train.training.algos import ALGOS
+
+    every = ("ppo", "sac", "td3", "a2c", "recurrentppo")
+    algos = list(algos) if algos else [a for a in every if a in ALGOS]
+    check_positive_int(train_seeds, "train_seeds")
+    jobs = [
+        TrainJob(f"{a}_s{s}", a, s, timesteps, group=a) for a in algos for s in range(train_seeds)
+    ]
+    if residual:
+        jobs += [
+            TrainJob(f"ppo_residual_s{s}", "ppo", s, timesteps, "dac", group="ppo_residual")
+            for s in range(train_seeds)
+        ]
+    grid = EvalSettings()
+    defaults = {
+        "jobs": tuple(jobs),
+        "speeds": grid.speeds,
+        "maneuvers": tuple(MANEUVERS),
+        "seeds": 5,
+        "full": True,
+        "out": "irs_bench_output/full",
+        "scale_transfer": ScaleTransferSettings(
+            maneuvers=("sine", "step", "chirp", "sine_large"),
+            conditions=("nominal", "as_built"),
+            seeds=5,
+        ),
+    }
+    return BenchConfig(**{**defaults, **changes})

@@ -1,0 +1,139 @@
+"""``irs-bench``: train, evaluate against the scripted baselines, write the report.
+
+With no arguments, the quick benchmark (about 5 minutes on 2 CPU cores): PPO
+trained for 200k steps with speed and as-built randomization, evaluated beside
+``open_loop``, ``p``, ``dac``, ``dac_no_actuator``, ``scheduled_dac`` and
+``adaptive_dac``, the scale transfer to the full-size twins, and the report.
+``--full`` runs the multi-seed benchmark of every algorithm on the sweep
+engine. What each step does is described in :mod:`train.bench.run`; the
+presets are :mod:`train.bench.config`.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from train.bench.config import (
+    QUICK_TIMESTEPS,
+    BenchConfig,
+    TrainJob,
+    full_config,
+    quick_config,
+)
+from train.bench.run import run_bench
+from train.common.cli import ArgumentParser, command_line, float_list, run_cli
+from train.evaluation.protocol import MANEUVERS
+
+__all__ = ["build_parser", "config_from_args", "main"]
+
+
+def build_parser() -> ArgumentParser:
+    """Build the ``irs-bench`` argument parser."""
+    p = ArgumentParser(
+        prog="irs-bench",
+        description="Train a PPO policy, evaluate it beside the scripted baselines, "
+        "write report.md and report.html (quick: about 5 minutes on 2 cores).",
+    )
+    p.add_argument(
+        "--out", help="output folder (default irs_bench_output/; --full: irs_bench_output/full/)"
+    )
+    p.add_argument("--full", action="store_true", help="multi-seed benchmark of every algorithm")
+    p.add_argument("--timesteps", type=int, help="training budget per policy [env steps]")
+    p.add_argument("--algos", nargs="+", help="algorithms to train (--full: all)")
+    p.add_argument("--train-seeds", type=int, help="training seeds per algorithm (--full: 3)")
+    p.add_argument("--seeds", type=int, help="evaluation seeds per cell (quick 3, full 5)")
+    p.add_argument("--speeds", nargs="+", metavar="U", help="evaluation speeds [m/s]")
+    p.add_argument("--maneuvers", nargs="+", help=f"maneuvers ({' '.join(MANEUVERS)})")
+    p.add_argument("--baselines", nargs="+", help="scripted controllers to compare")
+    p.add_argument("--residual", action="store_true", help="also train PPO as a residual on DAC")
+    p.add_argument(
+        "--no-scale-transfer", action="store_true", help="skip the full-size twin evaluation"
+    )
+    p.add_argument("--jobs", type=int, default=2, help="processes (default 2; --full: Ray CPUs)")
+    p.add_argument(
+        "--backend",
+        choices=("auto", "ray", "local"),
+        default="auto",
+        help="--full: run the cells on Ray (auto: when installed) or in-process",
+    )
+    p.add_argument(
+        "--address", help="--full: join this Ray cluster (auto, host:port, ray://host:port)"
+    )
+    p.add_argument("--retrain", action="store_true", help="train even if the runs exist")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def config_from_args(args: Any, command: str) -> BenchConfig:
+    """Build a :class:`BenchConfig` from parsed arguments."""
+    from train.training.algos import algo_class
+
+    for algo in args.algos or ():
+        algo_class(algo)
+    changes: dict[str, Any] = {
+        "workers": args.jobs,
+        "backend": args.backend,
+        "address": args.address,
+        "retrain": args.retrain,
+        "progress": not args.no_progress,
+        "command": command,
+    }
+    if args.out:
+        changes["out"] = args.out
+    if args.seeds is not None:
+        changes["seeds"] = args.seeds
+    speeds = float_list(args.speeds, "--speeds")
+    if speeds:
+        changes["speeds"] = speeds
+    if args.maneuvers:
+        changes["maneuvers"] = tuple(args.maneuvers)
+    if args.baselines:
+        changes["baselines"] = tuple(args.baselines)
+    if args.no_scale_transfer:
+        changes["scale_transfer"] = None
+    if args.full:
+        return full_config(
+            algos=args.algos,
+            train_seeds=args.train_seeds or 3,
+            timesteps=args.timesteps,
+            residual=True,
+            **changes,
+        )
+    seeds = args.train_seeds or 1
+    algos = args.algos or ["ppo"]
+    timesteps = args.timesteps if args.timesteps is not None else QUICK_TIMESTEPS
+    jobs = []
+    for algo in algos:
+        for s in range(seeds):
+            label = algo if seeds == 1 else f"{algo}_s{s}"
+            jobs.append(TrainJob(label, algo, s, timesteps, group=algo))
+    if args.residual:
+        for s in range(seeds):
+            label = "ppo_residual" if seeds == 1 else f"ppo_residual_s{s}"
+            jobs.append(TrainJob(label, "ppo", s, timesteps, "dac", group="ppo_residual"))
+    changes["jobs"] = tuple(jobs)
+    return quick_config(**changes)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    command = command_line("irs-bench", argv)
+    import torch
+
+    torch.set_num_threads(1)
+    run_bench(config_from_args(args, command))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``irs-bench`` on ``argv`` (default ``sys.argv[1:]``); return the exit status.
+
+    Bad arguments give status 2 and one line on stderr (:func:`train.common.cli.run_cli`).
+    """
+    return run_cli("irs-bench", _main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

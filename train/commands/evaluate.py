@@ -1,0 +1,115 @@
+r"""``irs-eval``: evaluate scripted baselines and trained runs on the IRS protocol.
+
+Example::
+
+    irs-eval --policies dac p runs/ppo_1 --speeds 3.0 3.5 --maneuvers sine step \
+        --seeds 3 --out results/
+
+Policies are baseline names (:func:`baselines.list_policies`) or run folders
+of ``irs-train`` (``LABEL=PATH`` names one); the grid is described in
+:mod:`train.evaluation.grid` and the output folder in
+:mod:`train.evaluation.results`. ``--report`` also builds the report
+(:func:`train.report.build.build_report`).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import baselines
+from irs_gym.validation import check_positive_int
+from train.common.cli import ArgumentParser, float_list, run_cli, status
+from train.evaluation.grid import EvalSettings, evaluate_grid
+from train.evaluation.policies import resolve_policies
+from train.evaluation.protocol import CONDITIONS, DEFAULT_MANEUVERS, MANEUVERS
+from train.evaluation.results import write_results
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> ArgumentParser:
+    """Build the ``irs-eval`` argument parser."""
+    p = ArgumentParser(
+        prog="irs-eval",
+        description="Evaluate scripted baselines and irs-train runs on the IRS protocol.",
+        epilog=f"baselines: {', '.join(baselines.list_policies())}; "
+        f"maneuvers: {', '.join(MANEUVERS)}; conditions: {', '.join(CONDITIONS)}",
+    )
+    p.add_argument(
+        "--policies", nargs="+", required=True, metavar="POLICY",
+        help="baseline names and/or run folders (LABEL=PATH to name one)",
+    )  # fmt: skip
+    p.add_argument(
+        "--speeds", nargs="+", metavar="U",
+        help="speeds [m/s] (default 2.0 to 4.5 in 0.25 steps)",
+    )  # fmt: skip
+    p.add_argument(
+        "--maneuvers", nargs="+", default=list(DEFAULT_MANEUVERS),
+        help=f"maneuvers (default {' '.join(DEFAULT_MANEUVERS)}; all: {' '.join(MANEUVERS)})",
+    )  # fmt: skip
+    p.add_argument(
+        "--conditions", nargs="+", default=list(CONDITIONS), help="plant conditions (default both)"
+    )
+    p.add_argument("--seeds", type=int, default=3, help="seeds per cell (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    p.add_argument(
+        "--trace-speeds", nargs="*", default=None, metavar="U",
+        help="speeds of the grid with traces (default 3.0 3.5; no value: none)",
+    )  # fmt: skip
+    p.add_argument("--no-frequency", action="store_true", help="skip the frequency score")
+    p.add_argument(
+        "--frequency-speeds", nargs="+", metavar="U", help="speeds of the frequency score"
+    )
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.add_argument("--report", action="store_true", help="also build report.md and report.html")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    return p
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    import torch
+
+    torch.set_num_threads(check_positive_int(args.threads, "--threads"))
+    speeds: dict[str, tuple[float, ...]] = {}  # the ones given (else EvalSettings' defaults)
+    for key, flag in (
+        ("speeds", "--speeds"),
+        ("trace_speeds", "--trace-speeds"),
+        ("frequency_speeds", "--frequency-speeds"),
+    ):
+        values = float_list(getattr(args, key), flag)
+        if values is not None:
+            speeds[key] = values
+    settings = EvalSettings(
+        maneuvers=tuple(args.maneuvers),
+        conditions=tuple(args.conditions),
+        seeds=args.seeds,
+        seed=args.seed,
+        frequency=not args.no_frequency,
+        **speeds,
+    )
+    sources = resolve_policies(args.policies, device=args.device)
+    result = evaluate_grid(sources, settings, progress=not args.no_progress)
+    out = write_results(result, args.out)
+    status(f"irs-eval: {len(result.rows)} episodes in {result.wall_s:.1f} s; wrote {out}/")
+    if args.report:
+        from train.report.build import build_report
+
+        build_report(out)
+        status(f"irs-eval: wrote {out}/report.md and {out}/report.html")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``irs-eval`` on ``argv`` (default ``sys.argv[1:]``); return the exit status.
+
+    Bad arguments give status 2 and one line on stderr (:func:`train.common.cli.run_cli`).
+    """
+    return run_cli("irs-eval", _main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""Writing results: plain YAML/JSON values, and files written whole or not at all.
+
+:func:`yaml_safe` turns dataclasses, arrays, paths, enums... into plain
+values; :func:`write_yaml` and :func:`write_json` write them.
+:func:`atomic_write_text` writes a file so that a reader, or a program
+started after a crash, sees the old content or the new one, never a part.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import uuid
+from collections.abc import Mapping
+from dataclasses import fields, is_dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+__all__ = ["atomic_write_text", "write_json", "write_yaml", "yaml_safe"]
+
+
+def yaml_safe(value: Any) -> Any:
+    """Convert a value to plain YAML/JSON types (dicts, lists, str, numbers, bool, None).
+
+    Dataclasses become dicts of their fields (with a ``type`` entry), tuples
+    and arrays lists, paths and enums strings, non-finite floats strings,
+    classes and functions their qualified names, anything else its repr.
+
+    Parameters
+    ----------
+    value : object
+        The value.
+
+    Returns
+    -------
+    object
+        The converted value.
+    """
+    if value is None or isinstance(value, bool | str | int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, np.generic):
+        return yaml_safe(value.item())
+    if isinstance(value, np.ndarray):
+        return yaml_safe(value.tolist())
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, Enum):
+        return str(value.value)
+    if isinstance(value, Mapping):
+        return {str(k): yaml_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | set | frozenset):
+        return [yaml_safe(v) for v in value]
+    if is_dataclass(value) and not isinstance(value, type):
+        out = {"type": type(value).__name__}
+        out.update({f.name: yaml_safe(getattr(value, f.name)) for f in fields(value)})
+        return out
+    if isinstance(value, type) or callable(value):
+        module = getattr(value, "__module__", "")
+        name = getattr(value, "__qualname__", repr(value))
+        return f"{module}.{name}" if module else name
+    return repr(value)
+
+
+def write_yaml(path: str | Path, data: Any) -> None:
+    """Write ``data`` (made :func:`yaml_safe`) as YAML, keys in insertion order."""
+    Path(path).write_text(yaml.safe_dump(yaml_safe(data), sort_keys=False))
+
+
+def write_json(path: str | Path, data: Any) -> None:
+    """Write ``data`` (made :func:`yaml_safe`) as indented JSON."""
+    Path(path).write_text(json.dumps(yaml_safe(data), indent=2) + "\n")
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write a file so that readers see the old content or the new one, never a part.
+
+    The text goes to a temporary file in the same folder, is flushed to disk
+    and renamed over ``path`` (``os.replace``, atomic on POSIX filesystems).
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination (its folder is created).
+    text : str
+        Content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+    try:
+        with tmp.open("w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path

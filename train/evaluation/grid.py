@@ -1,0 +1,413 @@
+"""The evaluation grid: every policy x maneuver x plant condition x speed x seed.
+
+:func:`evaluate_grid` runs the cells of an :class:`EvalSettings` grid for
+each :class:`~train.evaluation.policies.PolicySource`. Each policy runs every
+maneuver (:data:`train.evaluation.protocol.MANEUVERS`), at every speed, in
+every plant condition (``nominal``, ``as_built``:
+:data:`train.evaluation.protocol.CONDITIONS`), for ``seeds`` seeds. The seeds
+of one cell run side by side in one native vector env; in the ``as_built``
+condition seed ``k`` is also as-built car ``k``, the same car for every
+controller, maneuver and speed. Scripted controllers are built from the
+nominal car and the cell's env; a run is evaluated with its own observation
+options (history, control period...) and its frozen ``VecNormalize``
+statistics. The closed-loop frequency score (:mod:`train.evaluation.frequency`)
+adds one cell per condition and frequency speed.
+
+The tables come back as an :class:`EvaluationResult`;
+:mod:`train.evaluation.results` writes them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from irs_gym.validation import ParameterError, check_positive, check_positive_int
+from train.evaluation.frequency import (
+    FREQUENCIES_HZ,
+    SETTLE_TIME,
+    WINDOW,
+    frequency_score,
+    measure_closed_loop,
+    multisine_driver,
+)
+from train.evaluation.policies import PolicySource
+from train.evaluation.protocol import (
+    CONDITIONS,
+    DEFAULT_MANEUVERS,
+    DEFAULT_SPEEDS,
+    DESIGN_SPEED,
+    MANEUVERS,
+    OFF_DESIGN_SPEED,
+    get_condition,
+    get_maneuver,
+)
+from train.evaluation.rollout import Trajectory, episode_metrics, rollout
+from train.training.envs import make_native_vector_env
+
+__all__ = ["CHECK_SPEEDS", "EvalSettings", "EvaluationResult", "evaluate_grid"]
+
+CHECK_SPEEDS: tuple[float, ...] = (DESIGN_SPEED, OFF_DESIGN_SPEED)
+"""Default speeds of the traces and of the frequency score [m/s]."""
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    """What :func:`evaluate_grid` runs.
+
+    Parameters
+    ----------
+    speeds : tuple of float
+        Speed grid [m/s].
+    maneuvers : tuple of str
+        Maneuver names.
+    conditions : tuple of str
+        Plant conditions.
+    seeds : int
+        Seeds per cell.
+    seed : int
+        First seed (seeds are ``seed, seed + 1, ...``).
+    trace_speeds : tuple of float
+        Speeds of the grid whose time series are kept (first seed) [m/s];
+        speeds that are not in ``speeds`` have no cells and give no traces.
+    frequency : bool
+        Measure the closed-loop frequency score.
+    frequency_speeds : tuple of float
+        Speeds of the frequency score [m/s].
+    frequency_amplitude : float
+        Amplitude of each multisine component [V].
+    """
+
+    speeds: tuple[float, ...] = DEFAULT_SPEEDS
+    maneuvers: tuple[str, ...] = DEFAULT_MANEUVERS
+    conditions: tuple[str, ...] = tuple(CONDITIONS)
+    seeds: int = 3
+    seed: int = 0
+    trace_speeds: tuple[float, ...] = CHECK_SPEEDS
+    frequency: bool = True
+    frequency_speeds: tuple[float, ...] = CHECK_SPEEDS
+    frequency_amplitude: float = 0.04
+
+    def __post_init__(self) -> None:
+        for name in ("speeds", "trace_speeds", "frequency_speeds"):
+            values = tuple(check_positive(u, name, "m/s") for u in getattr(self, name))
+            object.__setattr__(self, name, values)
+        if not self.speeds:
+            raise ParameterError("speeds must hold at least one speed [m/s]")
+        if not self.maneuvers:
+            raise ParameterError(f"maneuvers must hold at least one of {list(MANEUVERS)}")
+        for m in self.maneuvers:
+            get_maneuver(m)
+        for c in self.conditions:
+            get_condition(c)
+        if not self.conditions:
+            raise ParameterError(f"conditions must hold at least one of {list(CONDITIONS)}")
+        check_positive_int(self.seeds, "seeds")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError(f"seed must be an int >= 0, got {self.seed!r}")
+        check_positive(self.frequency_amplitude, "frequency_amplitude", "V")
+        for name in ("maneuvers", "conditions", "speeds"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ParameterError(f"{name} has repeated entries: {list(values)}")
+
+    @property
+    def n_cells(self) -> int:
+        """Vector-env episodes the grid needs per policy (frequency score included)."""
+        freq = len(self.frequency_speeds) * len(self.conditions) if self.frequency else 0
+        return len(self.maneuvers) * len(self.conditions) * len(self.speeds) + freq
+
+
+@dataclass
+class EvaluationResult:
+    """Every table of an evaluation.
+
+    Attributes
+    ----------
+    rows : list of dict
+        ``metrics.csv`` rows.
+    frequency : list of dict
+        ``frequency.csv`` rows.
+    responses : list of dict
+        ``frequency_response.csv`` rows.
+    traces : list of dict
+        ``traces.csv`` rows.
+    cars : list of dict
+        ``cars.csv`` rows.
+    settings : EvalSettings
+        The settings.
+    policies : list of dict
+        The controllers: ``label``, ``kind``, ``source``, ``env_kwargs``.
+    wall_s : float
+        Wall time [s].
+    skipped : list of str
+        Cells a controller cannot run (a treadmill-trained run off the treadmill).
+    """
+
+    rows: list[dict[str, Any]]
+    frequency: list[dict[str, Any]]
+    responses: list[dict[str, Any]]
+    traces: list[dict[str, Any]]
+    cars: list[dict[str, Any]]
+    settings: EvalSettings
+    policies: list[dict[str, Any]]
+    wall_s: float = 0.0
+    skipped: list[str] = field(default_factory=list)
+
+    def merged(self, other: EvaluationResult) -> EvaluationResult:
+        """Return this result with another one's policies appended (same settings).
+
+        Parameters
+        ----------
+        other : EvaluationResult
+            A result of other policies on the same grid.
+
+        Returns
+        -------
+        EvaluationResult
+            Both, this one's rows first; ``wall_s`` is the sum.
+        """
+        if other.settings != self.settings:
+            raise ParameterError("can only merge evaluations of the same settings")
+        return EvaluationResult(
+            rows=self.rows + other.rows,
+            frequency=self.frequency + other.frequency,
+            responses=self.responses + other.responses,
+            traces=self.traces + other.traces,
+            cars=self.cars or other.cars,
+            settings=self.settings,
+            policies=self.policies + other.policies,
+            wall_s=self.wall_s + other.wall_s,
+            skipped=self.skipped + other.skipped,
+        )
+
+
+# ---------------------------------------------------------------- the grid
+
+
+# ---------------------------------------------------------------- the grid
+
+
+def _cell_kwargs(
+    source: PolicySource, maneuver_kwargs: dict[str, Any], condition: str, speed: float
+) -> dict[str, Any]:
+    return {
+        **source.env_kwargs,
+        **maneuver_kwargs,
+        **get_condition(condition).env_kwargs(),
+        "speed": float(speed),
+    }
+
+
+def _progress(total: int, enabled: bool, desc: str) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, disable=not enabled, desc=desc, unit="cell", leave=True)
+
+
+def _cars(settings: EvalSettings) -> list[dict[str, Any]]:
+    if "as_built" not in settings.conditions:
+        return []
+    from irs_gym.envs.config import Randomization
+
+    condition = get_condition("as_built")
+    env = gym.make("IRS/YawTracking-v0", **condition.env_kwargs())
+    nominal = env.unwrapped.config.plant_vehicle
+    rows = []
+    for k in range(settings.seeds):
+        env.reset(seed=settings.seed + k)
+        car = env.unwrapped.plant_vehicle
+        row: dict[str, Any] = {"seed": settings.seed + k}
+        for name in Randomization.CHASSIS_FIELDS:
+            row[name] = getattr(car.chassis, name) / getattr(nominal.chassis, name)
+        for axle in ("front", "rear"):
+            built, nom = getattr(car, f"{axle}_steer"), getattr(nominal, f"{axle}_steer")
+            for name in Randomization.ACTUATOR_FIELDS:
+                row[f"{axle}_{name}"] = getattr(built, name) / getattr(nom, name)
+        rows.append(row)
+    env.close()
+    return rows
+
+
+def evaluate_grid(
+    policies: Sequence[PolicySource],
+    settings: EvalSettings | None = None,
+    *,
+    progress: bool = True,
+    on_cell: Callable[[], None] | None = None,
+) -> EvaluationResult:
+    """Evaluate every policy on the grid of ``settings``.
+
+    Parameters
+    ----------
+    policies : sequence of PolicySource
+        The controllers (:func:`~train.evaluation.policies.resolve_policies`).
+    settings : EvalSettings, optional
+        The grid (default :class:`EvalSettings`).
+    progress : bool, optional
+        Show a tqdm bar.
+    on_cell : callable, optional
+        Called after every cell (e.g. to report progress from another process).
+
+    Returns
+    -------
+    EvaluationResult
+        Every table.
+    """
+    settings = settings or EvalSettings()
+    t0 = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    traces: list[dict[str, Any]] = []
+    freq_rows: list[dict[str, Any]] = []
+    responses: list[dict[str, Any]] = []
+    bar = _progress(len(policies) * settings.n_cells, progress, "irs-eval")
+    skipped: list[str] = []
+
+    def done(cells: int = 1) -> None:
+        bar.update(cells)
+        for _ in range(cells if on_cell is not None else 0):
+            on_cell()  # type: ignore[misc]
+
+    def skip(source: PolicySource, what: str, cells: int) -> None:
+        skipped.append(f"{source.label}: {what} (its observation has the treadmill entries)")
+        done(cells)
+
+    for source in policies:
+        for maneuver_name in settings.maneuvers:
+            maneuver = get_maneuver(maneuver_name)
+            if source.treadmill_only and maneuver.env_id != "IRS/Treadmill-v0":
+                cells = len(settings.conditions) * len(settings.speeds)
+                skip(source, f"maneuver {maneuver_name}", cells)
+                continue
+            for condition in settings.conditions:
+                for speed in settings.speeds:
+                    bar.set_postfix_str(f"{source.label} {maneuver_name} {condition} {speed:g}")
+                    cell_rows, cell_traces = _maneuver_cell(
+                        source, maneuver_name, condition, speed, settings
+                    )
+                    rows.extend(cell_rows)
+                    traces.extend(cell_traces)
+                    done()
+        if settings.frequency and source.treadmill_only:
+            cells = len(settings.conditions) * len(settings.frequency_speeds)
+            skip(source, "frequency score", cells)
+        elif settings.frequency:
+            for condition in settings.conditions:
+                for speed in settings.frequency_speeds:
+                    bar.set_postfix_str(f"{source.label} frequency {condition} {speed:g}")
+                    f_rows, r_rows = _frequency_cell(source, condition, speed, settings)
+                    freq_rows.extend(f_rows)
+                    responses.extend(r_rows)
+                    done()
+    bar.close()
+    return EvaluationResult(
+        rows=rows,
+        frequency=freq_rows,
+        responses=responses,
+        traces=traces,
+        cars=_cars(settings),
+        settings=settings,
+        policies=[
+            {"label": p.label, "kind": p.kind, "source": p.source, "env_kwargs": p.env_kwargs}
+            for p in policies
+        ],
+        wall_s=time.perf_counter() - t0,
+        skipped=skipped,
+    )
+
+
+def _maneuver_cell(
+    source: PolicySource, maneuver_name: str, condition: str, speed: float, settings: EvalSettings
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    # One cell: every seed of one maneuver, condition and speed side by side.
+    # Returns its metric rows and (at a trace speed) the first seed's trace.
+    maneuver = get_maneuver(maneuver_name)
+    seeds = [settings.seed + i for i in range(settings.seeds)]
+    kwargs = _cell_kwargs(source, maneuver.env_kwargs, condition, speed)
+    venv = make_native_vector_env(maneuver.env_id, settings.seeds, kwargs)
+    policy = source.make(venv)
+    traj = rollout(policy, venv, settings.seed)
+    venv.close()
+    ident = {
+        "policy": source.label,
+        "kind": source.kind,
+        "source": source.source,
+        "maneuver": maneuver_name,
+        "env_id": maneuver.env_id,
+        "condition": condition,
+        "speed": float(speed),
+        "design_speed": math.isclose(speed, DESIGN_SPEED),
+    }
+    rows = [{**ident, "seed": seeds[i], **m} for i, m in enumerate(episode_metrics(traj))]
+    trace_speeds = {round(u, 9) for u in settings.trace_speeds}
+    traces = _trace_rows(ident, seeds[0], traj) if round(speed, 9) in trace_speeds else []
+    return rows, traces
+
+
+def _trace_rows(ident: dict[str, Any], seed: int, traj: Trajectory) -> list[dict[str, Any]]:
+    s = traj.signals
+    keep = traj.valid[:, 0]
+    out = []
+    for k in np.flatnonzero(keep):
+        out.append(
+            {
+                "policy": ident["policy"],
+                "maneuver": ident["maneuver"],
+                "condition": ident["condition"],
+                "speed": ident["speed"],
+                "seed": seed,
+                "time": float(s["time"][k, 0]),
+                "yaw_rate": float(s["yaw_rate"][k, 0]),
+                "yaw_rate_ref": float(s["yaw_rate_ref"][k, 0]),
+                "front_cmd": float(s["front_cmd"][k, 0]),
+                "rear_cmd": float(s["rear_cmd"][k, 0]),
+            }
+        )
+    return out
+
+
+def _frequency_cell(
+    source: PolicySource, condition: str, speed: float, settings: EvalSettings
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    maneuver_kwargs = {
+        "driver": multisine_driver(settings.frequency_amplitude),
+        "episode_length": SETTLE_TIME + WINDOW,
+    }
+    kwargs = _cell_kwargs(source, maneuver_kwargs, condition, speed)
+    venv = make_native_vector_env("IRS/YawTracking-v0", settings.seeds, kwargs)
+    policy = source.make(venv)
+    h, h_ref = measure_closed_loop(policy, venv, settings.seed)
+    venv.close()
+    rows, responses = [], []
+    for i in range(settings.seeds):
+        seed = settings.seed + i
+        ident = {
+            "policy": source.label,
+            "kind": source.kind,
+            "condition": condition,
+            "speed": float(speed),
+            "design_speed": math.isclose(speed, DESIGN_SPEED),
+            "seed": seed,
+        }
+        rows.append({**ident, **frequency_score(h[:, i], h_ref[:, i])})
+        for j, f in enumerate(FREQUENCIES_HZ):
+            responses.append(
+                {
+                    "policy": source.label,
+                    "condition": condition,
+                    "speed": float(speed),
+                    "seed": seed,
+                    "frequency_hz": f,
+                    "gain_db": float(20 * np.log10(abs(h[j, i]))),
+                    "phase_deg": float(np.degrees(np.angle(h[j, i]))),
+                    "reference_gain_db": float(20 * np.log10(abs(h_ref[j, i]))),
+                    "reference_phase_deg": float(np.degrees(np.angle(h_ref[j, i]))),
+                }
+            )
+    return rows, responses

@@ -1,0 +1,351 @@
+"""Benchmark report from an ``irs-eval`` output folder: ``report.md`` and ``report.html``.
+
+:func:`build_report` reads the folder's tables (``metrics.csv``,
+``metrics.json``, ``frequency.csv``, ``frequency_response.csv``,
+``traces.csv``, ``cars.csv`` and, when ``irs-bench`` wrote it,
+``bench.json``) and writes, next to them:
+
+- ``figures/*.png``: the yaw-rate traces of every controller against the
+  reference model at the trace speeds (the paper's figures 13-17), the
+  NRMSE against speed for every controller (nominal and as-built panels,
+  one figure per maneuver), the measured closed-loop frequency responses,
+  and the model's Bode plot of both steer paths with and without actuator
+  dynamics (the paper's figure 11);
+- ``report.md``: the tables (NRMSE per controller x speed x plant
+  condition, a summary per maneuver, the frequency score, the saturation /
+  rate-limit / belt metrics, and, when the folder has ``scale_transfer.json``,
+  the scale transfer to the full-size twins with the nonlinear-range
+  similitude study), the figures, the settings, seeds, versions and git
+  commit;
+- ``report.html``: the same, self-contained (figures embedded as base64 PNG).
+
+Means over several seeds come with 95 % confidence intervals (Student-t
+across seeds). When ``bench.json`` groups several trained runs under one
+name (``irs-bench --full``: one run per training seed), the group's value
+is the mean over its runs, each run first averaged over the evaluation
+seeds, and the interval is across training seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from irs_gym.validation import ParameterError
+from train.evaluation.frequency import FREQUENCY_COLUMNS
+from train.evaluation.protocol import DESIGN_SPEED
+from train.evaluation.scale_transfer import read_scale_transfer
+from train.report.document import Block, to_html, to_markdown
+from train.report.figures import figure_bode, figure_frequency, figure_nrmse, figure_traces
+from train.report.scale_transfer import scale_transfer_blocks
+from train.report.tables import aggregate, format_ci, format_number, read_csv
+
+__all__ = ["build_report"]
+
+
+def _unique(values: Iterable[Any]) -> list[Any]:
+    seen: list[Any] = []
+    for v in values:
+        if v not in seen:
+            seen.append(v)
+    return seen
+
+
+def _display_policies(policies: Sequence[str], groups: dict[str, str]) -> list[str]:
+    return _unique(groups.get(p, p) for p in policies)
+
+
+def _metric_table(
+    rows: list[dict[str, Any]],
+    metrics: Sequence[str],
+    policies: Sequence[str],
+    conditions: Sequence[str],
+    speeds: Sequence[float],
+    groups: dict[str, str],
+) -> tuple[list[str], list[list[str]]]:
+    # One row per controller x condition x speed, one column per metric.
+    aggs = {m: aggregate(rows, m, ("policy", "condition", "speed"), groups) for m in metrics}
+    table = []
+    for label in policies:
+        for condition in conditions:
+            for u in speeds:
+                key = (label, condition, u)
+                if key in aggs[metrics[0]]:
+                    table.append(
+                        [label, condition, f"{u:g}"] + [format_ci(aggs[m][key]) for m in metrics]
+                    )
+    return ["controller", "condition", "speed", *metrics], table
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+@dataclass(frozen=True)
+class _Results:
+    # The tables of an irs-eval output folder, as the report sections read them.
+    folder: Path
+    rows: list[dict[str, Any]]
+    freq: list[dict[str, Any]]
+    responses: list[dict[str, Any]]
+    traces: list[dict[str, Any]]
+    cars: list[dict[str, Any]]
+    meta: dict[str, Any]
+    bench: dict[str, Any]
+
+    @property
+    def groups(self) -> dict[str, str]:
+        return dict(self.bench.get("groups", {}))
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        return self.meta.get("settings", {})
+
+    @property
+    def policies(self) -> list[str]:
+        return _unique(r["policy"] for r in self.rows)
+
+    @property
+    def shown(self) -> list[str]:
+        return _display_policies(self.policies, self.groups)
+
+    @property
+    def maneuvers(self) -> list[str]:
+        return _unique(r["maneuver"] for r in self.rows)
+
+    @property
+    def conditions(self) -> list[str]:
+        return _unique(r["condition"] for r in self.rows)
+
+    @property
+    def speeds(self) -> list[float]:
+        return sorted({r["speed"] for r in self.rows})
+
+
+def _intro_blocks(res: _Results, title: str) -> list[Block]:
+    blocks = [Block("h1", title)]
+    if res.bench.get("command"):
+        blocks.append(Block("p", "Made by:"))
+        blocks.append(Block("code", res.bench["command"]))
+    n_seeds = len({r["seed"] for r in res.rows})
+    intro = (
+        f"{len(res.shown)} controllers, {len(res.maneuvers)} maneuver(s), "
+        f"{len(res.conditions)} plant condition(s), {len(res.speeds)} speed(s), {n_seeds} "
+        "seed(s) per cell. NRMSE = RMS(r - r_ref) / RMS(r_ref) of the true yaw rate against "
+        "the reference model, in %; means over seeds"
+        + (" with 95 % t-intervals" if n_seeds > 1 or res.groups else "")
+        + f". Design speed {DESIGN_SPEED} m/s."
+    )
+    blocks.append(Block("p", intro))
+    return blocks
+
+
+def _summary_blocks(res: _Results) -> list[Block]:
+    agg = aggregate(res.rows, "nrmse", ("policy", "maneuver", "condition"), res.groups)
+    header = ["controller"] + [f"{m} / {c}" for m in res.maneuvers for c in res.conditions]
+    table = []
+    for label in res.shown:
+        table.append(
+            [label]
+            + [
+                format_ci(agg[(label, m, c)], percent=True) if (label, m, c) in agg else "-"
+                for m in res.maneuvers
+                for c in res.conditions
+            ]
+        )
+    return [
+        Block("h2", "Summary: mean NRMSE over the speed grid [%]"),
+        Block("table", (header, table)),
+    ]
+
+
+def _nrmse_tables(res: _Results, sel: list[dict[str, Any]]) -> list[Block]:
+    # One table per plant condition: NRMSE [%] per controller x speed.
+    agg_speed = aggregate(sel, "nrmse", ("policy", "condition", "speed"), res.groups)
+    blocks = []
+    for condition in res.conditions:
+        blocks.append(Block("h3", f"NRMSE [%], {condition}"))
+        header = ["controller"] + [
+            f"{u:g}" + (" (design)" if u == DESIGN_SPEED else "") for u in res.speeds
+        ]
+        table = []
+        for label in res.shown:
+            table.append(
+                [label]
+                + [
+                    format_ci(agg_speed[(label, condition, u)], percent=True)
+                    if (label, condition, u) in agg_speed
+                    else "-"
+                    for u in res.speeds
+                ]
+            )
+        blocks.append(Block("table", (header, table)))
+    return blocks
+
+
+def _maneuver_blocks(res: _Results, maneuver: str) -> list[Block]:
+    blocks = [Block("h2", f"Maneuver `{maneuver}`")]
+    desc = res.settings.get("maneuver_descriptions", {}).get(maneuver)
+    if desc:
+        blocks.append(Block("p", desc + "."))
+    sel = [r for r in res.rows if r["maneuver"] == maneuver]
+    blocks += _nrmse_tables(res, sel)
+    folder, conditions = res.folder, res.conditions
+    name = f"figures/nrmse_{maneuver}.png"
+    if figure_nrmse(res.rows, res.shown, maneuver, conditions, res.groups, folder / name):
+        blocks.append(Block("figure", (name, f"NRMSE against speed, {maneuver}")))
+    trace_labels = [p for p in res.policies if p in {t["policy"] for t in res.traces}]
+    for condition in conditions:
+        name = f"figures/traces_{maneuver}_{condition}.png"
+        if figure_traces(res.traces, trace_labels, maneuver, condition, folder / name):
+            caption = f"yaw rate against the reference model, {maneuver}, {condition}"
+            blocks.append(Block("figure", (name, caption)))
+    blocks.append(Block("h3", "Other metrics at the trace speeds"))
+    other = ("peak_error", "rear_cmd_rms", "saturation_rear", "rate_limit_rear", "return")
+    if any(math.isfinite(r["max_lateral_excursion"]) for r in sel):
+        other = (*other, "max_lateral_excursion", "belt_departures")
+    trace_speeds = [u for u in res.settings.get("trace_speeds", [DESIGN_SPEED]) if u in res.speeds]
+    table = _metric_table(sel, other, res.shown, conditions, trace_speeds, res.groups)
+    blocks.append(Block("table", table))
+    blocks.append(
+        Block(
+            "p",
+            "peak_error [rad/s], rear_cmd_rms [V], saturation_rear and rate_limit_rear "
+            "[fraction of time], return [-], max_lateral_excursion [m], belt_departures "
+            "[fraction of episodes].",
+        )
+    )
+    return blocks
+
+
+def _frequency_blocks(res: _Results) -> list[Block]:
+    if not res.freq:
+        return []
+    blocks = [
+        Block("h2", "Frequency-domain score (closed loop, measured on the env)"),
+        Block(
+            "p",
+            "Front command -> yaw rate, measured with a multisine (0.125-6 Hz) on the env "
+            "with the controller in the loop, against the reference model measured in the "
+            "same episode: gain error [dB] and phase error [deg] at 0.5, 1 and 2 Hz, and the "
+            "-3 dB bandwidth [Hz] of the closed loop (reference's in the last column).",
+        ),
+    ]
+    cols = [k for k in FREQUENCY_COLUMNS if k in res.freq[0]]
+    fspeeds = sorted({r["speed"] for r in res.freq})
+    table = _metric_table(res.freq, cols, res.shown, res.conditions, fspeeds, res.groups)
+    blocks.append(Block("table", table))
+    for condition in res.conditions:
+        for u in fspeeds:
+            name = f"figures/frequency_{condition}_{u:g}.png"
+            labels = [p for p in res.policies if any(r["policy"] == p for r in res.responses)]
+            if figure_frequency(res.responses, labels, condition, u, res.folder / name):
+                caption = f"closed-loop frequency response, {condition}, {u:g} m/s"
+                blocks.append(Block("figure", (name, caption)))
+    return blocks
+
+
+def _model_blocks(res: _Results, vehicle: str) -> list[Block]:
+    name = "figures/bode.png"
+    figure_bode(vehicle, DESIGN_SPEED, res.folder / name)
+    caption = f"Bode plot of {vehicle} at {DESIGN_SPEED} m/s, with and without actuator dynamics"
+    return [
+        Block("h2", "The model: command -> yaw rate of both steer paths"),
+        Block("figure", (name, caption)),
+    ]
+
+
+def _appendix_blocks(res: _Results) -> list[Block]:
+    # Training runs, the as-built cars, settings, seeds and versions.
+    blocks = []
+    bench, cars, meta = res.bench, res.cars, res.meta
+    if bench.get("training"):
+        blocks.append(Block("h2", "Training"))
+        header = ["run", "algo", "seed", "timesteps", "wall [s]", "env kwargs", "folder"]
+        table = [
+            [
+                t["label"],
+                t["algo"],
+                t["seed"],
+                t["timesteps"],
+                format_number(float(t.get("wall_s", math.nan)), 4),
+                json.dumps(t.get("env_kwargs", {})),
+                t["run_dir"],
+            ]
+            for t in bench["training"]
+        ]
+        blocks.append(Block("table", (header, table)))
+    if cars:
+        blocks.append(Block("h2", "The as-built cars (factor over the nominal value)"))
+        header = list(cars[0])
+        table = [[int(c["seed"])] + [format_number(c[k], 4) for k in header[1:]] for c in cars]
+        blocks.append(Block("table", (header, table)))
+    blocks.append(Block("h2", "Settings, seeds and versions"))
+    info = {
+        "settings": res.settings,
+        "policies": meta.get("policies", []),
+        "versions": meta.get("versions", {}),
+    }
+    if bench:
+        info["bench"] = {k: v for k, v in bench.items() if k not in ("training",)}
+    blocks.append(Block("code", json.dumps(info, indent=2)))
+    commit = meta.get("versions", {}).get("git_commit")
+    blocks.append(Block("p", f"git commit: `{commit}`"))
+    return blocks
+
+
+def build_report(
+    results: str | Path, title: str = "irs-gym benchmark", vehicle: str = "irs2"
+) -> Path:
+    """Write ``report.md``, ``report.html`` and ``figures/`` into a results folder.
+
+    Parameters
+    ----------
+    results : str or Path
+        An ``irs-eval`` output folder.
+    title : str, optional
+        Report title.
+    vehicle : str, optional
+        Catalogue car of the Bode plot (the evaluation's nominal car).
+
+    Returns
+    -------
+    Path
+        ``report.md``.
+
+    Raises
+    ------
+    ParameterError
+        If the folder has no ``metrics.csv``.
+    """
+    folder = Path(results)
+    if not (folder / "metrics.csv").is_file():
+        raise ParameterError(f"{str(folder)!r} is not an irs-eval output folder (no metrics.csv)")
+    res = _Results(
+        folder=folder,
+        rows=read_csv(folder / "metrics.csv"),
+        freq=read_csv(folder / "frequency.csv"),
+        responses=read_csv(folder / "frequency_response.csv"),
+        traces=read_csv(folder / "traces.csv"),
+        cars=read_csv(folder / "cars.csv"),
+        meta=_read_json(folder / "metrics.json"),
+        bench=_read_json(folder / "bench.json"),
+    )
+    (folder / "figures").mkdir(exist_ok=True)
+    blocks = _intro_blocks(res, title) + _summary_blocks(res)
+    for maneuver in res.maneuvers:
+        blocks += _maneuver_blocks(res, maneuver)
+    blocks += _frequency_blocks(res)
+    transfer = read_scale_transfer(folder)
+    if transfer:
+        blocks += scale_transfer_blocks(transfer)
+    blocks += _model_blocks(res, vehicle)
+    blocks += _appendix_blocks(res)
+    md_path = folder / "report.md"
+    md_path.write_text(to_markdown(blocks))
+    (folder / "report.html").write_text(to_html(blocks, folder, title))
+    return md_path

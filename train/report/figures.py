@@ -1,0 +1,280 @@
+"""The report's figures (PNG, matplotlib's Agg backend).
+
+=======================  ==================================================================
+:func:`figure_traces`    yaw rate of every controller against the reference model
+:func:`figure_nrmse`     NRMSE against speed, one panel per plant condition
+:func:`figure_frequency` measured closed-loop frequency responses and the reference's
+:func:`figure_bode`      the model's Bode plot of both steer paths, with and without
+                         actuator dynamics (the paper's figure 11)
+=======================  ==================================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from train.evaluation.protocol import DESIGN_SPEED
+from train.report.tables import aggregate
+
+__all__ = ["figure_bode", "figure_frequency", "figure_nrmse", "figure_traces"]
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _colors(labels: Sequence[str]) -> dict[str, Any]:
+    plt = _plt()
+    cmap = plt.get_cmap("tab10")
+    return {label: cmap(i % 10) for i, label in enumerate(labels)}
+
+
+def figure_traces(
+    traces: list[dict[str, Any]],
+    policies: Sequence[str],
+    maneuver: str,
+    condition: str,
+    path: Path,
+) -> bool:
+    """Plot yaw rate and reference against time, one panel per controller and speed.
+
+    Parameters
+    ----------
+    traces : list of dict
+        ``traces.csv`` rows.
+    policies : sequence of str
+        Controllers, in order.
+    maneuver, condition : str
+        The cell to plot.
+    path : Path
+        PNG file.
+
+    Returns
+    -------
+    bool
+        False (nothing written) when there is nothing to plot.
+    """
+    plt = _plt()
+    rows = [r for r in traces if r["maneuver"] == maneuver and r["condition"] == condition]
+    speeds = sorted({r["speed"] for r in rows})
+    labels = [p for p in policies if any(r["policy"] == p for r in rows)]
+    if not rows or not labels:
+        return False
+    fig, axes = plt.subplots(
+        len(labels), len(speeds), figsize=(4.2 * len(speeds), 1.6 * len(labels) + 0.6),
+        sharex=True, squeeze=False,
+    )  # fmt: skip
+    for i, label in enumerate(labels):
+        for j, speed in enumerate(speeds):
+            ax = axes[i][j]
+            sel = [r for r in rows if r["policy"] == label and r["speed"] == speed]
+            t = [r["time"] for r in sel]
+            ax.plot(t, [r["yaw_rate_ref"] for r in sel], "k--", lw=1.0, label="reference")
+            ax.plot(t, [r["yaw_rate"] for r in sel], lw=1.0, label="yaw rate")
+            ax.grid(True, alpha=0.3)
+            if i == 0:
+                ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""))
+            if j == 0:
+                ax.set_ylabel(f"{label}\nr [rad/s]", fontsize=8)
+            if i == len(labels) - 1:
+                ax.set_xlabel("time [s]")
+    axes[0][0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(f"yaw rate vs reference model: {maneuver}, {condition}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def figure_nrmse(
+    rows: list[dict[str, Any]],
+    policies: Sequence[str],
+    maneuver: str,
+    conditions: Sequence[str],
+    groups: dict[str, str],
+    path: Path,
+) -> bool:
+    """Plot NRMSE [%] against speed per controller, one panel per plant condition.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``metrics.csv`` rows.
+    policies : sequence of str
+        Controllers (group names where runs are grouped), in order.
+    maneuver : str
+        The maneuver.
+    conditions : sequence of str
+        Plant conditions, one panel each.
+    groups : dict
+        Policy label -> group name (:func:`~train.report.tables.aggregate`).
+    path : Path
+        PNG file.
+
+    Returns
+    -------
+    bool
+        False (nothing written) when the maneuver has no rows.
+    """
+    plt = _plt()
+    sel = [r for r in rows if r["maneuver"] == maneuver]
+    if not sel:
+        return False
+    agg = aggregate(sel, "nrmse", ("policy", "condition", "speed"), groups)
+    colors = _colors(policies)
+    fig, axes = plt.subplots(1, len(conditions), figsize=(5.5 * len(conditions), 4), squeeze=False)
+    for ax, condition in zip(axes[0], conditions, strict=True):
+        for label in policies:
+            pts = sorted((k[2], v) for k, v in agg.items() if k[0] == label and k[1] == condition)
+            if not pts:
+                continue
+            u = np.array([p[0] for p in pts])
+            m = np.array([100 * p[1].mean for p in pts])
+            h = np.array([100 * p[1].half_width for p in pts])
+            ax.plot(u, m, "o-", ms=3, color=colors[label], label=label)
+            if np.isfinite(h).any():
+                ax.fill_between(u, m - h, m + h, color=colors[label], alpha=0.15, lw=0)
+        ax.axvline(DESIGN_SPEED, color="grey", ls=":", lw=1)
+        # Log scale for values spanning decades (nominal: DAC at its design
+        # speed), linear otherwise, where the intervals show whole.
+        values = [100 * v.mean for k, v in agg.items() if k[1] == condition and v.mean > 0]
+        if values and max(values) / min(values) > 30:
+            ax.set_yscale("log")
+        else:
+            ax.set_ylim(bottom=0)
+        ax.set_xlabel("speed [m/s] (dotted: design speed)")
+        ax.set_ylabel("yaw-rate NRMSE [%]")
+        ax.set_title(condition)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"NRMSE against the reference model: {maneuver}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def figure_bode(vehicle_name: str, speed: float, path: Path) -> None:
+    """Plot the model's Bode diagram, command -> yaw rate, of both steer paths.
+
+    Parameters
+    ----------
+    vehicle_name : str
+        Catalogue car.
+    speed : float
+        Speed [m/s].
+    path : Path
+        PNG file.
+    """
+    import control
+
+    from irs_gym.dynamics import plant_transfer_function
+    from irs_gym.vehicles import get_vehicle
+
+    plt = _plt()
+    vehicle = get_vehicle(vehicle_name)
+    omega = np.logspace(-1, 2.5, 300)
+    fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
+    for axle, color in (("front", "C0"), ("rear", "C3")):
+        for actuator in (True, False):
+            tf = plant_transfer_function(vehicle, speed, axle, actuator=actuator)
+            mag, phase, _ = control.frequency_response(tf, omega)
+            style = "-" if actuator else "--"
+            label = f"{axle} command, {'with' if actuator else 'without'} actuator dynamics"
+            f = omega / (2 * np.pi)
+            ax_mag.semilogx(f, 20 * np.log10(np.abs(mag)), style, color=color, label=label)
+            deg = np.degrees(np.unwrap(phase))
+            # One branch for every curve: the low-frequency phase in (-270, 90]
+            # deg (the rear path's negative DC gain shows as -180, not +180).
+            deg -= 360.0 * np.ceil((deg[0] - 90.0) / 360.0)
+            ax_ph.semilogx(f, deg, style, color=color)
+    ax_mag.set_ylabel("|r / command| [dB (rad/s)/V]")
+    ax_ph.set_ylabel("phase [deg]")
+    ax_ph.set_xlabel("frequency [Hz]")
+    ax_mag.legend(fontsize=7)
+    ax_mag.set_title(f"{vehicle.name} at {speed:g} m/s: command -> yaw rate (1st-order Pade delay)")
+    for a in (ax_mag, ax_ph):
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def figure_frequency(
+    responses: list[dict[str, Any]],
+    policies: Sequence[str],
+    condition: str,
+    speed: float,
+    path: Path,
+) -> bool:
+    """Plot the measured closed-loop responses (first seed) against the reference's.
+
+    Parameters
+    ----------
+    responses : list of dict
+        ``frequency_response.csv`` rows.
+    policies : sequence of str
+        Controllers, in order.
+    condition : str
+        Plant condition.
+    speed : float
+        Speed [m/s].
+    path : Path
+        PNG file.
+
+    Returns
+    -------
+    bool
+        False (nothing written) when there is nothing to plot.
+    """
+    plt = _plt()
+    sel = [
+        r
+        for r in responses
+        if r["condition"] == condition and r["speed"] == speed and r["seed"] == responses[0]["seed"]
+    ]
+    if not sel:
+        return False
+    colors = _colors(policies)
+    fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
+    ref = sorted((r["frequency_hz"], r) for r in sel if r["policy"] == sel[0]["policy"])
+    f = [p[0] for p in ref]
+    ax_mag.semilogx(
+        f, [p[1]["reference_gain_db"] for p in ref], "k--", lw=1.5, label="reference", zorder=5
+    )
+    ax_ph.semilogx(f, [p[1]["reference_phase_deg"] for p in ref], "k--", lw=1.5, zorder=5)
+    for label in policies:
+        pts = sorted((r["frequency_hz"], r) for r in sel if r["policy"] == label)
+        if not pts:
+            continue
+        f = [p[0] for p in pts]
+        ax_mag.semilogx(
+            f, [p[1]["gain_db"] for p in pts], "o-", ms=3, color=colors[label], label=label
+        )
+        phase = np.unwrap(np.radians([p[1]["phase_deg"] for p in pts]))
+        ax_ph.semilogx(f, np.degrees(phase), "o-", ms=3, color=colors[label])
+    ax_mag.set_ylabel("|r / front command| [dB (rad/s)/V]")
+    ax_ph.set_ylabel("phase [deg]")
+    ax_ph.set_xlabel("frequency [Hz]")
+    ax_mag.legend(fontsize=7)
+    ax_mag.set_title(f"closed loop measured on the env: {condition}, {speed:g} m/s, first seed")
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    ax_ph.xaxis.set_major_locator(FixedLocator([0.125, 0.25, 0.5, 1, 2, 4, 6]))
+    ax_ph.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+    ax_ph.xaxis.set_minor_formatter(NullFormatter())
+    for a in (ax_mag, ax_ph):
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True

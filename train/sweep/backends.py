@@ -1,0 +1,290 @@
+"""Where the cells of a sweep run: Ray tasks, or one after another in this process.
+
+Both backends run the same function, :func:`train.sweep.cells.execute_cell`,
+and offer the same three calls to the scheduler (:mod:`train.sweep.schedule`):
+``submit(cell, attempt)`` -> handle, ``wait(handles, timeout)`` -> the
+``(handle, outcome)`` pairs that ended, ``shutdown()``.
+
+:class:`RayBackend`
+    One Ray task per cell, with the cell's declared resources (``num_cpus``,
+    ``num_gpus``). With no address it starts a local Ray on this machine
+    (``ray.init(address="local", num_cpus=...)``); ``"auto"`` joins the
+    cluster this machine belongs to, ``"ray://host:port"`` a remote one
+    through Ray Client. The workers find the project either because it is
+    installed on every node (``code="installed"``) or because the driver
+    uploads this checkout as the job's working directory
+    (``code="upload"``; ``"auto"``: upload when joining a cluster from a
+    source checkout). Ray's own task retries are off: the scheduler retries,
+    so a worker that dies counts as a failed attempt like a cell that raises.
+:class:`LocalBackend`
+    No Ray: each ``wait`` runs the next submitted cell here, to completion.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import itertools
+from collections import deque
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from irs_gym.validation import ParameterError
+from train.common.versions import PROJECT_ROOT
+from train.sweep.cells import Cell, execute_cell
+
+__all__ = ["CODE_MODES", "LocalBackend", "RayBackend", "ray_available"]
+
+CODE_MODES = ("auto", "upload", "installed")
+"""How Ray workers get the project code."""
+
+_UPLOAD_EXCLUDES = [
+    ".git",
+    ".venv",
+    ".ci-venv",
+    "runs",
+    "results",
+    "reports",
+    "irs_bench*",
+    "**/__pycache__",
+    "*.egg-info",
+    ".pytest_cache",
+    ".ruff_cache",
+    ".hypothesis",
+]
+
+
+def ray_available() -> bool:
+    """Whether Ray can be imported (the ``sweep`` extra is installed)."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _cuda_available() -> bool:
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - torch is a dependency of training
+        return False
+    return bool(torch.cuda.is_available())
+
+
+class LocalBackend:
+    """Run cells one after another in this process.
+
+    Parameters
+    ----------
+    root : str
+        Output folder.
+    invocation : str
+        Id of this ``irs-sweep`` invocation.
+    on_start : callable, optional
+        ``on_start(cell)``, called right before a cell runs (progress display).
+    """
+
+    name = "local"
+
+    def __init__(
+        self, root: str, invocation: str, on_start: Callable[[Cell], None] | None = None
+    ) -> None:
+        self.root = root
+        self.invocation = invocation
+        self.on_start = on_start
+        self._queue: deque[tuple[int, Cell, int]] = deque()
+        self._ids = itertools.count()
+        self._gpu = _cuda_available()
+        self.notes: list[str] = []
+
+    def describe(self) -> str:
+        """One line: where the cells run."""
+        return "in this process, one cell after another"
+
+    def device(self, cell: Cell) -> str:
+        """Torch device of a cell: ``cuda`` if it asks for a GPU and one is visible."""
+        return "cuda" if cell.resources.num_gpus > 0 and self._gpu else "cpu"
+
+    def submit(self, cell: Cell, attempt: int) -> int:
+        """Queue a cell; returns its handle."""
+        handle = next(self._ids)
+        self._queue.append((handle, cell, attempt))
+        return handle
+
+    def wait(self, handles: Sequence[int], timeout: float) -> list[tuple[int, dict[str, Any]]]:
+        """Run the next queued cell to completion; returns its ``(handle, outcome)``."""
+        if not self._queue:
+            return []
+        handle, cell, attempt = self._queue.popleft()
+        if self.on_start is not None:
+            self.on_start(cell)
+        outcome = execute_cell(cell, self.root, self.invocation, attempt, self.device(cell))
+        return [(handle, outcome)]
+
+    def cancel(self, handles: Sequence[int] = ()) -> None:
+        """Drop the queued cells."""
+        self._queue.clear()
+
+    def shutdown(self) -> None:
+        """Nothing to stop."""
+        self._queue.clear()
+
+
+class RayBackend:
+    """Run cells as Ray tasks with their declared resources.
+
+    Parameters
+    ----------
+    root : str
+        Output folder (a path every node sees).
+    invocation : str
+        Id of this ``irs-sweep`` invocation.
+    address : str or None
+        None: start a local Ray; ``"auto"``, ``"host:port"`` or
+        ``"ray://host:port"``: join that cluster.
+    num_cpus : int or None
+        CPUs of a local Ray (default: all of this machine's); ignored when joining.
+    num_gpus : int or None
+        GPUs of a local Ray (default: Ray's detection); ignored when joining.
+    code : str
+        ``"auto"``, ``"upload"`` or ``"installed"`` (see the module docs).
+    log_to_driver : bool
+        Show the workers' output here.
+    """
+
+    name = "ray"
+
+    def __init__(
+        self,
+        root: str,
+        invocation: str,
+        address: str | None = None,
+        num_cpus: int | None = None,
+        num_gpus: int | None = None,
+        code: str = "auto",
+        log_to_driver: bool = False,
+    ) -> None:
+        import logging
+
+        import ray
+
+        if code not in CODE_MODES:
+            raise ParameterError(f"code must be one of {list(CODE_MODES)}, got {code!r}")
+        self.root = root
+        self.invocation = invocation
+        self.notes: list[str] = []
+        self._ray = ray
+        self._started = False
+        if ray.is_initialized():
+            # A session the caller started (e.g. a notebook or a test): use it as is.
+            self.where = "the Ray session already running in this process"
+        else:
+            upload = code == "upload" or (
+                code == "auto"
+                and address is not None
+                and (PROJECT_ROOT / "pyproject.toml").is_file()
+            )
+            kwargs: dict[str, Any] = {
+                "include_dashboard": False,
+                "log_to_driver": log_to_driver,
+                "logging_level": logging.WARNING,
+            }
+            if upload:
+                kwargs["runtime_env"] = {
+                    "working_dir": str(PROJECT_ROOT),
+                    "excludes": list(_UPLOAD_EXCLUDES),
+                }
+            if address is None:
+                ray.init(address="local", num_cpus=num_cpus, num_gpus=num_gpus, **kwargs)
+                self.where = "a local Ray on this machine"
+            else:
+                ray.init(address=address, **kwargs)
+                self.where = f"the Ray cluster at {address}"
+            if upload:
+                self.where += " (project code uploaded as the working directory)"
+            self._started = True
+        self._local = address is None
+        resources = ray.cluster_resources()
+        self.cpus = float(resources.get("CPU", 0.0))
+        self.gpus = float(resources.get("GPU", 0.0))
+        self._remote = ray.remote(execute_cell)
+        self._no_gpu_noted = False
+
+    def describe(self) -> str:
+        """One line: where the cells run and what the cluster has."""
+        return f"as Ray tasks on {self.where} ({self.cpus:g} CPUs, {self.gpus:g} GPUs)"
+
+    def device(self, cell: Cell) -> str:
+        """Torch device of a cell: ``cuda`` if it asks for a GPU and the cluster has one."""
+        return "cuda" if cell.resources.num_gpus > 0 and self.gpus > 0 else "cpu"
+
+    def check(self, cells: Sequence[Cell]) -> None:
+        """Refuse cells a local Ray can never schedule (more CPUs than it has).
+
+        Raises
+        ------
+        ParameterError
+            If a cell asks for more CPUs than the local Ray has.
+        """
+        if not self._local:
+            return  # a cluster may add nodes (autoscaler)
+        for cell in cells:
+            if cell.resources.num_cpus > self.cpus:
+                raise ParameterError(
+                    f"cell {cell.id} asks for {cell.resources.num_cpus:g} CPUs, the local Ray "
+                    f"has {self.cpus:g}: lower resources.num_cpus or pass --num-cpus"
+                )
+
+    def submit(self, cell: Cell, attempt: int) -> Any:
+        """Start a cell as a Ray task; returns its object reference."""
+        device = self.device(cell)
+        num_gpus = cell.resources.num_gpus if device == "cuda" else 0.0
+        if cell.resources.num_gpus > 0 and device == "cpu" and not self._no_gpu_noted:
+            self.notes.append("the cluster has no GPU: cells that ask for one train on the CPU")
+            self._no_gpu_noted = True
+        resources = dataclasses.replace(cell.resources, num_gpus=num_gpus)
+        return self._remote.options(
+            num_cpus=resources.num_cpus,
+            num_gpus=resources.num_gpus,
+            max_retries=0,
+            name=cell.id,
+        ).remote(cell, self.root, self.invocation, attempt, device)
+
+    def wait(self, handles: Sequence[Any], timeout: float) -> list[tuple[Any, dict[str, Any]]]:
+        """Return the tasks that ended within ``timeout`` [s], with their outcomes."""
+        ray = self._ray
+        if not handles:
+            return []
+        ready, rest = ray.wait(list(handles), num_returns=1, timeout=timeout)
+        if ready and rest:
+            more, _ = ray.wait(rest, num_returns=len(rest), timeout=0)
+            ready += more
+        out = []
+        for ref in ready:
+            try:
+                outcome = ray.get(ref)
+            except ray.exceptions.RayError as exc:
+                # The worker died (killed, out of memory, node lost) or Ray failed.
+                text = str(exc).strip().splitlines()
+                outcome = {
+                    "status": "error",
+                    "error": f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": "),
+                    "traceback": str(exc),
+                    "wall_s": float("nan"),
+                    "host": None,
+                    "crashed": True,
+                }
+            out.append((ref, outcome))
+        return out
+
+    def cancel(self, handles: Sequence[Any] = ()) -> None:
+        """Cancel running tasks (on interrupt)."""
+        for ref in handles:
+            with contextlib.suppress(self._ray.exceptions.RayError, ValueError, TypeError):
+                self._ray.cancel(ref, force=True)
+
+    def shutdown(self) -> None:
+        """Stop the Ray session this backend started (a caller's session is left running)."""
+        if self._started:
+            self._ray.shutdown()
+            self._started = False

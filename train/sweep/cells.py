@@ -1,0 +1,388 @@
+"""The cells of a sweep, and what one cell does where it runs.
+
+:func:`expand_cells` turns a :class:`~train.sweep.spec.SweepSpec` into
+independent cells:
+
+- ``train-<algorithm>-<condition>-s<seed>``: one ``irs-train`` run
+  (:func:`train.training.session.run_training`), its run folder
+  ``runs/<algorithm>-<condition>-s<seed>/`` in the output folder;
+- ``eval-<algorithm>-<condition>-s<seed>``: the evaluation grid of that run
+  (:func:`train.evaluation.grid.evaluate_grid`); it depends on the training cell;
+- ``eval-baseline-<name>``: the evaluation grid of a scripted controller.
+
+A learned policy is labelled ``<algorithm>/<condition>/s<seed>`` in the
+results; the report groups the seeds of ``<algorithm>/<condition>`` (mean and
+95 % interval across training seeds).
+
+:func:`execute_cell` runs one cell: in a Ray worker or in the sweep's own
+process, the same code. It writes the attempt marker, the run folder (built
+under ``runs/.partial/`` and renamed into place) and the cell's record
+(:mod:`train.sweep.store`), and returns a small outcome; an exception becomes
+an ``error`` outcome with the message, never a crash of the sweep.
+
+Each cell has a fingerprint: a hash of everything its result depends on (the
+resolved ``irs-train`` settings and hyperparameter entry; the evaluation grid
+and, for a learned policy, its training cell's fingerprint). A finished
+cell whose fingerprint still matches is skipped when the sweep runs again;
+a changed one runs again, and so do the cells that depend on it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from train.sweep.spec import Resources, SweepSpec
+from train.sweep.store import SweepStore, host, now
+
+__all__ = [
+    "Cell",
+    "evaluation_settings",
+    "execute_cell",
+    "expand_cells",
+    "fingerprint",
+]
+
+TRAIN = "train"
+EVAL = "eval"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One unit of work of a sweep.
+
+    Attributes
+    ----------
+    id : str
+        Unique, filesystem-safe id (``train-ppo-fixed_speed-s0``).
+    kind : str
+        ``"train"`` or ``"eval"``.
+    label : str
+        Policy label (``ppo/fixed_speed/s0`` or the baseline's name).
+    group : str or None
+        Report group of a learned policy (``ppo/fixed_speed``).
+    run : str or None
+        Run folder name of a learned policy (under ``runs/``).
+    payload : dict
+        Training cell: :class:`~train.training.config.TrainConfig` fields (without
+        ``out``, ``device``, threads, progress). Evaluation cell:
+        ``settings`` (the grid) and ``baseline`` (name or None).
+    depends : tuple of str
+        Cells that must finish first.
+    resources : Resources
+        What it asks the scheduler for.
+    fingerprint : str
+        Hash of everything its result depends on.
+    meta : dict
+        Algorithm entry, condition and seed of a learned policy (for the report).
+    """
+
+    id: str
+    kind: str
+    label: str
+    group: str | None
+    run: str | None
+    payload: dict[str, Any]
+    depends: tuple[str, ...]
+    resources: Resources
+    fingerprint: str
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+def fingerprint(data: Any) -> str:
+    """Short stable hash of a JSON-able value (16 hex digits of SHA-256)."""
+    text = json.dumps(data, sort_keys=True, default=repr, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def evaluation_settings(data: dict[str, Any]) -> Any:
+    """Rebuild :class:`~train.evaluation.grid.EvalSettings` from its ``dataclasses.asdict``."""
+    from train.evaluation.grid import EvalSettings
+
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    return EvalSettings(**values)
+
+
+def _train_payload(spec: SweepSpec, entry: Any, condition: str, seed: int) -> dict[str, Any]:
+    return {
+        "algo": entry.algo,
+        "env_id": spec.env_id,
+        "timesteps": entry.timesteps or spec.timesteps,
+        "seed": seed,
+        "env_kwargs": {**entry.env_kwargs, **spec.training_conditions[condition]},
+        "hyperparams": dict(entry.hyperparams),
+        "hyperparams_file": entry.hyperparams_file,
+        "residual": entry.residual,
+        "residual_scale": entry.residual_scale,
+        **spec.train,
+    }
+
+
+def _hyperparams_entry(payload: dict[str, Any]) -> dict[str, Any]:
+    from train.training.hyperparams import load_hyperparams
+
+    return load_hyperparams(payload["algo"], payload["env_id"], payload["hyperparams_file"])
+
+
+def expand_cells(spec: SweepSpec) -> list[Cell]:
+    """Expand a validated spec into its cells, in scheduling order.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        A spec from :func:`~train.sweep.load.load_spec`.
+
+    Returns
+    -------
+    list of Cell
+        Training cells (algorithm x condition x seed), the baselines'
+        evaluation cells, then the learned policies' evaluation cells.
+    """
+    settings = dataclasses.asdict(spec.evaluation)
+    train_cells: list[Cell] = []
+    eval_cells: list[Cell] = []
+    entries: dict[str, dict[str, Any]] = {}
+    for entry in spec.algorithms:
+        for condition in spec.training_conditions:
+            for seed in spec.seeds:
+                run = f"{entry.name}-{condition}-s{seed}"
+                payload = _train_payload(spec, entry, condition, seed)
+                key = f"{entry.algo}|{entry.hyperparams_file}"
+                if key not in entries:
+                    entries[key] = _hyperparams_entry(payload)
+                skip = ("verbose", "tensorboard")
+                train_fp = fingerprint(
+                    {
+                        "kind": TRAIN,
+                        "config": {k: v for k, v in payload.items() if k not in skip},
+                        "hyperparams_entry": entries[key],
+                    }
+                )
+                meta = {"algorithm": entry.name, "condition": condition, "seed": seed}
+                label = f"{entry.name}/{condition}/s{seed}"
+                group = f"{entry.name}/{condition}"
+                train_cells.append(
+                    Cell(
+                        id=f"train-{run}",
+                        kind=TRAIN,
+                        label=label,
+                        group=group,
+                        run=run,
+                        payload=payload,
+                        depends=(),
+                        resources=entry.resources or spec.train_resources,
+                        fingerprint=train_fp,
+                        meta=meta,
+                    )
+                )
+                eval_cells.append(
+                    Cell(
+                        id=f"eval-{run}",
+                        kind=EVAL,
+                        label=label,
+                        group=group,
+                        run=run,
+                        payload={"settings": settings, "baseline": None},
+                        depends=(f"train-{run}",),
+                        resources=spec.eval_resources,
+                        fingerprint=fingerprint(
+                            {"kind": EVAL, "settings": settings, "label": label, "run": train_fp}
+                        ),
+                        meta=meta,
+                    )
+                )
+    baseline_cells = [
+        Cell(
+            id=f"eval-baseline-{name}",
+            kind=EVAL,
+            label=name,
+            group=None,
+            run=None,
+            payload={"settings": settings, "baseline": name},
+            depends=(),
+            resources=spec.eval_resources,
+            fingerprint=fingerprint({"kind": EVAL, "settings": settings, "baseline": name}),
+        )
+        for name in spec.baselines
+    ]
+    return train_cells + baseline_cells + eval_cells
+
+
+# ---------------------------------------------------------------- running
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else ""
+    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
+
+
+def _set_threads(n: int) -> int:
+    import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(n)
+    return previous
+
+
+def _run_train(cell: Cell, store: SweepStore, token: str, device: str) -> dict[str, Any]:
+    import shutil
+
+    from train.common.files import write_yaml
+    from train.training.config import TrainConfig
+    from train.training.runs import CONFIG_FILE, read_run_config, run_totals
+    from train.training.session import run_training
+
+    if cell.run is None:
+        raise ValueError(f"training cell {cell.id!r} names no run folder")
+    partial = store.partial_dir(cell.run, token)
+    if partial.exists():
+        shutil.rmtree(partial)
+    config = TrainConfig(
+        **cell.payload,
+        out=str(partial),
+        device=device,
+        torch_threads=cell.resources.threads,
+        progress_bar=False,
+    )
+    try:
+        run_training(config)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    final = store.run_dir(cell.run)
+    # The run folder records where it lives: point it at its final place.
+    record = yaml.safe_load((partial / CONFIG_FILE).read_text())
+    record["irs_train"]["out"] = str(final)
+    record["resolved"]["run_dir"] = str(final)
+    write_yaml(partial / CONFIG_FILE, record)
+    store.commit_run(partial, cell.run)
+    run = read_run_config(final)
+    timesteps, wall = run_totals(run)
+    return {
+        "label": cell.label,
+        "group": cell.group,
+        "algo": cell.payload["algo"],
+        "algorithm": cell.meta.get("algorithm"),
+        "condition": cell.meta.get("condition"),
+        "seed": cell.payload["seed"],
+        "residual": cell.payload["residual"],
+        "env_kwargs": run.get("env_kwargs", {}),
+        "run_dir": str(final),
+        "timesteps": timesteps,
+        "wall_s": wall,
+        "device": device,
+    }
+
+
+def _run_eval(cell: Cell, store: SweepStore, device: str) -> dict[str, Any]:
+    from train.common.files import yaml_safe
+    from train.evaluation.grid import evaluate_grid
+    from train.evaluation.policies import resolve_policies
+
+    settings = evaluation_settings(cell.payload["settings"])
+    if cell.payload["baseline"] is not None:
+        item = str(cell.payload["baseline"])
+    else:
+        if cell.run is None:
+            raise ValueError(f"evaluation cell {cell.id!r} names neither a baseline nor a run")
+        item = f"{cell.label}={store.run_dir(cell.run)}"
+    result = evaluate_grid(resolve_policies([item], device=device), settings, progress=False)
+    return {
+        "rows": result.rows,
+        "frequency": result.frequency,
+        "responses": result.responses,
+        "traces": result.traces,
+        "cars": result.cars,
+        "policies": yaml_safe(result.policies),
+        "wall_s": result.wall_s,
+    }
+
+
+def execute_cell(
+    cell: Cell, root: str, invocation: str, attempt: int, device: str = "cpu"
+) -> dict[str, Any]:
+    """Run one cell and write its results; the task every backend runs.
+
+    Parameters
+    ----------
+    cell : Cell
+        The cell.
+    root : str
+        The sweep's output folder (absolute; shared by every node).
+    invocation : str
+        Id of the ``irs-sweep`` invocation (names the attempt marker).
+    attempt : int
+        Attempt number in this invocation (1, 2, ...).
+    device : str, optional
+        Torch device of the cell (``"cpu"`` or ``"cuda"``).
+
+    Returns
+    -------
+    dict
+        ``cell``, ``status`` (``"ok"`` or ``"error"``), ``error`` (one line,
+        or None), ``traceback``, ``wall_s`` [s], ``host``.
+    """
+    import irs_gym  # noqa: F401  (registers the IRS env ids in a fresh worker)
+
+    # Torch and SB3 are imported here, so that they are not part of the cell's time.
+    import train.evaluation.grid
+    import train.training.session  # noqa: F401
+
+    store = SweepStore(root)
+    store.start_attempt(cell.id, invocation, attempt)
+    started = time.perf_counter()
+    started_at = now()
+    previous = _set_threads(cell.resources.threads)
+    try:
+        if cell.kind == TRAIN:
+            result = _run_train(cell, store, f"{invocation}-{attempt}", device)
+        else:
+            result = _run_eval(cell, store, device)
+    except Exception as exc:
+        error = _one_line(exc)
+        store.fail_attempt(cell.id, invocation, attempt, error)
+        return {
+            "cell": cell.id,
+            "status": "error",
+            "error": error,
+            "traceback": traceback.format_exc(),
+            "wall_s": time.perf_counter() - started,
+            "host": host(),
+        }
+    finally:
+        _set_threads(previous)
+    wall = time.perf_counter() - started
+    store.write_record(
+        {
+            "cell": cell.id,
+            "kind": cell.kind,
+            "label": cell.label,
+            "status": "ok",
+            "fingerprint": cell.fingerprint,
+            "invocation": invocation,
+            "attempt": attempt,
+            "started": started_at,
+            "finished": now(),
+            "wall_s": wall,
+            "host": host(),
+            "device": device,
+            "resources": dataclasses.asdict(cell.resources),
+            "result": result,
+        }
+    )
+    return {
+        "cell": cell.id,
+        "status": "ok",
+        "error": None,
+        "traceback": None,
+        "wall_s": wall,
+        "host": host(),
+    }

@@ -1,0 +1,174 @@
+"""Reading a sweep spec: the file, the command line's quick edits, the checks against the project.
+
+:func:`load_spec` reads a spec (a path, a mapping or a
+:class:`~train.sweep.spec.SweepSpec`), applies the quick edits
+(:func:`~train.sweep.spec.apply_overrides`) and validates it
+(:func:`validate_spec`): every mistake raises
+:class:`~irs_gym.validation.ParameterError` with one line, before any cell runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from irs_gym.validation import ParameterError
+from train.sweep.spec import PAPER_SPEC, AlgorithmEntry, SweepSpec, apply_overrides, parse_spec
+
+__all__ = ["load_spec", "validate_spec"]
+
+
+def _check_algorithm(spec: SweepSpec, entry: AlgorithmEntry) -> tuple[Any, str | None]:
+    # The entry's resolved hyperparameters, or (None, a note) when an optional
+    # entry is dropped; raises for a bad entry.
+    from train.training.algos import algo_class
+    from train.training.hyperparams import load_hyperparams, resolve_hyperparams
+
+    try:
+        algo_class(entry.algo)
+    except ParameterError as exc:
+        if entry.optional and entry.algo == "recurrentppo":
+            return None, f"algorithm {entry.name!r} dropped: {exc}"
+        raise ParameterError(f"algorithms.{entry.name}: {exc}") from None
+    raw = load_hyperparams(entry.algo, spec.env_id, entry.hyperparams_file)
+    return resolve_hyperparams(raw, n_actions=1, overrides=entry.hyperparams), None
+
+
+def validate_spec(spec: SweepSpec) -> SweepSpec:
+    """Check a spec against the project (algorithms, env, env options, baselines).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The spec.
+
+    Returns
+    -------
+    SweepSpec
+        The spec, optional algorithms that are not installed dropped (``notes`` says so).
+
+    Raises
+    ------
+    ParameterError
+        One line naming the first problem: an empty grid, an unknown
+        algorithm, env id, baseline, maneuver, plant condition, env option or
+        hyperparameter file, a bad ``train`` setting.
+    """
+    import baselines
+    from train.training.envs import check_env_id
+
+    check_env_id(spec.env_id)
+    known = baselines.list_policies()
+    for name in spec.baselines:
+        if name not in known:
+            raise ParameterError(f"unknown baseline {name!r}; baselines: {known}")
+    if len(set(spec.baselines)) != len(spec.baselines):
+        raise ParameterError(f"baselines has repeated names: {list(spec.baselines)}")
+    notes = list(spec.notes)
+    kept = []
+    for entry in spec.algorithms:
+        hp, note = _check_algorithm(spec, entry)
+        if note is None:
+            kept.append((entry, hp))
+        else:
+            notes.append(note)
+    algorithms = tuple(entry for entry, _ in kept)
+    if spec.algorithms and not algorithms:
+        raise ParameterError("empty grid: no algorithm of the spec is available; " + notes[-1])
+    if not algorithms and not spec.baselines:
+        raise ParameterError("empty grid: the spec has no algorithms and no baselines")
+    if algorithms and not spec.seeds:
+        raise ParameterError("empty grid: seeds is empty (give training seeds)")
+    if algorithms and not spec.training_conditions:
+        raise ParameterError("empty grid: training_conditions is empty (give at least one)")
+    names = [a.name for a in algorithms]
+    if len(set(names)) != len(names):
+        raise ParameterError(f"algorithm names must be unique, got {names}")
+    _check_runs(spec, kept)
+    return dataclasses.replace(spec, algorithms=algorithms, notes=tuple(notes))
+
+
+def _check_runs(spec: SweepSpec, kept: list[tuple[AlgorithmEntry, Any]]) -> None:
+    # Every training run of the grid: its budget, its irs-train settings, and
+    # (once per distinct set) its env options, by building one env.
+    from train.training.config import TrainConfig
+    from train.training.envs import make_env
+
+    checked: set[str] = set()
+    for entry, hp in kept:
+        timesteps = entry.timesteps or spec.timesteps or hp.n_timesteps
+        if timesteps is None:
+            raise ParameterError(
+                f"algorithms.{entry.name}: no timesteps in the spec and no n_timesteps in its "
+                "hyperparameter file"
+            )
+        for cond, cond_kwargs in spec.training_conditions.items():
+            env_kwargs = {**hp.env_kwargs, **entry.env_kwargs, **cond_kwargs}
+            try:
+                TrainConfig(
+                    algo=entry.algo,
+                    env_id=spec.env_id,
+                    timesteps=timesteps,
+                    seed=spec.seeds[0],
+                    env_kwargs=env_kwargs,
+                    residual=entry.residual,
+                    residual_scale=entry.residual_scale,
+                    hyperparams=entry.hyperparams,
+                    hyperparams_file=entry.hyperparams_file,
+                    **spec.train,
+                )
+            except (TypeError, ParameterError) as exc:
+                raise ParameterError(f"algorithms.{entry.name}: {exc}") from None
+            key = repr(sorted(env_kwargs.items()))
+            if key not in checked:
+                checked.add(key)
+                try:
+                    make_env(spec.env_id, env_kwargs).close()
+                except (TypeError, ValueError) as exc:
+                    where = f"algorithms.{entry.name} x training_conditions.{cond}"
+                    raise ParameterError(f"{where}: {str(exc).splitlines()[0]}") from None
+
+
+def load_spec(
+    spec: str | Path | Mapping[str, Any] | SweepSpec | None = None, **overrides: Any
+) -> SweepSpec:
+    """Read a sweep spec, apply quick edits and validate it.
+
+    Parameters
+    ----------
+    spec : str, Path, mapping or SweepSpec, optional
+        A YAML file, its content, or a spec; default :data:`PAPER_SPEC`.
+    **overrides
+        Keyword arguments of :func:`apply_overrides`.
+
+    Returns
+    -------
+    SweepSpec
+        The validated spec.
+
+    Raises
+    ------
+    ParameterError
+        For a missing or invalid file or any problem :func:`validate_spec` finds.
+    """
+    if spec is None:
+        spec = PAPER_SPEC
+    if isinstance(spec, SweepSpec):
+        parsed = spec
+    elif isinstance(spec, Mapping):
+        parsed = parse_spec(spec)
+    else:
+        path = Path(spec).expanduser()
+        if not path.is_file():
+            raise ParameterError(f"sweep spec {str(path)!r} does not exist")
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            first = str(exc).splitlines()[0]
+            raise ParameterError(f"sweep spec {str(path)!r} is not valid YAML: {first}") from None
+        parsed = parse_spec(data if data is not None else {}, source=path)
+    return validate_spec(apply_overrides(parsed, **overrides))

@@ -1,0 +1,284 @@
+"""The pieces of a training session: env options, vector envs, callbacks, logger, saving.
+
+:func:`train.training.session.run_training` and
+:func:`~train.training.session.resume_training` put them together.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from train.evaluation.protocol import get_maneuver
+from train.training.config import EVAL_SEED_OFFSET, TrainConfig
+from train.training.envs import make_env
+from train.training.hyperparams import Hyperparams, load_hyperparams, resolve_hyperparams
+from train.training.runs import MODEL_FILE, REPLAY_BUFFER_FILE, VECNORMALIZE_FILE
+from train.training.vec_env import make_vec_env
+
+__all__ = [
+    "eval_env_kwargs",
+    "make_callbacks",
+    "make_logger",
+    "resolved_hyperparams",
+    "save_model",
+    "set_torch_threads",
+    "training_env_kwargs",
+    "with_residual",
+    "wrap_vec_env",
+]
+
+
+def resolved_hyperparams(config: TrainConfig) -> Hyperparams:
+    """Return the run's hyperparameter entry (file entry plus overrides), resolved.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run.
+
+    Returns
+    -------
+    Hyperparams
+        The resolved entry.
+    """
+    entry = load_hyperparams(config.algo, config.env_id, config.hyperparams_file)
+    return resolve_hyperparams(entry, n_actions=1, overrides=config.hyperparams)
+
+
+def training_env_kwargs(config: TrainConfig, hp: Hyperparams) -> dict[str, Any]:
+    """Return the training env's options (the file's, the run's on top), checked by building one.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run.
+    hp : Hyperparams
+        Its hyperparameters.
+
+    Returns
+    -------
+    dict
+        The env options.
+    """
+    kwargs = {**hp.env_kwargs, **config.env_kwargs}
+    # Build one env now: a bad option fails here, with the env's own message.
+    make_env(config.env_id, kwargs).close()
+    return kwargs
+
+
+def eval_env_kwargs(config: TrainConfig, env_kwargs: dict[str, Any]) -> dict[str, Any] | None:
+    """Return the evaluation callback's env options, or None when the run does not evaluate.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run.
+    env_kwargs : dict
+        The training env's options.
+
+    Returns
+    -------
+    dict or None
+        The training options with the evaluation maneuver's on top.
+    """
+    if config.eval_maneuver is None or config.eval_freq == 0:
+        return None
+    maneuver = get_maneuver(config.eval_maneuver)
+    kwargs = dict(env_kwargs)
+    if maneuver.env_id == config.env_id:
+        kwargs.update(maneuver.env_kwargs)
+    else:
+        # A maneuver of another env (e.g. the treadmill lane change for a
+        # YawTracking run) keeps the training env's driver.
+        kwargs["episode_length"] = maneuver.env_kwargs.get("episode_length", 10.0)
+    return kwargs
+
+
+def with_residual(venv: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> Any:
+    """Wrap a vector env in a residual run's :class:`~train.training.residual.ResidualVecEnv`.
+
+    Parameters
+    ----------
+    venv : VecEnv
+        The monitored vector env.
+    config : TrainConfig
+        The run (``residual`` None: ``venv`` is returned as is).
+    env_kwargs : dict
+        The env options the base controller is built for.
+
+    Returns
+    -------
+    VecEnv
+        The wrapped (or the same) vector env.
+    """
+    if config.residual is None:
+        return venv
+    from train.training.residual import ResidualVecEnv, make_base_policy
+
+    probe = make_env(config.env_id, env_kwargs)
+    base = make_base_policy(config.residual, probe)
+    probe.close()
+    return ResidualVecEnv(venv, base, config.residual_scale)
+
+
+def wrap_vec_env(
+    venv: Any, config: TrainConfig, hp: Hyperparams, env_kwargs: dict[str, Any], *, training: bool
+) -> Any:
+    """Add the residual wrapper and ``VecNormalize`` (when the run has them) to a vector env.
+
+    Parameters
+    ----------
+    venv : VecEnv
+        The monitored vector env.
+    config : TrainConfig
+        The run.
+    hp : Hyperparams
+        Its hyperparameters (``normalize``).
+    env_kwargs : dict
+        The env options.
+    training : bool
+        Statistics updated (training) or frozen, rewards not normalized (evaluation).
+
+    Returns
+    -------
+    VecEnv
+        The wrapped vector env.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = with_residual(venv, config, env_kwargs)
+    if hp.normalize is not None:
+        kwargs = dict(hp.normalize)
+        if "gamma" in hp.algo_kwargs:
+            kwargs.setdefault("gamma", hp.algo_kwargs["gamma"])
+        if not training:
+            kwargs["norm_reward"] = False
+        venv = VecNormalize(venv, training=training, **kwargs)
+    return venv
+
+
+def make_logger(run_dir: Path, session: int, tensorboard: bool) -> Any:
+    """Return the SB3 logger of a session: ``progress.csv`` (``progress_<k>.csv``), TensorBoard.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The run folder.
+    session : int
+        Session index (0: the first).
+    tensorboard : bool
+        Also write TensorBoard events under ``tensorboard/``.
+
+    Returns
+    -------
+    stable_baselines3.common.logger.Logger
+        The logger.
+    """
+    from stable_baselines3.common.logger import CSVOutputFormat, Logger, TensorBoardOutputFormat
+
+    name = "progress.csv" if session == 0 else f"progress_{session}.csv"
+    formats: list[Any] = [CSVOutputFormat(str(run_dir / name))]
+    if tensorboard:
+        (run_dir / "tensorboard").mkdir(exist_ok=True)
+        formats.append(TensorBoardOutputFormat(str(run_dir / "tensorboard")))
+    return Logger(folder=str(run_dir), output_formats=formats)
+
+
+def make_callbacks(
+    config: TrainConfig,
+    hp: Hyperparams,
+    run_dir: Path,
+    n_envs: int,
+    eval_kwargs: dict[str, Any] | None,
+) -> tuple[list[Any], Any]:
+    """Return the checkpoint and evaluation callbacks of a session, and the evaluation env.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run (``checkpoint_freq``, ``eval_freq``, ``eval_episodes``, ``seed``).
+    hp : Hyperparams
+        Its hyperparameters (``normalize``).
+    run_dir : Path
+        The run folder.
+    n_envs : int
+        Training envs (the frequencies are in env steps, the callbacks count vector steps).
+    eval_kwargs : dict or None
+        The evaluation env's options (None: no evaluation callback).
+
+    Returns
+    -------
+    callbacks : list
+        SB3 callbacks.
+    eval_env : VecEnv or None
+        The evaluation env (to close after training).
+    """
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+
+    callbacks: list[Any] = []
+    if config.checkpoint_freq > 0:
+        callbacks.append(
+            CheckpointCallback(
+                save_freq=max(config.checkpoint_freq // n_envs, 1),
+                save_path=str(run_dir / "checkpoints"),
+                name_prefix="model",
+                save_vecnormalize=hp.normalize is not None,
+            )
+        )
+    eval_env = None
+    if eval_kwargs is not None:
+        vec = "native" if config.vec == "native" else "dummy"
+        eval_env = make_vec_env(config.env_id, config.eval_episodes, vec, eval_kwargs)
+        eval_env = wrap_vec_env(eval_env, config, hp, eval_kwargs, training=False)
+
+        class FixedSeedEvalCallback(EvalCallback):
+            """EvalCallback that reseeds its env before every evaluation (same episodes)."""
+
+            def _on_step(self) -> bool:
+                if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                    self.eval_env.seed(config.seed + EVAL_SEED_OFFSET)
+                return super()._on_step()
+
+        callbacks.append(
+            FixedSeedEvalCallback(
+                eval_env,
+                n_eval_episodes=config.eval_episodes,
+                eval_freq=max(config.eval_freq // n_envs, 1),
+                log_path=str(run_dir),
+                best_model_save_path=str(run_dir / "best"),
+                deterministic=True,
+                verbose=config.verbose,
+            )
+        )
+    return callbacks, eval_env
+
+
+def set_torch_threads(n: int) -> None:
+    """``torch.set_num_threads(n)``."""
+    import torch
+
+    torch.set_num_threads(n)
+
+
+def save_model(model: Any, venv: Any, run_dir: Path, off_policy: bool) -> None:
+    """Save the model, its ``VecNormalize`` statistics and an off-policy replay buffer.
+
+    Parameters
+    ----------
+    model : BaseAlgorithm
+        The model.
+    venv : VecEnv
+        Its training env (statistics saved when it is a ``VecNormalize``).
+    run_dir : Path
+        The run folder.
+    off_policy : bool
+        Also save the replay buffer (SAC, TD3).
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model.save(str(run_dir / MODEL_FILE))
+    if isinstance(venv, VecNormalize):
+        venv.save(str(run_dir / VECNORMALIZE_FILE))
+    if off_policy and hasattr(model, "save_replay_buffer"):
+        model.save_replay_buffer(str(run_dir / REPLAY_BUFFER_FILE))

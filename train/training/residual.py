@@ -1,0 +1,170 @@
+"""Residual policies: a learned correction added to a scripted controller's command.
+
+With ``irs-train --residual dac`` the agent does not command the rear steer
+directly: its action ``a`` in ``[-1, 1]`` is scaled and added to the base
+controller's normalized action, and the sum is clipped to the action box::
+
+    action = clip(base(obs) + scale * a, -1, 1)
+
+The base controller (any :func:`baselines.list_policies` name, built from the
+nominal car like every baseline) runs on the raw observations. Training
+wraps the SB3 vector env in :class:`ResidualVecEnv` (an SB3
+``VecEnvWrapper``, so the same code serves the native, subprocess and
+in-process vector envs; it sits under ``VecNormalize``, which normalizes
+only what the agent sees). Evaluation wraps the loaded model in
+:class:`ResidualPolicy`, the same sum behind the common ``predict``
+interface. A zero correction is exactly the base controller, so training
+starts from its performance.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
+
+import baselines
+from irs_gym.validation import ParameterError, check_positive
+
+__all__ = [
+    "ResidualPolicy",
+    "ResidualVecEnv",
+    "make_base_policy",
+    "residual_action",
+]
+
+
+def residual_action(
+    base: NDArray[np.floating], correction: NDArray[np.floating], scale: float
+) -> NDArray[np.float32]:
+    """``clip(base + scale * clip(correction, -1, 1), -1, 1)`` as float32.
+
+    Parameters
+    ----------
+    base : ndarray, shape (n_envs, 1)
+        Base controller's normalized action.
+    correction : ndarray, shape (n_envs, 1)
+        The agent's action.
+    scale : float
+        Correction per unit action [-].
+
+    Returns
+    -------
+    ndarray of float32, shape (n_envs, 1)
+        The applied action.
+    """
+    c = np.clip(np.asarray(correction, dtype=np.float64).reshape(np.shape(base)), -1.0, 1.0)
+    return np.clip(np.asarray(base, dtype=np.float64) + scale * c, -1.0, 1.0).astype(np.float32)
+
+
+def make_base_policy(name: str, env: gym.Env | Any) -> baselines.Policy:
+    """Build the base controller of a residual policy for an env.
+
+    Parameters
+    ----------
+    name : str
+        A registered baseline (:func:`baselines.list_policies`).
+    env : gymnasium.Env or vector env
+        An env of the configuration the policy will act in.
+
+    Returns
+    -------
+    baselines.Policy
+        The controller.
+    """
+    if name not in baselines.list_policies():
+        raise ParameterError(
+            f"unknown residual base policy {name!r}; baselines: {baselines.list_policies()}"
+        )
+    return baselines.make_policy(name, env)
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """SB3 vector-env wrapper that adds the agent's correction to a base controller.
+
+    Parameters
+    ----------
+    venv : VecEnv
+        The (monitored, not normalized) vector env.
+    base : baselines.Policy
+        The base controller.
+    scale : float
+        Correction per unit action [-].
+    """
+
+    def __init__(self, venv: VecEnv, base: baselines.Policy, scale: float) -> None:
+        super().__init__(venv)
+        self.base = base
+        self.scale = check_positive(scale, "residual_scale")
+        self._obs: NDArray[np.float32] | None = None
+        self._state: Any = None
+        self._start = np.ones(self.num_envs, bool)
+
+    def reset(self) -> NDArray[np.float32]:
+        """Reset the envs and the base controller's state."""
+        obs = self.venv.reset()
+        self._obs = np.asarray(obs)
+        self._state = None
+        self._start = np.ones(self.num_envs, bool)
+        return obs
+
+    def step_async(self, actions: NDArray) -> None:
+        """Send ``base + scale * actions`` (clipped) to the envs."""
+        if self._obs is None:
+            raise ParameterError("ResidualVecEnv: reset() before step()")
+        base, self._state = self.base.predict(self._obs, self._state, self._start)
+        self._start = np.zeros(self.num_envs, bool)
+        self.venv.step_async(residual_action(base, actions, self.scale))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step; envs that finished restart the base controller at rest."""
+        obs, reward, done, infos = self.venv.step_wait()
+        self._obs = np.asarray(obs)
+        self._start = np.asarray(done, dtype=bool).copy()
+        return obs, reward, done, infos
+
+
+class ResidualPolicy:
+    """A learned correction policy plus its base controller, behind ``predict``.
+
+    Parameters
+    ----------
+    correction : object
+        Anything with the SB3 ``predict`` signature (a
+        :class:`train.evaluation.learned.LearnedPolicy`).
+    base : baselines.Policy
+        The base controller.
+    scale : float
+        Correction per unit action [-].
+
+    Notes
+    -----
+    ``state`` is the pair ``(base_state, correction_state)``.
+    """
+
+    def __init__(self, correction: Any, base: baselines.Policy, scale: float) -> None:
+        self.correction = correction
+        self.base = base
+        self.scale = check_positive(scale, "residual_scale")
+
+    def predict(
+        self,
+        observation: NDArray,
+        state: tuple[Any, Any] | None = None,
+        episode_start: NDArray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float32], tuple[Any, Any]]:
+        """Return the action ``clip(base + scale * correction, -1, 1)``; see the module docs."""
+        base_state, corr_state = (None, None) if state is None else state
+        obs = np.asarray(observation)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        start = None if episode_start is None else np.asarray(episode_start, dtype=bool).reshape(-1)
+        base, base_state = self.base.predict(batch, base_state, start)
+        corr, corr_state = self.correction.predict(batch, corr_state, start, deterministic)
+        action = residual_action(base, np.asarray(corr).reshape(base.shape), self.scale)
+        return (action[0] if single else action), (base_state, corr_state)
