@@ -1,7 +1,13 @@
-"""Shared fixtures of the train tests: one tiny PPO run, trained once per session."""
+"""Shared fixtures of the train tests: one tiny PPO run, trained once per session; irs-train
+as a process."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -34,3 +40,45 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
             progress_bar=False,
         )
     )
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+TINY_ARGV = [
+    "--n-envs", "2", "--env-kwargs", "{episode_length: 1.0}",
+    "--hyperparams", *(f"{k}={v}" for k, v in TINY_PPO.items()),
+    "--no-progress", "--no-tensorboard",
+]  # fmt: skip
+"""irs-train flags of a tiny run (2 envs, 1 s episodes, tiny PPO rollouts)."""
+
+
+def start_irs_train(argv: list[str]) -> subprocess.Popen:
+    """Start ``irs-train argv`` in a new process (output discarded, errors kept)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", "train.commands.train", *argv], cwd=ROOT, env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def wait_for(condition: Callable[[], bool], proc: subprocess.Popen, timeout: float) -> None:
+    """Poll ``condition`` until it holds; fail if ``proc`` ends first or time runs out."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return
+        if proc.poll() is not None:
+            err = proc.stderr.read() if proc.stderr else ""
+            pytest.fail(f"irs-train ended (status {proc.returncode}) before expected: {err}")
+        time.sleep(0.05)
+    pytest.fail(f"condition not reached in {timeout} s")
+
+
+def session_records(run: Path) -> list[dict]:
+    """The ``sessions`` of a run's config.yaml ([] while it cannot be read)."""
+    import yaml
+
+    try:
+        return list(yaml.safe_load((run / "config.yaml").read_text())["sessions"])
+    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return []

@@ -52,7 +52,7 @@ from train.bench.config import BenchConfig, TrainJob, quick_config
 from train.common.cli import status
 from train.common.files import write_json, yaml_safe
 from train.sweep.spec import AlgorithmEntry, SweepSpec
-from train.training.runs import is_run_dir, read_run_config, run_totals
+from train.training.runs import is_run_dir, lock_run_folder, read_run_config, run_totals
 
 __all__ = ["run_bench", "spec_from_bench"]
 
@@ -104,7 +104,8 @@ def _train_job(config: BenchConfig, job: TrainJob, progress: bool) -> dict[str, 
         record["reused"] = True
     else:
         if run_dir.exists():
-            shutil.rmtree(run_dir)
+            with lock_run_folder(run_dir):  # not a run another process is training
+                shutil.rmtree(run_dir)
         run_training(train_config)
         record["reused"] = False
     record["timesteps"], record["wall_s"] = run_totals(read_run_config(run_dir))

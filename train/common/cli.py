@@ -1,8 +1,9 @@
 """Command-line plumbing shared by ``irs-train``, ``irs-eval`` and ``irs-bench``.
 
-Bad arguments end the program with exit status 2 and ONE line on stderr,
-``<prog>: error: <what is wrong>``, never a traceback (set ``IRS_DEBUG=1``
-to get the traceback instead).
+Bad arguments, and files that cannot be read or written (a missing, truncated
+or corrupt run file, a folder that cannot be made), end the program with exit
+status 2 and ONE line on stderr, ``<prog>: error: <what is wrong>``, never a
+traceback (set ``IRS_DEBUG=1`` to get the traceback instead).
 """
 
 from __future__ import annotations
@@ -44,13 +45,14 @@ def run_cli(
     Returns
     -------
     int
-        Exit status: ``main``'s, 0 after ``--help``, 2 for a bad argument, 130 on Ctrl-C.
+        Exit status: ``main``'s, 0 after ``--help``, 2 for a bad argument or an
+        unreadable file (``ValueError``, ``OSError``), 130 on Ctrl-C.
     """
     try:
         return main(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    except (ParameterError, ValueError, FileNotFoundError, FileExistsError) as exc:
+    except (ParameterError, ValueError, OSError) as exc:
         if os.environ.get("IRS_DEBUG"):
             raise
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

@@ -2,8 +2,9 @@
 
 :func:`yaml_safe` turns dataclasses, arrays, paths, enums... into plain
 values; :func:`write_yaml` and :func:`write_json` write them.
-:func:`atomic_write_text` writes a file so that a reader, or a program
-started after a crash, sees the old content or the new one, never a part.
+:func:`atomic_write_text` (and :func:`atomic_replace`, for files another
+library writes) writes a file so that a reader, or a program started after a
+crash or a kill, sees the old content or the new one, never a part.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import json
 import math
 import os
 import uuid
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import fields, is_dataclass
 from enum import Enum
 from pathlib import Path
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-__all__ = ["atomic_write_text", "write_json", "write_yaml", "yaml_safe"]
+__all__ = ["atomic_replace", "atomic_write_text", "write_json", "write_yaml", "yaml_safe"]
 
 
 def yaml_safe(value: Any) -> Any:
@@ -104,6 +105,35 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def atomic_replace(path: str | Path, write: Callable[[Path], Any]) -> Path:
+    """Have ``write(tmp)`` write a file, then rename it over ``path`` (all or nothing).
+
+    For files a library writes itself (an SB3 model, pickled statistics): a
+    kill during ``write`` leaves ``path`` as it was.
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination (its folder must exist).
+    write : callable
+        ``write(tmp)`` writes the whole file to ``tmp`` (same folder, same suffix).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.tmp{path.suffix}")
+    try:
+        write(tmp)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -16,7 +16,6 @@ base controller's command (:mod:`train.training.residual`).
 
 from __future__ import annotations
 
-import pickle
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,8 @@ from irs_gym.validation import ParameterError
 from train.training.algos import RECURRENT_ALGOS, algo_class
 from train.training.env_options import POLICY_ENV_OPTIONS, env_kwargs_from_mapping
 from train.training.envs import make_env
-from train.training.runs import MODEL_FILE, VECNORMALIZE_FILE, read_run_config
+from train.training.loading import load_model, load_normalizer
+from train.training.runs import CONFIG_FILE, MODEL_FILE, VECNORMALIZE_FILE, read_run_config
 
 __all__ = ["LearnedPolicy", "LoadedRun", "load_run", "observation_index"]
 
@@ -222,15 +222,27 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
     Raises
     ------
     ParameterError
-        If the folder is not a run folder.
+        If the folder is not a run folder, or one of its files (``config.yaml``,
+        the model, ``vecnormalize.pkl``) is malformed, truncated or corrupt
+        (one line naming the file).
     """
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
+    config_path = run_dir / CONFIG_FILE
     path = run_dir / (model_file or MODEL_FILE)
     if not path.is_file():
         raise ParameterError(f"run folder {str(run_dir)!r} has no {model_file or MODEL_FILE}")
-    cls = algo_class(str(config["irs_train"]["algo"]))
-    model = cls.load(str(path), device=device)
+    try:
+        cls = algo_class(str(config["irs_train"].get("algo")))
+        env_id = str(config.get("env_id"))
+        env_kwargs = env_kwargs_from_mapping(config.get("env_kwargs"))
+        probe = make_env(env_id, env_kwargs)
+    except (ParameterError, TypeError, ValueError) as exc:
+        where = str(config_path)
+        raise ParameterError(f"{where!r} is not a valid irs-train config: {exc}") from None
+    layout = probe.unwrapped.observation_layout
+    probe.close()
+    model = load_model(cls, path, device=device)
     normalizer = None
     stats = run_dir / VECNORMALIZE_FILE
     if config.get("normalize") is not None:
@@ -238,12 +250,7 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
             raise ParameterError(
                 f"run folder {str(run_dir)!r} normalizes but has no {VECNORMALIZE_FILE}"
             )
-        with stats.open("rb") as handle:
-            normalizer = pickle.load(handle)
-        normalizer.training = False
-    probe = make_env(str(config["env_id"]), env_kwargs_from_mapping(config.get("env_kwargs")))
-    layout = probe.unwrapped.observation_layout
-    probe.close()
+        normalizer = load_normalizer(stats)
     if model.observation_space.shape != (layout.size,):
         raise ParameterError(
             f"run {str(run_dir)!r}: the model's observation size {model.observation_space.shape} "

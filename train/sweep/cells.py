@@ -37,8 +37,6 @@ import traceback
 from dataclasses import dataclass, field
 from typing import Any
 
-import yaml
-
 from train.sweep.spec import Resources, SweepSpec
 from train.sweep.store import SweepStore, host, now
 
@@ -235,9 +233,8 @@ def _set_threads(n: int) -> int:
 def _run_train(cell: Cell, store: SweepStore, token: str, device: str) -> dict[str, Any]:
     import shutil
 
-    from train.common.files import write_yaml
     from train.training.config import TrainConfig
-    from train.training.runs import CONFIG_FILE, read_run_config, run_totals
+    from train.training.runs import read_run_config, run_totals, write_run_config
     from train.training.session import run_training
 
     if cell.run is None:
@@ -259,10 +256,10 @@ def _run_train(cell: Cell, store: SweepStore, token: str, device: str) -> dict[s
         raise
     final = store.run_dir(cell.run)
     # The run folder records where it lives: point it at its final place.
-    record = yaml.safe_load((partial / CONFIG_FILE).read_text())
+    record = read_run_config(partial)
     record["irs_train"]["out"] = str(final)
     record["resolved"]["run_dir"] = str(final)
-    write_yaml(partial / CONFIG_FILE, record)
+    write_run_config(partial, record)
     store.commit_run(partial, cell.run)
     run = read_run_config(final)
     timesteps, wall = run_totals(run)

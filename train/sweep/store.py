@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from irs_gym.validation import ParameterError
 from train.common.files import atomic_write_text
+from train.common.lock import folder_lock
 from train.common.versions import PROJECT_ROOT
 
 __all__ = [
@@ -57,7 +57,6 @@ CELLS_DIR = "cells"
 ATTEMPTS_DIR = "attempts"
 RUNS_DIR = "runs"
 PARTIAL_DIR = ".partial"
-LOCK_FILE = ".lock"
 
 
 def _json_default(value: Any) -> Any:
@@ -255,33 +254,18 @@ class SweepStore:
         Raises
         ------
         ParameterError
-            If another process holds it.
+            If another process holds it (:func:`train.common.lock.folder_lock`).
         """
         self.root.mkdir(parents=True, exist_ok=True)
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX: no lock
+        root = str(self.root)
+        with folder_lock(
+            self.root,
+            lambda holder: (
+                f"output folder {root!r} is in use by another irs-sweep ({holder}); "
+                "wait for it or pick another --out"
+            ),
+        ):
             yield
-            return
-        path = self.root / LOCK_FILE
-        handle = path.open("a+")
-        try:
-            try:
-                fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                handle.seek(0)
-                holder = handle.read().strip() or "another process"
-                raise ParameterError(
-                    f"output folder {str(self.root)!r} is in use by another irs-sweep "
-                    f"({holder}); wait for it or pick another --out"
-                ) from None
-            handle.seek(0)
-            handle.truncate()
-            handle.write(f"pid {os.getpid()} on {host()}\n")
-            handle.flush()
-            yield
-        finally:
-            handle.close()
 
 
 def now() -> str:

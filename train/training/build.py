@@ -6,17 +6,29 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 from typing import Any
 
+from irs_gym.validation import ParameterError
+from train.common.files import atomic_replace
 from train.evaluation.protocol import get_maneuver
+from train.training.algos import algo_class
 from train.training.config import EVAL_SEED_OFFSET, TrainConfig
 from train.training.envs import make_env
 from train.training.hyperparams import Hyperparams, load_hyperparams, resolve_hyperparams
-from train.training.runs import MODEL_FILE, REPLAY_BUFFER_FILE, VECNORMALIZE_FILE
+from train.training.runs import (
+    CHECKPOINTS_DIR,
+    MODEL_FILE,
+    REPLAY_BUFFER_FILE,
+    VECNORMALIZE_FILE,
+    SessionFiles,
+    best_mean_return,
+)
 from train.training.vec_env import make_vec_env
 
 __all__ = [
+    "check_algo_kwargs",
     "eval_env_kwargs",
     "make_callbacks",
     "make_logger",
@@ -158,15 +170,15 @@ def wrap_vec_env(
     return venv
 
 
-def make_logger(run_dir: Path, session: int, tensorboard: bool) -> Any:
-    """Return the SB3 logger of a session: ``progress.csv`` (``progress_<k>.csv``), TensorBoard.
+def make_logger(run_dir: Path, files: SessionFiles, tensorboard: bool) -> Any:
+    """Return the SB3 logger of a session: its progress CSV and TensorBoard events.
 
     Parameters
     ----------
     run_dir : Path
         The run folder.
-    session : int
-        Session index (0: the first).
+    files : SessionFiles
+        The session's log files (``progress``).
     tensorboard : bool
         Also write TensorBoard events under ``tensorboard/``.
 
@@ -175,10 +187,11 @@ def make_logger(run_dir: Path, session: int, tensorboard: bool) -> Any:
     stable_baselines3.common.logger.Logger
         The logger.
     """
-    from stable_baselines3.common.logger import CSVOutputFormat, Logger, TensorBoardOutputFormat
+    from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 
-    name = "progress.csv" if session == 0 else f"progress_{session}.csv"
-    formats: list[Any] = [CSVOutputFormat(str(run_dir / name))]
+    from train.training.logs import ProgressCSVOutputFormat
+
+    formats: list[Any] = [ProgressCSVOutputFormat(str(run_dir / files.progress))]
     if tensorboard:
         (run_dir / "tensorboard").mkdir(exist_ok=True)
         formats.append(TensorBoardOutputFormat(str(run_dir / "tensorboard")))
@@ -191,6 +204,7 @@ def make_callbacks(
     run_dir: Path,
     n_envs: int,
     eval_kwargs: dict[str, Any] | None,
+    files: SessionFiles,
 ) -> tuple[list[Any], Any]:
     """Return the checkpoint and evaluation callbacks of a session, and the evaluation env.
 
@@ -206,22 +220,24 @@ def make_callbacks(
         Training envs (the frequencies are in env steps, the callbacks count vector steps).
     eval_kwargs : dict or None
         The evaluation env's options (None: no evaluation callback).
+    files : SessionFiles
+        The session's log files (``evaluations``).
 
     Returns
     -------
     callbacks : list
-        SB3 callbacks.
+        SB3 callbacks (:mod:`train.training.logs`).
     eval_env : VecEnv or None
         The evaluation env (to close after training).
     """
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from train.training.logs import RunCheckpointCallback, SessionEvalCallback
 
     callbacks: list[Any] = []
     if config.checkpoint_freq > 0:
         callbacks.append(
-            CheckpointCallback(
+            RunCheckpointCallback(
                 save_freq=max(config.checkpoint_freq // n_envs, 1),
-                save_path=str(run_dir / "checkpoints"),
+                save_path=str(run_dir / CHECKPOINTS_DIR),
                 name_prefix="model",
                 save_vecnormalize=hp.normalize is not None,
             )
@@ -231,22 +247,15 @@ def make_callbacks(
         vec = "native" if config.vec == "native" else "dummy"
         eval_env = make_vec_env(config.env_id, config.eval_episodes, vec, eval_kwargs)
         eval_env = wrap_vec_env(eval_env, config, hp, eval_kwargs, training=False)
-
-        class FixedSeedEvalCallback(EvalCallback):
-            """EvalCallback that reseeds its env before every evaluation (same episodes)."""
-
-            def _on_step(self) -> bool:
-                if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-                    self.eval_env.seed(config.seed + EVAL_SEED_OFFSET)
-                return super()._on_step()
-
         callbacks.append(
-            FixedSeedEvalCallback(
+            SessionEvalCallback(
                 eval_env,
+                evaluations=run_dir / files.evaluations,
+                best_model=run_dir / "best" / "best_model.zip",
+                reseed=config.seed + EVAL_SEED_OFFSET,
+                best_so_far=best_mean_return(run_dir),
                 n_eval_episodes=config.eval_episodes,
                 eval_freq=max(config.eval_freq // n_envs, 1),
-                log_path=str(run_dir),
-                best_model_save_path=str(run_dir / "best"),
                 deterministic=True,
                 verbose=config.verbose,
             )
@@ -264,6 +273,9 @@ def set_torch_threads(n: int) -> None:
 def save_model(model: Any, venv: Any, run_dir: Path, off_policy: bool) -> None:
     """Save the model, its ``VecNormalize`` statistics and an off-policy replay buffer.
 
+    Each file is written whole (:func:`~train.common.files.atomic_replace`),
+    the statistics before the model.
+
     Parameters
     ----------
     model : BaseAlgorithm
@@ -277,8 +289,44 @@ def save_model(model: Any, venv: Any, run_dir: Path, off_policy: bool) -> None:
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
-    model.save(str(run_dir / MODEL_FILE))
     if isinstance(venv, VecNormalize):
-        venv.save(str(run_dir / VECNORMALIZE_FILE))
+        atomic_replace(run_dir / VECNORMALIZE_FILE, lambda tmp: venv.save(str(tmp)))
     if off_policy and hasattr(model, "save_replay_buffer"):
-        model.save_replay_buffer(str(run_dir / REPLAY_BUFFER_FILE))
+        atomic_replace(run_dir / REPLAY_BUFFER_FILE, lambda tmp: model.save_replay_buffer(str(tmp)))
+    atomic_replace(run_dir / MODEL_FILE, lambda tmp: model.save(str(tmp)))
+
+
+_SET_BY_IRS_TRAIN = {"policy": "the file's policy", "env": "the run", "seed": "--seed",
+                     "device": "--device", "verbose": "--verbose"}  # fmt: skip
+
+
+def check_algo_kwargs(config: TrainConfig, hp: Hyperparams) -> None:
+    """Refuse hyperparameters the algorithm's constructor does not take, before any file is made.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run (``algo``).
+    hp : Hyperparams
+        Its resolved hyperparameters (``algo_kwargs``).
+
+    Raises
+    ------
+    ParameterError
+        For a key the constructor has no argument for, or one ``irs-train`` sets.
+    """
+    cls = algo_class(config.algo)
+    params = inspect.signature(cls.__init__).parameters
+    takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    hidden = {"self", *_SET_BY_IRS_TRAIN}
+    accepted = sorted(k for k in params if k not in hidden and not k.startswith("_"))
+    for key in hp.algo_kwargs:
+        if key in _SET_BY_IRS_TRAIN:
+            raise ParameterError(
+                f"hyperparameter {key!r} is set by irs-train ({_SET_BY_IRS_TRAIN[key]}), "
+                "not by the hyperparameters"
+            )
+        if key not in params and not takes_any:
+            raise ParameterError(
+                f"unknown hyperparameter {key!r}: {cls.__name__} takes {', '.join(accepted)}"
+            )

@@ -12,7 +12,7 @@ from train.training.algos import algo_class
 from train.training.envs import check_env_id
 from train.training.vec_env import VEC_KINDS
 
-__all__ = ["EVAL_SEED_OFFSET", "TrainConfig"]
+__all__ = ["EVAL_SEED_OFFSET", "TrainConfig", "check_device"]
 
 EVAL_SEED_OFFSET = 1_000_003
 """The evaluation env's seed is the training seed plus this."""
@@ -122,7 +122,43 @@ class TrainConfig:
                     f"unknown residual base policy {self.residual!r}; "
                     f"baselines: {baselines.list_policies()}"
                 )
+        check_device(self.device)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the fields as a dict."""
         return dataclasses.asdict(self)
+
+
+def check_device(device: str, name: str = "device") -> str:
+    """Return ``device`` if torch (or SB3, for ``"auto"``) knows it, else raise.
+
+    Parameters
+    ----------
+    device : str
+        ``"cpu"``, ``"cuda"``, ``"cuda:1"``, ``"mps"``, ``"auto"``...
+    name : str, optional
+        Used in the message.
+
+    Returns
+    -------
+    str
+        The device.
+
+    Raises
+    ------
+    ParameterError
+        For anything ``torch.device`` does not parse.
+    """
+    import torch
+
+    if not isinstance(device, str):
+        raise ParameterError(f"{name} must be a torch device name, got {device!r}")
+    if device == "auto":
+        return device
+    try:
+        torch.device(device)
+    except (RuntimeError, ValueError):
+        raise ParameterError(
+            f"{name} {device!r} is not a torch device (e.g. cpu, cuda, cuda:0, auto)"
+        ) from None
+    return device
