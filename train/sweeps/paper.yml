@@ -1,6 +1,6 @@
 # The paper-style benchmark of irs-gym as a sweep: `irs-sweep` (this file is its default).
 #
-# Cells (see train/sweep_cells.py):
+# Cells (see train/sweep/cells.py):
 #   training   algorithms x training_conditions x seeds = 6 x 3 x 3 = 54 irs-train runs
 #   evaluation one batch per trained run (after its training cell) and one per baseline:
 #              the whole grid below for that controller = 54 + 6 = 60 batches
