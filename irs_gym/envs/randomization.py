@@ -160,6 +160,35 @@ class Randomization:
         """Return the longest delay a draw can give ``vehicle`` [s]."""
         return vehicle.delay * self.factor_range("delay")[1]
 
+    @classmethod
+    def factors_of(cls, car: Vehicle, nominal: Vehicle) -> dict[str, float]:
+        """Return the factor of every field of :attr:`FIELDS` that turns ``nominal`` into ``car``.
+
+        Parameters
+        ----------
+        car : Vehicle
+            A drawn as-built car.
+        nominal : Vehicle
+            The car it was drawn from.
+
+        Returns
+        -------
+        dict of str to float
+            ``car's value / nominal's value`` per field (1 for a field the
+            nominal car does not have, such as a missing rear servo or a zero
+            delay).
+        """
+        out: dict[str, float] = {}
+        for name in cls.CHASSIS_FIELDS:
+            out[name] = getattr(car.chassis, name) / getattr(nominal.chassis, name)
+        for axle in ("front", "rear"):
+            built, base = getattr(car, f"{axle}_steer"), getattr(nominal, f"{axle}_steer")
+            for name in cls.ACTUATOR_FIELDS:
+                ok = built is not None and base is not None
+                out[f"{axle}_{name}"] = getattr(built, name) / getattr(base, name) if ok else 1.0
+        out["delay"] = car.delay / nominal.delay if nominal.delay > 0 else 1.0
+        return out
+
     def sample(
         self, vehicle: Vehicle, rng: np.random.Generator, plant_step: float = 0.001
     ) -> Vehicle:

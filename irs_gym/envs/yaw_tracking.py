@@ -96,7 +96,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     steers the rear wheels so that the car's yaw rate follows the DAC
     reference model: the nominal car's front-command -> yaw-rate response
     with raised damping (1.0) and DC gain (+20 %), times the front servo and
-    the delay (``DESIGN.md``), at the current speed unless ``reference``
+    the delay (:mod:`irs_gym.dynamics.reference`), at the current speed unless ``reference``
     freezes it. The simulated chain is the full one: linear bicycle model,
     both second-order steer servos, their 6 rad/s rate limits, the +-1 V
     command saturation and the 15 ms communication delay, at the 1 ms plant
