@@ -1,8 +1,12 @@
 """What ``irs-bench`` runs: :class:`BenchConfig`, its training jobs and the two presets.
 
-:func:`quick_config` is the quick benchmark (one PPO run, six baselines, a
-coarse grid, about 5 minutes on 2 CPU cores); :func:`full_config` the
-multi-seed benchmark of every algorithm. :mod:`train.bench.run` runs them.
+:func:`quick_config` is the quick benchmark: PPO and PPO as a residual on the
+paper's DAC, 3 training seeds each, against every scripted controller the
+suite ships, on the three plant conditions (``nominal``, ``as_built``,
+``as_built_ood``: :mod:`train.evaluation.protocol`) with 20 test cars per
+as-built condition; :func:`full_config` the same protocol with every
+algorithm, 5 training seeds and the full grid. :mod:`train.bench.run` runs
+them.
 """
 
 from __future__ import annotations
@@ -13,37 +17,82 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from irs_gym.validation import ParameterError, check_positive_int
-from train.evaluation.protocol import CONDITIONS, MANEUVERS
+from train.evaluation.protocol import CONDITIONS, MANEUVERS, TRAINING_SEED_LIMIT
 
 if TYPE_CHECKING:
     from train.evaluation.scale_transfer import ScaleTransferSettings
 
 __all__ = [
-    "QUICK_BASELINES",
+    "FULL_TRAIN_SEEDS",
     "QUICK_TIMESTEPS",
+    "QUICK_TRAIN_SEEDS",
     "TRAIN_ENV_KWARGS",
     "BenchConfig",
     "TrainJob",
+    "every_baseline",
     "full_config",
+    "learned_jobs",
     "quick_config",
     "quick_scale_transfer",
 ]
 
-QUICK_BASELINES: tuple[str, ...] = (
-    "open_loop",
-    "p",
-    "dac",
-    "dac_no_actuator",
-    "scheduled_dac",
-    "adaptive_dac",
-)
-"""Scripted controllers of the benchmark."""
-
 TRAIN_ENV_KWARGS: dict[str, Any] = {"speed": (2.0, 4.5), **CONDITIONS["as_built"].env_kwargs()}
-"""Training env options on top of the hyperparameter file's: speed and as-built randomization."""
+"""Training env options on top of the hyperparameter file's: the training speed range and the
+``as_built`` distribution (a new car per episode, the sensor arm, the noise); nothing of
+``as_built_ood``."""
 
-QUICK_TIMESTEPS = 200_000
-"""PPO budget of the quick benchmark [env steps]."""
+QUICK_TIMESTEPS = 150_000
+"""Budget of each quick-benchmark training run [env steps]."""
+
+QUICK_TRAIN_SEEDS = 3
+"""Training seeds per learned policy in the quick benchmark."""
+
+FULL_TRAIN_SEEDS = 5
+"""Training seeds per learned policy in the full benchmark."""
+
+
+def every_baseline() -> tuple[str, ...]:
+    """Return every scripted controller the suite ships (:func:`baselines.list_policies`)."""
+    import baselines
+
+    return tuple(baselines.list_policies())
+
+
+def learned_jobs(
+    algos: Sequence[str] = ("ppo",),
+    seeds: int = QUICK_TRAIN_SEEDS,
+    timesteps: int | None = QUICK_TIMESTEPS,
+    residual: bool = True,
+) -> tuple[TrainJob, ...]:
+    """Return the training jobs: each algorithm, and PPO as a residual on the DAC, per seed.
+
+    Parameters
+    ----------
+    algos : sequence of str, optional
+        Algorithms.
+    seeds : int, optional
+        Training seeds ``0 .. seeds - 1`` (below
+        :data:`~train.evaluation.protocol.TRAINING_SEED_LIMIT`).
+    timesteps : int or None, optional
+        Budget per run (None: each hyperparameter file's).
+    residual : bool, optional
+        Also ``ppo_residual``: PPO as a residual on the paper's DAC.
+
+    Returns
+    -------
+    tuple of TrainJob
+        Labels ``<group>_s<seed>``.
+    """
+    check_positive_int(seeds, "train_seeds")
+    if seeds > TRAINING_SEED_LIMIT:
+        raise ParameterError(f"train_seeds must be at most {TRAINING_SEED_LIMIT}, got {seeds}")
+    jobs = [TrainJob(f"{a}_s{s}", a, s, timesteps, group=a) for a in algos for s in range(seeds)]
+    if residual:
+        jobs += [
+            TrainJob(f"ppo_residual_s{s}", "ppo", s, timesteps, "dac", group="ppo_residual")
+            for s in range(seeds)
+        ]
+    return tuple(jobs)
 
 
 def quick_scale_transfer() -> ScaleTransferSettings:
@@ -92,17 +141,22 @@ class BenchConfig:
     jobs : tuple of TrainJob
         Policies to train.
     baselines : tuple of str
-        Scripted controllers.
+        Scripted controllers (default every one the suite ships).
     env_id : str
         Training env.
     train_env_kwargs : dict
         Training env options (on top of the hyperparameter file's).
     speeds, maneuvers, conditions : tuple
-        Evaluation grid.
+        Evaluation grid (a condition with its own speeds runs at those).
     seeds : int
-        Evaluation seeds per cell.
+        Test cars per cell of an as-built condition.
     frequency_speeds : tuple of float
         Speeds of the frequency score.
+    frequency_conditions : tuple of str
+        Conditions of the frequency score.
+    adaptation : bool
+        Also the adaptive DAC's identification study (30 s episodes on the
+        ``as_built`` test cars: NRMSE after its window, parameter error over time).
     scale_transfer : ScaleTransferSettings or None
         The scale transfer of every controller to the full-size twins
         (:mod:`train.evaluation.scale_transfer`); None skips it.
@@ -125,15 +179,17 @@ class BenchConfig:
     """
 
     out: str = "irs_bench_output"
-    jobs: tuple[TrainJob, ...] = (TrainJob("ppo", "ppo", 0, QUICK_TIMESTEPS, group="ppo"),)
-    baselines: tuple[str, ...] = QUICK_BASELINES
+    jobs: tuple[TrainJob, ...] = field(default_factory=learned_jobs)
+    baselines: tuple[str, ...] = field(default_factory=every_baseline)
     env_id: str = "IRS/YawTracking-v0"
     train_env_kwargs: dict[str, Any] = field(default_factory=lambda: dict(TRAIN_ENV_KWARGS))
     speeds: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
     maneuvers: tuple[str, ...] = ("sine", "lane_change")
-    conditions: tuple[str, ...] = ("nominal", "as_built")
-    seeds: int = 3
+    conditions: tuple[str, ...] = tuple(CONDITIONS)
+    seeds: int = 20
     frequency_speeds: tuple[float, ...] = (3.0, 3.5)
+    frequency_conditions: tuple[str, ...] = ("nominal",)
+    adaptation: bool = True
     scale_transfer: ScaleTransferSettings | None = field(default_factory=quick_scale_transfer)
     workers: int = 2
     retrain: bool = False
@@ -148,6 +204,12 @@ class BenchConfig:
         labels = [j.label for j in self.jobs]
         if len(set(labels)) != len(labels):
             raise ParameterError(f"training labels must be unique, got {labels}")
+        for job in self.jobs:
+            if not 0 <= job.seed < TRAINING_SEED_LIMIT:
+                raise ParameterError(
+                    f"training seed of {job.label} must be in [0, {TRAINING_SEED_LIMIT}) "
+                    f"(the evaluation cars' seeds lie above), got {job.seed}"
+                )
 
     def eval_settings(self) -> Any:
         """Return the evaluation grid as :class:`train.evaluation.grid.EvalSettings`."""
@@ -159,6 +221,7 @@ class BenchConfig:
             conditions=self.conditions,
             seeds=self.seeds,
             frequency_speeds=self.frequency_speeds,
+            frequency_conditions=self.frequency_conditions,
         )
 
 
@@ -169,7 +232,7 @@ def quick_config(**changes: Any) -> BenchConfig:
 
 def full_config(
     algos: Sequence[str] | None = None,
-    train_seeds: int = 3,
+    train_seeds: int = FULL_TRAIN_SEEDS,
     timesteps: int | None = None,
     residual: bool = True,
     **changes: Any,
@@ -200,21 +263,12 @@ def full_config(
 
     every = ("ppo", "sac", "td3", "a2c", "recurrentppo")
     algos = list(algos) if algos else [a for a in every if a in ALGOS]
-    check_positive_int(train_seeds, "train_seeds")
-    jobs = [
-        TrainJob(f"{a}_s{s}", a, s, timesteps, group=a) for a in algos for s in range(train_seeds)
-    ]
-    if residual:
-        jobs += [
-            TrainJob(f"ppo_residual_s{s}", "ppo", s, timesteps, "dac", group="ppo_residual")
-            for s in range(train_seeds)
-        ]
     grid = EvalSettings()
     defaults = {
-        "jobs": tuple(jobs),
+        "jobs": learned_jobs(algos, train_seeds, timesteps, residual),
         "speeds": grid.speeds,
         "maneuvers": tuple(MANEUVERS),
-        "seeds": 5,
+        "frequency_conditions": ("nominal", "as_built"),
         "full": True,
         "out": "irs_bench_output/full",
         "scale_transfer": ScaleTransferSettings(

@@ -1,36 +1,45 @@
 """Running the benchmark: train, evaluate against the scripted baselines, write the report.
 
 :func:`run_bench` runs a :class:`~train.bench.config.BenchConfig`. The quick
-benchmark (about 5 minutes on 2 CPU cores):
+benchmark (``irs-bench``, a few minutes on 2 CPU cores):
 
-1. trains PPO (``train/hyperparams/ppo.yml``: observation history 8,
-   ``log_std_init=-2``) for 200k steps on ``IRS/YawTracking-v0`` with speed
-   randomization (2.0-4.5 m/s) and the as-built protocol as domain
-   randomization (every chassis and servo parameter +-15 % per episode, the
-   sensor-arm yaw rate plus 0.01 rad/s noise); a run already in the output
-   folder with the same settings is reused (``--retrain`` trains anew);
-2. meanwhile (a second process) evaluates ``open_loop``, ``p``, ``dac``,
-   ``dac_no_actuator``, ``scheduled_dac`` and ``adaptive_dac``; then the
-   trained policy: maneuvers ``sine`` and ``lane_change``, speeds 2.0 to 4.5
-   m/s every 0.5, both plant conditions, 3 seeds (as-built cars), and the
-   closed-loop frequency score at 3.0 and 3.5 m/s;
-3. runs the scale transfer (:mod:`train.evaluation.scale_transfer`) while the
-   baselines finish: every controller, designed or trained on the IRS car, on
-   the Pi-matched full-size twin (CommonRoad BMW 320i) at highway speed and on
-   the twin whose friction group matches too, with brush tires, on a 5 s
-   ``sine`` at 3.0 m/s (one seed: the maneuver is deterministic), plus the
-   nonlinear-range similitude study of both twins;
-4. writes the output folder: the ``irs-eval`` tables, ``runs/`` (the
-   trained run), ``scale_transfer.csv``/``.json``, ``bench.json`` (command,
-   settings, timings) and the report (:mod:`train.report.build`): ``report.md``
-   and the self-contained ``report.html``.
+1. trains PPO and PPO as a residual on the paper's DAC
+   (``train/hyperparams/ppo.yml``: observation history 8,
+   ``log_std_init=-2``), 3 training seeds each, on ``IRS/YawTracking-v0``
+   with the training speed range (2.0-4.5 m/s) and the ``as_built``
+   distribution drawn per episode (the sensor arm and its noise too);
+   nothing of ``as_built_ood`` is seen. The residual starts as exactly the
+   DAC and gets the authority its validation cars allow
+   (:mod:`train.training.residual_gate`). Runs already in the output folder
+   with the same settings are reused (``--retrain`` trains anew);
+2. evaluates every scripted controller the suite ships and every trained
+   run on the protocol (:mod:`train.evaluation.protocol`): maneuvers ``sine``
+   and ``lane_change``, the three plant conditions (``nominal``;
+   ``as_built`` and ``as_built_ood`` with 20 test cars each, seeds no training
+   uses), speeds 2.0 to 4.5 m/s every 0.5 (``as_built_ood`` at its own 1.5 and
+   5.0 m/s), plus the closed-loop frequency score at 3.0 and 3.5 m/s;
+3. runs the adaptive DAC's identification study
+   (:mod:`train.evaluation.adaptation`: 30 s episodes, NRMSE after its
+   window, parameter error over time) and the scale transfer
+   (:mod:`train.evaluation.scale_transfer`) of every controller to the
+   Pi-matched full-size twins;
+4. writes the output folder: the ``irs-eval`` tables (``metrics.csv``,
+   ``cars.csv``, ...), ``adaptation.csv``, ``scale_transfer.csv``/``.json``,
+   ``runs/`` (the trained runs, with their learning curves),
+   ``bench.json`` (command, settings, timings) and the report
+   (:mod:`train.report.build`): ``report.md`` and the self-contained
+   ``report.html``.
 
-``--full`` runs the multi-seed benchmark: every algorithm (PPO, SAC, TD3, A2C,
-RecurrentPPO when sb3-contrib is installed, and PPO as a residual on the DAC),
-3 training seeds each, its hyperparameter file's budget, the default
-``irs-eval`` grid (2.0-4.5 m/s every 0.25, all maneuvers, 5 seeds); the report
-gives each algorithm's mean over its training seeds with a 95 % t-interval.
-That takes hours on 2 cores (``--jobs`` trains in parallel).
+Every piece of work is a task of one process pool (``--jobs`` processes, 2 by
+default): the trainings, the baselines' evaluation in chunks, each trained
+run's evaluation as soon as it has trained, the studies; the results are put
+together in a fixed order, so two runs of the same command write the same
+tables.
+
+``--full`` runs the same protocol with every algorithm (PPO, SAC, TD3, A2C,
+RecurrentPPO when sb3-contrib is installed, and the residual), 5 training
+seeds, each hyperparameter file's budget and the full ``irs-eval`` grid on
+the sweep engine (hours on 2 cores).
 
 ``irs-bench`` is :mod:`train.commands.bench`; :func:`~train.bench.config.quick_config`
 and :func:`~train.bench.config.full_config` are the presets, and
@@ -43,7 +52,7 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing as mp
 import time
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -112,36 +121,46 @@ def _train_job(config: BenchConfig, job: TrainJob, progress: bool) -> dict[str, 
     return record
 
 
-def _evaluate_worker(specs: list[str], settings: Any, queue: Any) -> Any:
-    # Runs in a worker process: evaluate, report each cell through the queue.
+def _evaluate_task(specs: list[str], settings: Any) -> Any:
+    # A pool task: evaluate some controllers on the grid.
     import torch
 
     from train.evaluation.grid import evaluate_grid
     from train.evaluation.policies import resolve_policies
 
     torch.set_num_threads(1)
-    return evaluate_grid(
-        resolve_policies(specs), settings, progress=False, on_cell=lambda: queue.put(1)
-    )
+    return evaluate_grid(resolve_policies(specs), settings, progress=False)
 
 
-def _train_worker(config: BenchConfig, job: TrainJob) -> dict[str, Any]:
+def _train_task(config: BenchConfig, job: TrainJob) -> dict[str, Any]:
+    # A pool task: one training run (reused when the folder holds it).
     import torch
 
     torch.set_num_threads(1)
     return _train_job(config, job, progress=False)
 
 
-def _drain(queue: Any, bar: Any, future: Future[Any]) -> None:
-    import queue as _queue
+def _adaptation_task(seeds: int) -> Any:
+    # A pool task: the adaptive DAC's identification study on the test cars.
+    from train.evaluation.adaptation import AdaptationSettings, evaluate_adaptation
 
-    while True:
-        try:
-            queue.get(timeout=0.2)
-            bar.update(1)
-        except _queue.Empty:
-            if future.done():
-                break
+    return evaluate_adaptation(AdaptationSettings(cars=seeds))
+
+
+def _transfer_task(specs: list[str], settings: Any) -> Any:
+    # A pool task: every controller on the full-size twins.
+    import torch
+
+    from train.evaluation.policies import resolve_policies
+    from train.evaluation.scale_transfer import evaluate_scale_transfer
+
+    torch.set_num_threads(1)
+    return evaluate_scale_transfer(resolve_policies(specs), settings)
+
+
+def _chunks(items: list[str], n: int) -> list[list[str]]:
+    # n interleaved chunks (the slow controllers spread over them).
+    return [c for c in (items[i::n] for i in range(n)) if c]
 
 
 def run_bench(config: BenchConfig | None = None) -> Path:
@@ -157,7 +176,8 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     Path
         ``report.md`` in the output folder.
     """
-    from train.evaluation.grid import evaluate_grid
+    from tqdm.auto import tqdm
+
     from train.evaluation.policies import resolve_policies
 
     config = config or quick_config()
@@ -168,117 +188,103 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     settings = config.eval_settings()
     resolve_policies(list(config.baselines))  # bad names fail before any work
-    status(
-        f"irs-bench (quick): {len(config.jobs)} policies to train, {len(config.baselines)} "
-        f"baselines, {len(settings.speeds)} speeds x {len(settings.maneuvers)} maneuvers x "
-        f"{len(settings.conditions)} conditions x {settings.seeds} seeds -> {out}/"
-    )
-    timings: dict[str, float] = {}
-    ctx = mp.get_context("spawn")
     workers = max(1, config.workers)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        manager = ctx.Manager()
-        queue = manager.Queue()
-        t0 = time.perf_counter()
-        baseline_future: Future[Any] | None = None
-        if workers >= 2:
-            status(f"irs-bench: evaluating {len(config.baselines)} baselines in a second process")
-            baseline_future = pool.submit(_evaluate_worker, list(config.baselines), settings, queue)
-        # Training: in this process (with SB3's progress bar) when one job
-        # runs at a time, else in the pool with status lines.
-        parallel = workers >= 3 or (workers >= 2 and baseline_future is None)
-        training = _train_jobs(config, pool, parallel)
-        timings["training_s"] = time.perf_counter() - t0
-        # The trained policies are evaluated here while the baselines may
-        # still be running in the other process.
-        t1 = time.perf_counter()
-        learned_specs = [f"{r['label']}={r['run_dir']}" for r in training]
-        learned = None
-        if learned_specs:
-            status(f"irs-bench: evaluating {len(learned_specs)} trained policies")
-            learned = evaluate_grid(
-                resolve_policies(learned_specs), settings, progress=config.progress
-            )
-        timings["learned_eval_s"] = time.perf_counter() - t1
-        transfer = None
-        if config.scale_transfer is not None:
-            from train.evaluation.scale_transfer import evaluate_scale_transfer
-
-            t3 = time.perf_counter()
-            status("irs-bench: scale transfer of every controller to the full-size twins")
-            transfer = evaluate_scale_transfer(
-                resolve_policies([*config.baselines, *learned_specs]), config.scale_transfer
-            )
-            timings["scale_transfer_s"] = time.perf_counter() - t3
-        baselines_result = _baselines_result(config, settings, baseline_future, queue)
-        timings["baselines_done_s"] = time.perf_counter() - t0
-        manager.shutdown()
-    result = baselines_result if learned is None else baselines_result.merged(learned)
-    return _write_quick(config, result, transfer, training, timings, t_start)
-
-
-def _train_jobs(config: BenchConfig, pool: ProcessPoolExecutor, parallel: bool) -> list[dict]:
-    # Every training job: in the pool when parallel (and more than one), else here.
-    training: list[dict[str, Any]] = []
-    if parallel and len(config.jobs) > 1:
-        futures = {pool.submit(_train_worker, config, job): job for job in config.jobs}
-        for future, job in futures.items():
-            training.append(future.result())
-            status(f"irs-bench: trained {job.label}")
-        return training
-    for job in config.jobs:
-        status(f"irs-bench: training {job.label} ({job.algo}, seed {job.seed})")
-        record = _train_job(config, job, progress=config.progress)
-        status(
-            f"irs-bench: {job.label}: {record['timesteps']} steps"
-            + (" (reused)" if record["reused"] else f" in {record['wall_s']:.0f} s")
-        )
-        training.append(record)
-    return training
-
-
-def _baselines_result(
-    config: BenchConfig, settings: Any, future: Future[Any] | None, queue: Any
-) -> Any:
-    # The baselines' evaluation: the other process's (its progress drained
-    # into a bar here), or run here when there is no other process.
-    from tqdm.auto import tqdm
-
-    from train.evaluation.grid import evaluate_grid
-    from train.evaluation.policies import resolve_policies
-
-    if future is None:
-        return evaluate_grid(
-            resolve_policies(list(config.baselines)), settings, progress=config.progress
-        )
-    if not future.done():
-        status("irs-bench: waiting for the baseline evaluation")
-    bar = tqdm(
-        total=len(config.baselines) * settings.n_cells,
-        desc="baselines",
-        unit="cell",
-        disable=not config.progress,
+    status(
+        f"irs-bench (quick): {len(config.jobs)} training runs, {len(config.baselines)} scripted "
+        f"controllers, {len(settings.maneuvers)} maneuvers x {len(settings.conditions)} "
+        f"conditions ({settings.seeds} test cars per as-built cell), {workers} processes -> {out}/"
     )
-    _drain(queue, bar, future)
-    bar.close()
-    return future.result()
+    ctx = mp.get_context("spawn")
+    tasks: dict[Future[Any], tuple[str, str]] = {}
+    results: dict[tuple[str, str], Any] = {}
+    timings: dict[str, float] = {}
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+
+        def submit(kind: str, name: str, fn: Any, *args: Any) -> None:
+            tasks[pool.submit(fn, *args)] = (kind, name)
+
+        for job in config.jobs:
+            submit("train", job.label, _train_task, config, job)
+        for i, chunk in enumerate(_chunks(list(config.baselines), workers)):
+            submit("eval", f"baselines_{i}", _evaluate_task, chunk, settings)
+        if config.adaptation and "adaptive_dac" in config.baselines:
+            submit("adaptation", "adaptive_dac", _adaptation_task, settings.seeds)
+        total = len(tasks) + len(config.jobs) + (config.scale_transfer is not None)
+        bar = tqdm(total=total, desc="irs-bench", unit="task", disable=not config.progress)
+        learned: list[str] = []
+        while tasks:
+            done, _ = wait(list(tasks), return_when=FIRST_COMPLETED)
+            for future in done:
+                kind, name = tasks.pop(future)
+                results[(kind, name)] = future.result()
+                timings[f"{kind}_{name}_done_s"] = time.perf_counter() - t_start
+                bar.update(1)
+                status(f"irs-bench: {kind} {name} done ({time.perf_counter() - t_start:.0f} s)")
+                if kind == "train":
+                    spec = f"{name}={results[(kind, name)]['run_dir']}"
+                    learned.append(spec)
+                    submit("eval", name, _evaluate_task, [spec], settings)
+                    if len(learned) == len(config.jobs) and config.scale_transfer is not None:
+                        specs = [*config.baselines, *sorted(learned)]
+                        submit("transfer", "all", _transfer_task, specs, config.scale_transfer)
+            running = sorted(f"{k} {n}" for k, n in tasks.values())
+            bar.set_postfix_str(", ".join(running)[:60])
+        bar.close()
+    timings["work_s"] = time.perf_counter() - t_start
+    training = [results[("train", j.label)] for j in config.jobs]
+    # Baselines first, then the trained runs in job order: a fixed order.
+    order = [f"baselines_{i}" for i in range(workers)] + [j.label for j in config.jobs]
+    by_name = {n: results[("eval", n)] for kind, n in results if kind == "eval"}
+    evals = [by_name[n] for n in order if n in by_name]
+    result = evals[0]
+    for more in evals[1:]:
+        result = result.merged(more)
+    result = _reorder(result, [*config.baselines, *(j.label for j in config.jobs)])
+    adaptation = results.get(("adaptation", "adaptive_dac"))
+    transfer = results.get(("transfer", "all"))
+    return _write_quick(config, result, transfer, adaptation, training, timings, t_start)
+
+
+def _reorder(result: Any, labels: list[str]) -> Any:
+    # The rows of every table in the order of the controllers' labels.
+    import dataclasses as dc
+
+    rank = {label: i for i, label in enumerate(labels)}
+
+    def key(row: dict[str, Any]) -> int:
+        return rank.get(row["policy"], len(rank))
+
+    return dc.replace(
+        result,
+        rows=sorted(result.rows, key=key),
+        frequency=sorted(result.frequency, key=key),
+        responses=sorted(result.responses, key=key),
+        traces=sorted(result.traces, key=key),
+        policies=sorted(result.policies, key=lambda p: rank.get(p["label"], len(rank))),
+    )
 
 
 def _write_quick(
     config: BenchConfig,
     result: Any,
     transfer: Any,
+    adaptation: Any,
     training: list[dict[str, Any]],
     timings: dict[str, float],
     t_start: float,
 ) -> Path:
     # The output folder of the quick benchmark: tables, bench.json, report.
+    from train.evaluation.adaptation import write_adaptation
     from train.evaluation.results import write_results
     from train.evaluation.scale_transfer import write_scale_transfer
     from train.report.build import build_report
 
     out = Path(config.out)
     write_results(result, out)
+    if adaptation is not None:
+        write_adaptation(adaptation, out)
+    else:
+        (out / "adaptation.csv").unlink(missing_ok=True)
     if transfer is not None:
         write_scale_transfer(transfer, out)
     else:  # no stale section from an earlier run in this folder

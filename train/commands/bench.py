@@ -1,12 +1,13 @@
 """``irs-bench``: train, evaluate against the scripted baselines, write the report.
 
-With no arguments, the quick benchmark (about 5 minutes on 2 CPU cores): PPO
-trained for 200k steps with speed and as-built randomization, evaluated beside
-``open_loop``, ``p``, ``dac``, ``dac_no_actuator``, ``scheduled_dac`` and
-``adaptive_dac``, the scale transfer to the full-size twins, and the report.
-``--full`` runs the multi-seed benchmark of every algorithm on the sweep
-engine. What each step does is described in :mod:`train.bench.run`; the
-presets are :mod:`train.bench.config`.
+With no arguments, the quick benchmark: PPO and PPO as a residual on the DAC,
+3 training seeds each, against every scripted controller on the nominal car,
+20 as-built test cars and 20 held-out (out-of-distribution) cars, with
+bootstrap statistics, the adaptive DAC's identification study, the scale
+transfer to the full-size twins, and the report. ``--full`` runs the same
+protocol with every algorithm and 5 training seeds on the sweep engine. What
+each step does is described in :mod:`train.bench.run`; the presets are
+:mod:`train.bench.config`.
 """
 
 from __future__ import annotations
@@ -16,10 +17,12 @@ from collections.abc import Sequence
 from typing import Any
 
 from train.bench.config import (
+    FULL_TRAIN_SEEDS,
     QUICK_TIMESTEPS,
+    QUICK_TRAIN_SEEDS,
     BenchConfig,
-    TrainJob,
     full_config,
+    learned_jobs,
     quick_config,
 )
 from train.bench.run import run_bench
@@ -33,8 +36,9 @@ def build_parser() -> ArgumentParser:
     """Build the ``irs-bench`` argument parser."""
     p = ArgumentParser(
         prog="irs-bench",
-        description="Train a PPO policy, evaluate it beside the scripted baselines, "
-        "write report.md and report.html (quick: about 5 minutes on 2 cores).",
+        description="Train PPO and a residual PPO on the DAC (3 seeds each), evaluate them beside "
+        "every scripted controller on nominal, as-built and held-out cars, write report.md and "
+        "report.html (quick: a few minutes on 2 cores).",
     )
     p.add_argument(
         "--out", help="output folder (default irs_bench_output/; --full: irs_bench_output/full/)"
@@ -42,12 +46,16 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--full", action="store_true", help="multi-seed benchmark of every algorithm")
     p.add_argument("--timesteps", type=int, help="training budget per policy [env steps]")
     p.add_argument("--algos", nargs="+", help="algorithms to train (--full: all)")
-    p.add_argument("--train-seeds", type=int, help="training seeds per algorithm (--full: 3)")
-    p.add_argument("--seeds", type=int, help="evaluation seeds per cell (quick 3, full 5)")
+    p.add_argument(
+        "--train-seeds", type=int,
+        help=f"training seeds per learned policy (quick {QUICK_TRAIN_SEEDS}, "
+        f"full {FULL_TRAIN_SEEDS})",
+    )  # fmt: skip
+    p.add_argument("--seeds", type=int, help="test cars per as-built cell (default 20)")
     p.add_argument("--speeds", nargs="+", metavar="U", help="evaluation speeds [m/s]")
     p.add_argument("--maneuvers", nargs="+", help=f"maneuvers ({' '.join(MANEUVERS)})")
     p.add_argument("--baselines", nargs="+", help="scripted controllers to compare")
-    p.add_argument("--residual", action="store_true", help="also train PPO as a residual on DAC")
+    p.add_argument("--no-residual", action="store_true", help="skip PPO as a residual on the DAC")
     p.add_argument(
         "--no-scale-transfer", action="store_true", help="skip the full-size twin evaluation"
     )
@@ -96,24 +104,18 @@ def config_from_args(args: Any, command: str) -> BenchConfig:
     if args.full:
         return full_config(
             algos=args.algos,
-            train_seeds=args.train_seeds or 3,
+            train_seeds=args.train_seeds or FULL_TRAIN_SEEDS,
             timesteps=args.timesteps,
-            residual=True,
+            residual=not args.no_residual,
             **changes,
         )
-    seeds = args.train_seeds or 1
-    algos = args.algos or ["ppo"]
     timesteps = args.timesteps if args.timesteps is not None else QUICK_TIMESTEPS
-    jobs = []
-    for algo in algos:
-        for s in range(seeds):
-            label = algo if seeds == 1 else f"{algo}_s{s}"
-            jobs.append(TrainJob(label, algo, s, timesteps, group=algo))
-    if args.residual:
-        for s in range(seeds):
-            label = "ppo_residual" if seeds == 1 else f"ppo_residual_s{s}"
-            jobs.append(TrainJob(label, "ppo", s, timesteps, "dac", group="ppo_residual"))
-    changes["jobs"] = tuple(jobs)
+    changes["jobs"] = learned_jobs(
+        args.algos or ["ppo"],
+        args.train_seeds or QUICK_TRAIN_SEEDS,
+        timesteps,
+        residual=not args.no_residual,
+    )
     return quick_config(**changes)
 
 

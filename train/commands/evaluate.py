@@ -22,7 +22,7 @@ from irs_gym.validation import check_positive_int
 from train.common.cli import ArgumentParser, float_list, run_cli, status
 from train.evaluation.grid import EvalSettings, evaluate_grid
 from train.evaluation.policies import resolve_policies
-from train.evaluation.protocol import CONDITIONS, DEFAULT_MANEUVERS, MANEUVERS
+from train.evaluation.protocol import CONDITIONS, DEFAULT_MANEUVERS, MANEUVERS, TEST_CAR_SEED
 from train.evaluation.results import write_results
 
 __all__ = ["build_parser", "main"]
@@ -49,10 +49,17 @@ def build_parser() -> ArgumentParser:
         help=f"maneuvers (default {' '.join(DEFAULT_MANEUVERS)}; all: {' '.join(MANEUVERS)})",
     )  # fmt: skip
     p.add_argument(
-        "--conditions", nargs="+", default=list(CONDITIONS), help="plant conditions (default both)"
-    )
-    p.add_argument("--seeds", type=int, default=3, help="seeds per cell (default 3)")
-    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+        "--conditions", nargs="+", default=list(CONDITIONS),
+        help=f"plant conditions (default all: {' '.join(CONDITIONS)})",
+    )  # fmt: skip
+    p.add_argument(
+        "--seeds", type=int, default=EvalSettings.seeds,
+        help=f"cars per cell of a random-car condition (default {EvalSettings.seeds})",
+    )  # fmt: skip
+    p.add_argument(
+        "--seed", type=int, default=TEST_CAR_SEED,
+        help=f"first car seed (default {TEST_CAR_SEED}: the test cars, which no training uses)",
+    )  # fmt: skip
     p.add_argument(
         "--trace-speeds", nargs="*", default=None, metavar="U",
         help="speeds of the grid with traces (default 3.0 3.5; no value: none)",

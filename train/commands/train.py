@@ -59,6 +59,14 @@ def _overrides(items: Sequence[str] | None) -> dict[str, Any]:
     return out
 
 
+def _randomize_value(text: str) -> float | str:
+    """``--randomize``: a fraction, or the name of a randomization preset."""
+    try:
+        return float(text)
+    except ValueError:
+        return text  # the env names the presets it knows if this is not one
+
+
 def build_parser() -> ArgumentParser:
     """Build the ``irs-train`` argument parser."""
     p = ArgumentParser(
@@ -78,9 +86,10 @@ def build_parser() -> ArgumentParser:
     )
     g.add_argument(
         "--randomize",
-        type=float,
-        metavar="F",
-        help="randomize every chassis and servo parameter by +-F per episode",
+        type=_randomize_value,
+        metavar="F|PRESET",
+        help="randomize every chassis and servo parameter by +-F per episode, "
+        "or a preset: as_built, as_built_ood",
     )
     g.add_argument("--noise", type=float, metavar="STD", help="yaw-rate noise std [rad/s]")
     g.add_argument("--sensor-arm", action="store_true", help="measure yaw rate with the sensor arm")
@@ -89,7 +98,7 @@ def build_parser() -> ArgumentParser:
     g.add_argument(
         "--as-built",
         action="store_true",
-        help="train on the as-built protocol: --randomize 0.15 --sensor-arm --noise 0.01",
+        help="train on the as-built protocol: --randomize as_built --sensor-arm --noise 0.01",
     )
     h = p.add_argument_group("hyperparameters, residual policy, evaluation, output")
     h.add_argument("--hyperparams", nargs="+", metavar="KEY=VALUE", help="override entries")
@@ -99,7 +108,10 @@ def build_parser() -> ArgumentParser:
         metavar="BASELINE",
         help="learn a correction added to this controller's command (e.g. dac)",
     )
-    h.add_argument("--residual-scale", type=float, default=0.5, help="correction per unit action")
+    h.add_argument(
+        "--residual-scale", type=float, default=0.3,
+        help="correction per unit action (default 0.3)",
+    )  # fmt: skip
     h.add_argument(
         "--eval-maneuver", default="sine", help="maneuver of the evaluation callback ('none': off)"
     )

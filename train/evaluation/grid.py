@@ -3,11 +3,13 @@
 :func:`evaluate_grid` runs the cells of an :class:`EvalSettings` grid for
 each :class:`~train.evaluation.policies.PolicySource`. Each policy runs every
 maneuver (:data:`train.evaluation.protocol.MANEUVERS`), at every speed, in
-every plant condition (``nominal``, ``as_built``:
-:data:`train.evaluation.protocol.CONDITIONS`), for ``seeds`` seeds. The seeds
-of one cell run side by side in one native vector env; in the ``as_built``
-condition seed ``k`` is also as-built car ``k``, the same car for every
-controller, maneuver and speed. Scripted controllers are built from the
+every plant condition (``nominal``, ``as_built``, ``as_built_ood``:
+:data:`train.evaluation.protocol.CONDITIONS`; a condition with its own speeds
+runs at those). The cars of one cell run side by side in one native vector
+env: in a condition with random cars, ``seeds`` cars, car ``k`` from seed
+``seed + k`` (by default :data:`~train.evaluation.protocol.TEST_CAR_SEED` on:
+seeds no training run uses), the same car for every controller, maneuver and
+speed; the nominal condition has one car. Scripted controllers are built from the
 nominal car and the cell's env; a run is evaluated with its own observation
 options (history, control period...) and its frozen ``VecNormalize``
 statistics. The closed-loop frequency score (:mod:`train.evaluation.frequency`)
@@ -45,6 +47,7 @@ from train.evaluation.protocol import (
     DESIGN_SPEED,
     MANEUVERS,
     OFF_DESIGN_SPEED,
+    TEST_CAR_SEED,
     get_condition,
     get_maneuver,
 )
@@ -70,9 +73,11 @@ class EvalSettings:
     conditions : tuple of str
         Plant conditions.
     seeds : int
-        Seeds per cell.
+        Cars per cell of a condition with random cars (the nominal condition
+        has one).
     seed : int
-        First seed (seeds are ``seed, seed + 1, ...``).
+        First car seed (cars are ``seed, seed + 1, ...``); default
+        :data:`~train.evaluation.protocol.TEST_CAR_SEED`.
     trace_speeds : tuple of float
         Speeds of the grid whose time series are kept (first seed) [m/s];
         speeds that are not in ``speeds`` have no cells and give no traces.
@@ -80,6 +85,9 @@ class EvalSettings:
         Measure the closed-loop frequency score.
     frequency_speeds : tuple of float
         Speeds of the frequency score [m/s].
+    frequency_conditions : tuple of str or None
+        Conditions of the frequency score; None: every evaluated condition
+        whose speeds hold the frequency speeds' range (not the held-out ones).
     frequency_amplitude : float
         Amplitude of each multisine component [V].
     """
@@ -87,11 +95,12 @@ class EvalSettings:
     speeds: tuple[float, ...] = DEFAULT_SPEEDS
     maneuvers: tuple[str, ...] = DEFAULT_MANEUVERS
     conditions: tuple[str, ...] = tuple(CONDITIONS)
-    seeds: int = 3
-    seed: int = 0
+    seeds: int = 20
+    seed: int = TEST_CAR_SEED
     trace_speeds: tuple[float, ...] = CHECK_SPEEDS
     frequency: bool = True
     frequency_speeds: tuple[float, ...] = CHECK_SPEEDS
+    frequency_conditions: tuple[str, ...] | None = None
     frequency_amplitude: float = 0.04
 
     def __post_init__(self) -> None:
@@ -104,7 +113,7 @@ class EvalSettings:
             raise ParameterError(f"maneuvers must hold at least one of {list(MANEUVERS)}")
         for m in self.maneuvers:
             get_maneuver(m)
-        for c in self.conditions:
+        for c in (*self.conditions, *(self.frequency_conditions or ())):
             get_condition(c)
         if not self.conditions:
             raise ParameterError(f"conditions must hold at least one of {list(CONDITIONS)}")
@@ -117,11 +126,27 @@ class EvalSettings:
             if len(set(values)) != len(values):
                 raise ParameterError(f"{name} has repeated entries: {list(values)}")
 
+    def speeds_of(self, condition: str) -> tuple[float, ...]:
+        """Return the speeds a condition runs at on this grid [m/s]."""
+        return get_condition(condition).speeds_of(self.speeds)
+
+    def cars_of(self, condition: str) -> int:
+        """Return the cars per cell of a condition (one for the nominal car)."""
+        return self.seeds if get_condition(condition).random_cars else 1
+
+    @property
+    def scored_conditions(self) -> tuple[str, ...]:
+        """Conditions of the frequency score."""
+        if self.frequency_conditions is not None:
+            return self.frequency_conditions
+        return tuple(c for c in self.conditions if get_condition(c).speeds is None)
+
     @property
     def n_cells(self) -> int:
         """Vector-env episodes the grid needs per policy (frequency score included)."""
-        freq = len(self.frequency_speeds) * len(self.conditions) if self.frequency else 0
-        return len(self.maneuvers) * len(self.conditions) * len(self.speeds) + freq
+        per = sum(len(self.speeds_of(c)) for c in self.conditions)
+        freq = len(self.frequency_speeds) * len(self.scored_conditions) if self.frequency else 0
+        return len(self.maneuvers) * per + freq
 
 
 @dataclass
@@ -212,19 +237,23 @@ def _progress(total: int, enabled: bool, desc: str) -> Any:
 
 
 def _cars(settings: EvalSettings) -> list[dict[str, Any]]:
-    if "as_built" not in settings.conditions:
-        return []
-    from irs_gym.envs.config import Randomization
+    # Each random-car condition's cars: the factor of every parameter on the
+    # nominal car (cars.csv).
+    from irs_gym.envs.randomization import Randomization
 
-    condition = get_condition("as_built")
-    env = gym.make("IRS/YawTracking-v0", **condition.env_kwargs())
-    nominal = env.unwrapped.config.plant_vehicle
     rows = []
-    for k in range(settings.seeds):
-        env.reset(seed=settings.seed + k)
-        car = env.unwrapped.plant_vehicle
-        rows.append({"seed": settings.seed + k, **Randomization.factors_of(car, nominal)})
-    env.close()
+    for name in settings.conditions:
+        condition = get_condition(name)
+        if not condition.random_cars:
+            continue
+        env = gym.make("IRS/YawTracking-v0", **condition.env_kwargs())
+        nominal = env.unwrapped.config.plant_vehicle
+        for k in range(settings.seeds):
+            env.reset(seed=settings.seed + k)
+            car = env.unwrapped.plant_vehicle
+            row = {"condition": name, "seed": settings.seed + k}
+            rows.append({**row, **Randomization.factors_of(car, nominal)})
+        env.close()
     return rows
 
 
@@ -275,11 +304,11 @@ def evaluate_grid(
         for maneuver_name in settings.maneuvers:
             maneuver = get_maneuver(maneuver_name)
             if source.treadmill_only and maneuver.env_id != "IRS/Treadmill-v0":
-                cells = len(settings.conditions) * len(settings.speeds)
+                cells = sum(len(settings.speeds_of(c)) for c in settings.conditions)
                 skip(source, f"maneuver {maneuver_name}", cells)
                 continue
             for condition in settings.conditions:
-                for speed in settings.speeds:
+                for speed in settings.speeds_of(condition):
                     bar.set_postfix_str(f"{source.label} {maneuver_name} {condition} {speed:g}")
                     cell_rows, cell_traces = _maneuver_cell(
                         source, maneuver_name, condition, speed, settings
@@ -288,10 +317,10 @@ def evaluate_grid(
                     traces.extend(cell_traces)
                     done()
         if settings.frequency and source.treadmill_only:
-            cells = len(settings.conditions) * len(settings.frequency_speeds)
+            cells = len(settings.scored_conditions) * len(settings.frequency_speeds)
             skip(source, "frequency score", cells)
         elif settings.frequency:
-            for condition in settings.conditions:
+            for condition in settings.scored_conditions:
                 for speed in settings.frequency_speeds:
                     bar.set_postfix_str(f"{source.label} frequency {condition} {speed:g}")
                     f_rows, r_rows = _frequency_cell(source, condition, speed, settings)
@@ -321,9 +350,10 @@ def _maneuver_cell(
     # One cell: every seed of one maneuver, condition and speed side by side.
     # Returns its metric rows and (at a trace speed) the first seed's trace.
     maneuver = get_maneuver(maneuver_name)
-    seeds = [settings.seed + i for i in range(settings.seeds)]
+    n_cars = settings.cars_of(condition)
+    seeds = [settings.seed + i for i in range(n_cars)]
     kwargs = _cell_kwargs(source, maneuver.env_kwargs, condition, speed)
-    venv = make_native_vector_env(maneuver.env_id, settings.seeds, kwargs)
+    venv = make_native_vector_env(maneuver.env_id, n_cars, kwargs)
     policy = source.make(venv)
     traj = rollout(policy, venv, settings.seed)
     venv.close()
@@ -373,12 +403,13 @@ def _frequency_cell(
         "episode_length": SETTLE_TIME + WINDOW,
     }
     kwargs = _cell_kwargs(source, maneuver_kwargs, condition, speed)
-    venv = make_native_vector_env("IRS/YawTracking-v0", settings.seeds, kwargs)
+    n_cars = settings.cars_of(condition)
+    venv = make_native_vector_env("IRS/YawTracking-v0", n_cars, kwargs)
     policy = source.make(venv)
     h, h_ref = measure_closed_loop(policy, venv, settings.seed)
     venv.close()
     rows, responses = [], []
-    for i in range(settings.seeds):
+    for i in range(n_cars):
         seed = settings.seed + i
         ident = {
             "policy": source.label,

@@ -172,7 +172,7 @@ class LoadedRun:
         """``{"base": name, "scale": s}`` for a residual run, else None."""
         return self.config.get("residual")
 
-    def policy_for(self, env: Any) -> Any:
+    def policy_for(self, env: Any, authority: float | None = None) -> Any:
         """Return the run's policy for an evaluation env.
 
         Parameters
@@ -180,6 +180,10 @@ class LoadedRun:
         env : gymnasium.Env or vector env
             An IRS env (its ``observation_layout`` decides which entries the
             model reads).
+        authority : float, optional
+            A residual run's gain on its correction; default the one chosen
+            after training (:mod:`train.training.residual_gate`; 1 for a run
+            without the choice).
 
         Returns
         -------
@@ -195,10 +199,11 @@ class LoadedRun:
             recurrent=self.algo in RECURRENT_ALGOS,
         )
         if self.residual:
-            from train.training.residual import ResidualPolicy, make_base_policy
+            from train.training.residual import ResidualPolicy, make_base_policy, read_authority
 
+            gain = read_authority(self.run_dir) if authority is None else float(authority)
             base = make_base_policy(str(self.residual["base"]), env)
-            policy = ResidualPolicy(policy, base, float(self.residual["scale"]))
+            policy = ResidualPolicy(policy, base, float(self.residual["scale"]) * gain)
         return policy
 
 

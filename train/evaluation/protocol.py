@@ -18,18 +18,27 @@ Plant conditions (the controllers are always built from the NOMINAL car):
 
 ``nominal``
     The simulated car is the nominal one; the yaw rate is measured exactly.
+    A sanity check: at the design speed a fixed feedforward filter alone
+    (``dac_inverse``) tracks it to about 0.001 %.
 ``as_built``
-    A fixed, seeded set of as-built cars: every chassis parameter (mass,
-    yaw inertia, CG position, cornering stiffnesses) and every servo
-    parameter (gain, natural frequency, damping, rate limit) of both axles
-    is the nominal one times a factor drawn uniformly in ``[0.85, 1.15]``
-    (the env's ``randomize=0.15``), car ``k`` drawn from evaluation seed
-    ``k``, so every controller meets the same cars. The yaw rate is measured
-    by the quantized sensor arm (``sensor_arm=True``, 2^16 counts/rev) with
-    0.01 rad/s of white noise on top: high-gain feedback pays for noise.
+    The real car the paper drove: a fixed, seeded set of as-built cars, each
+    parameter off by what identifying it on the testbed leaves
+    (:data:`irs_gym.envs.randomization.AS_BUILT`: mass +-1 %, CG position
+    along the fixed wheelbase +-3 %, yaw inertia +-5 %, cornering
+    stiffnesses +-15 %, servo gain +-5 %, natural frequency +-10 %, damping
+    +-15 %, rate limit +-10 %), the yaw rate measured by the quantized sensor
+    arm (2^16 counts/rev) with 0.01 rad/s of white noise on top. Car ``k`` is
+    drawn from seed ``TEST_CAR_SEED + k``, so every controller meets the same
+    cars, and no training run uses those seeds. In-distribution: training
+    draws from the same distribution.
+``as_built_ood``
+    Held out from training: every parameter +-25 %, the delay 15 to 25 ms
+    (:data:`irs_gym.envs.randomization.AS_BUILT_OOD`), 0.02 rad/s of noise,
+    and its own speeds outside the training range (1.5 and 5.0 m/s).
 
-The default speed grid is 2.0 to 4.5 m/s in 0.25 m/s steps; the design speed
-is 3.0 m/s (irs2), the paper's off-design check 3.5 m/s.
+The default speed grid is 2.0 to 4.5 m/s in 0.25 m/s steps (the training
+range); the design speed is 3.0 m/s (irs2), the paper's off-design check
+3.5 m/s.
 """
 
 from __future__ import annotations
@@ -48,6 +57,9 @@ __all__ = [
     "DESIGN_SPEED",
     "MANEUVERS",
     "OFF_DESIGN_SPEED",
+    "TEST_CAR_SEED",
+    "TRAINING_SEED_LIMIT",
+    "VALIDATION_CAR_SEED",
     "Maneuver",
     "PlantCondition",
     "get_condition",
@@ -61,7 +73,18 @@ OFF_DESIGN_SPEED = 3.5
 """The paper's off-design speed [m/s]."""
 
 DEFAULT_SPEEDS: tuple[float, ...] = tuple(float(u) for u in np.round(np.arange(2.0, 4.51, 0.25), 2))
-"""Default evaluation speed grid [m/s]: 2.0, 2.25, ..., 4.5."""
+"""Default evaluation speed grid [m/s]: 2.0, 2.25, ..., 4.5 (the training range)."""
+
+TRAINING_SEED_LIMIT = 1_000_000
+"""Training seeds are below this; a run's envs and its evaluation callback use seeds
+below ``3 * TRAINING_SEED_LIMIT`` (:mod:`train.training.config`)."""
+
+VALIDATION_CAR_SEED = 4_000_000
+"""First seed of the validation cars (model selection during training, e.g. the residual's
+authority), disjoint from every training and test seed."""
+
+TEST_CAR_SEED = 5_000_000
+"""First seed of the evaluation (test) cars, disjoint from every training and validation seed."""
 
 
 @dataclass(frozen=True)
@@ -156,32 +179,49 @@ class PlantCondition:
     ----------
     name : str
         Name.
-    randomize : float
-        +- fraction of every chassis and servo parameter, drawn per seed [-].
+    randomize : str or float or None
+        The env's ``randomize`` option: a preset name (``"as_built"``,
+        ``"as_built_ood"``), a fraction, or None (the nominal car).
     sensor_arm : bool
         Measure the yaw rate with the quantized sensor arm.
     yaw_rate_noise : float
         White noise on the measured yaw rate, standard deviation [rad/s].
+    speeds : tuple of float or None
+        The condition's own speeds [m/s] (held out of training); None: the
+        evaluation grid's.
+    in_distribution : bool
+        Whether training draws from this condition's distribution.
     description : str
         One line for reports.
     """
 
     name: str
-    randomize: float = 0.0
+    randomize: str | float | None = None
     sensor_arm: bool = False
     yaw_rate_noise: float = 0.0
+    speeds: tuple[float, ...] | None = None
+    in_distribution: bool = True
     description: str = ""
+
+    @property
+    def random_cars(self) -> bool:
+        """Whether each seed is another car (else every seed is the nominal car)."""
+        return self.randomize is not None
 
     def env_kwargs(self) -> dict[str, Any]:
         """Return the env options of this condition."""
         out: dict[str, Any] = {}
-        if self.randomize > 0:
+        if self.randomize is not None:
             out["randomize"] = self.randomize
         if self.sensor_arm:
             out["sensor_arm"] = True
         if self.yaw_rate_noise > 0:
             out["yaw_rate_noise"] = self.yaw_rate_noise
         return out
+
+    def speeds_of(self, grid: tuple[float, ...]) -> tuple[float, ...]:
+        """Return the condition's speeds on an evaluation grid [m/s]."""
+        return self.speeds if self.speeds is not None else grid
 
 
 CONDITIONS: dict[str, PlantCondition] = {
@@ -190,12 +230,24 @@ CONDITIONS: dict[str, PlantCondition] = {
         PlantCondition("nominal", description="nominal car, exact yaw-rate measurement"),
         PlantCondition(
             "as_built",
-            randomize=0.15,
+            randomize="as_built",
             sensor_arm=True,
             yaw_rate_noise=0.01,
             description=(
-                "as-built cars: chassis and servo parameters x U[0.85, 1.15] per seed; "
-                "sensor-arm yaw rate + 0.01 rad/s noise"
+                "as-built cars (each parameter off by its identification uncertainty, the "
+                "wheelbase kept); sensor-arm yaw rate + 0.01 rad/s noise"
+            ),
+        ),
+        PlantCondition(
+            "as_built_ood",
+            randomize="as_built_ood",
+            sensor_arm=True,
+            yaw_rate_noise=0.02,
+            speeds=(1.5, 5.0),
+            in_distribution=False,
+            description=(
+                "held out: parameters +-25 %, delay 15-25 ms, sensor-arm yaw rate + 0.02 rad/s "
+                "noise, speeds 1.5 and 5.0 m/s"
             ),
         ),
     )

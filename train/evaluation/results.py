@@ -24,8 +24,8 @@ Output folder
     policy, maneuver, condition, speed, seed, ``time`` [s], ``yaw_rate``,
     ``yaw_rate_ref`` [rad/s], ``front_cmd``, ``rear_cmd`` [V].
 ``cars.csv``
-    The as-built cars: seed and, per chassis and servo parameter, its
-    factor over the nominal value.
+    The random cars: condition, seed and, per chassis and servo parameter
+    and the delay, its factor over the nominal value.
 
 Id columns of ``metrics.csv``:
 
@@ -35,10 +35,10 @@ Id columns of ``metrics.csv``:
 ``source``         baseline name or run folder path
 ``maneuver``       maneuver name
 ``env_id``         env the maneuver runs on
-``condition``      ``nominal`` or ``as_built``
+``condition``      ``nominal``, ``as_built`` or ``as_built_ood``
 ``speed``          forward speed [m/s]
 ``design_speed``   whether ``speed`` is the design speed (3.0 m/s)
-``seed``           episode seed (as-built car index in ``as_built``)
+``seed``           episode seed (the car's seed in a random-car condition)
 =================  ==================================================================
 """
 
@@ -82,10 +82,10 @@ ID_COLUMNS: dict[str, str] = {
     "source": "baseline name or run folder",
     "maneuver": "maneuver name",
     "env_id": "env the maneuver runs on",
-    "condition": "plant condition: nominal or as_built",
+    "condition": "plant condition: nominal, as_built or as_built_ood",
     "speed": "forward speed [m/s]",
     "design_speed": "whether the speed is the design speed 3.0 m/s [bool]",
-    "seed": "episode seed; in as_built also the as-built car [-]",
+    "seed": "episode seed; in a random-car condition also the car's seed [-]",
 }
 """Id columns of ``metrics.csv``."""
 
@@ -161,9 +161,9 @@ def write_results(result: EvaluationResult, out: str | Path) -> Path:
     write_csv(out / "frequency.csv", result.frequency, freq_columns)
     write_csv(out / "frequency_response.csv", result.responses, RESPONSE_COLUMNS)
     write_csv(out / "traces.csv", result.traces, TRACE_COLUMNS)
-    from irs_gym.envs.config import Randomization
+    from irs_gym.envs.randomization import Randomization
 
-    car_columns = ["seed", *Randomization.FIELDS]
+    car_columns = ["condition", "seed", *Randomization.FIELDS]
     write_csv(out / "cars.csv", result.cars, car_columns)
     settings = dataclasses.asdict(result.settings)
     settings["maneuver_descriptions"] = {
@@ -194,8 +194,8 @@ def run_evaluation(
     speeds: Sequence[float] = DEFAULT_SPEEDS,
     maneuvers: Sequence[str] = DEFAULT_MANEUVERS,
     conditions: Sequence[str] = tuple(CONDITIONS),
-    seeds: int = 3,
-    seed: int = 0,
+    seeds: int = EvalSettings.seeds,
+    seed: int = EvalSettings.seed,
     out: str | Path | None = None,
     *,
     trace_speeds: Sequence[float] = CHECK_SPEEDS,
@@ -217,9 +217,11 @@ def run_evaluation(
     conditions : sequence of str, optional
         Plant conditions.
     seeds : int, optional
-        Seeds per cell.
+        Cars per cell of a random-car condition (the nominal car is one).
     seed : int, optional
-        First seed.
+        First car seed; default the test cars
+        (:data:`~train.evaluation.protocol.TEST_CAR_SEED`), which no training
+        run uses.
     out : str or Path, optional
         Output folder; None: nothing is written.
     trace_speeds : sequence of float, optional

@@ -39,8 +39,14 @@ from irs_gym.validation import ParameterError
 from train.evaluation.frequency import FREQUENCY_COLUMNS
 from train.evaluation.protocol import DESIGN_SPEED
 from train.evaluation.scale_transfer import read_scale_transfer
+from train.report.benchmark import benchmark_blocks, learned_names
+from train.report.benchmark_figures import (
+    figure_error_traces,
+    figure_learning_curves,
+    figure_profiles,
+)
 from train.report.document import Block, to_html, to_markdown
-from train.report.figures import figure_bode, figure_frequency, figure_nrmse, figure_traces
+from train.report.figures import figure_bode, figure_frequency, figure_nrmse
 from train.report.scale_transfer import scale_transfer_blocks
 from train.report.tables import aggregate, format_ci, format_number, read_csv
 
@@ -200,9 +206,9 @@ def _maneuver_blocks(res: _Results, maneuver: str) -> list[Block]:
         blocks.append(Block("figure", (name, f"NRMSE against speed, {maneuver}")))
     trace_labels = [p for p in res.policies if p in {t["policy"] for t in res.traces}]
     for condition in conditions:
-        name = f"figures/traces_{maneuver}_{condition}.png"
-        if figure_traces(res.traces, trace_labels, maneuver, condition, folder / name):
-            caption = f"yaw rate against the reference model, {maneuver}, {condition}"
+        name = f"figures/error_{maneuver}_{condition}.png"
+        if figure_error_traces(res.traces, trace_labels, maneuver, condition, folder / name):
+            caption = f"tracking error r - r_ref against time, {maneuver}, {condition}"
             blocks.append(Block("figure", (name, caption)))
     blocks.append(Block("h3", "Other metrics at the trace speeds"))
     other = ("peak_error", "rear_cmd_rms", "saturation_rear", "rate_limit_rear", "return")
@@ -220,6 +226,84 @@ def _maneuver_blocks(res: _Results, maneuver: str) -> list[Block]:
         )
     )
     return blocks
+
+
+def _lead_blocks(res: _Results) -> list[Block]:
+    # The statistics, verdict and checks, then the performance profiles.
+    blocks = benchmark_blocks(res.rows, res.groups)
+    name = "figures/performance_profiles.png"
+    learned = learned_names(res.rows, res.groups)
+    if blocks and figure_profiles(res.rows, res.groups, learned, res.folder / name):
+        blocks.append(Block("h2", "Performance profiles"))
+        blocks.append(
+            Block(
+                "p",
+                "The fraction of runs (maneuver x speed x car x training seed) with an NRMSE "
+                "at most tau, per plant condition; learned policies drawn thick.",
+            )
+        )
+        blocks.append(Block("figure", (name, "performance profiles")))
+    return blocks
+
+
+def _learning_blocks(res: _Results) -> list[Block]:
+    runs = {
+        t["label"]: (res.groups.get(t["label"], t["label"]), Path(t["run_dir"]))
+        for t in res.bench.get("training", [])
+    }
+    name = "figures/learning_curves.png"
+    if not runs or not figure_learning_curves(runs, res.folder / name):
+        return []
+    return [
+        Block("h2", "Learning curves"),
+        Block(
+            "p",
+            "Each training run's evaluation NRMSE (the sine on its training distribution, the "
+            "same episodes every time) against the env steps trained, one line per seed.",
+        ),
+        Block("figure", (name, "learning curves")),
+    ]
+
+
+def _adaptation_blocks(res: _Results) -> list[Block]:
+    rows = read_csv(res.folder / "adaptation.csv")
+    if not rows:
+        return []
+    header = ["controller", "NRMSE episode median [%]", "worst", "after window median [%]", "worst"]
+    table = []
+    for policy in _unique(r["policy"] for r in rows):
+        ep = [r["nrmse_episode"] for r in rows if r["policy"] == policy]
+        late = [r["nrmse_after_window"] for r in rows if r["policy"] == policy]
+        table.append(
+            [f"`{policy}`"]
+            + [format_number(100 * f(v), 3) for v in (ep,) for f in (_median, max)]
+            + [format_number(100 * f(v), 3) for v in (late,) for f in (_median, max)]
+        )
+    r0 = rows[0]
+    blocks = [
+        Block("h2", "The adaptive DAC after identification"),
+        Block(
+            "p",
+            f"`adaptive_dac` identifies the car during its window (20 s) and then redesigns; "
+            f"a 10 s episode ends inside the window, so here it runs with the fixed `dac` on "
+            f"the {len(table and [r for r in rows if r['policy'] == rows[0]['policy']])} "
+            f"{r0['condition']} test cars, 30 s of the sine at {r0['speed']:g} m/s, scored over "
+            "the whole episode and after the window.",
+        ),
+        Block("table", (header, table)),
+    ]
+    figure = "figures/adaptation_parameter_error.png"
+    if (res.folder / figure).is_file():
+        blocks.append(Block("figure", (figure, "adaptive DAC: parameter error over time")))
+    return blocks
+
+
+def _median(values: list[float]) -> float:
+    return (
+        float(sorted(values)[len(values) // 2])
+        if len(values) % 2
+        else float(sum(sorted(values)[len(values) // 2 - 1 : len(values) // 2 + 1]) / 2)
+    )
 
 
 def _frequency_blocks(res: _Results) -> list[Block]:
@@ -336,9 +420,11 @@ def build_report(
         bench=_read_json(folder / "bench.json"),
     )
     (folder / "figures").mkdir(exist_ok=True)
-    blocks = _intro_blocks(res, title) + _summary_blocks(res)
+    blocks = _intro_blocks(res, title) + _lead_blocks(res) + _learning_blocks(res)
+    blocks += _summary_blocks(res)
     for maneuver in res.maneuvers:
         blocks += _maneuver_blocks(res, maneuver)
+    blocks += _adaptation_blocks(res)
     blocks += _frequency_blocks(res)
     transfer = read_scale_transfer(folder)
     if transfer:

@@ -20,10 +20,18 @@ import numpy as np
 from train.evaluation.protocol import DESIGN_SPEED
 from train.report.tables import aggregate
 
-__all__ = ["figure_bode", "figure_frequency", "figure_nrmse", "figure_traces"]
+__all__ = [
+    "color_map",
+    "figure_bode",
+    "figure_frequency",
+    "figure_nrmse",
+    "figure_traces",
+    "pyplot",
+]
 
 
-def _plt() -> Any:
+def pyplot() -> Any:
+    """Return ``matplotlib.pyplot`` on the Agg backend (files, no window)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,8 +40,9 @@ def _plt() -> Any:
     return plt
 
 
-def _colors(labels: Sequence[str]) -> dict[str, Any]:
-    plt = _plt()
+def color_map(labels: Sequence[str]) -> dict[str, Any]:
+    """Return a tab10 color per label, in order."""
+    plt = pyplot()
     cmap = plt.get_cmap("tab10")
     return {label: cmap(i % 10) for i, label in enumerate(labels)}
 
@@ -63,7 +72,7 @@ def figure_traces(
     bool
         False (nothing written) when there is nothing to plot.
     """
-    plt = _plt()
+    plt = pyplot()
     rows = [r for r in traces if r["maneuver"] == maneuver and r["condition"] == condition]
     speeds = sorted({r["speed"] for r in rows})
     labels = [p for p in policies if any(r["policy"] == p for r in rows)]
@@ -125,12 +134,12 @@ def figure_nrmse(
     bool
         False (nothing written) when the maneuver has no rows.
     """
-    plt = _plt()
+    plt = pyplot()
     sel = [r for r in rows if r["maneuver"] == maneuver]
     if not sel:
         return False
     agg = aggregate(sel, "nrmse", ("policy", "condition", "speed"), groups)
-    colors = _colors(policies)
+    colors = color_map(policies)
     fig, axes = plt.subplots(1, len(conditions), figsize=(5.5 * len(conditions), 4), squeeze=False)
     for ax, condition in zip(axes[0], conditions, strict=True):
         for label in policies:
@@ -180,7 +189,7 @@ def figure_bode(vehicle_name: str, speed: float, path: Path) -> None:
     from irs_gym.catalogue import get_vehicle
     from irs_gym.dynamics import plant_transfer_function
 
-    plt = _plt()
+    plt = pyplot()
     vehicle = get_vehicle(vehicle_name)
     omega = np.logspace(-1, 2.5, 300)
     fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
@@ -236,7 +245,7 @@ def figure_frequency(
     bool
         False (nothing written) when there is nothing to plot.
     """
-    plt = _plt()
+    plt = pyplot()
     sel = [
         r
         for r in responses
@@ -244,7 +253,7 @@ def figure_frequency(
     ]
     if not sel:
         return False
-    colors = _colors(policies)
+    colors = color_map(policies)
     fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
     ref = sorted((r["frequency_hz"], r) for r in sel if r["policy"] == sel[0]["policy"])
     f = [p[0] for p in ref]

@@ -49,6 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from irs_gym.validation import ParameterError, check_positive_int
+from train.evaluation.protocol import TRAINING_SEED_LIMIT
 
 __all__ = [
     "PAPER_SPEC",
@@ -164,7 +165,7 @@ class AlgorithmEntry:
     name: str
     algo: str
     residual: str | None = None
-    residual_scale: float = 0.5
+    residual_scale: float = 0.3
     hyperparams: dict[str, Any] = field(default_factory=dict)
     hyperparams_file: str | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -291,8 +292,8 @@ def _seeds(value: Any, where: str) -> tuple[int, ...]:
         raise ParameterError(f"{where} must be a list of ints >= 0, got {value!r}")
     out = []
     for s in value:
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise ParameterError(f"{where} must be ints >= 0, got {s!r}")
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < TRAINING_SEED_LIMIT:
+            raise ParameterError(f"{where} must be ints in [0, {TRAINING_SEED_LIMIT}), got {s!r}")
         out.append(s)
     if len(set(out)) != len(out):
         raise ParameterError(f"{where} has repeated seeds: {out}")
@@ -331,7 +332,7 @@ def _algorithm(name: str, value: Any, base_dir: Path | None) -> AlgorithmEntry:
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
         hp_file = str(path.resolve())
-    scale = data.get("residual_scale", 0.5)
+    scale = data.get("residual_scale", 0.3)
     if isinstance(scale, bool) or not isinstance(scale, int | float) or scale <= 0:
         raise ParameterError(f"{where}.residual_scale must be a number > 0, got {scale!r}")
     optional = data.get("optional", False)

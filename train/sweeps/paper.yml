@@ -3,7 +3,7 @@
 # Cells (see train/sweep/cells.py):
 #   training   algorithms x training_conditions x seeds = 6 x 3 x 3 = 54 irs-train runs
 #   evaluation one batch per trained run (after its training cell) and one per baseline:
-#              the whole grid below for that controller = 54 + 6 = 60 batches
+#              the whole grid below for that controller = 54 + 12 = 66 batches
 # The report gives each algorithm/condition as the mean over its 3 training seeds
 # with a 95 % t-interval, beside the scripted baselines.
 #
@@ -38,24 +38,28 @@ training_conditions:
   # a speed drawn per episode over the evaluation range
   speed_randomization: {speed: [2.0, 4.5]}
   # speed randomization plus the as-built protocol as domain randomization:
-  # every chassis and servo parameter x U[0.85, 1.15] per episode, sensor-arm
-  # yaw rate with 0.01 rad/s noise (train/protocol.py, CONDITIONS["as_built"])
+  # every chassis and servo parameter drawn per episode from what identifying
+  # it on the testbed leaves (the AS_BUILT preset), sensor-arm yaw rate with
+  # 0.01 rad/s noise (train/evaluation/protocol.py, CONDITIONS["as_built"]);
+  # nothing of as_built_ood is seen in training
   parameter_randomization:
     speed: [2.0, 4.5]
-    randomize: 0.15
+    randomize: as_built
     sensor_arm: true
     yaw_rate_noise: 0.01
 
-# Scripted controllers evaluated on the same grid (baselines.list_policies()).
-baselines: [open_loop, p, dac, dac_no_actuator, scheduled_dac, adaptive_dac]
+# Scripted controllers evaluated on the same grid: every one the suite ships
+# (baselines.list_policies()).
+baselines: [open_loop, feedforward, feedforward_filtered, yaw_feedback, p, p_tuned, dac,
+            dac_inverse, dac_no_actuator, scheduled_dac, adaptive_dac, robust_dac]
 
 # The evaluation grid of every controller (train.evaluate.EvalSettings).
 evaluation:
   speeds: [2.0, 2.25, 2.5, 2.75, 3.0, 3.25, 3.5, 3.75, 4.0, 4.25, 4.5]
   maneuvers: [sine, step, chirp, sine_large, lane_change]
-  conditions: [nominal, as_built]
-  seeds: 5                 # evaluation seeds (as-built cars) per cell
-  seed: 0
+  conditions: [nominal, as_built, as_built_ood]   # as_built_ood at its own 1.5 and 5.0 m/s
+  seeds: 20                # test cars per as-built cell (the nominal car is one)
+  seed: 5000000            # the first test car: no training run draws seeds >= 1000000
   trace_speeds: [3.0, 3.5]
   frequency: true
   frequency_speeds: [3.0, 3.5]

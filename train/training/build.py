@@ -245,7 +245,10 @@ def make_callbacks(
     eval_env = None
     if eval_kwargs is not None:
         vec = "native" if config.vec == "native" else "dummy"
-        eval_env = make_vec_env(config.env_id, config.eval_episodes, vec, eval_kwargs)
+        eval_env = make_vec_env(
+            config.env_id, config.eval_episodes, vec, eval_kwargs,
+            info_keys=("yaw_rate", "yaw_rate_ref"),  # the learning curve's NRMSE
+        )  # fmt: skip
         eval_env = wrap_vec_env(eval_env, config, hp, eval_kwargs, training=False)
         callbacks.append(
             SessionEvalCallback(

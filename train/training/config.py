@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from irs_gym.validation import ParameterError, check_choice, check_positive, check_positive_int
-from train.evaluation.protocol import get_maneuver
+from train.evaluation.protocol import TRAINING_SEED_LIMIT, get_maneuver
 from train.training.algos import algo_class
 from train.training.envs import check_env_id
 from train.training.vec_env import VEC_KINDS
@@ -82,7 +82,7 @@ class TrainConfig:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     hyperparams_file: str | None = None
     residual: str | None = None
-    residual_scale: float = 0.5
+    residual_scale: float = 0.3  # train.training.residual.DEFAULT_RESIDUAL_SCALE
     eval_maneuver: str | None = "sine"
     eval_freq: int = 25_000
     eval_episodes: int = 4
@@ -109,8 +109,13 @@ class TrainConfig:
                 raise ParameterError(f"{name} must be an int >= 0 [env steps], got {value!r}")
         check_positive_int(self.eval_episodes, "eval_episodes")
         check_positive_int(self.torch_threads, "torch_threads")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ParameterError(f"seed must be an int >= 0, got {self.seed!r}")
+        seed = self.seed
+        is_int = isinstance(seed, int) and not isinstance(seed, bool)
+        if not is_int or not 0 <= seed < TRAINING_SEED_LIMIT:
+            raise ParameterError(
+                f"seed must be an int in [0, {TRAINING_SEED_LIMIT}) (the evaluation cars use "
+                f"the seeds above), got {seed!r}"
+            )
         if self.eval_maneuver is not None:
             get_maneuver(self.eval_maneuver)
         check_positive(self.residual_scale, "residual_scale")

@@ -13,9 +13,10 @@ a temporary file renamed over the old one
                                    header and every earlier row in one atomic rewrite
 :class:`RunCheckpointCallback`     ``checkpoints/``: the statistics first, then the model,
                                    each file whole
-:class:`SessionEvalCallback`       the session's ``evaluations*.npz`` rewritten whole; same
-                                   episodes every time (reseeded); ``best/`` compared
-                                   against the best of every earlier session too
+:class:`SessionEvalCallback`       the session's ``evaluations*.npz`` rewritten whole (with
+                                   each episode's yaw-rate NRMSE: the learning curve);
+                                   same episodes every time (reseeded); ``best/``
+                                   compared against the best of every earlier session too
 =================================  ==========================================================
 """
 
@@ -25,6 +26,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.logger import CSVOutputFormat, filter_excluded_keys
 
@@ -135,6 +137,23 @@ class SessionEvalCallback(EvalCallback):
         self.best_mean_reward = float(best_so_far)
         # SB3 writes np.savez(log_path) (adding ".npz"): a temporary, renamed after.
         self.log_path = str(self.evaluations.with_name(f".{self.evaluations.stem}.tmp"))
+        self.evaluations_nrmse: list[list[float]] = []
+        self._squares: dict[int, list[float]] = {}
+        self._episode_nrmse: list[float] = []
+
+    def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+        # Per env, the sums of (r - r_ref)^2 and r_ref^2 over its episode: its NRMSE.
+        super()._log_success_callback(locals_, globals_)
+        info, i = locals_["info"], int(locals_["i"])
+        if "yaw_rate" not in info:
+            return
+        sums = self._squares.setdefault(i, [0.0, 0.0])
+        r, r_ref = float(info["yaw_rate"]), float(info["yaw_rate_ref"])
+        sums[0] += (r - r_ref) ** 2
+        sums[1] += r_ref**2
+        if locals_["done"]:
+            self._episode_nrmse.append(float(np.sqrt(sums[0] / sums[1])) if sums[1] else np.nan)
+            self._squares.pop(i)
 
     def _init_callback(self) -> None:
         super()._init_callback()
@@ -144,11 +163,20 @@ class SessionEvalCallback(EvalCallback):
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
         if evaluating:
             self.eval_env.seed(self.reseed)
+            self._squares, self._episode_nrmse = {}, []
         best_before = self.best_mean_reward
         keep_going = super()._on_step()  # evaluates, logs, updates best_mean_reward
         written = Path(f"{self.log_path}.npz")
         if evaluating and written.is_file():
+            # SB3's arrays, plus each evaluation's episode NRMSEs.
+            self.evaluations_nrmse.append(self._episode_nrmse[: self.n_eval_episodes])
+            with np.load(written) as data:
+                arrays = {k: data[k] for k in data.files}
+            arrays["nrmse"] = np.array(self.evaluations_nrmse, dtype=float)
+            np.savez(written, **arrays)
             os.replace(written, self.evaluations)
+            if self.evaluations_nrmse[-1]:
+                self.logger.record("eval/nrmse", float(np.mean(self.evaluations_nrmse[-1])))
         if evaluating and self.best_mean_reward > best_before:
             atomic_replace(self.best_model, lambda tmp: self.model.save(str(tmp)))
         return keep_going

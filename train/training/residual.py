@@ -4,7 +4,19 @@ With ``irs-train --residual dac`` the agent does not command the rear steer
 directly: its action ``a`` in ``[-1, 1]`` is scaled and added to the base
 controller's normalized action, and the sum is clipped to the action box::
 
-    action = clip(base(obs) + scale * a, -1, 1)
+    action = clip(base(obs) + authority * scale * a, -1, 1)
+
+A residual must never make its base worse where it was trained, so:
+
+- it starts as exactly its base: the policy's output layer (the action mean)
+  is zero-initialized (:func:`zero_correction`), so the deterministic
+  correction is 0 before training;
+- its authority is bounded: ``scale`` (default 0.3 of the command range);
+- after training, its authority is chosen on validation cars no training or
+  test uses (:mod:`train.training.residual_gate`): the largest gain in
+  ``[0, 1]`` on the correction that is nowhere worse than the base on the
+  validation cells; gain 0 is the base itself, so the choice can always fall
+  back to it.
 
 The base controller (any :func:`baselines.list_policies` name, built from the
 nominal car like every baseline) runs on the raw observations. Training
@@ -19,6 +31,8 @@ starts from its performance.
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -28,14 +42,56 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 import baselines
-from irs_gym.validation import ParameterError, check_positive
+from irs_gym.validation import ParameterError, check_nonnegative, check_positive
 
 __all__ = [
+    "AUTHORITY_FILE",
+    "DEFAULT_RESIDUAL_SCALE",
     "ResidualPolicy",
     "ResidualVecEnv",
     "make_base_policy",
+    "read_authority",
     "residual_action",
+    "zero_correction",
 ]
+
+DEFAULT_RESIDUAL_SCALE = 0.3
+"""Correction per unit action of a residual policy, in normalized command [-]."""
+
+AUTHORITY_FILE = "residual_authority.json"
+"""The run folder's record of the authority chosen on validation cars."""
+
+
+def zero_correction(model: Any) -> None:
+    """Zero the output layer of an SB3 model's actor: its deterministic action becomes 0.
+
+    Parameters
+    ----------
+    model : stable_baselines3.common.base_class.BaseAlgorithm
+        A new model: PPO/A2C (``policy.action_net``), SAC (``actor.mu``) or
+        TD3 (the last linear layer of ``actor.mu``).
+
+    Raises
+    ------
+    ParameterError
+        For a model without a known actor output layer.
+    """
+    import torch
+
+    policy = model.policy
+    layer = getattr(policy, "action_net", None)
+    actor = getattr(policy, "actor", None)
+    if layer is None and actor is not None:
+        mu = actor.mu
+        linears = [m for m in mu.modules() if isinstance(m, torch.nn.Linear)]
+        layer = linears[-1] if linears else None
+    if not isinstance(layer, torch.nn.Linear):
+        raise ParameterError(
+            f"cannot zero the correction of a {type(model).__name__}: no actor output layer"
+        )
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
 
 
 def residual_action(
@@ -139,7 +195,8 @@ class ResidualPolicy:
     base : baselines.Policy
         The base controller.
     scale : float
-        Correction per unit action [-].
+        Correction per unit action [-], >= 0 (the training scale times the
+        chosen authority; 0 is the base controller itself).
 
     Notes
     -----
@@ -149,7 +206,7 @@ class ResidualPolicy:
     def __init__(self, correction: Any, base: baselines.Policy, scale: float) -> None:
         self.correction = correction
         self.base = base
-        self.scale = check_positive(scale, "residual_scale")
+        self.scale = check_nonnegative(scale, "residual scale")
 
     def predict(
         self,
@@ -168,3 +225,22 @@ class ResidualPolicy:
         corr, corr_state = self.correction.predict(batch, corr_state, start, deterministic)
         action = residual_action(base, np.asarray(corr).reshape(base.shape), self.scale)
         return (action[0] if single else action), (base_state, corr_state)
+
+
+def read_authority(run_dir: str | Path) -> float:
+    """Return a residual run's chosen authority (1.0 when none was chosen).
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        The run folder.
+
+    Returns
+    -------
+    float
+        The authority.
+    """
+    path = Path(run_dir) / AUTHORITY_FILE
+    if not path.is_file():
+        return 1.0
+    return float(json.loads(path.read_text())["authority"])

@@ -64,6 +64,7 @@ from train.training.config import TrainConfig
 from train.training.env_options import env_kwargs_from_mapping, resolved_env_options
 from train.training.hyperparams import Hyperparams, resolve_hyperparams
 from train.training.loading import ResumePoint, resume_point
+from train.training.residual import zero_correction
 from train.training.runs import (
     CONFIG_FILE,
     REPLAY_BUFFER_FILE,
@@ -201,7 +202,23 @@ def run_training(config: TrainConfig) -> Path:
         set_torch_threads(config.torch_threads)
         session = _start(config, hp, record, run_dir, n_envs, timesteps, 0, started, None, guard)
         _learn(session)
+        _choose_authority(config, run_dir)
     return run_dir
+
+
+def _choose_authority(config: TrainConfig, run_dir: Path) -> None:
+    # A residual run's authority, on the validation cars (residual_gate).
+    if config.residual is None:
+        return
+    from train.training.residual_gate import select_authority
+
+    quiet = not config.progress_bar and config.verbose == 0
+    record = select_authority(run_dir)
+    status(
+        f"irs-train: residual authority {record['authority']:g} chosen on the validation cars "
+        f"(mean NRMSE {record['candidates'][format(record['authority'], 'g')]['mean']:.4%})",
+        quiet=quiet,
+    )
 
 
 def _refuse_existing_run(run_dir: Path, *, holding_lock: bool = False) -> None:
@@ -274,6 +291,7 @@ def resume_training(
         started = _dt.datetime.now()
         parts = _start(config, hp, record, run_dir, n_envs, steps, session, started, point, guard)
         _learn(parts)
+        _choose_authority(config, run_dir)
     return run_dir
 
 
@@ -396,6 +414,8 @@ def _build_model(
                 raise ParameterError(
                     f"{config.algo} rejects the hyperparameters: {_reason(exc)}"
                 ) from None
+            if config.residual is not None:
+                zero_correction(model)  # a residual starts as exactly its base
             return venv, model
         model = cls.load(str(point.model), env=venv, device=config.device)
         model.set_random_seed(seed)  # SB3's load reseeds with the run's own seed

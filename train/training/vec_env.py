@@ -181,6 +181,7 @@ def make_vec_env(
     seed: int | None = None,
     monitor_path: str | None = None,
     env_wrappers: Sequence[Callable[[gym.Env], gym.Env]] = (),
+    info_keys: Sequence[str] = (),
 ) -> VecEnv:
     """Build an SB3 vector env of an IRS id, wrapped in ``VecMonitor``.
 
@@ -205,6 +206,9 @@ def make_vec_env(
     env_wrappers : sequence of callable, optional
         Gymnasium wrappers applied to each single env (``"dummy"`` and
         ``"subproc"`` only; the native env has no single envs).
+    info_keys : sequence of str, optional
+        Info entries the native env copies into every step's per-env info
+        (the single envs' infos hold every entry).
 
     Returns
     -------
@@ -221,7 +225,8 @@ def make_vec_env(
             raise ParameterError(
                 "env_wrapper needs single envs: use vec='dummy' or 'subproc' with it"
             )
-        venv = GymnasiumVecEnv(make_native_vector_env(env_id, n_envs, kwargs, same_step=True))
+        native = make_native_vector_env(env_id, n_envs, kwargs, same_step=True)
+        venv = GymnasiumVecEnv(native, info_keys=info_keys)
     else:
         fns = [_wrapped_factory(env_id, kwargs, tuple(env_wrappers)) for _ in range(n_envs)]
         venv = SubprocVecEnv(fns) if vec == "subproc" else DummyVecEnv(fns)

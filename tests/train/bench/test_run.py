@@ -36,7 +36,7 @@ def test_tiny_bench_trains_evaluates_reports_and_reuses_the_run(tmp_path: Path) 
     bench = json.loads((out / "bench.json").read_text())
     assert bench["training"][0]["reused"] is False
     assert bench["training"][0]["timesteps"] >= 512
-    assert {"training_s", "learned_eval_s", "total_s"} <= set(bench["timings_s"])
+    assert {"train_ppo_done_s", "work_s", "total_s"} <= set(bench["timings_s"])
     md = report.read_text()
     for label in ("dac", "p", "ppo"):
         assert f"| {label} |" in md
@@ -50,14 +50,14 @@ def test_tiny_bench_trains_evaluates_reports_and_reuses_the_run(tmp_path: Path) 
         run_bench(bigger)
 
 
-def test_full_config_trains_every_algorithm_on_three_seeds_and_groups_them() -> None:
+def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> None:
     from train.evaluation.protocol import DEFAULT_SPEEDS, MANEUVERS
     from train.training.algos import ALGOS
 
     config = full_config()
     algos = [a for a in ("ppo", "sac", "td3", "a2c", "recurrentppo") if a in ALGOS]
-    expected = {f"{a}_s{s}" for a in algos for s in range(3)} | {
-        f"ppo_residual_s{s}" for s in range(3)
+    expected = {f"{a}_s{s}" for a in algos for s in range(5)} | {
+        f"ppo_residual_s{s}" for s in range(5)
     }
     assert {j.label for j in config.jobs} == expected
     assert all(j.timesteps is None for j in config.jobs)  # each file's n_timesteps

@@ -29,7 +29,7 @@ def test_cli_flags_become_env_kwargs() -> None:
     assert config.hyperparams == {"n_steps": 128, "gamma": 0.9}
     assert config.residual == "dac"
     as_built = config_from_args(parse_args(["--as-built"])).env_kwargs
-    assert as_built == {"randomize": 0.15, "sensor_arm": True, "yaw_rate_noise": 0.01}
+    assert as_built == {"randomize": "as_built", "sensor_arm": True, "yaw_rate_noise": 0.01}
 
 
 BAD_STARTS = {

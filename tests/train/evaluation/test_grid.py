@@ -13,6 +13,7 @@ import pytest
 from train.evaluation.frequency import FREQUENCY_COLUMNS
 from train.evaluation.grid import EvalSettings, evaluate_grid
 from train.evaluation.policies import resolve_policies
+from train.evaluation.protocol import TEST_CAR_SEED
 from train.evaluation.results import COLUMNS, run_evaluation
 from train.evaluation.rollout import METRICS
 
@@ -42,8 +43,8 @@ def test_metrics_csv_and_json_have_the_documented_columns(results: Path) -> None
     rows = _csv(results / "metrics.csv")
     assert list(rows[0]) == list(COLUMNS)
     assert set(METRICS) <= set(COLUMNS)
-    # 3 policies x 2 maneuvers x 2 conditions x 2 speeds x 2 seeds
-    assert len(rows) == 3 * 2 * 2 * 2 * 2
+    # 3 policies x 2 maneuvers x 2 speeds x (1 nominal car + 2 as-built cars)
+    assert len(rows) == 3 * 2 * 2 * (1 + 2)
     data = json.loads((results / "metrics.json").read_text())
     assert list(data["columns"]) == list(COLUMNS)
     assert all(desc for desc in data["columns"].values())
@@ -52,7 +53,7 @@ def test_metrics_csv_and_json_have_the_documented_columns(results: Path) -> None
     assert {p["label"] for p in data["policies"]} == {"dac", "open_loop", "ppo"}
     freq = _csv(results / "frequency.csv")
     assert set(FREQUENCY_COLUMNS) <= set(freq[0])
-    assert len(freq) == 3 * 2 * 1 * 2
+    assert len(freq) == 3 * 1 * (1 + 2)  # policies x frequency speeds x cars
     assert {r["kind"] for r in rows} == {"baseline", "learned"}
 
 
@@ -83,7 +84,7 @@ def test_dac_tracks_to_a_few_tenths_of_a_percent_at_its_design_speed_on_the_nomi
     dac = {
         (r["maneuver"], r["condition"], float(r["speed"])): float(r["nrmse"])
         for r in rows
-        if r["policy"] == "dac" and r["seed"] == "0"
+        if r["policy"] == "dac" and r["seed"] == str(TEST_CAR_SEED)
     }
     # The paper's polynomial form at the 10 ms period: a few tenths of a percent.
     assert dac[("sine", "nominal", 3.0)] < 6e-3
@@ -92,23 +93,39 @@ def test_dac_tracks_to_a_few_tenths_of_a_percent_at_its_design_speed_on_the_nomi
     assert min(openl) > 0.05  # no rear steer is far from the reference
 
 
-def test_as_built_seeds_are_different_cars_and_nominal_seeds_are_not(results: Path) -> None:
+def test_as_built_seeds_are_different_test_cars_and_the_nominal_car_is_one(
+    results: Path,
+) -> None:
+    from irs_gym.envs.randomization import AS_BUILT
+    from train.evaluation.protocol import TRAINING_SEED_LIMIT
+
     rows = _csv(results / "metrics.csv")
 
-    def nrmse(condition: str, seed: str) -> float:
-        return next(
-            float(r["nrmse"]) for r in rows
-            if (r["policy"], r["maneuver"], r["condition"], r["speed"], r["seed"])
-            == ("open_loop", "sine", condition, "3.0", seed)
-        )  # fmt: skip
+    def cell(condition: str) -> dict[str, float]:
+        return {
+            r["seed"]: float(r["nrmse"]) for r in rows
+            if (r["policy"], r["maneuver"], r["condition"], r["speed"])
+            == ("open_loop", "sine", condition, "3.0")
+        }  # fmt: skip
 
-    assert nrmse("nominal", "0") == nrmse("nominal", "1")
-    assert nrmse("as_built", "0") != nrmse("as_built", "1")
+    assert list(cell("nominal")) == [str(TEST_CAR_SEED)]
+    as_built = cell("as_built")
+    assert list(as_built) == [str(TEST_CAR_SEED), str(TEST_CAR_SEED + 1)]
+    assert len(set(as_built.values())) == 2  # two different cars
+    assert TEST_CAR_SEED >= TRAINING_SEED_LIMIT  # no training run draws these cars
     cars = _csv(results / "cars.csv")
-    assert [c["seed"] for c in cars] == ["0", "1"]
-    factors = [float(v) for c in cars for k, v in c.items() if k != "seed"]
-    assert all(0.85 <= f <= 1.15 for f in factors)
-    assert any(abs(f - 1) > 0.01 for f in factors)
+    assert [(c["condition"], c["seed"]) for c in cars] == [
+        ("as_built", str(TEST_CAR_SEED)),
+        ("as_built", str(TEST_CAR_SEED + 1)),
+    ]
+    ranges = dict(AS_BUILT.ranges)
+    for car in cars:
+        for field, value in car.items():
+            if field not in ranges:
+                continue
+            low, high = ranges[field]
+            assert low - 1e-12 <= float(value) <= high + 1e-12, field
+    assert any(abs(float(car[f]) - 1) > 0.01 for car in cars for f in ranges)
 
 
 def test_treadmill_metrics_only_on_the_treadmill(results: Path) -> None:

@@ -34,8 +34,9 @@ def test_report_has_every_figure_in_both_formats(report: Path) -> None:
     html = (report / "report.html").read_text()
     expected = [
         "figures/nrmse_sine.png",
-        "figures/traces_sine_nominal.png",
-        "figures/traces_sine_as_built.png",
+        "figures/performance_profiles.png",
+        "figures/error_sine_nominal.png",
+        "figures/error_sine_as_built.png",
         "figures/frequency_nominal_3.png",
         "figures/frequency_as_built_3.png",
         "figures/bode.png",

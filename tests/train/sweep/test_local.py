@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from tests.train.conftest import TINY_PPO
+from train.evaluation.protocol import TEST_CAR_SEED
 from train.sweep.cells import expand_cells
 from train.sweep.load import load_spec
 from train.sweep.run import run_sweep
@@ -28,7 +29,7 @@ EVAL_SEEDS = 2
 
 
 def tiny_spec(algos: tuple[str, ...] = ("ppo", "a2c"), seeds: tuple[int, ...] = (0, 1)) -> dict:
-    """2 algorithms x 2 seeds, 256 training steps, 2 speeds x 2 seeds of the 5 s step maneuver."""
+    """2 algorithms x 2 seeds, 256 training steps, the nominal car at 2 speeds on the 5 s step."""
     entries = {
         "ppo": {"algo": "ppo", "hyperparams": dict(TINY_PPO)},
         "a2c": {"algo": "a2c", "hyperparams": {"n_steps": 8}},
@@ -99,7 +100,8 @@ def test_local_sweep_records_every_cell_once_and_reports_the_seed_groups(tmp_pat
     # The evaluation rows: the grid, once.
     labels = ["dac", "ppo/speed_rand/s0", "ppo/speed_rand/s1"]
     keys = [(r["policy"], r["maneuver"], r["speed"], r["seed"]) for r in metric_rows(out)]
-    expected = [(p, "step", u, k) for p in labels for u in EVAL_SPEEDS for k in range(EVAL_SEEDS)]
+    # The nominal car is one car (seeds only draw as-built cars), the first test car seed.
+    expected = [(p, "step", u, TEST_CAR_SEED) for p in labels for u in EVAL_SPEEDS]
     assert sorted(keys) == sorted(expected)
 
     # The report: one line per group, the mean over its 2 training seeds ± the 95 % interval.

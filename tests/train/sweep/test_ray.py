@@ -66,7 +66,7 @@ def test_ray_sweep_gives_the_in_process_rows_and_retries_raising_cells_and_kille
     rows = metric_rows(tmp_path / "ray")
     labels = {"dac"} | {f"{a}/speed_rand/s{s}" for a in ("ppo", "a2c") for s in (0, 1)}
     assert {r["policy"] for r in rows} == labels
-    assert len(rows) == len(labels) * 2 * 2  # 2 speeds x 2 seeds each
+    assert len(rows) == len(labels) * 2  # 2 speeds x the one nominal car
 
     here = run_sweep(spec, tmp_path / "here", backend="local", report=False, verbose=False)
     assert here.complete

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 
+import baselines
 from train.evaluation.grid import EvalSettings
-from train.evaluation.protocol import CONDITIONS, DEFAULT_SPEEDS, MANEUVERS
+from train.evaluation.protocol import CONDITIONS, DEFAULT_SPEEDS, MANEUVERS, TRAINING_SEED_LIMIT
 from train.sweep.cells import expand_cells
 from train.sweep.load import load_spec
 from train.sweep.spec import PAPER_SPEC, parse_spec
 from train.training.algos import ALGOS
 
-BASELINES = ["open_loop", "p", "dac", "dac_no_actuator", "scheduled_dac", "adaptive_dac"]
+BASELINES = baselines.list_policies()  # the paper sweep evaluates every scripted controller
 
 
 def small_spec(**changes: object) -> dict:
@@ -44,10 +45,11 @@ def test_paper_spec_expands_to_algorithms_x_conditions_x_seeds() -> None:
         "speed": (2.0, 4.5),
         **CONDITIONS["as_built"].env_kwargs(),
     }
-    assert spec.baselines == tuple(BASELINES)
+    assert sorted(spec.baselines) == sorted(BASELINES)
     assert spec.evaluation.speeds == DEFAULT_SPEEDS
     assert spec.evaluation.maneuvers == tuple(MANEUVERS)
-    assert spec.evaluation.conditions == ("nominal", "as_built")
+    assert spec.evaluation.conditions == ("nominal", "as_built", "as_built_ood")
+    assert spec.evaluation.seed >= TRAINING_SEED_LIMIT > max(spec.seeds)
     cells = expand_cells(spec)
     n_runs = len(algos) * 3 * 3
     assert sum(c.kind == "train" for c in cells) == n_runs

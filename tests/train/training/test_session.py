@@ -12,6 +12,8 @@ import yaml
 from tests.train.conftest import TINY_ENV, TINY_PPO
 from train.evaluation.learned import load_run
 from train.training.config import TrainConfig
+from train.training.residual import AUTHORITY_FILE
+from train.training.residual_gate import AUTHORITIES
 from train.training.runs import read_run_config
 from train.training.session import resume_training, run_training
 
@@ -94,7 +96,7 @@ def test_existing_run_folder_is_not_overwritten(tiny_run: Path) -> None:
         run_training(TrainConfig(timesteps=64, out=str(tiny_run), progress_bar=False))
 
 
-def test_residual_run_starts_at_the_base_controller(tmp_path: Path) -> None:
+def test_residual_run_applies_the_authority_chosen_on_validation_cars(tmp_path: Path) -> None:
     from baselines import make_policy
     from train.training.envs import make_env
 
@@ -108,6 +110,10 @@ def test_residual_run_starts_at_the_base_controller(tmp_path: Path) -> None:
     )  # fmt: skip
     record = read_run_config(out)
     assert record["residual"] == {"base": "dac", "scale": 0.25}
+    gate = json.loads((out / AUTHORITY_FILE).read_text())
+    gain = gate["authority"]
+    assert gain in AUTHORITIES
+    assert gate["candidates"]["0"]["safe"]  # the base itself always qualifies
     run = load_run(out)
     env = make_env("IRS/YawTracking-v0", {**TINY_ENV, "history": 8, "driver": "sine"})
     policy = run.policy_for(env)
@@ -121,7 +127,7 @@ def test_residual_run_starts_at_the_base_controller(tmp_path: Path) -> None:
         correction = run.model.predict(run.normalizer.normalize_obs(obs[None]), deterministic=True)[
             0
         ]
-        expected = np.clip(base + 0.25 * np.clip(correction[0], -1, 1), -1, 1)
+        expected = np.clip(base + 0.25 * gain * np.clip(correction[0], -1, 1), -1, 1)
         np.testing.assert_allclose(action, expected, rtol=0, atol=1e-6)
         obs, *_ = env.step(action)
 
@@ -158,6 +164,6 @@ def test_every_algorithm_trains_and_loads(algo: str, tmp_path: Path) -> None:
                      frequency=False),
         progress=False,
     )  # fmt: skip
-    assert [r["policy"] for r in result.rows] == [algo, algo]
+    assert [r["policy"] for r in result.rows] == [algo]  # the one nominal car
     assert all(np.isfinite(r["nrmse"]) for r in result.rows)
     assert yaml.safe_load((out / "config.yaml").read_text())["irs_train"]["algo"] == algo

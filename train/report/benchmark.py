@@ -1,0 +1,336 @@
+"""The report's lead: controller x condition statistics, the verdict, P(improvement).
+
+What a benchmark claim rests on, in rliable's conventions
+(:mod:`train.report.statistics`): per controller and plant condition the
+interquartile mean and the mean NRMSE over every run (maneuver x speed x car x
+training seed) with stratified-bootstrap 95 % intervals (the strata are the
+(maneuver, speed) cells), a learned algorithm's training seeds pooled and
+also listed one by one; the probability that a learned policy scores lower
+than each classical controller on the same (maneuver, speed, car) tasks; the
+verdict, generated from those numbers (which controller is best in each
+condition, by how much, whether the intervals separate); and the checks the
+protocol asks for (the nominal design-speed cell, DAC against P on the
+as-built cars, the residual against its base).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from train.evaluation.protocol import DESIGN_SPEED, get_condition
+from train.report.document import Block
+from train.report.statistics import Interval, interval, probability_of_improvement
+
+__all__ = ["Runs", "benchmark_blocks", "condition_intervals"]
+
+
+@dataclass(frozen=True)
+class Runs:
+    """The NRMSE runs of one evaluation, indexed for the statistics.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``metrics.csv`` rows.
+    groups : dict of str to str
+        Run label -> its algorithm's name (several training seeds).
+    """
+
+    rows: list[dict[str, Any]]
+    groups: dict[str, str]
+
+    def name(self, label: str) -> str:
+        """Return the name a run's label is reported under."""
+        return self.groups.get(label, label)
+
+    @property
+    def controllers(self) -> list[str]:
+        """Reported names, in the rows' order."""
+        out: list[str] = []
+        for r in self.rows:
+            if self.name(r["policy"]) not in out:
+                out.append(self.name(r["policy"]))
+        return out
+
+    @property
+    def learned(self) -> list[str]:
+        """Reported names of the learned controllers."""
+        names = {self.name(r["policy"]) for r in self.rows if r["kind"] == "learned"}
+        return [c for c in self.controllers if c in names]
+
+    @property
+    def conditions(self) -> list[str]:
+        """Plant conditions, in the rows' order."""
+        return list(dict.fromkeys(r["condition"] for r in self.rows))
+
+    def strata(self, controller: str, condition: str, labels: bool = False) -> dict:
+        """Return ``(maneuver, speed) -> scores`` of a controller (or one run label)."""
+        out: dict[Any, list[float]] = defaultdict(list)
+        for r in self.rows:
+            who = r["policy"] if labels else self.name(r["policy"])
+            if who == controller and r["condition"] == condition and math.isfinite(r["nrmse"]):
+                out[(r["maneuver"], r["speed"])].append(float(r["nrmse"]))
+        return dict(out)
+
+    def tasks(self, controller: str, condition: str) -> dict:
+        """Return ``(maneuver, speed, car) -> scores`` (one per training seed)."""
+        out: dict[Any, list[float]] = defaultdict(list)
+        for r in self.rows:
+            if self.name(r["policy"]) == controller and r["condition"] == condition:
+                out[(r["maneuver"], r["speed"], r["seed"])].append(float(r["nrmse"]))
+        return dict(out)
+
+    def labels_of(self, controller: str) -> list[str]:
+        """Return the run labels of a reported controller."""
+        return list(
+            dict.fromkeys(r["policy"] for r in self.rows if self.name(r["policy"]) == controller)
+        )
+
+
+def condition_intervals(runs: Runs, statistic: str = "iqm") -> dict[tuple[str, str], Interval]:
+    """Return ``(controller, condition) -> Interval`` of the NRMSE runs.
+
+    Parameters
+    ----------
+    runs : Runs
+        The runs.
+    statistic : {"iqm", "mean"}, optional
+        The aggregate.
+
+    Returns
+    -------
+    dict
+        The statistic and its stratified-bootstrap interval per cell.
+    """
+    out = {}
+    for c in runs.controllers:
+        for k in runs.conditions:
+            strata = runs.strata(c, k)
+            if strata:
+                out[(c, k)] = interval(strata, statistic)
+    return out
+
+
+def _pct(x: float) -> str:
+    if not math.isfinite(x):
+        return "-"
+    v = 100 * x
+    return f"{v:.3g}" if abs(v) >= 0.01 else f"{v:.2g}"
+
+
+def _ci(iv: Interval) -> str:
+    return f"{_pct(iv.value)} [{_pct(iv.low)}, {_pct(iv.high)}]"
+
+
+def _lead_table(runs: Runs, iqms: dict, means: dict) -> list[Block]:
+    header = ["controller", "kind"] + [f"{k} IQM [95 % CI]" for k in runs.conditions]
+    header += [f"{k} mean" for k in runs.conditions]
+    learned = set(runs.learned)
+    rows = []
+    for c in runs.controllers:
+        kind = "learned" if c in learned else "classical"
+        row = [f"`{c}`", kind]
+        row += [_ci(iqms[(c, k)]) if (c, k) in iqms else "-" for k in runs.conditions]
+        row += [_pct(means[(c, k)].value) if (c, k) in means else "-" for k in runs.conditions]
+        rows.append(row)
+    n = {
+        k: sum(len(v) for v in runs.strata(runs.controllers[0], k).values())
+        for k in runs.conditions
+    }
+    caption = (
+        "Yaw-rate NRMSE [%] per controller and plant condition: the interquartile mean (IQM) "
+        "and the mean over every run (maneuver x speed x car x training seed; runs per "
+        "classical controller: "
+        + ", ".join(f"{k} {n[k]}" for k in runs.conditions)
+        + "), with 95 % stratified-bootstrap intervals (runs resampled within each maneuver "
+        "and speed; scipy.stats.bootstrap, percentile, 2000 resamples). Lower is better."
+    )
+    return [Block("p", caption), Block("table", (header, rows))]
+
+
+def _seed_table(runs: Runs) -> list[Block]:
+    if not runs.learned:
+        return []
+    header = ["run", "algorithm"] + [f"{k} IQM [95 % CI]" for k in runs.conditions]
+    rows = []
+    for c in runs.learned:
+        for label in runs.labels_of(c):
+            row = [f"`{label}`", f"`{c}`"]
+            for k in runs.conditions:
+                strata = runs.strata(label, k, labels=True)
+                row.append(_ci(interval(strata)) if strata else "-")
+            rows.append(row)
+    return [
+        Block("h3", "Each training seed"),
+        Block("p", "The learned policies run by run (the same test cars)."),
+        Block("table", (header, rows)),
+    ]
+
+
+def _verdict(runs: Runs, iqms: dict) -> list[str]:
+    lines = []
+    for k in runs.conditions:
+        ranked = sorted((iqms[(c, k)].value, c) for c in runs.controllers if (c, k) in iqms)
+        if len(ranked) < 2:
+            continue
+        (v1, c1), (v2, c2) = ranked[0], ranked[1]
+        sep = iqms[(c1, k)].separates_from(iqms[(c2, k)])
+        ratio = v2 / v1 if v1 > 0 else math.inf
+        lines.append(
+            f"`{k}`: best `{c1}` (IQM {_pct(v1)} %), then `{c2}` ({_pct(v2)} %, "
+            f"{ratio:.3g}x higher); their intervals "
+            + ("separate." if sep else "overlap: the ranking of the two is not resolved.")
+        )
+        learned = set(runs.learned)
+        best_classical = next((c for _, c in ranked if c not in learned), None)
+        for c in runs.learned:
+            if (c, k) not in iqms or best_classical is None:
+                continue
+            poi = probability_of_improvement(runs.tasks(c, k), runs.tasks(best_classical, k))
+            verdict = "better" if poi.low > 0.5 else "worse" if poi.high < 0.5 else "not resolved"
+            lines.append(
+                f"`{k}`: `{c}` against the best classical controller `{best_classical}`: "
+                f"IQM {_pct(iqms[(c, k)].value)} % vs {_pct(iqms[(best_classical, k)].value)} %, "
+                f"P(`{c}` < `{best_classical}`) = {poi.value:.2f} [{poi.low:.2f}, "
+                f"{poi.high:.2f}]: {verdict}."
+            )
+    return lines
+
+
+def _poi_table(runs: Runs) -> list[Block]:
+    classical = [c for c in runs.controllers if c not in set(runs.learned)]
+    if not runs.learned or not classical:
+        return []
+    header = ["learned", "condition"] + [f"`{c}`" for c in classical]
+    rows = []
+    for c in runs.learned:
+        for k in runs.conditions:
+            mine = runs.tasks(c, k)
+            if not mine:
+                continue
+            row = [f"`{c}`", k]
+            for other in classical:
+                theirs = runs.tasks(other, k)
+                if not theirs:
+                    row.append("-")
+                    continue
+                p = probability_of_improvement(mine, theirs)
+                row.append(f"{p.value:.2f} [{p.low:.2f}, {p.high:.2f}]")
+            rows.append(row)
+    return [
+        Block("h2", "Probability of improvement"),
+        Block(
+            "p",
+            "P(learned < classical): the probability that a run of the learned policy has a "
+            "lower NRMSE than the classical controller's run on the same (maneuver, speed, "
+            "car) task, averaged over tasks (each task's pairs of training seeds compared), "
+            "with a 95 % bootstrap interval over tasks. Above 0.5 favours the learned policy; "
+            "an interval that excludes 0.5 resolves the comparison.",
+        ),
+        Block("table", (header, rows)),
+    ]
+
+
+def _median_worst(runs: Runs, c: str, k: str, speed: float | None = None) -> tuple[float, float]:
+    vals = [
+        v
+        for (m, u), vs in runs.strata(c, k).items()
+        for v in vs
+        if m == "sine" and (speed is None or math.isclose(u, speed))
+    ]
+    return (float(np.median(vals)), float(np.max(vals))) if vals else (math.nan, math.nan)
+
+
+def _checks(runs: Runs, iqms: dict) -> list[str]:
+    out = []
+    have = set(runs.controllers)
+    nominal = runs.strata("dac_inverse", "nominal") if "dac_inverse" in have else {}
+    cell = nominal.get(("sine", DESIGN_SPEED))
+    if cell:
+        out.append(
+            f"The nominal car at the design speed is a sanity check, not a benchmark: "
+            f"`dac_inverse`, a fixed inverse-model filter on the driver's command with an "
+            f"internal copy of the reference, tracks it to {_pct(float(np.mean(cell)))} % "
+            "NRMSE (sine)."
+        )
+    if {"dac", "p"} <= have and "as_built" in runs.conditions:
+        dm, dw = _median_worst(runs, "dac", "as_built", DESIGN_SPEED)
+        pm, pw = _median_worst(runs, "p", "as_built", DESIGN_SPEED)
+        holds = dm < pm and dw < pw
+        out.append(
+            f"The paper's finding on its as-built car, DAC far better than P: on the "
+            f"`as_built` test cars at {DESIGN_SPEED:g} m/s (sine) `dac` has median "
+            f"{_pct(dm)} % and worst {_pct(dw)} %, `p` {_pct(pm)} % and {_pct(pw)} %: "
+            + ("reproduced." if holds else "NOT reproduced in median and worst case.")
+        )
+    for c in runs.learned:
+        if "residual" not in c or "dac" not in have:
+            continue
+        worse = []
+        for k in runs.conditions:
+            if not get_condition(k).in_distribution:
+                continue
+            mine, base = runs.strata(c, k), runs.strata("dac", k)
+            for key, vals in mine.items():
+                if key in base and np.mean(vals) > np.mean(base[key]) + 1e-12:
+                    worse.append(f"{k} {key[0]} {key[1]:g} m/s")
+        nominal_res = runs.strata(c, "nominal").get(("sine", DESIGN_SPEED))
+        nominal_dac = runs.strata("dac", "nominal").get(("sine", DESIGN_SPEED))
+        if nominal_res and nominal_dac:
+            gap = 100 * (np.mean(nominal_res) - np.mean(nominal_dac))
+            out.append(
+                f"`{c}` on the nominal car at {DESIGN_SPEED:g} m/s: {_pct(np.mean(nominal_res))} % "
+                f"against its base `dac` {_pct(np.mean(nominal_dac))} % ({gap:+.3f} points; "
+                "the protocol asks for at most +0.1)."
+            )
+        out.append(
+            f"`{c}` against its base `dac` in the in-distribution cells (mean over cars and "
+            "seeds): "
+            + ("never worse." if not worse else f"worse in {len(worse)}: {', '.join(worse)}.")
+        )
+    return out
+
+
+def benchmark_blocks(rows: list[dict[str, Any]], groups: dict[str, str]) -> list[Block]:
+    """Return the report's lead: the statistics table, the verdict, the checks, P(improvement).
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``metrics.csv`` rows.
+    groups : dict of str to str
+        Run label -> algorithm name (``bench.json``).
+
+    Returns
+    -------
+    list of Block
+        The blocks (empty without rows).
+    """
+    valid = [r for r in rows if math.isfinite(r.get("nrmse", math.nan))]
+    if not valid:
+        return []
+    runs = Runs(valid, groups)
+    iqms = condition_intervals(runs, "iqm")
+    means = condition_intervals(runs, "mean")
+    blocks = [Block("h2", "Result: controller x plant condition")]
+    blocks += _lead_table(runs, iqms, means)
+    blocks.append(Block("h3", "Verdict (generated from the numbers above)"))
+    blocks += [Block("p", line) for line in _verdict(runs, iqms)]
+    checks = _checks(runs, iqms)
+    if checks:
+        blocks.append(Block("h3", "Protocol checks"))
+        blocks += [Block("p", line) for line in checks]
+    blocks += _seed_table(runs)
+    blocks += _poi_table(runs)
+    return blocks
+
+
+def learned_names(rows: Sequence[dict[str, Any]], groups: dict[str, str]) -> list[str]:
+    """Return the reported names of the learned controllers of some rows."""
+    return Runs(list(rows), groups).learned

@@ -1,0 +1,211 @@
+"""The benchmark's figures: performance profiles, learning curves, tracking-error traces.
+
+=================================  ===========================================================
+:func:`figure_profiles`            fraction of runs with NRMSE at most ``tau``, per condition
+:func:`figure_learning_curves`     evaluation NRMSE against env steps, each training seed
+:func:`figure_error_traces`        the tracking error ``r - r_ref`` against time
+=================================  ===========================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from train.evaluation.protocol import DESIGN_SPEED
+from train.report.figures import color_map, pyplot
+from train.report.statistics import performance_profile
+
+__all__ = [
+    "figure_error_traces",
+    "figure_learning_curves",
+    "figure_profiles",
+    "read_learning_curve",
+]
+
+
+def figure_profiles(
+    rows: list[dict[str, Any]], groups: dict[str, str], learned: Sequence[str], path: Path
+) -> bool:
+    """Plot the performance profiles: one panel per plant condition.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``metrics.csv`` rows.
+    groups : dict of str to str
+        Run label -> reported name.
+    learned : sequence of str
+        Reported names of the learned controllers (drawn thick).
+    path : Path
+        PNG file.
+
+    Returns
+    -------
+    bool
+        False (nothing written) without rows.
+    """
+    if not rows:
+        return False
+    plt = pyplot()
+    conditions = list(dict.fromkeys(r["condition"] for r in rows))
+    names = list(dict.fromkeys(groups.get(r["policy"], r["policy"]) for r in rows))
+    colors = color_map(names)
+    scores = [100 * float(r["nrmse"]) for r in rows if np.isfinite(r["nrmse"])]
+    low, high = max(min(scores), 1e-4), max(scores)
+    taus = np.logspace(np.log10(low) - 0.1, np.log10(high) + 0.1, 300)
+    fig, axes = plt.subplots(
+        1, len(conditions), figsize=(4.6 * len(conditions), 3.8), squeeze=False
+    )
+    for ax, condition in zip(axes[0], conditions, strict=True):
+        for name in names:
+            vals = [
+                100 * float(r["nrmse"])
+                for r in rows
+                if r["condition"] == condition and groups.get(r["policy"], r["policy"]) == name
+            ]
+            if vals:
+                ax.plot(
+                    taus, performance_profile(vals, taus), color=colors[name],
+                    lw=2.2 if name in learned else 1.0, label=name,
+                )  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_xlabel("tau: NRMSE [%]")
+        ax.set_title(condition)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("fraction of runs with NRMSE <= tau")
+    axes[0][-1].legend(fontsize=6, loc="lower right")
+    fig.suptitle("performance profiles (higher and further left is better)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def read_learning_curve(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Return a run's evaluation steps and mean NRMSE, every session in order.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        A run folder (``evaluations.npz``, ``evaluations_<k>.npz``).
+
+    Returns
+    -------
+    steps, nrmse : ndarray
+        Env steps of each evaluation and the mean NRMSE of its episodes
+        (empty when the run logged none).
+    """
+    files = sorted(
+        Path(run_dir).glob("evaluations*.npz"),
+        key=lambda p: int(p.stem.split("_")[-1]) if "_" in p.stem else 0,
+    )
+    steps, nrmse = [], []
+    for f in files:
+        with np.load(f) as data:
+            if "nrmse" not in data.files or not data["nrmse"].size:
+                continue
+            steps.extend(data["timesteps"][: len(data["nrmse"])].tolist())
+            nrmse.extend(np.nanmean(data["nrmse"], axis=1).tolist())
+    return np.array(steps), np.array(nrmse)
+
+
+def figure_learning_curves(runs: dict[str, tuple[str, Path]], path: Path) -> bool:
+    """Plot evaluation NRMSE against env steps: one panel per algorithm, a line per seed.
+
+    Parameters
+    ----------
+    runs : dict
+        Run label -> (reported name, run folder).
+    path : Path
+        PNG file.
+
+    Returns
+    -------
+    bool
+        False (nothing written) when no run logged a learning curve.
+    """
+    curves = {label: (name, *read_learning_curve(d)) for label, (name, d) in runs.items()}
+    curves = {k: v for k, v in curves.items() if v[1].size}
+    if not curves:
+        return False
+    plt = pyplot()
+    names = list(dict.fromkeys(v[0] for v in curves.values()))
+    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 3.4), squeeze=False)
+    for ax, name in zip(axes[0], names, strict=True):
+        for label, (who, steps, nrmse) in curves.items():
+            if who == name:
+                ax.plot(steps, 100 * nrmse, marker="o", ms=3, lw=1.2, label=label)
+        ax.set_title(name)
+        ax.set_xlabel("env steps")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("evaluation NRMSE [%]")
+    fig.suptitle("learning curves (the training's evaluation episodes, sine)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def figure_error_traces(
+    traces: list[dict[str, Any]],
+    policies: Sequence[str],
+    maneuver: str,
+    condition: str,
+    path: Path,
+) -> bool:
+    """Plot the tracking error ``r - r_ref`` against time: a row per controller, a column per speed.
+
+    Parameters
+    ----------
+    traces : list of dict
+        ``traces.csv`` rows.
+    policies : sequence of str
+        Controllers, in order.
+    maneuver, condition : str
+        The cell to plot.
+    path : Path
+        PNG file.
+
+    Returns
+    -------
+    bool
+        False (nothing written) when there is nothing to plot.
+    """
+    rows = [r for r in traces if r["maneuver"] == maneuver and r["condition"] == condition]
+    speeds = sorted({r["speed"] for r in rows})
+    labels = [p for p in policies if any(r["policy"] == p for r in rows)]
+    if not rows or not labels:
+        return False
+    plt = pyplot()
+    fig, axes = plt.subplots(
+        len(labels), len(speeds), figsize=(4.2 * len(speeds), 1.3 * len(labels) + 0.8),
+        sharex=True, sharey="col", squeeze=False,
+    )  # fmt: skip
+    for i, label in enumerate(labels):
+        for j, speed in enumerate(speeds):
+            ax = axes[i][j]
+            sel = [r for r in rows if r["policy"] == label and r["speed"] == speed]
+            t = np.array([r["time"] for r in sel])
+            err = np.array([r["yaw_rate"] - r["yaw_rate_ref"] for r in sel])
+            ax.plot(t, err, lw=0.9)
+            ax.axhline(0.0, color="k", lw=0.5)
+            ax.grid(True, alpha=0.3)
+            if i == 0:
+                ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""))
+            if j == 0:
+                ax.set_ylabel(f"{label}", fontsize=7)
+            if i == len(labels) - 1:
+                ax.set_xlabel("time [s]")
+    fig.suptitle(
+        f"tracking error r - r_ref [rad/s]: {maneuver}, {condition} (first car)", fontsize=10
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return True
