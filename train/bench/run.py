@@ -163,6 +163,18 @@ def _chunks(items: list[str], n: int) -> list[list[str]]:
     return [c for c in (items[i::n] for i in range(n)) if c]
 
 
+def _one_thread_per_worker() -> None:
+    # Every worker owns one core: torch's and the BLAS's own thread pools
+    # would only fight the other worker (a batch of 20 observations through a
+    # 64-unit MLP gains nothing from a second thread, and loses a lot when
+    # the other core is busy).
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    threadpool_limits(1)
+
+
 def run_bench(config: BenchConfig | None = None) -> Path:
     """Run the benchmark and write its report.
 
@@ -198,7 +210,9 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     tasks: dict[Future[Any], tuple[str, str]] = {}
     results: dict[tuple[str, str], Any] = {}
     timings: dict[str, float] = {}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_one_thread_per_worker
+    ) as pool:
 
         def submit(kind: str, name: str, fn: Any, *args: Any) -> None:
             tasks[pool.submit(fn, *args)] = (kind, name)

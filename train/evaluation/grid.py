@@ -54,7 +54,7 @@ from train.evaluation.protocol import (
 from train.evaluation.rollout import Trajectory, episode_metrics, rollout
 from train.training.envs import make_native_vector_env
 
-__all__ = ["CHECK_SPEEDS", "EvalSettings", "EvaluationResult", "evaluate_grid"]
+__all__ = ["CHECK_SPEEDS", "EvalSettings", "EvaluationResult", "evaluate_grid", "run_cell"]
 
 CHECK_SPEEDS: tuple[float, ...] = (DESIGN_SPEED, OFF_DESIGN_SPEED)
 """Default speeds of the traces and of the frequency score [m/s]."""
@@ -344,19 +344,48 @@ def evaluate_grid(
     )
 
 
+def run_cell(
+    source: PolicySource, maneuver_name: str, condition: str, speed: float, seeds: Sequence[int]
+) -> Trajectory:
+    """Run one grid cell: one episode per seed of a maneuver, side by side in one vector env.
+
+    Parameters
+    ----------
+    source : PolicySource
+        The controller (built once for the cell's vector env).
+    maneuver_name : str
+        Maneuver.
+    condition : str
+        Plant condition.
+    speed : float
+        Speed [m/s].
+    seeds : sequence of int
+        Env ``i``'s reset seed (its car in a random-car condition; a seed may
+        repeat).
+
+    Returns
+    -------
+    Trajectory
+        The recorded episodes (:func:`~train.evaluation.rollout.episode_metrics`
+        scores them).
+    """
+    maneuver = get_maneuver(maneuver_name)
+    kwargs = _cell_kwargs(source, maneuver.env_kwargs, condition, speed)
+    venv = make_native_vector_env(maneuver.env_id, len(seeds), kwargs)
+    try:
+        return rollout(source.make(venv), venv, [int(k) for k in seeds])
+    finally:
+        venv.close()
+
+
 def _maneuver_cell(
     source: PolicySource, maneuver_name: str, condition: str, speed: float, settings: EvalSettings
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     # One cell: every seed of one maneuver, condition and speed side by side.
     # Returns its metric rows and (at a trace speed) the first seed's trace.
     maneuver = get_maneuver(maneuver_name)
-    n_cars = settings.cars_of(condition)
-    seeds = [settings.seed + i for i in range(n_cars)]
-    kwargs = _cell_kwargs(source, maneuver.env_kwargs, condition, speed)
-    venv = make_native_vector_env(maneuver.env_id, n_cars, kwargs)
-    policy = source.make(venv)
-    traj = rollout(policy, venv, settings.seed)
-    venv.close()
+    seeds = [settings.seed + i for i in range(settings.cars_of(condition))]
+    traj = run_cell(source, maneuver_name, condition, speed, seeds)
     ident = {
         "policy": source.label,
         "kind": source.kind,

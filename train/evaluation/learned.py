@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
+from train.evaluation.actor import deterministic_actor
 from train.training.algos import RECURRENT_ALGOS, algo_class
 from train.training.env_options import POLICY_ENV_OPTIONS, env_kwargs_from_mapping
 from train.training.envs import make_env
@@ -95,6 +96,9 @@ class LearnedPolicy:
         self.normalizer = normalizer
         self.index = index
         self.recurrent = recurrent
+        # The deterministic action without SB3's per-call overhead, where it
+        # is the same to the bit (train.evaluation.actor).
+        self.actor = None if recurrent else deterministic_actor(model)
 
     def predict(
         self,
@@ -116,9 +120,12 @@ class LearnedPolicy:
             start = np.asarray(episode_start, dtype=bool).reshape(-1)
         elif self.recurrent and state is None:
             start = np.ones(batch.shape[0], bool)
-        action, state = self.model.predict(
-            batch, state=state, episode_start=start, deterministic=deterministic
-        )
+        if deterministic and self.actor is not None:
+            action = self.actor(batch)
+        else:
+            action, state = self.model.predict(
+                batch, state=state, episode_start=start, deterministic=deterministic
+            )
         action = np.clip(np.asarray(action, dtype=np.float32).reshape(batch.shape[0], -1), -1, 1)
         return (action[0] if single else action), state
 
@@ -172,7 +179,7 @@ class LoadedRun:
         """``{"base": name, "scale": s}`` for a residual run, else None."""
         return self.config.get("residual")
 
-    def policy_for(self, env: Any, authority: float | None = None) -> Any:
+    def policy_for(self, env: Any, authority: Any = None) -> Any:
         """Return the run's policy for an evaluation env.
 
         Parameters
@@ -180,10 +187,11 @@ class LoadedRun:
         env : gymnasium.Env or vector env
             An IRS env (its ``observation_layout`` decides which entries the
             model reads).
-        authority : float, optional
-            A residual run's gain on its correction; default the one chosen
-            after training (:mod:`train.training.residual_gate`; 1 for a run
-            without the choice).
+        authority : float or AuthoritySchedule, optional
+            A residual run's gain on its correction (one, or by speed:
+            :class:`~train.training.authority.AuthoritySchedule`); default the
+            schedule chosen after training (:mod:`train.training.residual_gate`;
+            1 for a run without the choice).
 
         Returns
         -------
@@ -199,11 +207,17 @@ class LoadedRun:
             recurrent=self.algo in RECURRENT_ALGOS,
         )
         if self.residual:
-            from train.training.residual import ResidualPolicy, make_base_policy, read_authority
+            from train.training.authority import AuthoritySchedule, read_authority
+            from train.training.residual import ResidualPolicy, make_base_policy
 
-            gain = read_authority(self.run_dir) if authority is None else float(authority)
+            if authority is None:
+                schedule = read_authority(self.run_dir)
+            elif isinstance(authority, AuthoritySchedule):
+                schedule = authority
+            else:
+                schedule = AuthoritySchedule.constant(float(authority))
             base = make_base_policy(str(self.residual["base"]), env)
-            policy = ResidualPolicy(policy, base, float(self.residual["scale"]) * gain)
+            policy = ResidualPolicy(policy, base, float(self.residual["scale"]), schedule)
         return policy
 
 

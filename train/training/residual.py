@@ -4,7 +4,7 @@ With ``irs-train --residual dac`` the agent does not command the rear steer
 directly: its action ``a`` in ``[-1, 1]`` is scaled and added to the base
 controller's normalized action, and the sum is clipped to the action box::
 
-    action = clip(base(obs) + authority * scale * a, -1, 1)
+    action = clip(base(obs) + gain(U) * scale * a, -1, 1)
 
 A residual must never make its base worse where it was trained, so:
 
@@ -12,11 +12,12 @@ A residual must never make its base worse where it was trained, so:
   is zero-initialized (:func:`zero_correction`), so the deterministic
   correction is 0 before training;
 - its authority is bounded: ``scale`` (default 0.3 of the command range);
-- after training, its authority is chosen on validation cars no training or
-  test uses (:mod:`train.training.residual_gate`): the largest gain in
-  ``[0, 1]`` on the correction that is nowhere worse than the base on the
-  validation cells; gain 0 is the base itself, so the choice can always fall
-  back to it.
+- after training, the gain on the correction is chosen per speed on
+  validation cars no training or test uses (:mod:`train.training.residual_gate`):
+  at each validation speed the gain in ``[0, 1]`` with the lowest validation
+  error among those nowhere worse than the base at that speed, linear in
+  speed in between (:class:`~train.training.authority.AuthoritySchedule`).
+  Gain 0 is the base itself, so the choice can always fall back to it.
 
 The base controller (any :func:`baselines.list_policies` name, built from the
 nominal car like every baseline) runs on the raw observations. Training
@@ -31,35 +32,30 @@ starts from its performance.
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 import baselines
+from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_nonnegative, check_positive
+from train.training.authority import AuthoritySchedule
 
 __all__ = [
-    "AUTHORITY_FILE",
     "DEFAULT_RESIDUAL_SCALE",
     "ResidualPolicy",
     "ResidualVecEnv",
     "make_base_policy",
-    "read_authority",
     "residual_action",
     "zero_correction",
 ]
 
 DEFAULT_RESIDUAL_SCALE = 0.3
 """Correction per unit action of a residual policy, in normalized command [-]."""
-
-AUTHORITY_FILE = "residual_authority.json"
-"""The run folder's record of the authority chosen on validation cars."""
 
 
 def zero_correction(model: Any) -> None:
@@ -95,7 +91,7 @@ def zero_correction(model: Any) -> None:
 
 
 def residual_action(
-    base: NDArray[np.floating], correction: NDArray[np.floating], scale: float
+    base: NDArray[np.floating], correction: NDArray[np.floating], scale: float | NDArray
 ) -> NDArray[np.float32]:
     """``clip(base + scale * clip(correction, -1, 1), -1, 1)`` as float32.
 
@@ -105,8 +101,8 @@ def residual_action(
         Base controller's normalized action.
     correction : ndarray, shape (n_envs, 1)
         The agent's action.
-    scale : float
-        Correction per unit action [-].
+    scale : float or ndarray, shape (n_envs, 1)
+        Correction per unit action [-] (one per env, or one for all).
 
     Returns
     -------
@@ -195,18 +191,41 @@ class ResidualPolicy:
     base : baselines.Policy
         The base controller.
     scale : float
-        Correction per unit action [-], >= 0 (the training scale times the
-        chosen authority; 0 is the base controller itself).
+        Correction per unit action at gain 1 [-], >= 0 (the training scale).
+    authority : AuthoritySchedule, optional
+        The gain on the correction by the observed speed
+        (:mod:`train.training.authority`); default 1 everywhere. A gain of 0
+        is the base controller itself, to the bit.
+    env_gains : array_like, shape (n_envs,), optional
+        A fixed gain per env instead of the schedule (several gains scored
+        side by side in one vector env, as :mod:`train.training.residual_gate`
+        does).
 
     Notes
     -----
-    ``state`` is the pair ``(base_state, correction_state)``.
+    ``state`` is the pair ``(base_state, correction_state)``. The speed is read
+    from the observation's ``speed`` entry (:class:`~irs_gym.observation.ObservationLayout`).
     """
 
-    def __init__(self, correction: Any, base: baselines.Policy, scale: float) -> None:
+    def __init__(
+        self,
+        correction: Any,
+        base: baselines.Policy,
+        scale: float,
+        authority: AuthoritySchedule | None = None,
+        env_gains: ArrayLike | None = None,
+    ) -> None:
         self.correction = correction
         self.base = base
         self.scale = check_nonnegative(scale, "residual scale")
+        self.authority = authority or AuthoritySchedule.constant(1.0)
+        self.env_gains = None
+        if env_gains is not None:
+            gains = np.asarray(env_gains, dtype=np.float64).reshape(-1)
+            if not np.all((gains >= 0) & (gains <= 1)):
+                raise ParameterError(f"env_gains must lie in [0, 1], got {gains}")
+            self.env_gains = gains
+        self._speed = ObservationLayout(0).slices["speed"].start  # the same in every layout
 
     def predict(
         self,
@@ -215,7 +234,7 @@ class ResidualPolicy:
         episode_start: NDArray | None = None,
         deterministic: bool = True,
     ) -> tuple[NDArray[np.float32], tuple[Any, Any]]:
-        """Return the action ``clip(base + scale * correction, -1, 1)``; see the module docs."""
+        """Return ``clip(base + gain(U) * scale * correction, -1, 1)``; see the module docs."""
         base_state, corr_state = (None, None) if state is None else state
         obs = np.asarray(observation)
         single = obs.ndim == 1
@@ -223,24 +242,13 @@ class ResidualPolicy:
         start = None if episode_start is None else np.asarray(episode_start, dtype=bool).reshape(-1)
         base, base_state = self.base.predict(batch, base_state, start)
         corr, corr_state = self.correction.predict(batch, corr_state, start, deterministic)
-        action = residual_action(base, np.asarray(corr).reshape(base.shape), self.scale)
+        if self.env_gains is not None:
+            if len(self.env_gains) != batch.shape[0]:
+                raise ParameterError(
+                    f"{len(self.env_gains)} env_gains for a batch of {batch.shape[0]} observations"
+                )
+            gain = self.env_gains[:, None]
+        else:
+            gain = self.authority.gain_at(batch[:, self._speed])[:, None]
+        action = residual_action(base, np.asarray(corr).reshape(base.shape), self.scale * gain)
         return (action[0] if single else action), (base_state, corr_state)
-
-
-def read_authority(run_dir: str | Path) -> float:
-    """Return a residual run's chosen authority (1.0 when none was chosen).
-
-    Parameters
-    ----------
-    run_dir : str or Path
-        The run folder.
-
-    Returns
-    -------
-    float
-        The authority.
-    """
-    path = Path(run_dir) / AUTHORITY_FILE
-    if not path.is_file():
-        return 1.0
-    return float(json.loads(path.read_text())["authority"])

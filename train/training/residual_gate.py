@@ -1,17 +1,20 @@
-"""The residual's authority, chosen on validation cars after training.
+"""The residual's authority, chosen per speed on validation cars after training.
 
-A residual policy (:mod:`train.training.residual`) adds ``authority * scale *
+A residual policy (:mod:`train.training.residual`) adds ``gain(U) * scale *
 correction`` to its base controller. After a residual run trains,
-:func:`select_authority` evaluates the run with each authority of
-:data:`AUTHORITIES` on a validation grid (the training distribution: the
-nominal car and as-built cars, at the ends and the middle of the training
-speed range, on the paper's sine; cars from
+:func:`select_authority` evaluates the run with each gain of
+:data:`AUTHORITIES` on a validation grid: the training distribution (the
+nominal car and as-built cars) at the speeds of the training range, on the
+paper's sine and on the lane change, with cars from
 :data:`~train.evaluation.protocol.VALIDATION_CAR_SEED` on, which no training
-run and no test uses) and keeps the authority with the lowest mean NRMSE
-among those that are not worse than the base (authority 0) on any validation
-cell by more than :data:`TOLERANCE`. Authority 0 always qualifies, so the
-residual can fall back to exactly its base. The choice, with every candidate's
-validation scores, is written to ``residual_authority.json`` in the run folder;
+run and no test uses. At each validation speed it keeps the gain with the
+lowest mean NRMSE among those not worse than the base (gain 0) on any of
+that speed's cells (condition x maneuver) by more than :data:`TOLERANCE`
+(:func:`choose_authority`). Gain 0 always qualifies, so at every speed the
+residual can fall back to exactly its base. The gains make an
+:class:`~train.training.authority.AuthoritySchedule` (linear between the
+validation speeds, held past the ends), written with every candidate's
+validation scores to ``residual_authority.json`` in the run folder;
 :class:`~train.evaluation.learned.LoadedRun` applies it.
 """
 
@@ -25,12 +28,12 @@ import numpy as np
 
 from irs_gym.validation import ParameterError
 from train.common.files import write_json
-from train.training.residual import AUTHORITY_FILE
+from train.training.authority import AUTHORITY_FILE, AuthoritySchedule
 
 __all__ = ["AUTHORITIES", "TOLERANCE", "ValidationGrid", "choose_authority", "select_authority"]
 
 AUTHORITIES: tuple[float, ...] = (0.0, 0.125, 0.25, 0.5, 1.0)
-"""Candidate authorities (gains on the learned correction)."""
+"""Candidate gains on the learned correction."""
 
 TOLERANCE = 1e-4
 """How much worse than the base [NRMSE, -] a validation cell may get (0.01 % points)."""
@@ -43,19 +46,19 @@ class ValidationGrid:
     Parameters
     ----------
     speeds : tuple of float
-        Speeds [m/s] (the training range's ends and middle).
+        Speeds [m/s]: the schedule's nodes (the training range 2.0-4.5 m/s).
     cars : int
         As-built validation cars per cell.
     conditions : tuple of str
         In-distribution plant conditions.
-    maneuver : str
-        Maneuver.
+    maneuvers : tuple of str
+        Maneuvers.
     """
 
-    speeds: tuple[float, ...] = (2.0, 3.0, 4.5)
+    speeds: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
     cars: int = 8
     conditions: tuple[str, ...] = ("nominal", "as_built")
-    maneuver: str = "sine"
+    maneuvers: tuple[str, ...] = ("sine", "lane_change")
 
 
 def choose_authority(
@@ -100,7 +103,7 @@ def choose_authority(
 
 
 def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) -> dict[str, Any]:
-    """Choose a residual run's authority on the validation grid and record it.
+    """Choose a residual run's authority schedule on the validation grid and record it.
 
     Parameters
     ----------
@@ -112,58 +115,66 @@ def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) ->
     Returns
     -------
     dict
-        What ``residual_authority.json`` holds: ``authority``, ``tolerance``,
-        the grid, and per candidate its mean NRMSE per cell and overall.
+        What ``residual_authority.json`` holds: ``schedule`` (speeds and
+        gains), ``tolerance``, the grid, and per validation speed and
+        candidate gain its mean NRMSE per cell and overall.
     """
-    from train.evaluation.grid import EvalSettings, evaluate_grid
+    from train.evaluation.grid import run_cell
     from train.evaluation.learned import load_run
     from train.evaluation.policies import PolicySource
-    from train.evaluation.protocol import VALIDATION_CAR_SEED
+    from train.evaluation.protocol import VALIDATION_CAR_SEED, get_condition
+    from train.evaluation.rollout import episode_metrics
+    from train.training.residual import ResidualPolicy
 
     grid = grid or ValidationGrid()
     run = load_run(run_dir)
-    settings = EvalSettings(
-        speeds=grid.speeds,
-        maneuvers=(grid.maneuver,),
-        conditions=grid.conditions,
-        seeds=grid.cars,
-        seed=VALIDATION_CAR_SEED,
-        trace_speeds=(),
-        frequency=False,
+
+    def side_by_side(env: Any) -> ResidualPolicy:
+        # Every candidate gain on every car in one vector env: env i has gain
+        # AUTHORITIES[i // cars] on car i % cars.
+        full = run.policy_for(env, authority=1.0)
+        gains = np.repeat(AUTHORITIES, env.num_envs // len(AUTHORITIES))
+        return ResidualPolicy(full.correction, full.base, full.scale, env_gains=gains)
+
+    source = PolicySource(
+        label="validation",
+        kind="learned",
+        source=str(run_dir),
+        env_kwargs=run.policy_env_kwargs,
+        make=side_by_side,
     )
-    sources = [
-        PolicySource(
-            label=f"authority_{a:g}",
-            kind="learned",
-            source=str(run_dir),
-            env_kwargs=run.policy_env_kwargs,
-            make=lambda env, a=a: run.policy_for(env, authority=a),
-        )
-        for a in AUTHORITIES
-    ]
-    result = evaluate_grid(sources, settings, progress=False)
-    cells: dict[str, dict[str, list[float]]] = {}
-    for row in result.rows:
-        cell = f"{row['condition']}@{row['speed']:g}"
-        cells.setdefault(row["policy"], {}).setdefault(cell, []).append(float(row["nrmse"]))
-    scores = {
-        label: {cell: float(np.mean(v)) for cell, v in by_cell.items()}
-        for label, by_cell in cells.items()
-    }
-    best, candidates = choose_authority(
-        {a: scores[f"authority_{a:g}"] for a in AUTHORITIES}, TOLERANCE
-    )
+    runs: dict[tuple[float, float], dict[str, list[float]]] = {}
+    for maneuver in grid.maneuvers:
+        for condition in grid.conditions:
+            cars = grid.cars if get_condition(condition).random_cars else 1
+            seeds = [VALIDATION_CAR_SEED + k for _ in AUTHORITIES for k in range(cars)]
+            for speed in grid.speeds:
+                traj = run_cell(source, maneuver, condition, speed, seeds)
+                scores = [m["nrmse"] for m in episode_metrics(traj)]
+                for i, gain in enumerate(np.repeat(AUTHORITIES, cars)):
+                    by_cell = runs.setdefault((round(speed, 9), float(gain)), {})
+                    by_cell.setdefault(f"{maneuver}/{condition}", []).append(float(scores[i]))
+    gains, per_speed = [], {}
+    for speed in grid.speeds:
+        scores = {
+            a: {cell: float(np.mean(v)) for cell, v in runs[(round(speed, 9), a)].items()}
+            for a in AUTHORITIES
+        }
+        best, candidates = choose_authority(scores, TOLERANCE)
+        gains.append(best)
+        per_speed[f"{speed:g}"] = candidates
+    schedule = AuthoritySchedule(tuple(grid.speeds), tuple(gains))
     record = {
-        "authority": best,
+        "schedule": schedule.as_dict(),
         "tolerance": TOLERANCE,
         "grid": {
             "speeds": list(grid.speeds),
             "cars": grid.cars,
             "conditions": list(grid.conditions),
-            "maneuver": grid.maneuver,
+            "maneuvers": list(grid.maneuvers),
             "first_car_seed": VALIDATION_CAR_SEED,
         },
-        "candidates": candidates,
+        "candidates": per_speed,
     }
     write_json(Path(run_dir) / AUTHORITY_FILE, record)
     return record

@@ -213,12 +213,11 @@ def _choose_authority(config: TrainConfig, run_dir: Path) -> None:
     from train.training.residual_gate import select_authority
 
     quiet = not config.progress_bar and config.verbose == 0
-    record = select_authority(run_dir)
-    status(
-        f"irs-train: residual authority {record['authority']:g} chosen on the validation cars "
-        f"(mean NRMSE {record['candidates'][format(record['authority'], 'g')]['mean']:.4%})",
-        quiet=quiet,
+    schedule = select_authority(run_dir)["schedule"]
+    gains = ", ".join(
+        f"{g:g} at {u:g}" for u, g in zip(schedule["speeds"], schedule["gains"], strict=True)
     )
+    status(f"irs-train: residual gain chosen on the validation cars: {gains} m/s", quiet=quiet)
 
 
 def _refuse_existing_run(run_dir: Path, *, holding_lock: bool = False) -> None:

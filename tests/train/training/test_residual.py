@@ -8,6 +8,7 @@ import pytest
 
 import irs_gym  # noqa: F401  (registers the envs)
 from irs_gym.validation import ParameterError
+from train.training.authority import AuthoritySchedule
 from train.training.residual import ResidualPolicy, make_base_policy, zero_correction
 from train.training.residual_gate import choose_authority
 
@@ -86,3 +87,44 @@ def test_the_authority_choice_needs_the_base_and_the_same_cells() -> None:
         choose_authority({0.5: {"a": 0.1}})
     with pytest.raises(ParameterError, match="other cells"):
         choose_authority({0.0: {"a": 0.1}, 0.5: {"b": 0.1}})
+
+
+def test_the_authority_schedule_is_linear_between_its_speeds_and_held_past_them() -> None:
+    schedule = AuthoritySchedule((2.0, 3.0, 4.5), (0.5, 0.0, 1.0))
+    np.testing.assert_allclose(
+        schedule.gain_at([1.0, 2.0, 2.5, 3.0, 3.75, 4.5, 9.0]), [0.5, 0.5, 0.25, 0.0, 0.5, 1.0, 1.0]
+    )
+    assert AuthoritySchedule.constant(0.25).gain_at(7.0) == 0.25
+    for speeds, gains, needle in [
+        ((2.0, 2.0), (0.1, 0.2), "increase strictly"),
+        ((2.0,), (1.5,), r"in \[0, 1\]"),
+        ((2.0, 3.0), (0.1,), "one gain per speed"),
+    ]:
+        with pytest.raises(ParameterError, match=needle):
+            AuthoritySchedule(speeds, gains)
+
+
+def test_a_run_without_a_choice_has_gain_one_and_a_damaged_choice_is_named(tmp_path) -> None:
+    from train.training.authority import AUTHORITY_FILE, read_authority
+
+    assert read_authority(tmp_path) == AuthoritySchedule.constant(1.0)
+    (tmp_path / AUTHORITY_FILE).write_text('{"authority": 0.5}')
+    with pytest.raises(ParameterError, match=r"residual_authority\.json"):
+        read_authority(tmp_path)
+
+
+def test_the_residual_reads_its_gain_off_the_observed_speed() -> None:
+    schedule = AuthoritySchedule((3.0, 4.0), (0.0, 1.0))
+    for speed, gain in [(3.0, 0.0), (3.5, 0.5), (4.5, 1.0)]:
+        env = gym.make("IRS/YawTracking-v0", episode_length=1.0, driver="sine", speed=speed)
+        base = make_base_policy("dac", env)
+        residual = ResidualPolicy(_Constant(1.0), make_base_policy("dac", env), 0.2, schedule)
+        obs, _ = env.reset(seed=0)
+        s_base = s_res = None
+        for k in range(30):
+            start = np.array([k == 0])
+            a_base, s_base = base.predict(obs, s_base, start)
+            a_res, s_res = residual.predict(obs, s_res, start)
+            expected = np.clip(a_base.astype(np.float64) + 0.2 * gain, -1, 1).astype(np.float32)
+            np.testing.assert_array_equal(a_res, expected)
+            obs, *_ = env.step(a_res)

@@ -11,9 +11,9 @@ import yaml
 
 from tests.train.conftest import TINY_ENV, TINY_PPO
 from train.evaluation.learned import load_run
+from train.training.authority import AUTHORITY_FILE, read_authority
 from train.training.config import TrainConfig
-from train.training.residual import AUTHORITY_FILE
-from train.training.residual_gate import AUTHORITIES
+from train.training.residual_gate import AUTHORITIES, ValidationGrid
 from train.training.runs import read_run_config
 from train.training.session import resume_training, run_training
 
@@ -111,9 +111,15 @@ def test_residual_run_applies_the_authority_chosen_on_validation_cars(tmp_path: 
     record = read_run_config(out)
     assert record["residual"] == {"base": "dac", "scale": 0.25}
     gate = json.loads((out / AUTHORITY_FILE).read_text())
-    gain = gate["authority"]
-    assert gain in AUTHORITIES
-    assert gate["candidates"]["0"]["safe"]  # the base itself always qualifies
+    schedule = read_authority(out)
+    assert schedule.speeds == tuple(ValidationGrid().speeds)
+    assert set(schedule.gains) <= set(AUTHORITIES)
+    for speed, candidates in gate["candidates"].items():
+        assert candidates["0"]["safe"]  # the base itself always qualifies
+        chosen = candidates[format(schedule.gains[schedule.speeds.index(float(speed))], "g")]
+        assert chosen["safe"]
+        assert chosen["mean"] == min(c["mean"] for c in candidates.values() if c["safe"])
+    gain = float(schedule.gain_at(3.0))  # TINY_ENV runs at the default 3.0 m/s
     run = load_run(out)
     env = make_env("IRS/YawTracking-v0", {**TINY_ENV, "history": 8, "driver": "sine"})
     policy = run.policy_for(env)
