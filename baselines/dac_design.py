@@ -15,7 +15,7 @@ output disturbance ``G_f f``. The paper's law (its eqs. 37-45) is::
     u = (T / R) f - (S / R) y + C(s) f,      C = -G_f / G_r
 
 where ``R, S, T`` come from the polynomial MRC design of
-:func:`~baselines.polynomial.mrc_design` (``A R' + B- S = A0 A_m``, ``R = B+
+:func:`~baselines.mrc.mrc_design` (``A R' + B- S = A0 A_m``, ``R = B+
 R'``, ``T = A0 B_m'``) and ``C`` is the disturbance compensator that cancels
 ``G_f f`` at the plant output (the paper's eq. 40). Closed loop: ``y = (B T /
 (A R + B S)) f = G_m f``; the feedback poles are the roots of ``B+ A0 A_m``.

@@ -4,7 +4,7 @@ The paper's text says only that ``A0`` is "what is called the observer
 polynomial ... for causality conditions" (its polynomials, eqs. 49-52, are
 images), so the project chooses ``A0 = (s + w0)^k`` (``k`` the minimal causal
 degree, 3 for irs2) by a stated criterion: the ``w0`` that **minimizes the
-worst nominal sensitivity peak over the nominal speed range**,
+worst nominal sensitivity peak over the nominal speed range**::
 
     w0* = argmin_w0  max_{U in speeds}  max_w |S_U(e^{j w h})|,
     S_U = 1 / (1 - K_U(z) H_U(z)),

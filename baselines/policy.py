@@ -151,7 +151,7 @@ class PolicyContext:
 class Policy(ABC):
     """Base class of the scripted policies (SB3-shaped ``predict``).
 
-    Subclasses implement :meth:`_act` (and, if dynamic, :meth:`_initial_state`:
+    Subclasses implement ``_act`` (and, if dynamic, ``_initial_state``:
     the states of a batch at rest).
 
     Parameters

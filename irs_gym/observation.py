@@ -10,21 +10,21 @@ without importing the envs.
 Entries, in order (``M`` = rear commands still inside the delay,
 ``ceil(delay / control_period)``; ``h`` = the ``history`` option):
 
-====================  =========  =====  ==============================================
-name                  length     unit   meaning
-====================  =========  =====  ==============================================
-``yaw_rate``          1          rad/s  measured yaw rate r (with the sensor model)
-``yaw_rate_ref``      1          rad/s  reference-model yaw rate r_ref
-``tracking_error``    1          -      (r_ref - r) / yaw_rate_scale
-``front_cmd``         1          V      driver's front command for the coming period
-``speed``             1          m/s    forward speed U for the coming period
-``rear_cmd_history``  max(M, h)  V      applied rear commands u[k-1], u[k-2], ...
-``front_cmd_history`` h          V      past front commands f[k-1], ..., f[k-h]
-``yaw_rate_history``  h          rad/s  past measured yaw rates r[k-1], ..., r[k-h]
-``belt_pose``         3          m, m,  car's x, y on the belt and heading
-                                 rad    (treadmill only)
-``lateral_target``    1          m      driver's target lateral position (treadmill)
-====================  =========  =====  ==============================================
+======================  =========  =====  ==============================================
+name                    length     unit   meaning
+======================  =========  =====  ==============================================
+``yaw_rate``            1          rad/s  measured yaw rate r (with the sensor model)
+``yaw_rate_ref``        1          rad/s  reference-model yaw rate r_ref
+``tracking_error``      1          -      (r_ref - r) / yaw_rate_scale
+``front_cmd``           1          V      driver's front command for the coming period
+``speed``               1          m/s    forward speed U for the coming period
+``rear_cmd_history``    max(M, h)  V      applied rear commands u[k-1], u[k-2], ...
+``front_cmd_history``   h          V      past front commands f[k-1], ..., f[k-h]
+``yaw_rate_history``    h          rad/s  past measured yaw rates r[k-1], ..., r[k-h]
+``belt_pose``           3          m, m,  car's x, y on the belt and heading
+                                   rad    (treadmill only)
+``lateral_target``      1          m      driver's target lateral position (treadmill)
+======================  =========  =====  ==============================================
 
 Histories are newest first. ``yaw_rate_scale`` is the reference model's DC
 gain times the front command limit [rad/s] (see the env docs).

@@ -5,15 +5,15 @@ three dimensions (mass, length, time). With m, U and L as repeating
 parameters, the Buckingham Pi theorem leaves five groups (Brennan & Alleyne
 2000, section III-C, eq. 17):
 
-==================  ==================  ===========================
-key                 group               meaning
-==================  ==================  ===========================
-``front_length``    a / L               CG position from the front
-``rear_length``     b / L               CG position from the rear
-``front_stiffness`` Cf L / (m U^2)      front tire force per inertial force
-``rear_stiffness``  Cr L / (m U^2)      rear tire force per inertial force
-``yaw_inertia``     Iz / (m L^2)        yaw inertia per point-mass inertia
-==================  ==================  ===========================
+===================  ==================  ===========================
+key                  group               meaning
+===================  ==================  ===========================
+``front_length``     a / L               CG position from the front
+``rear_length``      b / L               CG position from the rear
+``front_stiffness``  Cf L / (m U^2)      front tire force per inertial force
+``rear_stiffness``   Cr L / (m U^2)      rear tire force per inertial force
+``yaw_inertia``      Iz / (m L^2)        yaw inertia per point-mass inertia
+===================  ==================  ===========================
 
 Two cars with equal groups have equal normalized poles ``s L / U`` and the same
 response in the normalized time ``tau = t U / L`` (:func:`dimensionless_matrices`).

@@ -117,7 +117,7 @@ def body_corners(body: Body, pose: ArrayLike) -> NDArray[np.float64]:
     body : Body
         Footprint length and width [m] (``Vehicle.body``).
     pose : array_like, shape (n_envs, 3)
-        ``[x, y, psi]`` per env [m, m, rad] (see :func:`car_pose`).
+        ``[x, y, psi]`` per env [m, m, rad] (see :func:`~irs_gym.dynamics.treadmill.car_pose`).
 
     Returns
     -------

@@ -50,7 +50,7 @@ class ParameterTable:
     rows : ndarray, shape (m, columns)
         The table; replaced (not resized in place) when it grows or compacts.
     env_rows : ndarray of int64, shape (n_envs,)
-        Each env's row of :attr:`rows`; one array for the table's life,
+        Each env's row of ``rows``; one array for the table's life,
         updated in place.
     """
 

@@ -1,12 +1,11 @@
-"""Gymnasium environments of the IRS, their drivers and wrappers.
+"""Gymnasium environments of the IRS, their drivers and configuration.
 
 ======================  ==============================  =============================
 id                      single env (entry point)        native vector env
 ======================  ==============================  =============================
 ``IRS/YawTracking-v0``  :class:`YawTrackingEnv`         :class:`YawTrackingVectorEnv`
 ``IRS/BicycleYaw-v0``   :class:`BicycleYawEnv`          :class:`BicycleYawVectorEnv`
-``IRS/Treadmill-v0``    :class:`TreadmillWrapper`       :class:`TreadmillVectorEnv`
-                        around :class:`YawTrackingEnv`
+``IRS/Treadmill-v0``    :class:`TreadmillEnv`           :class:`TreadmillVectorEnv`
 ======================  ==============================  =============================
 
 ``import irs_gym`` registers the ids; ``gymnasium.make("irs_gym:IRS/YawTracking-v0")``

@@ -179,7 +179,7 @@ class YawTrackingConfig:
     randomize : Randomization
         Domain randomization of the as-built car.
     treadmill : TreadmillConfig or None
-        Treadmill settings (set by :class:`~irs_gym.envs.TreadmillWrapper`).
+        Treadmill settings (set by :func:`~irs_gym.envs.treadmill.treadmill_config`).
     sideslip_limit : float or None
         Body sideslip angle ``|atan2(v, U)|`` [rad] past which the car counts
         as spun out and the episode terminates; ``None`` (default): never.

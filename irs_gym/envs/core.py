@@ -14,8 +14,10 @@ job (:mod:`irs_gym.envs.stages`):
   one the driver's open-loop command is precomputed per episode);
 - **rules** that end an episode (the sideslip limit).
 
-One control period is :func:`irs_gym.envs.kernel.step` (compiled: the plant's
-and the reference's periods, the reward and the info); the stages then run in
+One control period is :func:`irs_gym.envs.kernel.begin` (the commands), the
+plant's compiled period (:meth:`~irs_gym.dynamics.plant.Plant.advance`) and
+:func:`irs_gym.envs.kernel.finish` (the reference's period, the reward and the
+info); the stages then run in
 that order, and :func:`irs_gym.envs.kernel.observe` forms the observation.
 Without stages both kernels are one call. The single env is a core of one
 env, the native vector env a core of N: the same code.
@@ -327,7 +329,7 @@ class YawTrackingCore:
         Parameters
         ----------
         envs : sequence of int
-            Env indices; each must have its generator in :attr:`rngs`.
+            Env indices; each must have its generator in ``rngs``.
         """
         envs = [int(i) for i in envs]
         if not envs:

@@ -102,7 +102,7 @@ SIGNAL_FRONT, SIGNAL_SATURATED, SIGNAL_NOISE = 0, 1, 2
 
 @dataclass(frozen=True)
 class KernelOptions:
-    """The scalar settings of :func:`step` and :func:`observe`, as the arrays they take.
+    """The scalar settings of :func:`finish` and :func:`observe`, as the arrays they take.
 
     Attributes
     ----------
@@ -382,7 +382,7 @@ def observe(
     envs : ndarray of int64
         Env indices.
     env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of
-        As in :func:`step`.
+        As in :func:`finish`.
     sensor_stage : bool
         The measured yaw rate before noise is ``env[:, MEASURED_BASE]`` (a
         sensor stage wrote it), not the true yaw rate.

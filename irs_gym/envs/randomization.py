@@ -61,13 +61,13 @@ class Randomization:
     ----------
     ranges : tuple of (str, (float, float))
         ``(field, (low, high))`` factor ranges, ``0 < low <= high``, or
-        ``(field, f)`` fractions in ``[0, 1)``. Fields: :attr:`FIELDS`
+        ``(field, f)`` fractions in ``[0, 1)``. Fields: ``FIELDS``
         (chassis fields, ``front_``/``rear_`` plus a servo field, ``delay``).
         ``cg_to_front`` moves the CG along the fixed wheelbase.
 
     Notes
     -----
-    A draw always takes one uniform number per field of :attr:`FIELDS`, in
+    A draw always takes one uniform number per field of ``FIELDS``, in
     that order, so the stream does not depend on which fields are randomized.
     """
 
@@ -162,7 +162,7 @@ class Randomization:
 
     @classmethod
     def factors_of(cls, car: Vehicle, nominal: Vehicle) -> dict[str, float]:
-        """Return the factor of every field of :attr:`FIELDS` that turns ``nominal`` into ``car``.
+        """Return the factor of every field of ``FIELDS`` that turns ``nominal`` into ``car``.
 
         Parameters
         ----------

@@ -213,7 +213,7 @@ def make_speed_profile(value: Any) -> SpeedProfile | None:
 def speed_table(
     profile: SpeedProfile | None, dt: float, horizon: int
 ) -> NDArray[np.float64] | None:
-    """Return the profile's speeds at control steps ``0 .. horizon + 1`` [m/s], or None.
+    """Return the profile's speeds at control steps 0 to ``horizon + 1`` [m/s], or None.
 
     For the built-in profiles (whose ``at`` is a pure function of time); an
     episode and the vector env's autoreset step. ``None`` for other profiles

@@ -7,13 +7,12 @@ each with one job and one small interface (:class:`~irs_gym.envs.stage.Stage`):
 =========  =============================================  ===================================
 role       stage                                          without it
 =========  =============================================  ===================================
-world      :class:`~irs_gym.envs.treadmill_stage.         no belt: the car's pose is its
-           TreadmillWorld` (belt, servo, pose, off-belt,  bicycle-model ``y`` and ``psi``
-           speed profile)
+world      :class:`.TreadmillWorld` (belt, servo, pose,   no belt: the car's pose is its
+           off-belt, speed profile)                       bicycle-model ``y`` and ``psi``
 sensor     :class:`ArmSensor` (the three-link arm's       the yaw rate is measured
            measured pose, yaw rate from its heading)      directly
-driver     :class:`~irs_gym.envs.treadmill_stage.         the open-loop driver's command,
-           LateralDriver` (front command from the pose)   precomputed per episode
+driver     :class:`.LateralDriver` (front command from    the open-loop driver's command,
+           the pose)                                      precomputed per episode
 rules      :class:`SideslipRule` (spin-out termination)   no termination
 =========  =============================================  ===================================
 

@@ -50,7 +50,8 @@ def treadmill_config(
         ``natural_frequency``, ``damping``.
     speed_profile : SpeedProfile, float or str, optional
         ``None``: the env's speed; a number: constant; ``"steps"``,
-        ``"ramp"``: the default :class:`SpeedSteps` / :class:`SpeedRamp`.
+        ``"ramp"``: the default :class:`~irs_gym.envs.speed_profiles.SpeedSteps` /
+        :class:`~irs_gym.envs.speed_profiles.SpeedRamp`.
     belt : BeltParams or dict, optional
         Belt parameters.
     servo : PositionServoParams or dict, optional
@@ -150,17 +151,21 @@ class TreadmillEnv(YawTrackingEnv):
 
     ## Options
 
-    | option | default | meaning |
-    |---|---|---|
-    | ``speed_profile`` | ``None`` | ``None`` (the env's ``speed``, constant), a speed [m/s], |
-    | | | ``"steps"``, ``"ramp"`` or a ``SpeedProfile`` (``ConstantSpeed``, |
-    | | | ``SpeedSteps``, ``SpeedRamp``) |
-    | ``driver`` | ``"lateral"`` | ``"lateral"`` or a ``LateralPositionDriver`` |
-    | ``driver_options`` | ``{}`` | ``path`` (``"random"``, ``"lane_change"`` or a ``Path``), |
-    | | | ``natural_frequency`` [rad/s], ``damping`` |
-    | ``belt`` | ``BeltParams()`` | belt size, top speed, drive, friction (or a dict) |
-    | ``servo`` | ``PositionServoParams()`` | belt position servo gains (or a dict) |
-    | ``off_belt_penalty`` | 10 | penalty per step left when the car leaves the belt |
+    | option | default | range | meaning |
+    |---|---|---|---|
+    | ``speed_profile`` | ``None`` | ``None``, a speed in (0, 6.7] [m/s], | forward speed over |
+    | | | ``"steps"``, ``"ramp"`` or a | the episode; ``None``: the env's ``speed``, |
+    | | | ``SpeedProfile`` | constant (``ConstantSpeed``, ``SpeedSteps``, ``SpeedRamp``) |
+    | ``driver`` | ``"lateral"`` | ``"lateral"`` or a | the driver that steers the front |
+    | | | ``LateralPositionDriver`` | wheels to follow the target path |
+    | ``driver_options`` | ``{}`` | dict: ``path`` (``"random"``, | options of ``"lateral"`` |
+    | | | ``"lane_change"`` or a ``Path``), | |
+    | | | ``natural_frequency`` [rad/s], | |
+    | | | ``damping`` | |
+    | ``belt`` | ``BeltParams()`` | ``BeltParams`` or dict | belt size, top speed, drive, friction |
+    | ``servo`` | ``PositionServoParams()`` | ``PositionServoParams`` or dict | belt position |
+    | | | | servo gains |
+    | ``off_belt_penalty`` | 10 | >= 0 [-] | penalty per step left when the car leaves the belt |
 
     ``IRS/Treadmill-v0`` takes these and every option of
     ``IRS/YawTracking-v0`` (whose ``driver`` it replaces). Speeds must stay

@@ -203,40 +203,48 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Options (``gymnasium.make(id, **options)``)
 
-    | option | default | meaning |
-    |---|---|---|
-    | ``vehicle`` | ``"irs2"`` | nominal car, catalogue name or ``Vehicle``; needs a rear steer |
-    | ``plant_vehicle`` | ``vehicle`` | as-built car actually simulated |
-    | ``speed`` | design (3.0) | [m/s] in (0, 100], or ``(low, high)`` drawn per episode |
-    | ``driver`` | ``"random"`` | a name of ``irs_gym.envs.drivers.DRIVERS`` or a ``Driver`` |
-    | ``driver_options`` | ``{}`` | the named driver's fields, e.g. ``{"amplitude": 0.5}`` |
-    | ``reference`` | default | ``ReferenceConfig`` or dict (``damping``, ``dc_gain_scale``, |
-    | | | ``speed`` to freeze it, ``actuator``) |
-    | ``randomize`` | ``None`` | the as-built car per episode: one +- fraction for every |
-    | | | chassis and servo field, ``"as_built"`` (identification |
-    | | | uncertainty), ``"as_built_ood"``, or a dict field -> fraction |
-    | | | or (low, high) (see ``Randomization``; the wheelbase is kept) |
-    | ``yaw_rate_noise`` | 0 | yaw-rate noise standard deviation [rad/s] |
-    | ``sensor_arm`` | ``False`` | yaw rate from the quantized sensor arm: ``True``, encoder |
-    | | | counts per revolution (int) or ``SensorArmParams`` |
-    | ``yaw_rate_filter`` | 0 | low-pass time constant of the arm's estimate [s] |
-    | ``control_period`` | 0.01 | [s] in (0, 1], a whole number of 1 ms plant steps |
-    | ``episode_length`` | 10.0 | [s] in (0, 86400], a whole number of control periods |
-    | ``history`` | 0 | observation history length ``h``, in [0, 1000] |
-    | ``chain`` | ``"full"`` | ``"full"``, ``"linear"``, ``"ideal"``, ``ChainConfig`` or dict |
-    | ``rate_limit``, ``saturation`` | the chain's | override the chain's rate limit / saturation |
-    | ``tire_model`` | ``"linear"`` | ``"brush"`` or ``"pacejka"``: saturating tires (force |
-    | | | limit mu times the axle load; equal to linear at small slip) |
-    | ``tire_shape`` | 1.3 | Pacejka shape factor in [1, 2) |
-    | ``friction_coefficient`` | the car's | tire-road mu of the nominal and as-built car (1.0 |
-    | | | for irs2; only the saturating tires use it) |
-    | ``reward`` | default | ``RewardConfig`` or dict (``error_scale``, ``effort_weight``, |
-    | | | ``rate_weight``) |
-    | ``sideslip_limit`` | ``None`` | terminate when ``|atan2(v, U)|`` exceeds it [rad], in |
-    | | | (0, pi/2]; ``None``: never (see Episode end) |
-    | ``sideslip_penalty`` | 10 | ``reward_spin = -sideslip_penalty * steps_left`` on spinning |
-    | ``render_mode`` | ``None`` | ``"rgb_array"`` or ``"human"`` |
-    | ``config`` | ``None`` | a ready ``YawTrackingConfig`` instead of the options |
+    | option | default | range | meaning |
+    |---|---|---|---|
+    | ``vehicle`` | ``"irs2"`` | catalogue name or ``Vehicle`` | nominal car; needs a rear steer |
+    | ``plant_vehicle`` | ``vehicle`` | as ``vehicle`` | as-built car actually simulated |
+    | ``speed`` | design speed (3.0) | (0, 100] [m/s], or ``(low, high)`` | forward speed; a |
+    | | | with low <= high | range is drawn uniformly per episode |
+    | ``driver`` | ``"random"`` | a name of ``drivers.DRIVERS`` | front-steer driver |
+    | | | or a ``Driver`` | |
+    | ``driver_options`` | ``{}`` | dict of the driver's fields | e.g. ``{"amplitude": 0.5}`` |
+    | ``reference`` | default | ``ReferenceConfig`` or dict | reference model: ``damping``, |
+    | | | | ``dc_gain_scale``, ``speed`` to freeze it, ``actuator`` |
+    | ``randomize`` | ``None`` | fraction in [0, 1), | the as-built car per episode: one +- |
+    | | | ``"as_built"``, ``"as_built_ood"``, | fraction for every chassis and servo |
+    | | | dict or ``Randomization`` | field, the presets (identification |
+    | | | | uncertainty; held-out), or field -> fraction |
+    | | | | or (low, high); the wheelbase is kept |
+    | ``yaw_rate_noise`` | 0 | >= 0 [rad/s] | yaw-rate noise standard deviation |
+    | ``sensor_arm`` | ``False`` | bool, counts per revolution | yaw rate from the quantized |
+    | | | (int >= 1) or ``SensorArmParams`` | sensor arm |
+    | ``yaw_rate_filter`` | 0 | >= 0 [s]; needs ``sensor_arm`` | low-pass time constant of the |
+    | | | | arm's yaw-rate estimate |
+    | ``control_period`` | 0.01 | (0, 1] [s], whole 1 ms plant steps | time between actions |
+    | ``episode_length`` | 10.0 | (0, 86400] [s], whole periods | episode duration |
+    | ``history`` | 0 | int in [0, 1000] | observation history length ``h`` |
+    | ``chain`` | ``"full"`` | ``"full"``, ``"linear"``, ``"ideal"``, | simulated steer chain |
+    | | | ``ChainConfig`` or dict | |
+    | ``rate_limit``, ``saturation`` | the chain's | bool or ``None`` | override the chain's rate |
+    | | | | limit / command saturation |
+    | ``tire_model`` | ``"linear"`` | ``"linear"``, ``"brush"``, | ``"brush"``, ``"pacejka"``: |
+    | | | ``"pacejka"`` | saturating tires (force limit mu times the axle |
+    | | | | load; equal to linear at small slip) |
+    | ``tire_shape`` | 1.3 | [1, 2) | Pacejka shape factor |
+    | ``friction_coefficient`` | the car's | > 0 [-] | tire-road mu of the nominal and as-built |
+    | | | | car (1.0 for irs2; only saturating tires use it) |
+    | ``reward`` | default | ``RewardConfig`` or dict | ``error_scale`` (> 0), |
+    | | | | ``effort_weight``, ``rate_weight`` (>= 0) |
+    | ``sideslip_limit`` | ``None`` | (0, pi/2] [rad] or ``None`` | terminate when |
+    | | | | ``|atan2(v, U)|`` exceeds it; ``None``: never |
+    | ``sideslip_penalty`` | 10 | >= 0 [-] | ``reward_spin = -sideslip_penalty * steps_left`` |
+    | ``render_mode`` | ``None`` | ``None``, ``"rgb_array"``, ``"human"`` | see Rendering |
+    | ``config`` | ``None`` | a ``YawTrackingConfig`` | a ready configuration instead of the |
+    | | | | options (then pass no other option) |
 
     Unknown options and bad values raise ``ValueError`` naming the option.
     The validated configuration is ``env.unwrapped.config``.

@@ -1,7 +1,9 @@
 """The benchmark: train, evaluate beside the scripted baselines, report (the job of ``irs-bench``).
 
 =============================  ================================================================
-:mod:`~train.bench.config`     :class:`BenchConfig`, the quick and the full presets
-:mod:`~train.bench.run`        :func:`run_bench`; ``--full`` runs on :mod:`train.sweep`
+:mod:`~train.bench.config`     :class:`~train.bench.config.BenchConfig`, the quick and the
+                               full presets
+:mod:`~train.bench.run`        :func:`~train.bench.run.run_bench`; ``--full`` runs on
+                               :mod:`train.sweep`
 =============================  ================================================================
 """

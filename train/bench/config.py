@@ -1,4 +1,4 @@
-"""What ``irs-bench`` runs: :class:`BenchConfig`, its training jobs and the two presets.
+"""What ``irs-bench`` runs: ``BenchConfig``, its training jobs and the two presets.
 
 :func:`quick_config` is the quick benchmark (one PPO run, six baselines, a
 coarse grid, about 5 minutes on 2 CPU cores); :func:`full_config` the

@@ -6,7 +6,8 @@
 :mod:`~train.evaluation.learned`            a trained run as a policy
 :mod:`~train.evaluation.rollout`            one episode per env, and its metrics
 :mod:`~train.evaluation.frequency`          the closed-loop frequency score
-:mod:`~train.evaluation.grid`               the evaluation grid: :func:`evaluate_grid`
+:mod:`~train.evaluation.grid`               the evaluation grid:
+                                            :func:`~train.evaluation.grid.evaluate_grid`
 :mod:`~train.evaluation.results`            the output folder (``metrics.csv`` ...)
 :mod:`~train.evaluation.twin`               the full-size twin env in normalized time
 :mod:`~train.evaluation.scale_transfer`     policies on the twins: what carries over

@@ -10,13 +10,13 @@ metric                     unit     definition (over the episode's control steps
 =========================  =======  ====================================================
 ``nrmse``                  -        RMS(r - r_ref) / RMS(r_ref), r the true yaw rate
 ``rms_error``              rad/s    RMS(r - r_ref)
-``peak_error``             rad/s    max |r - r_ref|
+``peak_error``             rad/s    max ``|r - r_ref|``
 ``rear_cmd_rms``           V        RMS of the applied rear command
 ``saturation_front``       -        fraction of steps with the front command at its limit
 ``saturation_rear``        -        same, rear
 ``rate_limit_front``       -        fraction of plant steps with the front steer rate-limited
 ``rate_limit_rear``        -        same, rear
-``max_lateral_excursion``  m        max |y| of the car on the belt (treadmill; else NaN)
+``max_lateral_excursion``  m        max ``|y|`` of the car on the belt (treadmill; else NaN)
 ``belt_departures``        -        1 if the car left the belt (treadmill; else NaN)
 ``return``                 -        sum of the env's rewards
 ``steps``                  -        control steps in the episode

@@ -1,12 +1,12 @@
 """The report's figures (PNG, matplotlib's Agg backend).
 
-=======================  ==================================================================
-:func:`figure_traces`    yaw rate of every controller against the reference model
-:func:`figure_nrmse`     NRMSE against speed, one panel per plant condition
-:func:`figure_frequency` measured closed-loop frequency responses and the reference's
-:func:`figure_bode`      the model's Bode plot of both steer paths, with and without
-                         actuator dynamics (the paper's figure 11)
-=======================  ==================================================================
+=========================  ==================================================================
+:func:`figure_traces`      yaw rate of every controller against the reference model
+:func:`figure_nrmse`       NRMSE against speed, one panel per plant condition
+:func:`figure_frequency`   measured closed-loop frequency responses and the reference's
+:func:`figure_bode`        the model's Bode plot of both steer paths, with and without
+                           actuator dynamics (the paper's figure 11)
+=========================  ==================================================================
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ def summary_table(summary: Sequence[dict[str, Any]]) -> tuple[list[str], list[li
     Parameters
     ----------
     summary : sequence of dict
-        :attr:`ScaleTransferResult.summary` rows.
+        ``ScaleTransferResult.summary`` rows.
 
     Returns
     -------
@@ -55,7 +55,7 @@ def twin_table(twins: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[st
     Parameters
     ----------
     twins : sequence of dict
-        :attr:`ScaleTransferResult.twins` rows.
+        ``ScaleTransferResult.twins`` rows.
 
     Returns
     -------
@@ -91,7 +91,7 @@ def similitude_tables(
     Parameters
     ----------
     studies : sequence of dict
-        :attr:`ScaleTransferResult.studies` records.
+        ``ScaleTransferResult.studies`` records.
 
     Returns
     -------

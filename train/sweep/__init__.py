@@ -1,7 +1,8 @@
 """The benchmark grid as independent cells, on Ray or in this process (the job of ``irs-sweep``).
 
 =================================  ==========================================================
-:mod:`~train.sweep.run`            :func:`run_sweep`: a sweep to completion, and its report
+:mod:`~train.sweep.run`            :func:`~train.sweep.run.run_sweep`: a sweep to completion,
+                                   and its report
 :mod:`~train.sweep.spec`           the sweep spec (YAML) and its quick edits
 :mod:`~train.sweep.load`           reading and validating a spec
 :mod:`~train.sweep.cells`          the cells, and what one cell does where it runs

@@ -223,7 +223,10 @@ class SweepSpec:
     notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """Return the spec as a YAML-ready mapping (the format :func:`load_spec` reads)."""
+        """Return the spec as a YAML-ready mapping.
+
+        It is the format :func:`~train.sweep.load.load_spec` reads.
+        """
         from train.common.files import yaml_safe
 
         def entry(a: AlgorithmEntry) -> dict[str, Any]:
@@ -371,7 +374,9 @@ def _evaluation(value: Any) -> Any:
 
 
 def parse_spec(data: Mapping[str, Any], source: str | Path | None = None) -> SweepSpec:
-    """Build a :class:`SweepSpec` from a mapping (no cross-checks; see :func:`validate_spec`).
+    """Build a :class:`SweepSpec` from a mapping (no cross-checks).
+
+    :func:`~train.sweep.load.validate_spec` cross-checks it.
 
     Parameters
     ----------

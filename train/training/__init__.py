@@ -1,8 +1,9 @@
 """Training Stable-Baselines3 policies on the IRS envs (the job of ``irs-train``).
 
 ==================================  ========================================================
-:mod:`~train.training.session`      :func:`run_training` and :func:`resume_training`
-:mod:`~train.training.config`       :class:`TrainConfig`, one run's settings
+:mod:`~train.training.session`      :func:`~train.training.session.run_training` and
+                                    :func:`~train.training.session.resume_training`
+:mod:`~train.training.config`       :class:`~train.training.config.TrainConfig`, one run's settings
 :mod:`~train.training.build`        the pieces of a session: env options, callbacks, logger
 :mod:`~train.training.runs`         the run folder: layout, sessions, lock, reading it back
 :mod:`~train.training.loading`      loading a run's files, checked; where a resume starts

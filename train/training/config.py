@@ -1,4 +1,4 @@
-"""The configuration of one ``irs-train`` run: :class:`TrainConfig`, validated on construction."""
+"""The configuration of one ``irs-train`` run (``TrainConfig``), validated on construction."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Training sessions: a fresh run (:func:`run_training`), a resumed one (:func:`resume_training`).
+"""Training sessions: a fresh run, a resumed one (``run_training``, ``resume_training``).
 
 Hyperparameters come from ``train/hyperparams/<algo>.yml`` (the
 rl-baselines3-zoo format, one entry per env id; see
