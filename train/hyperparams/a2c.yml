@@ -1,4 +1,4 @@
-# A2C hyperparameters, rl-baselines3-zoo format (see train/hyperparams.py).
+# A2C hyperparameters, rl-baselines3-zoo format (read by train/training/hyperparams.py).
 # The PPO choices (log_std_init -2, history 8, short discount) with A2C's
 # short rollouts. Starting values, not a tuned set.
 

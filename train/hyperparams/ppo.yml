@@ -1,6 +1,6 @@
-# PPO hyperparameters, rl-baselines3-zoo format (see train/hyperparams.py).
-# Tuned on IRS/YawTracking-v0 (DESIGN.md, "What is known about the learning
-# problem"): a small initial action std (log_std_init -2, std 0.14 on the
+# PPO hyperparameters, rl-baselines3-zoo format (read by train/training/hyperparams.py).
+# Tuned on IRS/YawTracking-v0 (docs/guide/training.md, "What is known about the
+# learning problem"): a small initial action std (log_std_init -2, std 0.14 on the
 # [-1, 1] command) instead of SB3's 1.0, which makes a chattering policy; an
 # observation history of 8 steps (the DAC is a dynamic controller: with the
 # last front commands, rear commands and yaw rates a memoryless policy can

@@ -1,5 +1,5 @@
-# SAC hyperparameters, rl-baselines3-zoo format (see train/hyperparams.py).
-# SAC is about ten times slower per step than PPO on CPU (DESIGN.md); these are
+# SAC hyperparameters, rl-baselines3-zoo format (read by train/training/hyperparams.py).
+# SAC is about ten times slower per step than PPO on CPU (docs/guide/training.md); these are
 # reasonable starting values (small initial std, short discount, history 8), not
 # a tuned set: irs-bench --full reports what they give.
 

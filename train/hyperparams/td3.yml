@@ -1,4 +1,4 @@
-# TD3 hyperparameters, rl-baselines3-zoo format (see train/hyperparams.py).
+# TD3 hyperparameters, rl-baselines3-zoo format (read by train/training/hyperparams.py).
 # Small Gaussian exploration noise (0.05 of the [-1, 1] command): large noise
 # chatters like SB3's default PPO std. Starting values, not a tuned set.
 

@@ -22,6 +22,7 @@ controllers page.
 from __future__ import annotations
 
 import os
+import re
 import types
 from pathlib import Path
 from typing import Any, ClassVar
@@ -110,6 +111,10 @@ def generate(app: Sphinx) -> None:
     _write(gen / "catalogue.md", tables.catalogue_table() + "\n")
     _write(gen / "catalogue_sources.md", tables.catalogue_sources() + "\n")
     _write(gen / "similitude.md", tables.similitude_markdown() + "\n")
+    defaults = []
+    for path in tables.PARAMETER_CLASSES:
+        defaults += [f"{{py:class}}`{path}`:", "", tables.parameter_defaults(path), ""]
+    _write(gen / "parameter_defaults.md", "\n".join(defaults))
     _write(gen / "controllers.md", tables.controllers_table() + "\n")
     _write(gen / "protocol.md", tables.module_constants("train.evaluation.protocol"))
     _write(gen / "bench_constants.md", tables.module_constants("train.bench.config"))
@@ -240,6 +245,20 @@ def check_controllers(app: Sphinx, env: Any) -> None:
             )
 
 
+def check_programs(app: Sphinx, env: Any) -> None:
+    """Warn for a console script of ``pyproject.toml`` without its ``--help`` in the docs."""
+    root = Path(app.srcdir).parent
+    scripts = re.findall(
+        r'^([\w-]+)\s*=\s*"([\w.]+):main"', (root / "pyproject.toml").read_text(), re.M
+    )
+    page = (Path(app.srcdir) / "api" / "programs.md").read_text()
+    for program, module in scripts:
+        if f"```{{program-help}} {module}" not in page:
+            logger.warning(
+                "program %s (%s) has no program-help on api/programs.md", program, module
+            )
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
     """Register the extension."""
     app.connect("builder-inited", generate)
@@ -247,5 +266,6 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.connect("missing-reference", resolve_reexport)
     app.connect("autodoc-process-signature", no_signature, priority=400)
     app.connect("env-check-consistency", check_controllers)
+    app.connect("env-check-consistency", check_programs)
     app.add_directive("program-help", ProgramHelp)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

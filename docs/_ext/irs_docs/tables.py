@@ -25,6 +25,7 @@ __all__ = [
     "descriptions_table",
     "markdown_table",
     "module_constants",
+    "parameter_defaults",
     "preset_tables",
     "similitude_markdown",
 ]
@@ -138,6 +139,54 @@ def descriptions_table(module_name: str, name: str, header: Sequence[str]) -> st
     """
     mapping = getattr(importlib.import_module(module_name), name)
     return markdown_table(header, [[f"`{k}`", v] for k, v in mapping.items()])
+
+
+PARAMETER_CLASSES: tuple[str, ...] = (
+    "irs_gym.dynamics.reference.ReferenceConfig",
+    "irs_gym.dynamics.chain.ChainConfig",
+    "irs_gym.envs.config.RewardConfig",
+    "irs_gym.dynamics.sensor_arm.SensorArmParams",
+    "irs_gym.dynamics.treadmill_params.BeltParams",
+    "irs_gym.dynamics.treadmill_params.PositionServoParams",
+)
+"""The parameter dataclasses whose defaults the testbed page lists."""
+
+
+def parameter_defaults(path: str) -> str:
+    """Return a parameter dataclass's fields: default and description, from its docstring.
+
+    Parameters
+    ----------
+    path : str
+        Dotted path of a dataclass with a numpydoc ``Parameters`` section.
+
+    Returns
+    -------
+    str
+        A Markdown table ``field | default | description``.
+    """
+    from numpydoc.docscrape import NumpyDocString
+
+    from irs_docs.envpages import qualifier
+    from irs_docs.markdown import to_myst
+
+    module, _, name = path.rpartition(".")
+    cls = getattr(importlib.import_module(module), name)
+    described = {}
+    for param in NumpyDocString(inspect.getdoc(cls) or "")["Parameters"]:
+        for field_name in param.name.split(","):
+            described[field_name.strip()] = " ".join(param.desc)
+    rows = []
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            default = "(required)"
+        text = to_myst(described.get(f.name, ""), qualifier(cls))
+        rows.append([f"`{f.name}`", _show(default), text])
+    return markdown_table(["field", "default", "description"], rows)
 
 
 def _attribute_docs(module: Any) -> dict[str, str]:

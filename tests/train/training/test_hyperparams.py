@@ -101,7 +101,8 @@ def test_every_algorithm_ships_every_env_id() -> None:
             hp = resolve_hyperparams(load_hyperparams(algo, env_id))
             assert hp.n_timesteps
             assert hp.n_timesteps > 0
-            assert hp.env_kwargs.get("history", 0) > 0  # DESIGN: history helps
+            # a memoryless policy cannot represent the DAC (docs/guide/training.md)
+            assert hp.env_kwargs.get("history", 0) > 0
 
 
 def test_ppo_yaw_tracking_is_tuned_with_a_small_initial_std() -> None:
