@@ -3,9 +3,9 @@
 #
 #   bash docs/build.sh            # -> docs/_build/html/index.html
 #
-# Needs the project installed with the docs extra (and train, contrib, sweep: the
+# Needs the project installed with the docs extra (it brings train and sweep: the
 # tutorials train a policy and start a local Ray head node):
-#   pip install -e ".[train,contrib,sweep,docs]"
+#   pip install -e ".[docs]"
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -21,4 +21,9 @@ start=$(date +%s)
 "$PYTHON" -m sphinx -W --keep-going -E -b html . _build/html
 echo "docs built in $(( $(date +%s) - start )) s"
 
-"$PYTHON" check_html.py _build/html
+# The env pages' tables and frames; with a headless Chromium here, screenshots of them too.
+if command -v chromium > /dev/null 2>&1; then
+  "$PYTHON" check_html.py _build/html --screenshots _build/screenshots
+else
+  "$PYTHON" check_html.py _build/html
+fi
