@@ -22,6 +22,7 @@ the scripts run, so every line below is also a shell command.
 # per rollout each, an observation history of 8 and a small initial action noise
 # (:ref:`learning-problem`).
 import csv
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -71,3 +72,9 @@ for row in rows:
         f"{row['policy']:>12} {float(row['speed']):>6.1f} {100 * float(row['nrmse']):>10.3f} "
         f"{float(row['rear_cmd_rms']):>13.4f}"
     )
+
+# %%
+# With 8,192 steps the policy has barely started to learn; the benchmark's 200,000 steps are
+# what its report compares. The run folder can be resumed (``irs-train --resume``) or
+# evaluated again with other options.
+shutil.rmtree(work, ignore_errors=True)
