@@ -1,4 +1,4 @@
-"""What ``irs-bench`` runs: :class:`BenchConfig`, its training jobs and the two presets.
+"""What ``irs-bench`` runs: ``BenchConfig``, its training jobs and the two presets.
 
 :func:`quick_config` is the quick benchmark: PPO and PPO as a residual on the
 paper's DAC, 3 training seeds each, against every scripted controller the
