@@ -254,6 +254,7 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     for more in evals[1:]:
         result = result.merged(more)
     result = _reorder(result, [*config.baselines, *(j.label for j in config.jobs)])
+    result = _sources_relative_to(result, Path(config.out))
     adaptation = results.get(("adaptation", "adaptive_dac"))
     transfer = results.get(("transfer", "all"))
     return _write_quick(config, result, transfer, adaptation, training, timings, t_start)
@@ -276,6 +277,27 @@ def _reorder(result: Any, labels: list[str]) -> Any:
         traces=sorted(result.traces, key=key),
         policies=sorted(result.policies, key=lambda p: rank.get(p["label"], len(rank))),
     )
+
+
+def _sources_relative_to(result: Any, out: Path) -> Any:
+    # A trained run's source as its folder relative to the output folder
+    # ("runs/ppo_s0"): the tables of two runs of the benchmark into two
+    # folders are then the same files.
+    import dataclasses as dc
+
+    root = out.resolve()
+
+    def local(row: dict[str, Any]) -> dict[str, Any]:
+        source = row.get("source")
+        if not isinstance(source, str) or not source:
+            return row
+        path = Path(source).resolve()
+        if not path.is_relative_to(root):
+            return row
+        return {**row, "source": path.relative_to(root).as_posix()}
+
+    tables = ("rows", "frequency", "responses", "traces", "policies")
+    return dc.replace(result, **{t: [local(r) for r in getattr(result, t)] for t in tables})
 
 
 def _write_quick(

@@ -53,14 +53,26 @@ def figure_profiles(
     plt = pyplot()
     conditions = list(dict.fromkeys(r["condition"] for r in rows))
     names = list(dict.fromkeys(groups.get(r["policy"], r["policy"]) for r in rows))
-    colors = color_map(names)
-    scores = [100 * float(r["nrmse"]) for r in rows if np.isfinite(r["nrmse"])]
-    low, high = max(min(scores), 1e-4), max(scores)
-    taus = np.logspace(np.log10(low) - 0.1, np.log10(high) + 0.1, 300)
+    # The classical controllers in the palette, the learned ones in black and
+    # strong shades on top of them.
+    classical = [n for n in names if n not in learned]
+    colors = color_map(classical)
+    strong = ("black", "crimson", "darkblue", "darkgreen", "darkorange")
+    colors.update(
+        {n: strong[i % len(strong)] for i, n in enumerate(x for x in names if x in learned)}
+    )
     fig, axes = plt.subplots(
-        1, len(conditions), figsize=(4.6 * len(conditions), 3.8), squeeze=False
+        1, len(conditions), figsize=(4.2 * len(conditions) + 1.6, 3.8), squeeze=False
     )
     for ax, condition in zip(axes[0], conditions, strict=True):
+        # tau over this condition's scores: from the best run to the worst.
+        scores = [
+            100 * float(r["nrmse"])
+            for r in rows
+            if r["condition"] == condition and np.isfinite(float(r["nrmse"]))
+        ]
+        low, high = max(min(scores, default=1.0), 1e-4), max(max(scores, default=1.0), 1e-3)
+        taus = np.logspace(np.log10(low) - 0.05, np.log10(high) + 0.05, 300)
         for name in names:
             vals = [
                 100 * float(r["nrmse"])
@@ -77,9 +89,10 @@ def figure_profiles(
         ax.set_title(condition)
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("fraction of runs with NRMSE <= tau")
-    axes[0][-1].legend(fontsize=6, loc="lower right")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="center right", frameon=False)
     fig.suptitle("performance profiles (higher and further left is better)", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1 - 1.5 / fig.get_figwidth(), 1))
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return True

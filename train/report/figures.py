@@ -41,10 +41,13 @@ def pyplot() -> Any:
 
 
 def color_map(labels: Sequence[str]) -> dict[str, Any]:
-    """Return a tab10 color per label, in order."""
+    """Return a color per label, in order: tab10, then tab20's light shades (20 distinct)."""
     plt = pyplot()
-    cmap = plt.get_cmap("tab10")
-    return {label: cmap(i % 10) for i, label in enumerate(labels)}
+    dark, light = plt.get_cmap("tab10"), plt.get_cmap("tab20")
+    return {
+        label: dark(i) if i < 10 else light((2 * (i - 10) + 1) % 20)
+        for i, label in enumerate(labels)
+    }
 
 
 def figure_traces(
