@@ -218,7 +218,7 @@ def figure_error_traces(
     fig.suptitle(
         f"tracking error r - r_ref [rad/s]: {maneuver}, {condition} (first car)", fontsize=10
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()))
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return True
