@@ -41,7 +41,7 @@ TRAIN_ENV_KWARGS: dict[str, Any] = {"speed": (2.0, 4.5), **CONDITIONS["as_built"
 ``as_built`` distribution (a new car per episode, the sensor arm, the noise); nothing of
 ``as_built_ood``."""
 
-QUICK_TIMESTEPS = 150_000
+QUICK_TIMESTEPS = 100_000
 """Budget of each quick-benchmark training run [env steps]."""
 
 QUICK_TRAIN_SEEDS = 3

@@ -66,6 +66,10 @@ from train.training.runs import is_run_dir, lock_run_folder, read_run_config, ru
 __all__ = ["run_bench", "spec_from_bench"]
 
 
+LEARNING_CURVE_EVERY = 20_000
+"""Env steps between the evaluations of a training run (its learning curve's points)."""
+
+
 def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
     from train.training.config import TrainConfig
 
@@ -77,6 +81,7 @@ def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
         env_kwargs=dict(config.train_env_kwargs),
         residual=job.residual,
         out=str(Path(config.out) / "runs" / job.label),
+        eval_freq=LEARNING_CURVE_EVERY,
         progress_bar=progress,
         tensorboard=True,
     )
@@ -163,6 +168,13 @@ def _chunks(items: list[str], n: int) -> list[list[str]]:
     return [c for c in (items[i::n] for i in range(n)) if c]
 
 
+def _cpu_timed(fn: Any, *args: Any) -> tuple[Any, float]:
+    # A pool task's result and the CPU time [s] its worker spent on it.
+    start = time.process_time()
+    result = fn(*args)
+    return result, time.process_time() - start
+
+
 def _one_thread_per_worker() -> None:
     # Every worker owns one core: torch's and the BLAS's own thread pools
     # would only fight the other worker (a batch of 20 observations through a
@@ -210,12 +222,13 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     tasks: dict[Future[Any], tuple[str, str]] = {}
     results: dict[tuple[str, str], Any] = {}
     timings: dict[str, float] = {}
+    cpu: dict[str, float] = {}
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=_one_thread_per_worker
     ) as pool:
 
         def submit(kind: str, name: str, fn: Any, *args: Any) -> None:
-            tasks[pool.submit(fn, *args)] = (kind, name)
+            tasks[pool.submit(_cpu_timed, fn, *args)] = (kind, name)
 
         for job in config.jobs:
             submit("train", job.label, _train_task, config, job)
@@ -230,7 +243,7 @@ def run_bench(config: BenchConfig | None = None) -> Path:
             done, _ = wait(list(tasks), return_when=FIRST_COMPLETED)
             for future in done:
                 kind, name = tasks.pop(future)
-                results[(kind, name)] = future.result()
+                results[(kind, name)], cpu[f"{kind}_{name}"] = future.result()
                 timings[f"{kind}_{name}_done_s"] = time.perf_counter() - t_start
                 bar.update(1)
                 status(f"irs-bench: {kind} {name} done ({time.perf_counter() - t_start:.0f} s)")
@@ -245,6 +258,8 @@ def run_bench(config: BenchConfig | None = None) -> Path:
             bar.set_postfix_str(", ".join(running)[:60])
         bar.close()
     timings["work_s"] = time.perf_counter() - t_start
+    timings.update({f"{task}_cpu_s": seconds for task, seconds in cpu.items()})
+    timings["tasks_cpu_s"] = sum(cpu.values())
     training = [results[("train", j.label)] for j in config.jobs]
     # Baselines first, then the trained runs in job order: a fixed order.
     order = [f"baselines_{i}" for i in range(workers)] + [j.label for j in config.jobs]

@@ -190,35 +190,47 @@ def figure_error_traces(
     bool
         False (nothing written) when there is nothing to plot.
     """
-    rows = [r for r in traces if r["maneuver"] == maneuver and r["condition"] == condition]
-    speeds = sorted({r["speed"] for r in rows})
-    labels = [p for p in policies if any(r["policy"] == p for r in rows)]
-    if not rows or not labels:
+    # The cell's samples per (controller, speed), in one pass over the traces.
+    series: dict[tuple[str, float], list[dict[str, Any]]] = {}
+    for r in traces:
+        if r["maneuver"] == maneuver and r["condition"] == condition:
+            series.setdefault((r["policy"], r["speed"]), []).append(r)
+    speeds = sorted({speed for _, speed in series})
+    labels = [p for p in policies if any(who == p for who, _ in series)]
+    if not series or not labels:
         return False
+    # A strip chart per speed: controller k's error drawn about the offset
+    # -k * spacing, on one scale for all (the larger error is the larger wiggle).
+    errors = {
+        key: (
+            np.array([r["time"] for r in sel]),
+            np.array([r["yaw_rate"] - r["yaw_rate_ref"] for r in sel]),
+        )
+        for key, sel in series.items()
+    }
+    peak = max((float(np.max(np.abs(e))) for _, e in errors.values() if e.size), default=1.0)
+    spacing = 2.2 * max(peak, 1e-6)
     plt = pyplot()
     fig, axes = plt.subplots(
-        len(labels), len(speeds), figsize=(4.2 * len(speeds), 1.3 * len(labels) + 0.8),
-        sharex=True, sharey="col", squeeze=False,
+        1, len(speeds), figsize=(4.6 * len(speeds) + 1.2, 0.42 * len(labels) + 1.4),
+        sharey=True, squeeze=False,
     )  # fmt: skip
-    for i, label in enumerate(labels):
-        for j, speed in enumerate(speeds):
-            ax = axes[i][j]
-            sel = [r for r in rows if r["policy"] == label and r["speed"] == speed]
-            t = np.array([r["time"] for r in sel])
-            err = np.array([r["yaw_rate"] - r["yaw_rate_ref"] for r in sel])
-            ax.plot(t, err, lw=0.9)
-            ax.axhline(0.0, color="k", lw=0.5)
-            ax.grid(True, alpha=0.3)
-            if i == 0:
-                ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""))
-            if j == 0:
-                ax.set_ylabel(f"{label}", fontsize=7)
-            if i == len(labels) - 1:
-                ax.set_xlabel("time [s]")
+    offsets = -spacing * np.arange(len(labels))
+    for ax, speed in zip(axes[0], speeds, strict=True):
+        for k, label in enumerate(labels):
+            t, err = errors.get((label, speed), (np.zeros(0), np.zeros(0)))
+            ax.axhline(offsets[k], color="0.75", lw=0.5)
+            ax.plot(t, offsets[k] + err, lw=0.8, color="C0" if k % 2 == 0 else "C3")
+        ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""))
+        ax.set_xlabel("time [s]")
+    axes[0][0].set_yticks(offsets, labels, fontsize=7)
+    axes[0][0].set_ylim(offsets[-1] - spacing / 2, spacing / 2)
     fig.suptitle(
-        f"tracking error r - r_ref [rad/s]: {maneuver}, {condition} (first car)", fontsize=10
+        f"tracking error r - r_ref: {maneuver}, {condition} (first car); "
+        f"one row per controller, row spacing {spacing:.3g} rad/s",
+        fontsize=9,
     )
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()))
+    fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return True
