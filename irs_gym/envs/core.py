@@ -14,10 +14,12 @@ job (:mod:`irs_gym.envs.stages`):
   one the driver's open-loop command is precomputed per episode);
 - **rules** that end an episode (the sideslip limit).
 
-One control period is :func:`irs_gym.envs.kernel.step` (compiled: the plant's
-and the reference's periods, the reward and the info); the stages then run in
-that order, and :func:`irs_gym.envs.kernel.observe` forms the observation.
-Without stages both kernels are one call. The single env is a core of one
+One control period is three compiled calls: :func:`irs_gym.envs.kernel.begin`
+(the commands), :meth:`irs_gym.dynamics.Plant.advance` (the plant's period)
+and :func:`irs_gym.envs.kernel.finish` (the reference's period, the reward and
+the info); the stages then run in that order, and
+:func:`irs_gym.envs.kernel.observe` forms the observation (without stages
+:func:`~irs_gym.envs.kernel.finish` calls it). The single env is a core of one
 env, the native vector env a core of N: the same code.
 
 Randomness: each env has its own :class:`numpy.random.Generator` (the single
@@ -48,7 +50,7 @@ from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "yaw_rate_scale"]
+__all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
 
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
@@ -131,6 +133,31 @@ def _open_loop_source(
         return out
 
     return source
+
+
+def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
+    """Return zeros ``(entries, n_envs)`` whose rows lie an odd number of cache lines apart.
+
+    A kernel that writes every entry of one env touches one element of each
+    row; rows a multiple of 4 KiB apart (``n_envs`` a multiple of 512) would
+    all map to the same L1 cache set and evict each other. The rows are
+    padded to ``8 (mod 16)`` elements (always: one array type for every batch
+    size) and the result is a view of the first ``n_envs`` columns.
+
+    Parameters
+    ----------
+    entries : int
+        Number of rows.
+    n_envs : int
+        Number of columns.
+
+    Returns
+    -------
+    ndarray, shape (entries, n_envs)
+        Zeros (a non-contiguous view).
+    """
+    width = n_envs + 1 + (7 - n_envs) % 16  # the smallest > n_envs that is 8 (mod 16)
+    return np.zeros((entries, width))[:, :n_envs]
 
 
 class YawTrackingCore:
@@ -245,7 +272,7 @@ class YawTrackingCore:
         self.env = np.zeros((n, kernel.ENV_COLUMNS))
         self.steps = np.zeros(n, np.int64)
         self.obs = np.zeros((n, self.layout.size))
-        self.info = np.zeros((len(self.info_names), n))  # one row per entry
+        self.info = entry_major(len(self.info_names), n)  # one row per entry
         self.reward = np.zeros(n)
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
@@ -467,10 +494,10 @@ class YawTrackingCore:
         self.plant.advance(self._commands)
         staged = self.stages.active
         kernel.finish(
-            self.env, self.steps, self.obs, self.info, self.reward, plant.state, plant.history,
-            plant.flags, plant.readouts, ref.state, ref.history, ref.table, ref.rows,
-            self.signals.values, self.signals.start, self.options.ints, self.options.floats,
-            not staged,
+            self._all, self.env, self.steps, self.obs, self.info, self.reward, plant.state,
+            plant.history, plant.flags, plant.readouts, ref.state, ref.history, ref.table,
+            ref.rows, self.signals.values, self.signals.start, self.options.ints,
+            self.options.floats, not staged,
         )  # fmt: skip
         terminated = None
         if staged:

@@ -14,6 +14,12 @@ stages observe inside :func:`finish`.
 Columns of the per-env float array ``env`` are the constants below; the
 ``layout`` array gives the observation's history offsets and the
 ``options`` arrays the scalars (:class:`KernelOptions` builds them).
+
+Each kernel's per-env work is written out in its own loop: a compiled helper
+called per env with array arguments (inlined by numba or not) leaves
+reference-count updates of those arrays in the loop, atomic calls that cost
+more than the env's arithmetic (at 1024 envs ``observe`` took 80 us with
+its per-env helper, 18 us without).
 """
 
 from __future__ import annotations
@@ -102,7 +108,7 @@ SIGNAL_FRONT, SIGNAL_SATURATED, SIGNAL_NOISE = 0, 1, 2
 
 @dataclass(frozen=True)
 class KernelOptions:
-    """The scalar settings of :func:`step` and :func:`observe`, as the arrays they take.
+    """The scalar settings of :func:`begin`, :func:`finish` and :func:`observe`, as the arrays they take.
 
     Attributes
     ----------
@@ -195,116 +201,9 @@ def begin(actions: NDArray, env: NDArray, commands: NDArray, p_state: NDArray, o
         commands[e, 1] = u * of[_REAR_SCALE]
 
 
-@numba.njit(cache=True, inline="always")
-def _finish_env(
-    e: int,
-    env: NDArray,
-    steps: NDArray,
-    info: NDArray,
-    reward: NDArray,
-    p_state: NDArray,
-    p_history: NDArray,
-    p_flags: NDArray,
-    p_readouts: NDArray,
-    r_state: NDArray,
-    r_history: NDArray,
-    r_table: NDArray,
-    r_rows: NDArray,
-    oi: NDArray,
-    of: NDArray,
-) -> None:
-    # One env after the plant's period: the reference, the reward terms, the info.
-    r_ref = reference.advance_env(e, r_state, r_history, env[e, FRONT], r_table, r_rows[e])
-    env[e, REF_YAW] = r_ref
-    u = env[e, ACTION]
-    error = (p_state[e, 1] - r_ref) * env[e, INV_SCALE]
-    du = u - env[e, U_PREV]
-    track = error * error * of[_W_TRACK]
-    effort = u * u * of[_W_EFFORT]
-    rate = du * du * of[_W_RATE]
-    reward[e] = track + effort + rate
-    k = steps[e] + 1
-    steps[e] = k
-    clipped = env[e, ACTION_CLIPPED]
-    count = env[e, CLIPPED] + clipped
-    env[e, CLIPPED] = count
-    env[e, U_PREV] = u
-    env[e, PERIOD_SCALE] = env[e, SCALE]
-    env[e, PERIOD_SPEED] = env[e, SPEED]
-    info[_TIME, e] = k * of[_DT]
-    info[_V, e], info[_R, e] = p_state[e, 0], p_state[e, 1]
-    info[_PSI, e], info[_Y, e] = p_state[e, 2], p_state[e, 3]
-    info[_FRONT_ANGLE, e], info[_REAR_ANGLE, e] = p_state[e, 4], p_state[e, 6]
-    info[_ACCEL, e] = p_readouts[e, 0]
-    info[_REF, e] = r_ref
-    info[_SCALE, e] = env[e, SCALE]
-    info[_ERROR, e] = error
-    info[_FRONT_CMD, e] = p_history[e, 0, 0]
-    info[_REAR_CMD, e] = p_history[e, 0, 1]
-    info[_SPEED, e] = env[e, SPEED]
-    info[_FRACTION, e] = count / k
-    info[_R_TRACK, e], info[_R_EFFORT, e], info[_R_RATE, e] = track, effort, rate
-    info[_CLIPPED, e] = clipped
-    info[_SAT_F, e] = env[e, FRONT_SATURATED]
-    info[_SAT_R, e] = p_flags[e, 1]
-    info[_RL_F, e], info[_RL_R, e] = p_flags[e, 2], p_flags[e, 3]
-
-
-@numba.njit(cache=True, inline="always")
-def _shift(obs: NDArray, e: int, start: int, length: int, newest: float) -> None:
-    # A history entry of env e's observation moves one step on, newest first.
-    for i in range(start + length - 1, start, -1):
-        obs[e, i] = obs[e, i - 1]
-    if length > 0:
-        obs[e, start] = newest
-
-
-@numba.njit(cache=True, inline="always")
-def _observe_env(
-    e: int,
-    env: NDArray,
-    steps: NDArray,
-    obs: NDArray,
-    info: NDArray,
-    p_state: NDArray,
-    p_history: NDArray,
-    signals: NDArray,
-    signal_start: NDArray,
-    oi: NDArray,
-    of: NDArray,
-    sensor_stage: bool,
-    driver_stage: bool,
-    histories: bool,
-) -> None:
-    # One env's next observation (histories move on unless at reset).
-    k = steps[e] - signal_start[e]
-    measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
-    if of[_NOISE_STD] > 0.0:
-        measured = measured + of[_NOISE_STD] * signals[k, e, SIGNAL_NOISE]
-    if driver_stage:
-        raw = env[e, FRONT_RAW]
-        limit = of[_FRONT_LIMIT]
-        front = min(max(raw, -limit), limit)
-        env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
-    else:
-        front = signals[k, e, SIGNAL_FRONT]
-        env[e, FRONT_SATURATED] = signals[k, e, SIGNAL_SATURATED]
-    if histories:
-        _shift(obs, e, oi[_REAR_HIST], oi[_N_REAR], p_history[e, 0, 1])
-        _shift(obs, e, oi[_FRONT_HIST], oi[_N_FRONT], p_history[e, 0, 0])
-        _shift(obs, e, oi[_YAW_HIST], oi[_N_YAW], obs[e, 0])
-    r_ref = env[e, REF_YAW]
-    obs[e, 0] = measured
-    obs[e, 1] = r_ref
-    obs[e, 2] = (r_ref - measured) * env[e, INV_SCALE]
-    obs[e, 3] = front
-    obs[e, 4] = env[e, SPEED]
-    env[e, FRONT] = front
-    info[_MEASURED, e] = measured
-
-
 @numba.njit(cache=True)
 def finish(
+    envs: NDArray,
     env: NDArray,
     steps: NDArray,
     obs: NDArray,
@@ -326,8 +225,14 @@ def finish(
 ) -> None:
     """Finish every env's period after the plant's; with ``observe_now`` also observe.
 
+    Per env: the reference model's period
+    (:func:`irs_gym.dynamics.reference.advance_env`), the reward terms, the
+    step count and the info entries of :data:`INFO_BASE`.
+
     Parameters
     ----------
+    envs : ndarray of int64, shape (n_envs,)
+        ``0 .. n_envs - 1``: the envs :func:`observe` forms the observation of.
     env : ndarray, shape (n_envs, ENV_COLUMNS)
         Per-env floats (module constants).
     steps : ndarray of int64, shape (n_envs,)
@@ -344,18 +249,50 @@ def finish(
     oi, of : ndarray
         :class:`KernelOptions` ``ints`` and ``floats``.
     observe_now : bool
-        Form the next observation too (no stage runs in between).
+        Form the next observation too, with :func:`observe` (no stage runs in between).
     """
+    w_track, w_effort, w_rate, dt = of[_W_TRACK], of[_W_EFFORT], of[_W_RATE], of[_DT]
     for e in range(env.shape[0]):
-        _finish_env(
-            e, env, steps, info, reward, p_state, p_history, p_flags, p_readouts, r_state,
-            r_history, r_table, r_rows, oi, of,
+        r_ref = reference.advance_env(e, r_state, r_history, env[e, FRONT], r_table, r_rows[e])
+        env[e, REF_YAW] = r_ref
+        u = env[e, ACTION]
+        error = (p_state[e, 1] - r_ref) * env[e, INV_SCALE]
+        du = u - env[e, U_PREV]
+        track = error * error * w_track
+        effort = u * u * w_effort
+        rate = du * du * w_rate
+        reward[e] = track + effort + rate
+        k = steps[e] + 1
+        steps[e] = k
+        clipped = env[e, ACTION_CLIPPED]
+        count = env[e, CLIPPED] + clipped
+        env[e, CLIPPED] = count
+        env[e, U_PREV] = u
+        env[e, PERIOD_SCALE] = env[e, SCALE]
+        env[e, PERIOD_SPEED] = env[e, SPEED]
+        info[_TIME, e] = k * dt
+        info[_V, e], info[_R, e] = p_state[e, 0], p_state[e, 1]
+        info[_PSI, e], info[_Y, e] = p_state[e, 2], p_state[e, 3]
+        info[_FRONT_ANGLE, e], info[_REAR_ANGLE, e] = p_state[e, 4], p_state[e, 6]
+        info[_ACCEL, e] = p_readouts[e, 0]
+        info[_REF, e] = r_ref
+        info[_SCALE, e] = env[e, SCALE]
+        info[_ERROR, e] = error
+        info[_FRONT_CMD, e] = p_history[e, 0, 0]
+        info[_REAR_CMD, e] = p_history[e, 0, 1]
+        info[_SPEED, e] = env[e, SPEED]
+        info[_FRACTION, e] = count / k
+        info[_R_TRACK, e], info[_R_EFFORT, e], info[_R_RATE, e] = track, effort, rate
+        info[_CLIPPED, e] = clipped
+        info[_SAT_F, e] = env[e, FRONT_SATURATED]
+        info[_SAT_R, e] = p_flags[e, 1]
+        info[_RL_F, e], info[_RL_R, e] = p_flags[e, 2], p_flags[e, 3]
+    if observe_now:
+        no_stage = not observe_now  # (a bool variable: the one compiled observe serves both)
+        observe(
+            envs, env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of,
+            no_stage, no_stage, observe_now,
         )  # fmt: skip
-        if observe_now:
-            _observe_env(
-                e, env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of,
-                False, False, True,
-            )  # fmt: skip
 
 
 @numba.njit(cache=True)
@@ -382,7 +319,7 @@ def observe(
     envs : ndarray of int64
         Env indices.
     env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of
-        As in :func:`step`.
+        As in :func:`finish`.
     sensor_stage : bool
         The measured yaw rate before noise is ``env[:, MEASURED_BASE]`` (a
         sensor stage wrote it), not the true yaw rate.
@@ -392,8 +329,34 @@ def observe(
     histories : bool
         Move the observation histories on (False at reset, where they are zero).
     """
+    noise_std, limit = of[_NOISE_STD], of[_FRONT_LIMIT]
     for i in range(envs.shape[0]):
-        _observe_env(
-            envs[i], env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of,
-            sensor_stage, driver_stage, histories,
-        )  # fmt: skip
+        e = envs[i]
+        k = steps[e] - signal_start[e]
+        measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
+        if noise_std > 0.0:
+            measured = measured + noise_std * signals[k, e, SIGNAL_NOISE]
+        if driver_stage:
+            raw = env[e, FRONT_RAW]
+            front = min(max(raw, -limit), limit)
+            env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
+        else:
+            front = signals[k, e, SIGNAL_FRONT]
+            env[e, FRONT_SATURATED] = signals[k, e, SIGNAL_SATURATED]
+        if histories:
+            # rear command, front command, yaw rate: each moves one step on, newest first.
+            for h in range(3):
+                start, length = oi[_REAR_HIST + 2 * h], oi[_N_REAR + 2 * h]
+                if length > 0:
+                    newest = obs[e, 0] if h == 2 else p_history[e, 0, 1 - h]
+                    for q in range(start + length - 1, start, -1):
+                        obs[e, q] = obs[e, q - 1]
+                    obs[e, start] = newest
+        r_ref = env[e, REF_YAW]
+        obs[e, 0] = measured
+        obs[e, 1] = r_ref
+        obs[e, 2] = (r_ref - measured) * env[e, INV_SCALE]
+        obs[e, 3] = front
+        obs[e, 4] = env[e, SPEED]
+        env[e, FRONT] = front
+        info[_MEASURED, e] = measured
