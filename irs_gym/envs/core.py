@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,7 +44,7 @@ from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import OpenLoopDriver
-from irs_gym.envs.signals import EpisodeSignals
+from irs_gym.envs.signals import EpisodeSignals, OpenLoopSource
 from irs_gym.envs.stages import Stages, build_stages
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
@@ -111,28 +111,6 @@ def yaw_rate_scale(vehicle: Vehicle, speed: float, reference: ReferenceConfig) -
     at = reference.speed if reference.speed is not None else speed
     gain = BicycleModel(vehicle, at).steady_state_yaw_gain("front")
     return abs(reference.dc_gain_scale * gain * front.gain) * front.command_limit
-
-
-def _open_loop_source(
-    driver: OpenLoopDriver,
-    limit: float,
-    dt: float,
-    noise: np.random.Generator | None,
-    channels: int,
-) -> Callable[[int, int], NDArray[np.float64]]:
-    # Signal rows of an open-loop episode: the saturated command [V], whether
-    # it was saturated, the unit noise (blocks continue the generator).
-    def source(start: int, count: int) -> NDArray[np.float64]:
-        out = np.zeros((count, channels))
-        raw = driver.command(np.arange(start, start + count) * dt)
-        saturated = np.minimum(np.maximum(raw, -limit), limit)
-        out[:, kernel.SIGNAL_FRONT] = saturated
-        out[:, kernel.SIGNAL_SATURATED] = saturated != raw
-        if noise is not None:
-            out[:, kernel.SIGNAL_NOISE] = noise.standard_normal(count)
-        return out
-
-    return source
 
 
 def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
@@ -354,7 +332,7 @@ class YawTrackingCore:
         Parameters
         ----------
         envs : sequence of int
-            Env indices; each must have its generator in :attr:`rngs`.
+            Env indices, distinct; each must have its generator in :attr:`rngs`.
         """
         envs = [int(i) for i in envs]
         if not envs:
@@ -366,6 +344,7 @@ class YawTrackingCore:
         speeds = self.speed.copy()
         vehicles: dict[int, Vehicle] = {}
         channels = self.signals.values.shape[2]
+        sources = []
         for i in envs:
             rng = self.rngs[i]
             if rng is None:
@@ -388,8 +367,9 @@ class YawTrackingCore:
             if source is None:
                 driver = cfg.driver.episode(driver_rng)
                 assert isinstance(driver, OpenLoopDriver)
-                source = _open_loop_source(driver, self.front_limit, self.dt, noise, channels)
-            self.signals.reset(i, source)
+                source = OpenLoopSource(driver, self.front_limit, self.dt, noise, channels)
+            sources.append(source)
+        self.signals.reset(envs, sources)
         self.nominal_speed[mask] = speeds[mask]
         if vehicles:
             self.plant.set_vehicles(list(vehicles), list(vehicles.values()))
@@ -428,14 +408,17 @@ class YawTrackingCore:
         update = speeds != self.speed if mask is None else mask
         self.plant.set_speeds(speeds, update)
         self.reference.set_speeds(speeds, update)
-        cfg = self.config
-        env = self.env
-        for i in np.flatnonzero(update).tolist():
-            speed = float(speeds[i])
-            scale = yaw_rate_scale(cfg.vehicle, speed, cfg.reference)
-            env[i, kernel.SPEED] = speed
-            env[i, kernel.SCALE] = scale
-            env[i, kernel.INV_SCALE] = 1.0 / scale
+        envs = np.flatnonzero(update)
+        if envs.size:
+            # yaw_rate_scale once per distinct speed (the envs of a batch share few).
+            cfg = self.config
+            new, which = np.unique(speeds[envs], return_inverse=True)
+            scale = np.array([yaw_rate_scale(cfg.vehicle, u, cfg.reference) for u in new.tolist()])[
+                which
+            ]
+            self.env[envs, kernel.SPEED] = speeds[envs]
+            self.env[envs, kernel.SCALE] = scale
+            self.env[envs, kernel.INV_SCALE] = 1.0 / scale
 
     # ------------------------------------------------------------- step
     def _refill_signals(self) -> None:

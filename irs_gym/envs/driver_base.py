@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -19,7 +20,15 @@ from numpy.typing import NDArray
 
 from irs_gym.validation import ParameterError, check_nonnegative, check_positive
 
-__all__ = ["TWO_PI", "Driver", "OpenLoopDriver", "log_uniform", "time_array", "value_range"]
+__all__ = [
+    "TWO_PI",
+    "Driver",
+    "OpenLoopDriver",
+    "columns",
+    "log_uniform",
+    "time_array",
+    "value_range",
+]
 
 TWO_PI = 2.0 * math.pi
 
@@ -62,6 +71,16 @@ def time_array(t: NDArray[np.floating]) -> NDArray[np.float64]:
     return np.asarray(t, dtype=float)
 
 
+def columns(drivers: Sequence[Any], *names: str) -> tuple[NDArray[np.float64], ...]:
+    """Return each named field of ``drivers`` as a column, shape ``(len(drivers), 1)``.
+
+    The batched commands (:meth:`OpenLoopDriver.commands`) broadcast these
+    against a row of times; float64 arithmetic on a column gives each row the
+    bits that the same arithmetic on the driver's scalar field gives.
+    """
+    return tuple(np.array([getattr(d, name) for d in drivers], float)[:, None] for name in names)
+
+
 def log_uniform(rng: np.random.Generator, low: float, high: float, size: int | None = None) -> Any:
     """Draw log-uniformly from ``[low, high]`` (both > 0)."""
     return np.exp(rng.uniform(math.log(low), math.log(high), size))
@@ -99,7 +118,34 @@ class Driver(abc.ABC):  # noqa: B024 (abstract by intent, its one method has a d
 
 
 class OpenLoopDriver(Driver):
-    """A driver whose command is a fixed function of time."""
+    """A driver whose command is a fixed function of time.
+
+    :meth:`commands` evaluates many drivers of one class at once (the envs'
+    resets); a subclass that overrides it evaluates the formula of its
+    :meth:`command` on columns of its fields, so each row has the bits of the
+    driver's own :meth:`command`.
+    """
+
+    @classmethod
+    def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:
+        """Front commands of several drivers of this class at the same times.
+
+        Parameters
+        ----------
+        drivers : sequence of OpenLoopDriver
+            Drivers of this class.
+        t : ndarray, shape (n_times,)
+            Times since the episode start [s].
+
+        Returns
+        -------
+        ndarray, shape (len(drivers), n_times)
+            Row ``i`` is ``drivers[i].command(t)`` [V], to the bit.
+        """
+        t = time_array(t)
+        if not drivers:
+            return np.zeros((0, t.shape[0]))
+        return np.stack([d.command(t) for d in drivers])
 
     @abc.abstractmethod
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:

@@ -34,10 +34,11 @@ target paths of the lateral driver: :class:`LaneChangePath`,
 
 from __future__ import annotations
 
-import itertools
+import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,6 +76,7 @@ from irs_gym.envs.driver_base import (
     TWO_PI,
     Driver,
     OpenLoopDriver,
+    columns,
     log_uniform,
     time_array,
     value_range,
@@ -114,9 +116,19 @@ class SineDriver(OpenLoopDriver):
         object.__setattr__(self, "start", check_nonnegative(self.start, "sine start", "s"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        tau = time_array(t) - self.start
-        value = self.amplitude * np.sin(TWO_PI * self.frequency * tau + self.phase)
-        return np.where(tau >= 0.0, value, 0.0)
+        return _sine(self.amplitude, self.frequency, self.phase, self.start, time_array(t))
+
+    @classmethod
+    def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
+        fields = columns(drivers, "amplitude", "frequency", "phase", "start")
+        return _sine(*fields, time_array(t)[None, :])
+
+
+def _sine(amplitude: Any, frequency: Any, phase: Any, start: Any, t: NDArray) -> NDArray:
+    # SineDriver's command; the fields are floats or columns.
+    tau = t - start
+    value = amplitude * np.sin(TWO_PI * frequency * tau + phase)
+    return np.where(tau >= 0.0, value, 0.0)
 
 
 @dataclass(frozen=True)
@@ -177,12 +189,24 @@ class ChirpDriver(OpenLoopDriver):
         object.__setattr__(self, "start", check_nonnegative(self.start, "chirp start", "s"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
-        tau = time_array(t) - self.start
-        f0, f1, d = self.start_frequency, self.end_frequency, self.duration
-        inside = np.clip(tau, 0.0, d)
-        cycles = f0 * inside + 0.5 * (f1 - f0) / d * inside * inside
-        cycles = cycles + f1 * np.maximum(tau - d, 0.0)
-        return np.where(tau >= 0.0, self.amplitude * np.sin(TWO_PI * cycles), 0.0)
+        return _chirp(
+            self.amplitude, self.start_frequency, self.end_frequency, self.duration, self.start,
+            time_array(t),
+        )  # fmt: skip
+
+    @classmethod
+    def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
+        names = ("amplitude", "start_frequency", "end_frequency", "duration", "start")
+        return _chirp(*columns(drivers, *names), time_array(t)[None, :])
+
+
+def _chirp(amplitude: Any, f0: Any, f1: Any, d: Any, start: Any, t: NDArray) -> NDArray:
+    # ChirpDriver's command; the fields are floats or columns.
+    tau = t - start
+    inside = np.clip(tau, 0.0, d)
+    cycles = f0 * inside + 0.5 * (f1 - f0) / d * inside * inside
+    cycles = cycles + f1 * np.maximum(tau - d, 0.0)
+    return np.where(tau >= 0.0, amplitude * np.sin(TWO_PI * cycles), 0.0)
 
 
 @dataclass(frozen=True)
@@ -270,11 +294,30 @@ class SumOfSinesDriver(OpenLoopDriver):
         object.__setattr__(self, "phases", phases)
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
+        return _sum_of_sines(self.amplitudes, self.frequencies, self.phases, time_array(t))
+
+    @classmethod
+    def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
+        # Drivers with the same number of sines together (one row of sines each).
         t = time_array(t)
-        out = np.zeros_like(t)
-        for a, f, p in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
-            out = out + a * np.sin(TWO_PI * f * t + p)
+        out = np.zeros((len(drivers), t.shape[0]))
+        sizes = [len(d.amplitudes) for d in drivers]  # type: ignore[attr-defined]
+        for size in set(sizes):
+            rows = [i for i, k in enumerate(sizes) if k == size]
+            fields = [
+                np.array([getattr(drivers[i], name) for i in rows], float).T[:, :, None]
+                for name in ("amplitudes", "frequencies", "phases")
+            ]
+            out[rows] = _sum_of_sines(*fields, t[None, :])
         return out
+
+
+def _sum_of_sines(amplitudes: Any, frequencies: Any, phases: Any, t: NDArray) -> NDArray:
+    # SumOfSinesDriver's command; per sine a float or a column.
+    out = np.zeros(np.broadcast_shapes(np.shape(amplitudes[0]), t.shape))
+    for a, f, p in zip(amplitudes, frequencies, phases, strict=True):
+        out = out + a * np.sin(TWO_PI * f * t + p)
+    return out
 
 
 @dataclass(frozen=True)
@@ -300,7 +343,7 @@ class StepSequenceDriver(OpenLoopDriver):
                 "step_sequence times and levels must have one equal length >= 1, "
                 f"got {len(times)} and {len(levels)}"
             )
-        if any(b <= a for a, b in itertools.pairwise(times)):
+        if np.any(np.diff(np.array(times)) <= 0.0):  # (finite: checked)
             raise ParameterError(f"step_sequence times must increase, got {times}")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "levels", levels)
@@ -350,13 +393,40 @@ class MultisineDriver(Driver):
         )
 
     def episode(self, rng: np.random.Generator) -> SumOfSinesDriver:  # noqa: D102
-        total = rng.uniform(*self.amplitude)
-        weights = rng.dirichlet(np.ones(self.n_sines))
-        freqs = log_uniform(rng, *self.frequency, size=self.n_sines)
-        phases = rng.uniform(0.0, TWO_PI, self.n_sines)
-        return SumOfSinesDriver(
-            tuple((total * weights).tolist()), tuple(freqs.tolist()), tuple(phases.tolist())
-        )
+        return _draw_sum_of_sines(rng, self.n_sines, self.amplitude, self.frequency)
+
+
+def _draw_sum_of_sines(
+    rng: np.random.Generator,
+    n_sines: int,
+    amplitude: tuple[float, float],
+    frequency: tuple[float, float],
+) -> SumOfSinesDriver:
+    # MultisineDriver's draw (validated ranges in, a validated driver out).
+    total = rng.uniform(*amplitude)
+    weights = rng.dirichlet(np.ones(n_sines))
+    freqs = log_uniform(rng, *frequency, size=n_sines)
+    phases = rng.uniform(0.0, TWO_PI, n_sines)
+    return _drawn(
+        SumOfSinesDriver,
+        amplitudes=tuple((total * weights).tolist()),
+        frequencies=tuple(freqs.tolist()),
+        phases=tuple(phases.tolist()),
+    )
+
+
+_D = TypeVar("_D", bound=Driver)
+
+
+def _drawn(cls: type[_D], **fields: Any) -> _D:
+    # A fixed driver of drawn parameters: each is a Python float (or a tuple of
+    # them) drawn inside a range the randomized driver validated, so the class's
+    # checks would pass it unchanged; they are skipped (hundreds of values per
+    # episode at every reset). Fields not given take their defaults.
+    driver = object.__new__(cls)
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        object.__setattr__(driver, f.name, fields.get(f.name, f.default))
+    return driver
 
 
 @dataclass(frozen=True)
@@ -418,21 +488,25 @@ class RandomDriver(Driver):
         kind = self.kinds[int(rng.integers(len(self.kinds)))]
         a_low, a_high = self.amplitude
         if kind == "multisine":
-            return MultisineDriver(4, self.amplitude, self.frequency).episode(rng)
+            return _draw_sum_of_sines(rng, 4, self.amplitude, self.frequency)
         if kind == "steps":
             # Enough switches for 60 s; the env evaluates only what it needs.
             holds = rng.uniform(*self.hold, size=max(2, math.ceil(60.0 / self.hold[0])))
             times = np.concatenate([[0.0], np.cumsum(holds[:-1])])
             levels = rng.uniform(-a_high, a_high, size=times.size)
-            return StepSequenceDriver(tuple(times.tolist()), tuple(levels.tolist()))
+            return _drawn(
+                StepSequenceDriver, times=tuple(times.tolist()), levels=tuple(levels.tolist())
+            )
         if kind == "sine":
-            return SineDriver(
+            return _drawn(
+                SineDriver,
                 amplitude=float(rng.uniform(a_low, a_high)),
                 frequency=float(log_uniform(rng, *self.frequency)),
                 phase=float(rng.uniform(0.0, TWO_PI)),
             )
         f_end = float(log_uniform(rng, *self.frequency))
-        return ChirpDriver(
+        return _drawn(
+            ChirpDriver,
             amplitude=float(rng.uniform(a_low, a_high)),
             start_frequency=self.frequency[0],
             end_frequency=max(f_end, self.frequency[0]),

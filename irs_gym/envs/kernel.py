@@ -108,7 +108,7 @@ SIGNAL_FRONT, SIGNAL_SATURATED, SIGNAL_NOISE = 0, 1, 2
 
 @dataclass(frozen=True)
 class KernelOptions:
-    """The scalar settings of :func:`begin`, :func:`finish` and :func:`observe`, as the arrays they take.
+    """The scalar settings of the kernels (:func:`begin`, :func:`finish`, :func:`observe`).
 
     Attributes
     ----------

@@ -7,23 +7,107 @@ channel]``: at reset each env computes its first block, and an env that runs
 past its block computes the next one (only episodes longer than a block do).
 The compiled step reads ``values`` by index; steps are the leading axis, so
 the envs of one step, read together, lie together in memory.
+
+The envs reset together (a vector env's autoreset resets every env whose
+episode ended in the same step), so a reset computes the first blocks of all
+of them at once: sources of one class evaluate together
+(:meth:`SignalSource.batch`), and the blocks are written in one pass over
+``values`` rather than one strided pass per env.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MAX_BLOCK", "EpisodeSignals", "SignalSource"]
+from irs_gym.envs import kernel
+from irs_gym.envs.driver_base import OpenLoopDriver
 
-SignalSource = Callable[[int, int], NDArray[np.float64]]
-"""``source(start, count) -> (count, channels)``: an episode's signals at control
-steps ``start .. start + count - 1``; blocks are requested in order."""
+__all__ = ["MAX_BLOCK", "EpisodeSignals", "OpenLoopSource", "SignalSource"]
 
 MAX_BLOCK = 2048
 """Most control steps of a block (longer episodes refill)."""
+
+_CHUNK = 64
+"""Sources evaluated together at most (larger batches leave the cache: each array
+op of a batch of 64 open-loop drivers at 1000 steps is 0.5 MB)."""
+
+
+class SignalSource:
+    """An episode's signals: ``source(start, count) -> (count, channels)``.
+
+    Blocks are requested in order, at control steps ``start .. start + count
+    - 1``. Subclasses implement :meth:`__call__`; :meth:`batch` evaluates many
+    sources of one class at once (the default calls each).
+    """
+
+    def __call__(self, start: int, count: int) -> NDArray[np.float64]:
+        """Return the signals at control steps ``start .. start + count - 1``, (count, channels)."""
+        raise NotImplementedError
+
+    @classmethod
+    def batch(cls, sources: Sequence[Any], start: int, count: int) -> NDArray[np.float64]:
+        """Return the blocks of several sources of this class, (count, len(sources), channels).
+
+        Column ``j`` is ``sources[j](start, count)``, to the bit.
+        """
+        return np.stack([source(start, count) for source in sources], axis=1)
+
+
+class OpenLoopSource(SignalSource):
+    """An open-loop episode's signals: the driver's saturated command, its flag, the noise.
+
+    Parameters
+    ----------
+    driver : OpenLoopDriver
+        The episode's (fixed) driver.
+    limit : float
+        Front command limit [V] (``inf``: none).
+    dt : float
+        Control period [s].
+    noise : numpy.random.Generator or None
+        The episode's unit sensor noise (blocks continue the generator).
+    channels : int
+        Signal channels of the core.
+    """
+
+    def __init__(
+        self,
+        driver: OpenLoopDriver,
+        limit: float,
+        dt: float,
+        noise: np.random.Generator | None,
+        channels: int,
+    ) -> None:
+        self.driver, self.limit, self.dt = driver, limit, dt
+        self.noise, self.channels = noise, channels
+
+    def __call__(self, start: int, count: int) -> NDArray[np.float64]:  # noqa: D102
+        return self.batch([self], start, count)[:, 0]
+
+    @classmethod
+    def batch(cls, sources: Sequence[Any], start: int, count: int) -> NDArray[np.float64]:
+        """Blocks of several open-loop sources, the drivers of one class evaluated together."""
+        first = sources[0]
+        out = np.zeros((count, len(sources), first.channels))
+        raw = np.empty((len(sources), count))
+        groups: dict[tuple[type, float], list[int]] = {}
+        for j, source in enumerate(sources):
+            groups.setdefault((type(source.driver), source.dt), []).append(j)
+        for (driver_class, dt), rows in groups.items():
+            t = np.arange(start, start + count) * dt
+            raw[rows] = driver_class.commands([sources[j].driver for j in rows], t)
+        limit = np.array([source.limit for source in sources])[:, None]
+        saturated = np.minimum(np.maximum(raw, -limit), limit)
+        out[:, :, kernel.SIGNAL_FRONT] = saturated.T
+        out[:, :, kernel.SIGNAL_SATURATED] = (saturated != raw).T
+        for j, source in enumerate(sources):
+            if source.noise is not None:
+                out[:, j, kernel.SIGNAL_NOISE] = source.noise.standard_normal(count)
+        return out
 
 
 class EpisodeSignals:
@@ -52,13 +136,39 @@ class EpisodeSignals:
         self.block = min(horizon + 2, MAX_BLOCK)
         self.values = np.zeros((self.block, n_envs, channels))
         self.start = np.zeros(n_envs, np.int64)
-        self._sources: list[SignalSource | None] = [None] * n_envs
+        self._sources: list[Any] = [None] * n_envs
 
-    def reset(self, i: int, source: SignalSource) -> None:
-        """Start env ``i``'s episode with the signals of ``source`` (first block computed)."""
-        self._sources[i] = source
-        self.start[i] = 0
-        self.values[:, i] = source(0, self.block)
+    def reset(self, envs: Sequence[int], sources: Sequence[Any]) -> None:
+        """Start the listed envs' episodes with the signals of ``sources`` (first blocks computed).
+
+        Parameters
+        ----------
+        envs : sequence of int
+            Env indices, distinct.
+        sources : sequence of SignalSource
+            One per env (any ``(start, count) -> (count, channels)`` callable;
+            :class:`SignalSource` subclasses evaluate a class at a time).
+        """
+        groups: dict[type, list[int]] = {}
+        for j, (i, source) in enumerate(zip(envs, sources, strict=True)):
+            self._sources[i] = source
+            self.start[i] = 0
+            groups.setdefault(type(source), []).append(j)
+        for source_class, rows in groups.items():
+            batch = source_class.batch if issubclass(source_class, SignalSource) else None
+            for first in range(0, len(rows), _CHUNK):
+                chunk = rows[first : first + _CHUNK]
+                members = [sources[j] for j in chunk]
+                block = (batch or SignalSource.batch)(members, 0, self.block)
+                self._write([envs[j] for j in chunk], block)
+
+    def _write(self, envs: list[int], block: NDArray[np.float64]) -> None:
+        # One pass over values (a slice where the envs are consecutive).
+        first, last = envs[0], envs[-1]
+        if last - first + 1 == len(envs) and envs == list(range(first, last + 1)):
+            self.values[:, first : last + 1] = block
+        else:
+            self.values[:, envs] = block
 
     def refill(self, steps: NDArray[np.int64]) -> None:
         """Compute the next block of every env whose step ``steps[i] + 1`` lies past its block.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.integrate
@@ -68,6 +70,34 @@ def test_randomized_drivers_are_reproducible_from_the_generator(driver):
     assert a == b
     assert a != c
     assert driver.randomized
+
+
+@pytest.mark.parametrize("driver", [d.RandomDriver(), d.MultisineDriver(n_sines=3)])
+def test_drawn_drivers_are_what_their_validated_constructor_builds(driver):
+    # The drawn fixed drivers skip their checks; rebuilding one through its
+    # constructor (which checks every field) gives an equal driver.
+    for seed in range(200):
+        drawn = driver.episode(np.random.default_rng(seed))
+        rebuilt = dataclasses.replace(drawn)
+        assert rebuilt == drawn
+        for f in dataclasses.fields(drawn):
+            assert type(getattr(rebuilt, f.name)) is type(getattr(drawn, f.name))
+
+
+def test_batched_commands_equal_each_drivers_command_to_the_bit():
+    t = np.arange(1002) * 0.01
+    drawn = [d.RandomDriver().episode(np.random.default_rng(seed)) for seed in range(80)]
+    drawn += [d.SumOfSinesDriver((0.2, 0.1), (0.5, 2.0), (0.0, 1.0)), d.LaneChangeDriver()]
+    drawn += [d.SineDriver(start=2.0), d.ChirpDriver(start=1.5, duration=3.0), d.StepDriver()]
+    kinds = {type(x) for x in drawn}
+    assert len(kinds) == 6
+    for cls in kinds:
+        group = [x for x in drawn if type(x) is cls]
+        batch = cls.commands(group, t)
+        assert batch.shape == (len(group), t.size)
+        for row, driver in zip(batch, group, strict=True):
+            assert row.tobytes() == driver.command(t).tobytes(), cls.__name__
+    assert d.SineDriver.commands([], t).shape == (0, t.size)
 
 
 @pytest.mark.parametrize(
