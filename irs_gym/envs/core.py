@@ -228,7 +228,13 @@ class YawTrackingCore:
         self._float_info = tuple(
             name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
         )
+        self._single_items = tuple(
+            (name, j, name in self._bool_info)
+            for j, name in enumerate(self.info_names)
+            if name not in self._pair_names
+        )
         self.stages.bind(self.info_columns, 3)
+        self._staged = self.stages.active
         self.signals = EpisodeSignals(n, self.horizon, 3 + self.stages.signal_channels)
         self._signal_bound = 0  # upper bound of steps - signals.start over the envs
         rw = config.reward
@@ -475,7 +481,7 @@ class YawTrackingCore:
         plant, ref = self.plant.arrays, self.reference.arrays
         kernel.begin(actions, self.env, self._commands, plant.state, self.options.floats)
         self.plant.advance(self._commands)
-        staged = self.stages.active
+        staged = self._staged
         kernel.finish(
             self._all, self.env, self.steps, self.obs, self.info, self.reward, plant.state,
             plant.history, plant.flags, plant.readouts, ref.state, ref.history, ref.table,
@@ -533,12 +539,10 @@ class YawTrackingCore:
     def info_single(self, i: int = 0) -> dict[str, object]:
         """Return the info of env ``i``: Python scalars, 2-element arrays for the pairs."""
         values = self.info[:, i].tolist()
-        out: dict[str, object] = dict(zip(self.info_names, values, strict=True))
-        for name in self._bool_info:
-            out[name] = out[name] != 0.0
+        out: dict[str, object] = {
+            name: values[j] != 0.0 if flag else values[j] for name, j, flag in self._single_items
+        }
         c = self._pair_columns
         out["saturated"] = np.array([values[c[0]] != 0.0, values[c[1]] != 0.0])
         out["rate_limited"] = np.array([values[c[2]], values[c[3]]])
-        for name in self._pair_names:
-            del out[name]
         return out

@@ -13,13 +13,20 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.envs.driver_base import Driver, time_array, value_range
 from irs_gym.validation import ParameterError, check_in_range, check_nonnegative, check_positive
 
-__all__ = ["LaneChangePath", "LateralPositionDriver", "Path", "RandomLanePath"]
+__all__ = [
+    "LaneChangePath",
+    "LateralPositionDriver",
+    "Path",
+    "RandomLanePath",
+    "lateral_command",
+]
 
 
 # ---------------------------------------------------------- treadmill paths
@@ -283,10 +290,72 @@ class LateralPositionDriver(Driver):
         ndarray, shape (n_envs,)
             Front command [V] (before the command limit).
         """
-        wn = self.natural_frequency
-        a_des = (
-            target_accel
-            + wn * wn * (target - lateral_position)
-            + 2.0 * self.damping * wn * (target_rate - speed * heading)
+        inputs = np.broadcast_arrays(
+            target, target_rate, target_accel, lateral_position, heading, speed, accel_gain
         )
-        return a_des / accel_gain
+        shape = inputs[0].shape
+        flat = [np.ascontiguousarray(a, dtype=float).ravel() for a in inputs]
+        out = np.empty(flat[0].shape[0])
+        _lateral_commands(*flat, self.natural_frequency, self.damping, out)
+        return out.reshape(shape) if shape else out[0]
+
+
+@numba.njit(cache=True)
+def lateral_command(
+    target: float,
+    target_rate: float,
+    target_accel: float,
+    lateral_position: float,
+    heading: float,
+    speed: float,
+    accel_gain: float,
+    natural_frequency: float,
+    damping: float,
+) -> float:
+    """Return the lateral driver's front command for one car (compiled; the class's law).
+
+    Parameters
+    ----------
+    target, target_rate, target_accel : float
+        Target lateral position [m], its rate [m/s] and acceleration [m/s^2].
+    lateral_position, heading : float
+        The car's (measured) ``y`` [m] and heading [rad] on the belt.
+    speed : float
+        Forward speed [m/s].
+    accel_gain : float
+        Nominal steady-state lateral acceleration per front volt [m/s^2/V].
+    natural_frequency, damping : float
+        The loop's ``wn`` [rad/s] and ``zeta`` [-].
+
+    Returns
+    -------
+    float
+        Front command [V] (before the command limit).
+    """
+    wn = natural_frequency
+    a_des = (
+        target_accel
+        + wn * wn * (target - lateral_position)
+        + 2.0 * damping * wn * (target_rate - speed * heading)
+    )
+    return a_des / accel_gain
+
+
+@numba.njit(cache=True)
+def _lateral_commands(
+    target: NDArray,
+    target_rate: NDArray,
+    target_accel: NDArray,
+    lateral_position: NDArray,
+    heading: NDArray,
+    speed: NDArray,
+    accel_gain: NDArray,
+    natural_frequency: float,
+    damping: float,
+    out: NDArray,
+) -> None:
+    for i in range(out.shape[0]):
+        out[i] = lateral_command(
+            target[i], target_rate[i], target_accel[i], lateral_position[i], heading[i],
+            speed[i], accel_gain[i], natural_frequency, damping,
+        )  # fmt: skip

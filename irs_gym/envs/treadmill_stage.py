@@ -24,6 +24,7 @@ from irs_gym.dynamics.footprint import footprint_margin
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
+from irs_gym.envs.lateral_driver import lateral_command
 from irs_gym.envs.signals import SignalSource
 from irs_gym.envs.speed_profiles import speed_table
 from irs_gym.envs.stage import CoreView, Stage
@@ -35,32 +36,122 @@ __all__ = ["LateralDriver", "TreadmillWorld"]
 
 @numba.njit(cache=True)
 def _advance_world(
-    belt: NDArray,
-    v0: NDArray,
-    psi0: NDArray,
-    speed: NDArray,
+    env: NDArray,
+    steps: NDArray,
     plant_state: NDArray,
-    servo_x: NDArray,
+    belt: NDArray,
+    servo_pose: NDArray,
+    measure_position: bool,
     feedforward: bool,
     plant_step: float,
     substeps: int,
     constants: NDArray,
     footprint: NDArray,
+    horizon: int,
+    off_belt_penalty: float,
     pose: NDArray,
     margin: NDArray,
+    off: NDArray,
+    terminated: NDArray,
+    reward: NDArray,
+    info: NDArray,
+    penalty_row: int,
 ) -> None:
-    # Every env's belt over the period, its true pose and its footprint margin.
+    # Every env's belt over the period (from the car's speed, heading and
+    # lateral velocity at the period's start), its true pose, its footprint
+    # margin, the off-belt end and its penalty.
+    half_l, half_w, belt_l, belt_w = footprint[0], footprint[1], footprint[2], footprint[3]
     for i in range(belt.shape[1]):
-        travel = (speed[i] * math.cos(psi0[i]) - v0[i] * math.sin(psi0[i])) * plant_step
-        ff = speed[i] if feedforward else 0.0
+        v0, psi0 = env[i, kernel.V_START], env[i, kernel.PSI_START]
+        speed = env[i, kernel.PERIOD_SPEED]
+        travel = (speed * math.cos(psi0) - v0 * math.sin(psi0)) * plant_step
+        ff = speed if feedforward else 0.0
+        measured = servo_pose[i, 0] if measure_position else math.nan
         x, v, acc, v_ref, drive = belt_model.advance_belt(
-            belt[0, i], belt[1, i], belt[2, i], ff, travel, servo_x[i], substeps, constants
+            belt[0, i], belt[1, i], belt[2, i], ff, travel, measured, substeps, constants
         )
         belt[0, i], belt[1, i], belt[2, i], belt[3, i], belt[4, i] = x, v, acc, v_ref, drive
-        pose[i, 0], pose[i, 1], pose[i, 2] = x, plant_state[i, 3], plant_state[i, 2]
-        margin[i] = footprint_margin(
-            x, pose[i, 1], pose[i, 2], footprint[0], footprint[1], footprint[2], footprint[3]
-        )
+        y, psi = plant_state[i, 3], plant_state[i, 2]
+        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, psi
+        m = footprint_margin(x, y, psi, half_l, half_w, belt_l, belt_w)
+        margin[i] = m
+        left = max(horizon - steps[i], 0)
+        penalty = 0.0
+        if m < 0.0:
+            off[i] = terminated[i] = True
+            penalty = -off_belt_penalty * left
+        else:
+            off[i] = False
+        info[penalty_row, i] = penalty
+        reward[i] = reward[i] + penalty
+
+
+@numba.njit(cache=True)
+def _observe_world(
+    rows: NDArray,
+    seen: NDArray,
+    pose: NDArray,
+    belt: NDArray,
+    target: NDArray,
+    margin: NDArray,
+    off: NDArray,
+    servo_pose: NDArray,
+    obs: NDArray,
+    pose_column: int,
+    target_column: int,
+    info: NDArray,
+    info_rows: NDArray,
+) -> None:
+    # The listed envs' belt_pose (the pose seen: measured or true) and
+    # lateral_target, and the world's info entries (in _INFO order).
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        for k in range(3):
+            obs[i, pose_column + k] = seen[i, k]
+            servo_pose[i, k] = seen[i, k]
+        obs[i, target_column] = target[i]
+        info[info_rows[0], i] = belt[1, i]
+        info[info_rows[1], i] = pose[i, 0]
+        info[info_rows[2], i] = pose[i, 1]
+        info[info_rows[3], i] = pose[i, 2]
+        info[info_rows[4], i] = target[i]
+        info[info_rows[5], i] = margin[i]
+        info[info_rows[6], i] = 1.0 if off[i] else 0.0
+
+
+@numba.njit(cache=True)
+def _drive(
+    rows: NDArray,
+    env: NDArray,
+    steps: NDArray,
+    signals: NDArray,
+    signal_start: NDArray,
+    first: int,
+    seen: NDArray,
+    gain: NDArray,
+    gain_speed: NDArray,
+    natural_frequency: float,
+    damping: float,
+    target: NDArray,
+) -> int:
+    # The listed envs' target and front command before saturation; returns
+    # how many envs' accel gain is not yet the one of their speed (those are
+    # left: recompute their gains and call again).
+    stale = 0
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        speed = env[i, kernel.SPEED]
+        if gain_speed[i] != speed:
+            stale += 1
+            continue
+        k = steps[i] - signal_start[i]
+        y_t = signals[k, i, first]
+        target[i] = y_t
+        env[i, kernel.FRONT_RAW] = lateral_command(
+            y_t, signals[k, i, first + 1], signals[k, i, first + 2], seen[i, 1], seen[i, 2],
+            speed, gain[i], natural_frequency, damping,
+        )  # fmt: skip
+    return stale
 
 
 class TreadmillWorld(Stage):
@@ -126,7 +217,8 @@ class TreadmillWorld(Stage):
         self.target = np.zeros(n_envs)
         self.episode_speed = np.zeros(n_envs)
         self.signal_offset = 3
-        self._no_measurement = np.full(n_envs, np.nan)
+        self._info_rows: NDArray[np.int64] | None = None
+        self._obs_columns = (0, 0)
         self._speeds = speed_table(treadmill.speed_profile, self.dt, self.horizon)
 
     @property
@@ -220,21 +312,15 @@ class TreadmillWorld(Stage):
     # -------------------------------------------------------------- step
     def after_period(self, core: CoreView, terminated: NDArray[np.bool_]) -> None:
         """Advance the belts; place the cars; end off-belt episodes; set the coming speeds."""
-        v0, psi0, speed = core.period_start
-        servo = self.config.servo
+        cfg = self.config
         _advance_world(
-            self.belt, v0, psi0, speed, core.plant.arrays.state,
-            self.servo_pose[:, 0] if self.measure_position else self._no_measurement,
-            servo.feedforward, self.config.belt.plant_step, self.substeps, self.constants,
-            self.footprint, self.pose, self.margin,
+            core.env, core.steps, core.plant.arrays.state, self.belt, self.servo_pose,
+            self.measure_position, cfg.servo.feedforward, cfg.belt.plant_step, self.substeps,
+            self.constants, self.footprint, self.horizon, cfg.off_belt_penalty, self.pose,
+            self.margin, self.off, terminated, core.reward, core.info,
+            self.columns["reward_off_belt"],
         )  # fmt: skip
-        np.less(self.margin, 0.0, out=self.off)
-        terminated |= self.off
-        left = np.maximum(self.horizon - core.steps, 0)
-        penalty = np.where(self.off, -self.config.off_belt_penalty * left, 0.0)
-        core.info[self.columns["reward_off_belt"]] = penalty
-        core.reward += penalty
-        if self.config.speed_profile is not None:
+        if cfg.speed_profile is not None:
             core.set_speeds(self.speed_at(core.steps))
 
     def speed_at(self, steps: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -249,18 +335,16 @@ class TreadmillWorld(Stage):
         self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]
     ) -> None:
         """Write ``belt_pose`` (``pose``: the measured one) and ``lateral_target``, and the info."""
-        slices = core.layout.slices
-        core.obs[rows, slices["belt_pose"]] = pose[rows]
-        core.obs[rows, slices["lateral_target"].start] = self.target[rows]
-        self.servo_pose[rows] = pose[rows]
-        info, col = core.info, self.columns
-        info[col["belt_speed"], rows] = self.belt[1, rows]
-        info[col["belt_x"], rows] = self.pose[rows, 0]
-        info[col["belt_y"], rows] = self.pose[rows, 1]
-        info[col["belt_heading"], rows] = self.pose[rows, 2]
-        info[col["lateral_target"], rows] = self.target[rows]
-        info[col["edge_margin"], rows] = self.margin[rows]
-        info[col["off_belt"], rows] = self.off[rows]
+        if self._info_rows is None:
+            slices = core.layout.slices
+            self._obs_columns = (slices["belt_pose"].start, slices["lateral_target"].start)
+            names = ("belt_speed", "belt_x", "belt_y", "belt_heading", "lateral_target")
+            names += ("edge_margin", "off_belt")
+            self._info_rows = np.array([self.columns[name] for name in names], np.int64)
+        _observe_world(
+            rows, pose, self.pose, self.belt, self.target, self.margin, self.off,
+            self.servo_pose, core.obs, *self._obs_columns, core.info, self._info_rows,
+        )  # fmt: skip
 
 
 class LateralDriver(Stage):
@@ -286,20 +370,23 @@ class LateralDriver(Stage):
 
     def command(self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]) -> None:
         """Write the coming period's front command (before saturation) of the listed envs."""
+        drv, signals = self.driver, core.signals
+        args = (
+            rows, core.env, core.steps, signals.values, signals.start, self.world.signal_offset,
+            pose, self._gain, self._gain_speed, drv.natural_frequency, drv.damping,
+            self.world.target,
+        )  # fmt: skip
+        if _drive(*args):
+            self._update_gains(core, rows)
+            _drive(*args)
+
+    def _update_gains(self, core: CoreView, rows: NDArray[np.int64]) -> None:
+        # The accel gain of each listed env's speed (once per distinct speed: the
+        # envs of a profile share theirs).
         speed = core.speed[rows]
         changed = speed != self._gain_speed[rows]
-        if changed.any():
-            # (Once per distinct speed: the envs of a profile share theirs.)
-            values, which = np.unique(speed[changed], return_inverse=True)
-            gains = np.array([lateral_accel_gain(self.vehicle, u) for u in values.tolist()])
-            envs = rows[changed]
-            self._gain[envs] = gains[which]
-            self._gain_speed[envs] = speed[changed]
-        signals = core.signals
-        first = self.world.signal_offset
-        plan = signals.values[core.steps[rows] - signals.start[rows], rows, first : first + 3]
-        self.world.target[rows] = plan[:, 0]
-        core.env[rows, kernel.FRONT_RAW] = self.driver.command(
-            plan[:, 0], plan[:, 1], plan[:, 2], pose[rows, 1], pose[rows, 2], speed,
-            self._gain[rows],
-        )  # fmt: skip
+        values, which = np.unique(speed[changed], return_inverse=True)
+        gains = np.array([lateral_accel_gain(self.vehicle, u) for u in values.tolist()])
+        envs = rows[changed]
+        self._gain[envs] = gains[which]
+        self._gain_speed[envs] = speed[changed]
