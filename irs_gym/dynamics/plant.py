@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from irs_gym.dynamics import period
+from irs_gym.dynamics import period, tire_period
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.discretize import history_length
@@ -165,6 +165,8 @@ class Plant:
         )
         self._vehicles: list[Vehicle] = vehicles
         self._speeds = np.full(n, np.nan)
+        self._work = np.zeros(period.WORK_SIZE)  # the linear period's scratch space
+        self._lane_rows = np.zeros(period.LANES, np.int64)
         self._arrays = PlantArrays(
             state=np.zeros((n, period.N_STATES)),
             history=np.zeros((n, self.history + 1, 2)),
@@ -389,10 +391,11 @@ class Plant:
         if self._law == 0:
             period.advance_linear(
                 a.state, a.history, commands, a.table, a.rows, a.delays, self.substeps,
-                c.plant_step, c.saturation, self._clamp, a.flags, a.readouts,
+                c.plant_step, c.saturation, self._clamp, a.flags, a.readouts, self._work,
+                self._lane_rows,
             )  # fmt: skip
         else:
-            period.advance_tires(
+            tire_period.advance_tires(
                 a.state, a.history, commands, a.table, a.rows, a.delays, self.substeps,
                 c.plant_step, c.saturation, self._clamp, c.actuator_dynamics, self._law,
                 c.tire_shape, a.flags, a.readouts,

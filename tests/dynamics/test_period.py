@@ -1,10 +1,10 @@
 """The compiled control period: one implementation, the same bits in any batch.
 
-Every simulation runs :func:`irs_gym.dynamics.period.advance_env` per env; an
-env's arithmetic does not depend on the batch around it, its car's parameter
-row does not depend on which rows were built with it, and the kernel's
-pieces (delay source, rate clamp, the chain's block structure) are what
-their definitions say.
+Every simulation runs :func:`irs_gym.dynamics.period.advance_linear` (or the
+tire kernel); an env's arithmetic does not depend on the batch around it (nor
+on the SIMD lane it runs in), its car's parameter row does not depend on which
+rows were built with it, and the kernel's pieces (delay source, rate clamp,
+the chain's block structure) are what their definitions say.
 """
 
 import dataclasses
@@ -114,6 +114,29 @@ def test_randomized_cars_speeds_and_delays_equal_single_runs_to_the_bit(tire_mod
         for c in commands:
             single.step(c[[i]])
         np.testing.assert_array_equal(single.state[0], states[-1][i])
+
+
+def test_envs_in_any_lane_and_block_equal_single_runs_to_the_bit():
+    # Envs go kernel.LANES at a time; here lanes change rows from block to
+    # block, the last block has idle lanes, and the delays differ per env.
+    base = irs_gym.get_vehicle("irs2")
+    n = 2 * kernel.LANES + 3
+    speeds = np.array([2.2, 3.0, 3.7])[np.arange(n) * 5 % 3]
+    vehicles = [dataclasses.replace(base, delay=[0.015, 0.007, 0.02][i % 3]) for i in range(n)]
+    commands = aggressive(np.random.default_rng(9), 60, n)
+    batch = Plant(vehicles, speeds, max_delay=0.02)
+    outputs = []
+    for c in commands:
+        flags = batch.step(c)
+        outputs.append((batch.state, flags.rate_limited, batch.lateral_acceleration))
+    assert np.array([o[1] for o in outputs]).sum() > 50
+    for i in (0, kernel.LANES - 1, kernel.LANES + 4, n - 1):
+        single = Plant(vehicles[i], speeds[i], max_delay=0.02)
+        for k, c in enumerate(commands):
+            flags = single.step(c[[i]])
+            np.testing.assert_array_equal(single.state[0], outputs[k][0][i])
+            np.testing.assert_array_equal(flags.rate_limited[0], outputs[k][1][i])
+            np.testing.assert_array_equal(single.lateral_acceleration[0], outputs[k][2][i])
 
 
 def test_a_longer_delay_shifts_the_response_by_exactly_the_extra_plant_steps():

@@ -1,0 +1,161 @@
+"""One control period of the chain with saturating tires, compiled (classical RK4 per plant step).
+
+The same period as :func:`irs_gym.dynamics.period.advance_linear` (saturation
+and delay line by :func:`~irs_gym.dynamics.period.begin_periods`, the
+commands of each plant step by :func:`~irs_gym.dynamics.period.delay_source`,
+the rate limit by :func:`~irs_gym.dynamics.period.clamp_servo`) with the
+nonlinear chassis of :func:`irs_gym.dynamics.tires.chassis_rates` integrated
+by one classical RK4 step per plant step, one env at a time. The parameter
+rows are :func:`~irs_gym.dynamics.period.chain_parameter_rows`'.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from irs_gym.dynamics import tires
+from irs_gym.dynamics.period import (
+    CHASSIS,
+    GAIN,
+    N_STATES,
+    RATE_LIMIT,
+    SERVO,
+    begin_periods,
+    clamp_servo,
+    delay_source,
+)
+
+__all__ = ["advance_tires"]
+
+
+@numba.njit(cache=True)
+def _derivative(
+    x: NDArray,
+    u0: float,
+    u1: float,
+    row: NDArray,
+    servo: bool,
+    law: int,
+    shape: float,
+    out: NDArray,
+) -> None:
+    # d/dt of the 8-state chain with the nonlinear chassis: the chassis of
+    # tires.chassis_rates at the servo angles (or gain * cmd with ideal steer),
+    # and the servos' linear rows.
+    if servo:
+        steer_f, steer_r = x[4], x[6]
+    else:
+        steer_f, steer_r = row[GAIN] * u0, row[GAIN + 1] * u1
+    c = CHASSIS
+    dv, dr, dpsi, dy = tires.chassis_rates(
+        x[0], x[1], x[2], steer_f, steer_r,
+        row[c], row[c + 1], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
+        row[c + 6], row[c + 7], row[c + 8], law, shape,
+    )  # fmt: skip
+    out[0], out[1], out[2], out[3] = dv, dr, dpsi, dy
+    if servo:
+        s = SERVO
+        out[4] = x[5]
+        out[5] = row[s] * x[4] + row[s + 1] * x[5] + row[s + 2] * u0
+        out[6] = x[7]
+        out[7] = row[s + 3] * x[6] + row[s + 4] * x[7] + row[s + 5] * u1
+    else:
+        out[4] = out[5] = out[6] = out[7] = 0.0
+
+
+@numba.njit(cache=True)
+def _rk4_step(
+    x: NDArray,
+    u0: float,
+    u1: float,
+    dt: float,
+    row: NDArray,
+    servo: bool,
+    law: int,
+    shape: float,
+    work: NDArray,
+) -> None:
+    # One classical RK4 step of the nonlinear chain, the command held; x in place.
+    k1, k2, k3, k4, y = work[0], work[1], work[2], work[3], work[4]
+    _derivative(x, u0, u1, row, servo, law, shape, k1)
+    for i in range(N_STATES):
+        y[i] = x[i] + (0.5 * dt) * k1[i]
+    _derivative(y, u0, u1, row, servo, law, shape, k2)
+    for i in range(N_STATES):
+        y[i] = x[i] + (0.5 * dt) * k2[i]
+    _derivative(y, u0, u1, row, servo, law, shape, k3)
+    for i in range(N_STATES):
+        y[i] = x[i] + dt * k3[i]
+    _derivative(y, u0, u1, row, servo, law, shape, k4)
+    for i in range(N_STATES):
+        x[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    if not servo:
+        x[4], x[5], x[6], x[7] = row[GAIN] * u0, 0.0, row[GAIN + 1] * u1, 0.0
+
+
+@numba.njit(cache=True)
+def advance_tires(
+    state: NDArray,
+    history: NDArray,
+    commands: NDArray,
+    table: NDArray,
+    rows: NDArray,
+    delays: NDArray,
+    substeps: int,
+    plant_step: float,
+    saturate: bool,
+    rate_limit: bool,
+    servo: bool,
+    law: int,
+    shape: float,
+    flags: NDArray,
+    readouts: NDArray,
+) -> None:
+    """Advance every env of the saturating-tire chain by one control period.
+
+    Parameters
+    ----------
+    state, history, commands, table, rows, delays, substeps, plant_step
+        As in :func:`irs_gym.dynamics.period.advance_linear`.
+    saturate, rate_limit : bool
+        Whether the chain saturates commands and rate-limits the servos.
+    servo : bool
+        Whether the chain has servo dynamics (else ideal steer, ``gain * cmd``).
+    law : int
+        Tire law (:data:`irs_gym.dynamics.period.TIRE_LAW_CODES`, 1 or 2).
+    shape : float
+        Pacejka shape factor.
+    flags, readouts
+        As in :func:`irs_gym.dynamics.period.advance_linear`.
+    """
+    begin_periods(history, commands, table, rows, saturate, flags)
+    work = np.empty((5, N_STATES))
+    for e in range(state.shape[0]):
+        ri, delay = rows[e], delays[e]
+        x = state[e]
+        row = table[ri]
+        rf, rr = row[RATE_LIMIT], row[RATE_LIMIT + 1]
+        hits_f = hits_r = 0
+        u0 = u1 = 0.0
+        for j in range(substeps):
+            src = delay_source(delay, substeps, j)
+            u0, u1 = history[e, src, 0], history[e, src, 1]
+            angle_f, angle_r = x[4], x[6]
+            _rk4_step(x, u0, u1, plant_step, row, servo, law, shape, work)
+            if rate_limit and servo:
+                x[4], x[5], hit = clamp_servo(angle_f, x[4], x[5], rf, plant_step)
+                hits_f += hit
+                x[6], x[7], hit = clamp_servo(angle_r, x[6], x[7], rr, plant_step)
+                hits_r += hit
+        flags[e, 2] = hits_f / substeps
+        flags[e, 3] = hits_r / substeps
+        readouts[e, 1] = u0
+        readouts[e, 2] = u1
+        c = CHASSIS
+        readouts[e, 0] = tires.lateral_acceleration_scalar(
+            x[0], x[1], x[4], x[6],
+            row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
+            row[c + 6], row[c + 7], row[c + 8], law, shape,
+        )  # fmt: skip
