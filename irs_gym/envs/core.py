@@ -532,8 +532,12 @@ class YawTrackingCore:
         for name in self._bool_info:
             out[name] = values[col[name]] != 0.0
         c = self._pair_columns
-        out["saturated"] = np.stack([values[c[0]] != 0.0, values[c[1]] != 0.0], axis=1)
-        out["rate_limited"] = np.stack([values[c[2]], values[c[3]]], axis=1)
+        saturated = np.empty((self.n_envs, 2), bool)
+        np.not_equal(values[c[0]], 0.0, out=saturated[:, 0])
+        np.not_equal(values[c[1]], 0.0, out=saturated[:, 1])
+        rate_limited = np.empty((self.n_envs, 2))
+        rate_limited[:, 0], rate_limited[:, 1] = values[c[2]], values[c[3]]
+        out["saturated"], out["rate_limited"] = saturated, rate_limited
         return out
 
     def info_single(self, i: int = 0) -> dict[str, object]:

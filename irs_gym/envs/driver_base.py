@@ -24,7 +24,7 @@ __all__ = [
     "TWO_PI",
     "Driver",
     "OpenLoopDriver",
-    "columns",
+    "field_rows",
     "log_uniform",
     "time_array",
     "value_range",
@@ -71,14 +71,14 @@ def time_array(t: NDArray[np.floating]) -> NDArray[np.float64]:
     return np.asarray(t, dtype=float)
 
 
-def columns(drivers: Sequence[Any], *names: str) -> tuple[NDArray[np.float64], ...]:
-    """Return each named field of ``drivers`` as a column, shape ``(len(drivers), 1)``.
+def field_rows(drivers: Sequence[Any], *names: str) -> tuple[NDArray[np.float64], ...]:
+    """Return each named field of ``drivers`` as a row, shape ``(1, len(drivers))``.
 
     The batched commands (:meth:`OpenLoopDriver.commands`) broadcast these
-    against a row of times; float64 arithmetic on a column gives each row the
-    bits that the same arithmetic on the driver's scalar field gives.
+    against a column of times; float64 arithmetic on a row gives each column
+    the bits that the same arithmetic on the driver's scalar field gives.
     """
-    return tuple(np.array([getattr(d, name) for d in drivers], float)[:, None] for name in names)
+    return tuple(np.array([getattr(d, name) for d in drivers], float)[None, :] for name in names)
 
 
 def log_uniform(rng: np.random.Generator, low: float, high: float, size: int | None = None) -> Any:
@@ -122,7 +122,7 @@ class OpenLoopDriver(Driver):
 
     :meth:`commands` evaluates many drivers of one class at once (the envs'
     resets); a subclass that overrides it evaluates the formula of its
-    :meth:`command` on columns of its fields, so each row has the bits of the
+    :meth:`command` on rows of its fields, so each column has the bits of the
     driver's own :meth:`command`.
     """
 
@@ -139,13 +139,14 @@ class OpenLoopDriver(Driver):
 
         Returns
         -------
-        ndarray, shape (len(drivers), n_times)
-            Row ``i`` is ``drivers[i].command(t)`` [V], to the bit.
+        ndarray, shape (n_times, len(drivers))
+            Column ``i`` is ``drivers[i].command(t)`` [V], to the bit (time
+            first, as the envs' signals lie).
         """
         t = time_array(t)
         if not drivers:
-            return np.zeros((0, t.shape[0]))
-        return np.stack([d.command(t) for d in drivers])
+            return np.zeros((t.shape[0], 0))
+        return np.stack([d.command(t) for d in drivers], axis=1)
 
     @abc.abstractmethod
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:

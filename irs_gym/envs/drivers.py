@@ -35,6 +35,7 @@ target paths of the lateral driver: :class:`LaneChangePath`,
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -76,7 +77,7 @@ from irs_gym.envs.driver_base import (
     TWO_PI,
     Driver,
     OpenLoopDriver,
-    columns,
+    field_rows,
     log_uniform,
     time_array,
     value_range,
@@ -120,12 +121,12 @@ class SineDriver(OpenLoopDriver):
 
     @classmethod
     def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
-        fields = columns(drivers, "amplitude", "frequency", "phase", "start")
-        return _sine(*fields, time_array(t)[None, :])
+        fields = field_rows(drivers, "amplitude", "frequency", "phase", "start")
+        return _sine(*fields, time_array(t)[:, None])
 
 
 def _sine(amplitude: Any, frequency: Any, phase: Any, start: Any, t: NDArray) -> NDArray:
-    # SineDriver's command; the fields are floats or columns.
+    # SineDriver's command; the fields are floats or rows.
     tau = t - start
     value = amplitude * np.sin(TWO_PI * frequency * tau + phase)
     return np.where(tau >= 0.0, value, 0.0)
@@ -197,11 +198,11 @@ class ChirpDriver(OpenLoopDriver):
     @classmethod
     def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
         names = ("amplitude", "start_frequency", "end_frequency", "duration", "start")
-        return _chirp(*columns(drivers, *names), time_array(t)[None, :])
+        return _chirp(*field_rows(drivers, *names), time_array(t)[:, None])
 
 
 def _chirp(amplitude: Any, f0: Any, f1: Any, d: Any, start: Any, t: NDArray) -> NDArray:
-    # ChirpDriver's command; the fields are floats or columns.
+    # ChirpDriver's command; the fields are floats or rows.
     tau = t - start
     inside = np.clip(tau, 0.0, d)
     cycles = f0 * inside + 0.5 * (f1 - f0) / d * inside * inside
@@ -298,22 +299,22 @@ class SumOfSinesDriver(OpenLoopDriver):
 
     @classmethod
     def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
-        # Drivers with the same number of sines together (one row of sines each).
+        # Drivers with the same number of sines together.
         t = time_array(t)
-        out = np.zeros((len(drivers), t.shape[0]))
+        out = np.zeros((t.shape[0], len(drivers)))
         sizes = [len(d.amplitudes) for d in drivers]  # type: ignore[attr-defined]
         for size in set(sizes):
-            rows = [i for i, k in enumerate(sizes) if k == size]
+            group = [j for j, k in enumerate(sizes) if k == size]
             fields = [
-                np.array([getattr(drivers[i], name) for i in rows], float).T[:, :, None]
+                np.array([getattr(drivers[j], name) for j in group], float).T[:, None, :]
                 for name in ("amplitudes", "frequencies", "phases")
             ]
-            out[rows] = _sum_of_sines(*fields, t[None, :])
+            out[:, group] = _sum_of_sines(*fields, t[:, None])
         return out
 
 
 def _sum_of_sines(amplitudes: Any, frequencies: Any, phases: Any, t: NDArray) -> NDArray:
-    # SumOfSinesDriver's command; per sine a float or a column.
+    # SumOfSinesDriver's command; per sine a float or a row.
     out = np.zeros(np.broadcast_shapes(np.shape(amplitudes[0]), t.shape))
     for a, f, p in zip(amplitudes, frequencies, phases, strict=True):
         out = out + a * np.sin(TWO_PI * f * t + p)
@@ -424,9 +425,14 @@ def _drawn(cls: type[_D], **fields: Any) -> _D:
     # checks would pass it unchanged; they are skipped (hundreds of values per
     # episode at every reset). Fields not given take their defaults.
     driver = object.__new__(cls)
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        object.__setattr__(driver, f.name, fields.get(f.name, f.default))
+    for name, default in _field_defaults(cls):
+        object.__setattr__(driver, name, fields.get(name, default))
     return driver
+
+
+@functools.cache
+def _field_defaults(cls: type) -> tuple[tuple[str, Any], ...]:
+    return tuple((f.name, f.default) for f in dataclasses.fields(cls))
 
 
 @dataclass(frozen=True)

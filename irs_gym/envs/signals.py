@@ -31,17 +31,18 @@ __all__ = ["MAX_BLOCK", "EpisodeSignals", "OpenLoopSource", "SignalSource"]
 MAX_BLOCK = 2048
 """Most control steps of a block (longer episodes refill)."""
 
-_CHUNK = 64
-"""Sources evaluated together at most (larger batches leave the cache: each array
-op of a batch of 64 open-loop drivers at 1000 steps is 0.5 MB)."""
+_CHUNK = 32
+"""Sources evaluated together at most: a batch's arrays stay in the cache (32
+open-loop drivers at 1000 steps: 0.25 MB per array; 32 measured faster than 16
+or 64)."""
 
 
 class SignalSource:
     """An episode's signals: ``source(start, count) -> (count, channels)``.
 
     Blocks are requested in order, at control steps ``start .. start + count
-    - 1``. Subclasses implement :meth:`__call__`; :meth:`batch` evaluates many
-    sources of one class at once (the default calls each).
+    - 1``. Subclasses implement :meth:`__call__`; :meth:`batch` writes the
+    blocks of many sources of one class at once (the default calls each).
     """
 
     def __call__(self, start: int, count: int) -> NDArray[np.float64]:
@@ -49,12 +50,20 @@ class SignalSource:
         raise NotImplementedError
 
     @classmethod
-    def batch(cls, sources: Sequence[Any], start: int, count: int) -> NDArray[np.float64]:
-        """Return the blocks of several sources of this class, (count, len(sources), channels).
+    def batch(cls, sources: Sequence[Any], start: int, count: int, out: NDArray) -> None:
+        """Write the blocks of several sources of this class into ``out``.
 
-        Column ``j`` is ``sources[j](start, count)``, to the bit.
+        Parameters
+        ----------
+        sources : sequence of SignalSource
+            Sources of this class.
+        start, count : int
+            The block's first control step and length.
+        out : ndarray, shape (count, len(sources), channels)
+            Written in full: ``out[:, j]`` is ``sources[j](start, count)``, to the bit.
         """
-        return np.stack([source(start, count) for source in sources], axis=1)
+        for j, source in enumerate(sources):
+            out[:, j] = source(start, count)
 
 
 class OpenLoopSource(SignalSource):
@@ -86,28 +95,28 @@ class OpenLoopSource(SignalSource):
         self.noise, self.channels = noise, channels
 
     def __call__(self, start: int, count: int) -> NDArray[np.float64]:  # noqa: D102
-        return self.batch([self], start, count)[:, 0]
+        out = np.empty((count, 1, self.channels))
+        self.batch([self], start, count, out)
+        return out[:, 0]
 
     @classmethod
-    def batch(cls, sources: Sequence[Any], start: int, count: int) -> NDArray[np.float64]:
-        """Blocks of several open-loop sources, the drivers of one class evaluated together."""
-        first = sources[0]
-        out = np.zeros((count, len(sources), first.channels))
-        raw = np.empty((len(sources), count))
+    def batch(cls, sources: Sequence[Any], start: int, count: int, out: NDArray) -> None:
+        """Write the blocks of several open-loop sources, the drivers of one class together."""
+        raw = np.empty((count, len(sources)))
         groups: dict[tuple[type, float], list[int]] = {}
         for j, source in enumerate(sources):
             groups.setdefault((type(source.driver), source.dt), []).append(j)
-        for (driver_class, dt), rows in groups.items():
+        for (driver_class, dt), group in groups.items():
             t = np.arange(start, start + count) * dt
-            raw[rows] = driver_class.commands([sources[j].driver for j in rows], t)
-        limit = np.array([source.limit for source in sources])[:, None]
-        saturated = np.minimum(np.maximum(raw, -limit), limit)
-        out[:, :, kernel.SIGNAL_FRONT] = saturated.T
-        out[:, :, kernel.SIGNAL_SATURATED] = (saturated != raw).T
+            raw[:, group] = driver_class.commands([sources[j].driver for j in group], t)
+        limit = np.array([source.limit for source in sources])
+        out[...] = 0.0
+        front = out[:, :, kernel.SIGNAL_FRONT]
+        np.minimum(np.maximum(raw, -limit), limit, out=front)
+        np.not_equal(front, raw, out=out[:, :, kernel.SIGNAL_SATURATED])
         for j, source in enumerate(sources):
             if source.noise is not None:
                 out[:, j, kernel.SIGNAL_NOISE] = source.noise.standard_normal(count)
-        return out
 
 
 class EpisodeSignals:
@@ -157,18 +166,18 @@ class EpisodeSignals:
         for source_class, rows in groups.items():
             batch = source_class.batch if issubclass(source_class, SignalSource) else None
             for first in range(0, len(rows), _CHUNK):
-                chunk = rows[first : first + _CHUNK]
-                members = [sources[j] for j in chunk]
-                block = (batch or SignalSource.batch)(members, 0, self.block)
-                self._write([envs[j] for j in chunk], block)
-
-    def _write(self, envs: list[int], block: NDArray[np.float64]) -> None:
-        # One pass over values (a slice where the envs are consecutive).
-        first, last = envs[0], envs[-1]
-        if last - first + 1 == len(envs) and envs == list(range(first, last + 1)):
-            self.values[:, first : last + 1] = block
-        else:
-            self.values[:, envs] = block
+                chunk = [envs[j] for j in rows[first : first + _CHUNK]]
+                members = [sources[j] for j in rows[first : first + _CHUNK]]
+                a, b = chunk[0], chunk[-1] + 1
+                consecutive = b - a == len(chunk) and chunk == list(range(a, b))
+                # (Consecutive envs, as an autoreset of every env gives: in place.)
+                if consecutive:
+                    out = self.values[:, a:b]
+                else:
+                    out = np.empty((self.block, len(chunk), self.values.shape[2]))
+                (batch or SignalSource.batch)(members, 0, self.block, out)
+                if not consecutive:
+                    self.values[:, chunk] = out
 
     def refill(self, steps: NDArray[np.int64]) -> None:
         """Compute the next block of every env whose step ``steps[i] + 1`` lies past its block.

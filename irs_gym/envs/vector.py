@@ -144,6 +144,7 @@ class YawTrackingVectorEnv(VectorEnv):
         self._autoreset = np.zeros(num_envs, bool)
         self._started = np.zeros(num_envs, bool)  # reset at least once
         self._renderer = None
+        self._mask_names: dict[str, str] = {}  # "_" + name of each info entry
 
     # ------------------------------------------------------------ properties
     @property
@@ -253,11 +254,12 @@ class YawTrackingVectorEnv(VectorEnv):
         info = self.core.info_batch()
         mask = np.ones(self.num_envs, bool) if rows is None else rows.copy()
         out: dict[str, Any] = {}
+        masks = self._mask_names
         for name, value in info.items():
             if rows is not None:
                 value[~rows] = 0
             out[name] = value
-            out["_" + name] = mask
+            out[masks.get(name) or masks.setdefault(name, "_" + name)] = mask
         return out
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:

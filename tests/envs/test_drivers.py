@@ -94,10 +94,10 @@ def test_batched_commands_equal_each_drivers_command_to_the_bit():
     for cls in kinds:
         group = [x for x in drawn if type(x) is cls]
         batch = cls.commands(group, t)
-        assert batch.shape == (len(group), t.size)
-        for row, driver in zip(batch, group, strict=True):
-            assert row.tobytes() == driver.command(t).tobytes(), cls.__name__
-    assert d.SineDriver.commands([], t).shape == (0, t.size)
+        assert batch.shape == (t.size, len(group))
+        for column, driver in zip(batch.T, group, strict=True):
+            assert column.tobytes() == driver.command(t).tobytes(), cls.__name__
+    assert d.SineDriver.commands([], t).shape == (t.size, 0)
 
 
 @pytest.mark.parametrize(
