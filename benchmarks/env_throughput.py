@@ -16,9 +16,13 @@ core busy (a pure-Python loop, as a training process or a test run would).
   ``CartPoleVectorEnv`` at N = 1, 64, 1024, 4096 (both autoreset, default
   random driver). Goal at 1024: at least 1.0x CartPole's rate (floor 0.5x),
   although each IRS step runs ten 1 ms plant steps and the reference model.
+  Every timing spans at least one whole episode (1000 steps), so each env's
+  autoreset (its new driver, speed and signals) is in it once per episode, as
+  in training.
 - Start-up: seconds from ``import irs_gym`` done to the first step done in a
   new process, with numba's cache empty (cold: the kernels compile) and
-  filled (cached). Goals: <= 3 s cold, <= 0.3 s cached.
+  filled (cached). Goals: <= 3 s cold, <= 0.3 s cached. ``--compile-times``
+  also lists the cold run's compile time of each kernel.
 
 Each timing alternates the pair and keeps the best of ``--repeats`` runs, so
 a loaded machine penalizes both sides alike.
@@ -26,6 +30,7 @@ a loaded machine penalizes both sides alike.
 Usage::
 
     python benchmarks/env_throughput.py [--steps 20000] [--repeats 3] [--no-busy]
+                                        [--compile-times]
 """
 
 from __future__ import annotations
@@ -120,8 +125,9 @@ def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
 def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float]]:
     """(N, IRS s/step, CartPole s/step) for the vector envs."""
     rows = []
+    episode = gym.spec("IRS/YawTracking-v0").max_episode_steps  # (its autoreset step after)
     for n in VECTOR_SIZES:
-        k = max(20, min(steps, env_steps // n))
+        k = max(episode + 1, min(steps, env_steps // n))
         irs = gym.make_vec(
             "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point"
         )
@@ -145,27 +151,57 @@ _FIRST_STEP = textwrap.dedent(
     import gymnasium as gym
     import numpy as np
     import irs_gym
+    from numba.core import event
+
+    class Compiles(event.Listener):
+        # Seconds of each compile, the nested ones included in their caller's.
+        def __init__(self):
+            self.started, self.seconds = {}, []
+        def on_start(self, e):
+            self.started[id(e.data["dispatcher"])] = time.perf_counter()
+        def on_end(self, e):
+            fn = e.data["dispatcher"].py_func
+            took = time.perf_counter() - self.started.pop(id(e.data["dispatcher"]))
+            self.seconds.append((fn.__module__ + "." + fn.__qualname__, took))
+
+    compiles = Compiles()
+    event.register("numba:compile", compiles)
     start = time.perf_counter()
     env = gym.make("IRS/YawTracking-v0")
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
-    print(time.perf_counter() - start)
+    took = time.perf_counter() - start
+    for name, seconds in compiles.seconds:
+        print(f"compile {name} {seconds:.3f}")
+    print(took)
     """
 )
 
 
-def first_step_seconds() -> tuple[float, float]:
-    """Seconds to the first step in a new process: with an empty numba cache, then filled."""
+def first_step_seconds() -> tuple[float, float, list[tuple[str, float]]]:
+    """Seconds to the first step in a new process: empty numba cache, then filled.
+
+    Returns
+    -------
+    cold, cached : float
+        The two start-up times [s].
+    compiles : list of (str, float)
+        The cold run's compile time of each kernel [s] (a kernel's includes
+        the kernels it calls that compiled with it).
+    """
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        times = []
-        for _ in range(2):
+        times, compiles = [], []
+        for run in range(2):
             out = subprocess.run(
                 [sys.executable, "-c", _FIRST_STEP], env=env, capture_output=True, text=True,
                 check=True,
             )  # fmt: skip
-            times.append(float(out.stdout.strip().splitlines()[-1]))
-    return times[0], times[1]
+            lines = out.stdout.strip().splitlines()
+            times.append(float(lines[-1]))
+            if run == 0:
+                compiles = [(ln.split()[1], float(ln.split()[2])) for ln in lines[:-1]]
+    return times[0], times[1], compiles
 
 
 def report(busy: bool, args: argparse.Namespace) -> None:
@@ -174,7 +210,7 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     with other_core_busy(busy):
         singles = single_rows(args.steps, args.repeats)
         vectors = vector_rows(args.steps, args.vector_env_steps, args.repeats)
-        cold, cached = first_step_seconds()
+        cold, cached, compiles = first_step_seconds()
     print(f"\n== {state} ==")
     print(f"Single env, gymnasium.make, steps/s (best of {args.repeats})")
     print(f"  {'env':24s} {'steps/s':>10s} {'Pendulum-v1':>12s} {'cost ratio':>11s}")
@@ -189,6 +225,11 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     print("  (ratio = IRS env-steps/s / CartPole env-steps/s; goal at N = 1024: >= 1.0, floor 0.5)")
     print(f"First step after import in a new process: {cold:.2f} s cold, {cached:.2f} s cached")
     print("  (goals: <= 3 s cold, <= 0.3 s cached)")
+    if args.compile_times:
+        print("  cold run, compile time of each kernel (nested compiles in their caller's):")
+        for name, seconds in compiles:
+            if name.startswith("irs_gym"):
+                print(f"    {name:48s} {seconds:6.2f} s")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -199,10 +240,13 @@ def main(argv: list[str] | None = None) -> int:
         "--vector-env-steps",
         type=int,
         default=400_000,
-        help="env-steps per vector timing (N steps each; at most --steps, at least 20 steps)",
+        help="env-steps per vector timing (at most --steps steps, at least one episode)",
     )
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-busy", action="store_true", help="skip the other-core-busy run")
+    parser.add_argument(
+        "--compile-times", action="store_true", help="list each kernel's compile time (cold run)"
+    )
     args = parser.parse_args(argv)
     threads = [k for k in os.environ if k.endswith("_NUM_THREADS")]
     print(f"irs-gym {irs_gym.__version__}, gymnasium {gym.__version__}, numpy {np.__version__}")
