@@ -233,9 +233,10 @@ class YawTrackingCore:
             for j, name in enumerate(self.info_names)
             if name not in self._pair_names
         )
-        self.stages.bind(self.info_columns, 3)
+        self.stages.bind(self.info_columns, kernel.SIGNAL_CHANNELS)
         self._staged = self.stages.active
-        self.signals = EpisodeSignals(n, self.horizon, 3 + self.stages.signal_channels)
+        channels = kernel.SIGNAL_CHANNELS + self.stages.signal_channels
+        self.signals = EpisodeSignals(n, self.horizon, channels)
         self._signal_bound = 0  # upper bound of steps - signals.start over the envs
         rw = config.reward
         slices = self.layout.slices
@@ -373,7 +374,7 @@ class YawTrackingCore:
             if source is None:
                 driver = cfg.driver.episode(driver_rng)
                 assert isinstance(driver, OpenLoopDriver)
-                source = OpenLoopSource(driver, self.front_limit, self.dt, noise, channels)
+                source = OpenLoopSource(driver, self.dt, noise, channels)
             sources.append(source)
         self.signals.reset(envs, sources)
         self.nominal_speed[mask] = speeds[mask]

@@ -7,9 +7,10 @@ the plant runs the period (:meth:`irs_gym.dynamics.Plant.advance`), and
 (:func:`irs_gym.dynamics.reference.advance_env`) and writes the reward terms
 and the info of the period. :func:`observe` then forms the next observation:
 the measured yaw rate (the true one, or a sensor stage's estimate, plus the
-episode's noise), the coming period's front command (the driver's table, or
-a driver stage's command), the scaled error and the histories; envs without
-stages observe inside :func:`finish`.
+episode's noise), the coming period's front command (the open-loop driver's
+signal, or a driver stage's command, saturated at the front limit), the
+scaled error and the histories; envs without stages observe inside
+:func:`finish`.
 
 Columns of the per-env float array ``env`` are the constants below; the
 ``layout`` array gives the observation's history offsets and the
@@ -35,6 +36,7 @@ from irs_gym.dynamics import reference
 __all__ = [
     "ENV_COLUMNS",
     "INFO_BASE",
+    "SIGNAL_CHANNELS",
     "KernelOptions",
     "begin",
     "finish",
@@ -102,8 +104,10 @@ INFO_BASE: tuple[str, ...] = (
 ) = range(9)  # fmt: skip
 # options_f.
 _REAR_SCALE, _NOISE_STD, _W_TRACK, _W_EFFORT, _W_RATE, _DT, _FRONT_LIMIT, _N_OPTIONS_F = range(8)
-# Signal channels: driver front command (saturated), its saturation flag, unit noise.
-SIGNAL_FRONT, SIGNAL_SATURATED, SIGNAL_NOISE = 0, 1, 2
+# Signal channels: the open-loop driver's front command (before saturation), unit noise.
+SIGNAL_FRONT, SIGNAL_NOISE = 0, 1
+SIGNAL_CHANNELS = 2
+"""Signal channels of every env (a world stage's follow)."""
 
 
 @dataclass(frozen=True)
@@ -325,7 +329,7 @@ def observe(
         sensor stage wrote it), not the true yaw rate.
     driver_stage : bool
         The coming front command is ``env[:, FRONT_RAW]`` (a driver stage
-        wrote it), saturated here, not the driver table's.
+        wrote it), not the open-loop driver's signal (either is saturated here).
     histories : bool
         Move the observation histories on (False at reset, where they are zero).
     """
@@ -336,13 +340,9 @@ def observe(
         measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
         if noise_std > 0.0:
             measured = measured + noise_std * signals[k, e, SIGNAL_NOISE]
-        if driver_stage:
-            raw = env[e, FRONT_RAW]
-            front = min(max(raw, -limit), limit)
-            env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
-        else:
-            front = signals[k, e, SIGNAL_FRONT]
-            env[e, FRONT_SATURATED] = signals[k, e, SIGNAL_SATURATED]
+        raw = env[e, FRONT_RAW] if driver_stage else signals[k, e, SIGNAL_FRONT]
+        front = min(max(raw, -limit), limit)
+        env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
         if histories:
             # rear command, front command, yaw rate: each moves one step on, newest first.
             for h in range(3):

@@ -67,14 +67,14 @@ class SignalSource:
 
 
 class OpenLoopSource(SignalSource):
-    """An open-loop episode's signals: the driver's saturated command, its flag, the noise.
+    """An open-loop episode's signals: the driver's front command and the unit noise.
+
+    (The command is saturated where it is read, as a driver stage's is.)
 
     Parameters
     ----------
     driver : OpenLoopDriver
         The episode's (fixed) driver.
-    limit : float
-        Front command limit [V] (``inf``: none).
     dt : float
         Control period [s].
     noise : numpy.random.Generator or None
@@ -84,15 +84,9 @@ class OpenLoopSource(SignalSource):
     """
 
     def __init__(
-        self,
-        driver: OpenLoopDriver,
-        limit: float,
-        dt: float,
-        noise: np.random.Generator | None,
-        channels: int,
+        self, driver: OpenLoopDriver, dt: float, noise: np.random.Generator | None, channels: int
     ) -> None:
-        self.driver, self.limit, self.dt = driver, limit, dt
-        self.noise, self.channels = noise, channels
+        self.driver, self.dt, self.noise, self.channels = driver, dt, noise, channels
 
     def __call__(self, start: int, count: int) -> NDArray[np.float64]:  # noqa: D102
         out = np.empty((count, 1, self.channels))
@@ -102,21 +96,21 @@ class OpenLoopSource(SignalSource):
     @classmethod
     def batch(cls, sources: Sequence[Any], start: int, count: int, out: NDArray) -> None:
         """Write the blocks of several open-loop sources, the drivers of one class together."""
-        raw = np.empty((count, len(sources)))
         groups: dict[tuple[type, float], list[int]] = {}
         for j, source in enumerate(sources):
             groups.setdefault((type(source.driver), source.dt), []).append(j)
         for (driver_class, dt), group in groups.items():
             t = np.arange(start, start + count) * dt
-            raw[:, group] = driver_class.commands([sources[j].driver for j in group], t)
-        limit = np.array([source.limit for source in sources])
-        out[...] = 0.0
-        front = out[:, :, kernel.SIGNAL_FRONT]
-        np.minimum(np.maximum(raw, -limit), limit, out=front)
-        np.not_equal(front, raw, out=out[:, :, kernel.SIGNAL_SATURATED])
+            commands = driver_class.commands([sources[j].driver for j in group], t)
+            if len(group) == len(sources):
+                out[:, :, kernel.SIGNAL_FRONT] = commands
+            else:
+                out[:, group, kernel.SIGNAL_FRONT] = commands
         for j, source in enumerate(sources):
-            if source.noise is not None:
-                out[:, j, kernel.SIGNAL_NOISE] = source.noise.standard_normal(count)
+            noise = source.noise.standard_normal(count) if source.noise is not None else 0.0
+            out[:, j, kernel.SIGNAL_NOISE] = noise
+        if out.shape[2] > kernel.SIGNAL_CHANNELS:
+            out[:, :, kernel.SIGNAL_CHANNELS :] = 0.0
 
 
 class EpisodeSignals:

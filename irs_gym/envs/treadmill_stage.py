@@ -216,7 +216,7 @@ class TreadmillWorld(Stage):
         self.off = np.zeros(n_envs, bool)
         self.target = np.zeros(n_envs)
         self.episode_speed = np.zeros(n_envs)
-        self.signal_offset = 3
+        self.signal_offset = kernel.SIGNAL_CHANNELS
         self._info_rows: NDArray[np.int64] | None = None
         self._obs_columns = (0, 0)
         self._speeds = speed_table(treadmill.speed_profile, self.dt, self.horizon)

@@ -14,7 +14,7 @@ def _sources(seed: int, n: int) -> list[OpenLoopSource]:
     for i in range(n):
         driver = d.RandomDriver().episode(np.random.default_rng(seed + i))
         noise = np.random.default_rng(1000 + seed + i) if i % 3 else None
-        out.append(OpenLoopSource(driver, 1.0, 0.01, noise, 5))
+        out.append(OpenLoopSource(driver, 0.01, noise, 5))
     return out
 
 
@@ -41,8 +41,8 @@ def test_a_batched_reset_writes_each_envs_own_blocks_to_the_bit():
         one = EpisodeSignals(1, horizon, 5)
         one.reset([0], [_Ramp(0.5 * i) if i % 7 == 0 else twins[i]])
         assert batch.values[:, i].tobytes() == one.values[:, 0].tobytes()
-    saturated = batch.values[:, :, kernel.SIGNAL_SATURATED]
-    assert saturated.any()
+    assert np.abs(batch.values[:, :, kernel.SIGNAL_FRONT]).max() > 1.0  # (saturated when read)
+    assert not batch.values[:, :, kernel.SIGNAL_CHANNELS : 4].any()
     assert not batch.values[:, ::3, kernel.SIGNAL_NOISE].any()  # (i % 3 == 0: no noise)
     assert batch.values[:, 1::3, kernel.SIGNAL_NOISE].any()
 
