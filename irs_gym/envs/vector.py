@@ -142,7 +142,9 @@ class YawTrackingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, bool)
+        self._any_autoreset = False
         self._started = np.zeros(num_envs, bool)  # reset at least once
+        self._all_started = False
         self._renderer = None
         self._mask_names: dict[str, str] = {}  # "_" + name of each info entry
 
@@ -203,7 +205,9 @@ class YawTrackingVectorEnv(VectorEnv):
                 core.rngs[i], _ = seeding.np_random(seeds[i])
         core.reset(envs)
         self._autoreset[mask] = False
+        self._any_autoreset = bool(self._autoreset.any())
         self._started[mask] = True
+        self._all_started = bool(self._started.all())
         return core.observation(), self._infos(None if mask.all() else mask)
 
     def step(
@@ -211,13 +215,13 @@ class YawTrackingVectorEnv(VectorEnv):
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray, NDArray, dict[str, Any]]:
         """Step every env (autoreset per ``autoreset_mode``); see the module docs."""
         n = self.num_envs
-        if not self._started.all():
+        if not self._all_started:
             never = np.flatnonzero(~self._started).tolist()
             raise gym.error.ResetNeeded(
                 f"{self.ENV_NAME}: call reset() before step(); envs {never} were never reset"
             )
         auto = self._autoreset
-        any_auto = bool(auto.any())
+        any_auto = self._any_autoreset
         a = np.asarray(actions, dtype=np.float64)
         if any_auto and a.size == n:
             # The actions of autoresetting envs are ignored (they may be anything);
@@ -234,6 +238,7 @@ class YawTrackingVectorEnv(VectorEnv):
         done = terminated | truncated
         if self.autoreset_mode is AutoresetMode.NEXT_STEP:
             self._autoreset = done
+            self._any_autoreset = bool(done.any())
         elif self.autoreset_mode is AutoresetMode.SAME_STEP and done.any():
             final_obs = core.observation()
             final_info = self._infos(done)
