@@ -303,7 +303,8 @@ def advance_linear(
 
     The envs go :data:`LANES` at a time through the plant steps, side by side
     in ``work`` (the last group's idle lanes run from rest); each env's
-    arithmetic is its own, in the same order in any group.
+    arithmetic is its own, in the same order in any group. A lane's
+    parameters are copied only when its row changes.
 
     Parameters
     ----------
@@ -334,26 +335,31 @@ def advance_linear(
         Out: lateral acceleration at the period's end [m/s^2], the commands
         of its last plant step (front, rear) [V].
     work : ndarray, shape (WORK_SIZE,)
-        Scratch space (its contents on entry do not matter).
-    lane_rows : ndarray of int64, shape (LANES,)
-        Scratch space.
+        The lanes' workspace, kept between calls with ``lane_rows``.
+    lane_rows : ndarray of int64, shape (2 LANES,)
+        Which row of ``table`` each lane's parameters in ``work`` are (-1:
+        none), then whether each lane is idle and at rest (1) or not (0): set
+        all to -1 and 0 whenever ``table`` or ``rows`` change, or ``work``
+        is new (the kernel keeps them up to date otherwise).
     """
     begin_periods(history, commands, table, rows, saturate, flags)
     n = state.shape[0]
-    for lane in range(LANES):
-        lane_rows[lane] = -1  # the table row whose parameters the lane holds
     last_delay = -1
     first = second = switch = 0
     for base in range(0, n, LANES):
         count = min(LANES, n - base)
         for lane in range(LANES):
             if lane >= count:
-                # An idle lane runs from rest on any parameters: it stays at zero.
-                for k in range(_HITS + 2):
-                    if k < _P or k >= _INPUTS:
-                        work[k * LANES + lane] = 0.0
-                work[(_INPUTS + 4) * LANES + lane] = substeps
+                # An idle lane runs from rest on any (finite) parameters: it stays
+                # at zero, so it is zeroed only when an env used it last.
+                if lane_rows[LANES + lane] == 0:
+                    lane_rows[LANES + lane] = 1
+                    for k in range(_HITS + 2):
+                        if k < _P or k >= _INPUTS:
+                            work[k * LANES + lane] = 0.0
+                    work[(_INPUTS + 4) * LANES + lane] = substeps
                 continue
+            lane_rows[LANES + lane] = 0
             e = base + lane
             ri = rows[e]
             if ri != lane_rows[lane]:

@@ -165,8 +165,8 @@ class Plant:
         )
         self._vehicles: list[Vehicle] = vehicles
         self._speeds = np.full(n, np.nan)
-        self._work = np.zeros(period.WORK_SIZE)  # the linear period's scratch space
-        self._lane_rows = np.zeros(period.LANES, np.int64)
+        self._work = np.zeros(period.WORK_SIZE)  # the linear period's lanes
+        self._lane_rows = np.zeros(2 * period.LANES, np.int64)  # (set by _load)
         self._arrays = PlantArrays(
             state=np.zeros((n, period.N_STATES)),
             history=np.zeros((n, self.history + 1, 2)),
@@ -321,9 +321,12 @@ class Plant:
             self._load(np.flatnonzero(changed).tolist())
 
     def _load(self, indices: list[int]) -> None:
-        # Parameter rows of the listed envs from their vehicle and speed.
+        # Parameter rows of the listed envs from their vehicle and speed (the
+        # lanes of the linear period forget the rows they hold: rows move).
         pairs = [(self._vehicles[i], float(self._speeds[i])) for i in indices]
         self._table.assign(indices, pairs)
+        self._lane_rows[: period.LANES] = -1
+        self._lane_rows[period.LANES :] = 0
         if self._table.rows is not self._arrays.table:
             a = self._arrays
             self._arrays = PlantArrays(

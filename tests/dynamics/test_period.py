@@ -118,25 +118,51 @@ def test_randomized_cars_speeds_and_delays_equal_single_runs_to_the_bit(tire_mod
 
 def test_envs_in_any_lane_and_block_equal_single_runs_to_the_bit():
     # Envs go kernel.LANES at a time; here lanes change rows from block to
-    # block, the last block has idle lanes, and the delays differ per env.
+    # block, the last block has idle lanes, the delays differ per env, and the
+    # speeds change halfway (the rows move: the lanes must reload theirs).
     base = irs_gym.get_vehicle("irs2")
     n = 2 * kernel.LANES + 3
     speeds = np.array([2.2, 3.0, 3.7])[np.arange(n) * 5 % 3]
+    later = np.array([3.3, 2.6])[np.arange(n) % 2]
     vehicles = [dataclasses.replace(base, delay=[0.015, 0.007, 0.02][i % 3]) for i in range(n)]
     commands = aggressive(np.random.default_rng(9), 60, n)
     batch = Plant(vehicles, speeds, max_delay=0.02)
     outputs = []
-    for c in commands:
+    for k, c in enumerate(commands):
+        if k == 30:
+            batch.set_speeds(later)
         flags = batch.step(c)
         outputs.append((batch.state, flags.rate_limited, batch.lateral_acceleration))
     assert np.array([o[1] for o in outputs]).sum() > 50
     for i in (0, kernel.LANES - 1, kernel.LANES + 4, n - 1):
         single = Plant(vehicles[i], speeds[i], max_delay=0.02)
         for k, c in enumerate(commands):
+            if k == 30:
+                single.set_speeds(later[i])
             flags = single.step(c[[i]])
             np.testing.assert_array_equal(single.state[0], outputs[k][0][i])
             np.testing.assert_array_equal(flags.rate_limited[0], outputs[k][1][i])
             np.testing.assert_array_equal(single.lateral_acceleration[0], outputs[k][2][i])
+
+
+def test_lanes_reload_their_parameters_when_the_table_compacts():
+    # A new speed every step: the table compacts (its rows move) several times.
+    vehicle = irs_gym.get_vehicle("irs2")
+    n, steps = kernel.LANES + 1, 320
+    speeds = 2.0 + 0.004 * np.arange(steps)[:, None] + 0.0003 * np.arange(n)
+    commands = aggressive(np.random.default_rng(2), steps, n)
+    batch = Plant([vehicle] * n, speeds[0])
+    states = []
+    for k in range(steps):
+        batch.set_speeds(speeds[k])
+        batch.step(commands[k])
+        states.append(batch.state)
+    for i in (0, n - 1):
+        single = Plant(vehicle, speeds[0, i])
+        for k in range(steps):
+            single.set_speeds(speeds[k, i])
+            single.step(commands[k, [i]])
+            np.testing.assert_array_equal(single.state[0], states[k][i])
 
 
 def test_a_longer_delay_shifts_the_response_by_exactly_the_extra_plant_steps():
