@@ -355,6 +355,20 @@ class StepSequenceDriver(OpenLoopDriver):
         table = np.concatenate([[0.0], np.asarray(self.levels)])
         return table[idx]
 
+    @classmethod
+    def commands(cls, drivers: Sequence[OpenLoopDriver], t: NDArray[np.float64]) -> NDArray:  # noqa: D102
+        t = time_array(t)
+        if t.size > 1 and not np.all(t[1:] >= t[:-1]):
+            return super().commands(drivers, t)
+        out = np.empty((t.shape[0], len(drivers)))
+        for j, driver in enumerate(drivers):
+            # The switches at or before each time, counted from where each
+            # switch falls among the (sorted) times: command's index, exactly.
+            first = np.searchsorted(t, np.asarray(driver.times), side="left")  # type: ignore[attr-defined]
+            idx = np.cumsum(np.bincount(first, minlength=t.shape[0] + 1)[: t.shape[0]])
+            out[:, j] = np.concatenate([[0.0], driver.levels])[idx]  # type: ignore[attr-defined]
+        return out
+
 
 # --------------------------------------------------------- randomized drivers
 

@@ -106,9 +106,11 @@ class OpenLoopSource(SignalSource):
                 out[:, :, kernel.SIGNAL_FRONT] = commands
             else:
                 out[:, group, kernel.SIGNAL_FRONT] = commands
-        for j, source in enumerate(sources):
-            noise = source.noise.standard_normal(count) if source.noise is not None else 0.0
-            out[:, j, kernel.SIGNAL_NOISE] = noise
+        noisy = [j for j, source in enumerate(sources) if source.noise is not None]
+        if len(noisy) < len(sources):
+            out[:, :, kernel.SIGNAL_NOISE] = 0.0
+        for j in noisy:
+            out[:, j, kernel.SIGNAL_NOISE] = sources[j].noise.standard_normal(count)
         if out.shape[2] > kernel.SIGNAL_CHANNELS:
             out[:, :, kernel.SIGNAL_CHANNELS :] = 0.0
 

@@ -98,6 +98,11 @@ def test_batched_commands_equal_each_drivers_command_to_the_bit():
         for column, driver in zip(batch.T, group, strict=True):
             assert column.tobytes() == driver.command(t).tobytes(), cls.__name__
     assert d.SineDriver.commands([], t).shape == (t.size, 0)
+    steps = [x for x in drawn if isinstance(x, d.StepSequenceDriver)]
+    backwards = t[::-1]  # (the batched step sequence counts switches in sorted times)
+    np.testing.assert_array_equal(
+        d.StepSequenceDriver.commands(steps, backwards)[:, 0], steps[0].command(backwards)
+    )
 
 
 @pytest.mark.parametrize(
