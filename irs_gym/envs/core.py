@@ -228,6 +228,8 @@ class YawTrackingCore:
         self._float_info = tuple(
             name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
         )
+        self._float_items = tuple((name, self.info_columns[name]) for name in self._float_info)
+        self._bool_items = tuple((name, self.info_columns[name]) for name in self._bool_info)
         self._single_items = tuple(
             (name, j, name in self._bool_info)
             for j, name in enumerate(self.info_names)
@@ -528,10 +530,10 @@ class YawTrackingCore:
     def info_batch(self) -> dict[str, NDArray]:
         """Return the info as per-env arrays (views of one new copy), without masks."""
         values = self.info.copy()
-        col = self.info_columns
-        out: dict[str, NDArray] = {name: values[col[name]] for name in self._float_info}
-        for name in self._bool_info:
-            out[name] = values[col[name]] != 0.0
+        rows = list(values)  # (row views)
+        out: dict[str, NDArray] = {name: rows[j] for name, j in self._float_items}
+        for name, j in self._bool_items:
+            out[name] = rows[j] != 0.0
         c = self._pair_columns
         saturated = np.empty((self.n_envs, 2), bool)
         np.not_equal(values[c[0]], 0.0, out=saturated[:, 0])
