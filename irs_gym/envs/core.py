@@ -26,7 +26,9 @@ Randomness: each env has its own :class:`numpy.random.Generator` (the single
 env's ``np_random``; the vector env's per-env generators). At every reset an
 env draws four child seeds from it, in a fixed order, for its speed, its
 as-built car, its driver and its sensor noise, so changing one option (e.g.
-adding noise) does not change the others' draws for the same seed.
+adding noise) does not change the others' draws for the same seed. The envs
+that reset together (a vector env's autoreset) then compute their episodes'
+signals together (:meth:`irs_gym.envs.signals.EpisodeSignals.reset`).
 """
 
 from __future__ import annotations

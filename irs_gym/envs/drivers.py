@@ -6,7 +6,8 @@ own ``np_random``; a fixed (evaluation) driver returns itself, a randomized
 (training) driver draws its parameters and returns a fixed one. The env
 evaluates the fixed driver's :meth:`OpenLoopDriver.command` on blocks of
 control-step times, one command per env and step, so a driver is reproducible
-from the env seed and costs nothing per step.
+from the env seed and costs nothing per step (:meth:`OpenLoopDriver.commands`
+evaluates the drivers of one class together, as a reset of many envs does).
 
 ==================  ===============================  ==========  =========================
 name                class                            randomized  what it does

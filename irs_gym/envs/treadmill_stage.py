@@ -8,7 +8,12 @@ car on the belt, ends the episode when a footprint corner leaves it
 the coming period from the speed profile. :class:`LateralDriver` steers the
 front wheels to follow the episode's target path from the (measured) pose.
 Both are stages of :class:`~irs_gym.envs.core.YawTrackingCore`
-(:mod:`irs_gym.envs.stages`).
+(:mod:`irs_gym.envs.stages`). Their work per step is compiled: the world's
+period (belt, pose, footprint margin, off-belt end and penalty) is one call,
+the driver's command (:func:`irs_gym.envs.lateral_driver.lateral_command`,
+the driver's one law) another, and the world's observation and info entries
+a third (the single treadmill env took 123 us per step with them in numpy
+on length-1 arrays, 23 us with them compiled, on the development machine).
 """
 
 from __future__ import annotations
