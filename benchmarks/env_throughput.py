@@ -18,7 +18,8 @@ core busy (a pure-Python loop, as a training process or a test run would).
   although each IRS step runs ten 1 ms plant steps and the reference model.
   Every timing spans at least one whole episode (1000 steps), so each env's
   autoreset (its new driver, speed and signals) is in it once per episode, as
-  in training.
+  in training; the rate between resets (the timing without its slowest step:
+  at N >= 1024 its one autoreset of every env) is printed beside it.
 - Start-up: seconds from ``import irs_gym`` done to the first step done in a
   new process, with numba's cache empty (cold: the kernels compile) and
   filled (cached). Goals: <= 3 s cold, <= 0.3 s cached. ``--compile-times``
@@ -44,6 +45,7 @@ import tempfile
 import textwrap
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -87,26 +89,42 @@ def time_single(env: gym.Env, steps: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
-def time_vector(env: gym.vector.VectorEnv, steps: int, action: np.ndarray) -> float:
-    """Seconds per vector step (autoreset inside)."""
+def time_vector(env: gym.vector.VectorEnv, steps: int, action: np.ndarray) -> tuple[float, float]:
+    """Seconds per vector step, autoresets inside; and without the slowest step.
+
+    The slowest step of an IRS timing is its one autoreset of every env (the
+    envs' episodes end together): the second figure is the steps between
+    resets.
+    """
     env.reset(seed=0)
     for _ in range(5):
         env.step(action)
-    start = time.perf_counter()
+    clock = time.perf_counter
+    slowest = 0.0
+    start = clock()
     for _ in range(steps):
+        before = clock()
         env.step(action)
-    return (time.perf_counter() - start) / steps
+        slowest = max(slowest, clock() - before)
+    total = clock() - start
+    return total / steps, (total - slowest) / (steps - 1)
 
 
-def best_pair(
-    first: Callable[[], float], second: Callable[[], float], repeats: int
-) -> tuple[float, float]:
-    """Best of ``repeats`` alternating timings of two functions."""
-    a = b = np.inf
+def best_pair(first: Callable[[], Any], second: Callable[[], Any], repeats: int) -> tuple:
+    """Best of ``repeats`` alternating timings of two functions (elementwise for tuples)."""
+    a = b = None
     for _ in range(repeats):
-        b = min(b, second())
-        a = min(a, first())
+        b = _best(b, second())
+        a = _best(a, first())
     return a, b
+
+
+def _best(old: Any, new: Any) -> Any:
+    if old is None:
+        return new
+    if isinstance(new, tuple):
+        return tuple(min(x, y) for x, y in zip(old, new, strict=True))
+    return min(old, new)
 
 
 def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
@@ -122,8 +140,8 @@ def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
     return rows
 
 
-def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float]]:
-    """(N, IRS s/step, CartPole s/step) for the vector envs."""
+def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float, float]]:
+    """(N, IRS s/step, IRS s/step between resets, CartPole s/step) for the vector envs."""
     rows = []
     episode = gym.spec("IRS/YawTracking-v0").max_episode_steps  # (its autoreset step after)
     for n in VECTOR_SIZES:
@@ -134,12 +152,12 @@ def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, flo
         cart = CartPoleVectorEnv(num_envs=n)
         a_irs = np.full((n, 1), 0.1, np.float32)
         a_cart = np.ones(n, np.int64)
-        t_irs, t_cart = best_pair(
+        (t_irs, t_between), (t_cart, _) = best_pair(
             lambda irs=irs, k=k, a=a_irs: time_vector(irs, k, a),
             lambda cart=cart, k=k, a=a_cart: time_vector(cart, k, a),
             repeats,
         )
-        rows.append((n, t_irs, t_cart))
+        rows.append((n, t_irs, t_between, t_cart))
         irs.close()
         cart.close()
     return rows
@@ -219,10 +237,18 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     print("  (cost ratio = IRS step time / Pendulum step time; goals: YawTracking <= 1.0x,")
     print("  floor 1.5x; Treadmill <= 2x, floor 4x)")
     print(f"Vector env, env-steps/s (best of {args.repeats})")
-    print(f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}")
-    for n, t_irs, t_cart in vectors:
-        print(f"  {n:5d} {n / t_irs:19.0f} {n / t_cart:18.0f} {t_cart / t_irs:7.2f}")
-    print("  (ratio = IRS env-steps/s / CartPole env-steps/s; goal at N = 1024: >= 1.0, floor 0.5)")
+    print(
+        f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}"
+        f"   {'IRS between resets':>18s} {'ratio':>6s}"
+    )
+    for n, t_irs, t_between, t_cart in vectors:
+        print(
+            f"  {n:5d} {n / t_irs:19.0f} {n / t_cart:18.0f} {t_cart / t_irs:7.2f}"
+            f"   {n / t_between:18.0f} {t_cart / t_between:6.2f}"
+        )
+    print("  (ratio = IRS env-steps/s / CartPole env-steps/s over whole episodes, the autoresets")
+    print("  in them; goal at N = 1024: >= 1.0, floor 0.5. Between resets: without the IRS")
+    print("  timing's slowest step, its one autoreset of every env)")
     print(f"First step after import in a new process: {cold:.2f} s cold, {cached:.2f} s cached")
     print("  (goals: <= 3 s cold, <= 0.3 s cached)")
     if args.compile_times:
