@@ -16,9 +16,14 @@ core busy (a pure-Python loop, as a training process or a test run would).
   ``CartPoleVectorEnv`` at N = 1, 64, 1024, 4096 (both autoreset, default
   random driver). Goal at 1024: at least 1.0x CartPole's rate (floor 0.5x),
   although each IRS step runs ten 1 ms plant steps and the reference model.
+  Every timing spans at least one whole episode (1000 steps), so each env's
+  autoreset (its new driver, speed and signals) is in it once per episode, as
+  in training; the rate between resets (the timing without its slowest step:
+  at N >= 1024 its one autoreset of every env) is printed beside it.
 - Start-up: seconds from ``import irs_gym`` done to the first step done in a
   new process, with numba's cache empty (cold: the kernels compile) and
-  filled (cached). Goals: <= 3 s cold, <= 0.3 s cached.
+  filled (cached). Goals: <= 3 s cold, <= 0.3 s cached. ``--compile-times``
+  also lists the cold run's compile time of each kernel.
 
 Each timing alternates the pair and keeps the best of ``--repeats`` runs, so
 a loaded machine penalizes both sides alike.
@@ -26,6 +31,7 @@ a loaded machine penalizes both sides alike.
 Usage::
 
     python benchmarks/env_throughput.py [--steps 20000] [--repeats 3] [--no-busy]
+                                        [--compile-times]
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ import tempfile
 import textwrap
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -82,26 +89,42 @@ def time_single(env: gym.Env, steps: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
-def time_vector(env: gym.vector.VectorEnv, steps: int, action: np.ndarray) -> float:
-    """Seconds per vector step (autoreset inside)."""
+def time_vector(env: gym.vector.VectorEnv, steps: int, action: np.ndarray) -> tuple[float, float]:
+    """Seconds per vector step, autoresets inside; and without the slowest step.
+
+    The slowest step of an IRS timing is its one autoreset of every env (the
+    envs' episodes end together): the second figure is the steps between
+    resets.
+    """
     env.reset(seed=0)
     for _ in range(5):
         env.step(action)
-    start = time.perf_counter()
+    clock = time.perf_counter
+    slowest = 0.0
+    start = clock()
     for _ in range(steps):
+        before = clock()
         env.step(action)
-    return (time.perf_counter() - start) / steps
+        slowest = max(slowest, clock() - before)
+    total = clock() - start
+    return total / steps, (total - slowest) / (steps - 1)
 
 
-def best_pair(
-    first: Callable[[], float], second: Callable[[], float], repeats: int
-) -> tuple[float, float]:
-    """Best of ``repeats`` alternating timings of two functions."""
-    a = b = np.inf
+def best_pair(first: Callable[[], Any], second: Callable[[], Any], repeats: int) -> tuple:
+    """Best of ``repeats`` alternating timings of two functions (elementwise for tuples)."""
+    a = b = None
     for _ in range(repeats):
-        b = min(b, second())
-        a = min(a, first())
+        b = _best(b, second())
+        a = _best(a, first())
     return a, b
+
+
+def _best(old: Any, new: Any) -> Any:
+    if old is None:
+        return new
+    if isinstance(new, tuple):
+        return tuple(min(x, y) for x, y in zip(old, new, strict=True))
+    return min(old, new)
 
 
 def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
@@ -117,23 +140,24 @@ def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
     return rows
 
 
-def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float]]:
-    """(N, IRS s/step, CartPole s/step) for the vector envs."""
+def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float, float]]:
+    """(N, IRS s/step, IRS s/step between resets, CartPole s/step) for the vector envs."""
     rows = []
+    episode = gym.spec("IRS/YawTracking-v0").max_episode_steps  # (its autoreset step after)
     for n in VECTOR_SIZES:
-        k = max(20, min(steps, env_steps // n))
+        k = max(episode + 1, min(steps, env_steps // n))
         irs = gym.make_vec(
             "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point"
         )
         cart = CartPoleVectorEnv(num_envs=n)
         a_irs = np.full((n, 1), 0.1, np.float32)
         a_cart = np.ones(n, np.int64)
-        t_irs, t_cart = best_pair(
+        (t_irs, t_between), (t_cart, _) = best_pair(
             lambda irs=irs, k=k, a=a_irs: time_vector(irs, k, a),
             lambda cart=cart, k=k, a=a_cart: time_vector(cart, k, a),
             repeats,
         )
-        rows.append((n, t_irs, t_cart))
+        rows.append((n, t_irs, t_between, t_cart))
         irs.close()
         cart.close()
     return rows
@@ -145,27 +169,57 @@ _FIRST_STEP = textwrap.dedent(
     import gymnasium as gym
     import numpy as np
     import irs_gym
+    from numba.core import event
+
+    class Compiles(event.Listener):
+        # Seconds of each compile, the nested ones included in their caller's.
+        def __init__(self):
+            self.started, self.seconds = {}, []
+        def on_start(self, e):
+            self.started[id(e.data["dispatcher"])] = time.perf_counter()
+        def on_end(self, e):
+            fn = e.data["dispatcher"].py_func
+            took = time.perf_counter() - self.started.pop(id(e.data["dispatcher"]))
+            self.seconds.append((fn.__module__ + "." + fn.__qualname__, took))
+
+    compiles = Compiles()
+    event.register("numba:compile", compiles)
     start = time.perf_counter()
     env = gym.make("IRS/YawTracking-v0")
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
-    print(time.perf_counter() - start)
+    took = time.perf_counter() - start
+    for name, seconds in compiles.seconds:
+        print(f"compile {name} {seconds:.3f}")
+    print(took)
     """
 )
 
 
-def first_step_seconds() -> tuple[float, float]:
-    """Seconds to the first step in a new process: with an empty numba cache, then filled."""
+def first_step_seconds() -> tuple[float, float, list[tuple[str, float]]]:
+    """Seconds to the first step in a new process: empty numba cache, then filled.
+
+    Returns
+    -------
+    cold, cached : float
+        The two start-up times [s].
+    compiles : list of (str, float)
+        The cold run's compile time of each kernel [s] (a kernel's includes
+        the kernels it calls that compiled with it).
+    """
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        times = []
-        for _ in range(2):
+        times, compiles = [], []
+        for run in range(2):
             out = subprocess.run(
                 [sys.executable, "-c", _FIRST_STEP], env=env, capture_output=True, text=True,
                 check=True,
             )  # fmt: skip
-            times.append(float(out.stdout.strip().splitlines()[-1]))
-    return times[0], times[1]
+            lines = out.stdout.strip().splitlines()
+            times.append(float(lines[-1]))
+            if run == 0:
+                compiles = [(ln.split()[1], float(ln.split()[2])) for ln in lines[:-1]]
+    return times[0], times[1], compiles
 
 
 def report(busy: bool, args: argparse.Namespace) -> None:
@@ -174,7 +228,7 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     with other_core_busy(busy):
         singles = single_rows(args.steps, args.repeats)
         vectors = vector_rows(args.steps, args.vector_env_steps, args.repeats)
-        cold, cached = first_step_seconds()
+        cold, cached, compiles = first_step_seconds()
     print(f"\n== {state} ==")
     print(f"Single env, gymnasium.make, steps/s (best of {args.repeats})")
     print(f"  {'env':24s} {'steps/s':>10s} {'Pendulum-v1':>12s} {'cost ratio':>11s}")
@@ -183,12 +237,25 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     print("  (cost ratio = IRS step time / Pendulum step time; goals: YawTracking <= 1.0x,")
     print("  floor 1.5x; Treadmill <= 2x, floor 4x)")
     print(f"Vector env, env-steps/s (best of {args.repeats})")
-    print(f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}")
-    for n, t_irs, t_cart in vectors:
-        print(f"  {n:5d} {n / t_irs:19.0f} {n / t_cart:18.0f} {t_cart / t_irs:7.2f}")
-    print("  (ratio = IRS env-steps/s / CartPole env-steps/s; goal at N = 1024: >= 1.0, floor 0.5)")
+    print(
+        f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}"
+        f"   {'IRS between resets':>18s} {'ratio':>6s}"
+    )
+    for n, t_irs, t_between, t_cart in vectors:
+        print(
+            f"  {n:5d} {n / t_irs:19.0f} {n / t_cart:18.0f} {t_cart / t_irs:7.2f}"
+            f"   {n / t_between:18.0f} {t_cart / t_between:6.2f}"
+        )
+    print("  (ratio = IRS env-steps/s / CartPole env-steps/s over whole episodes, the autoresets")
+    print("  in them; goal at N = 1024: >= 1.0, floor 0.5. Between resets: without the IRS")
+    print("  timing's slowest step, its one autoreset of every env)")
     print(f"First step after import in a new process: {cold:.2f} s cold, {cached:.2f} s cached")
     print("  (goals: <= 3 s cold, <= 0.3 s cached)")
+    if args.compile_times:
+        print("  cold run, compile time of each kernel (nested compiles in their caller's):")
+        for name, seconds in compiles:
+            if name.startswith("irs_gym"):
+                print(f"    {name:48s} {seconds:6.2f} s")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -199,10 +266,13 @@ def main(argv: list[str] | None = None) -> int:
         "--vector-env-steps",
         type=int,
         default=400_000,
-        help="env-steps per vector timing (N steps each; at most --steps, at least 20 steps)",
+        help="env-steps per vector timing (at most --steps steps, at least one episode)",
     )
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-busy", action="store_true", help="skip the other-core-busy run")
+    parser.add_argument(
+        "--compile-times", action="store_true", help="list each kernel's compile time (cold run)"
+    )
     args = parser.parse_args(argv)
     threads = [k for k in os.environ if k.endswith("_NUM_THREADS")]
     print(f"irs-gym {irs_gym.__version__}, gymnasium {gym.__version__}, numpy {np.__version__}")

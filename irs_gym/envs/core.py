@@ -14,26 +14,28 @@ job (:mod:`irs_gym.envs.stages`):
   one the driver's open-loop command is precomputed per episode);
 - **rules** that end an episode (the sideslip limit).
 
-One control period is :func:`irs_gym.envs.kernel.begin` (the commands), the
-plant's compiled period (:meth:`~irs_gym.dynamics.plant.Plant.advance`) and
-:func:`irs_gym.envs.kernel.finish` (the reference's period, the reward and the
-info); the stages then run in
-that order, and :func:`irs_gym.envs.kernel.observe` forms the observation.
-Without stages both kernels are one call. The single env is a core of one
+One control period is three compiled calls: :func:`irs_gym.envs.kernel.begin`
+(the commands), :meth:`~irs_gym.dynamics.plant.Plant.advance` (the plant's period)
+and :func:`irs_gym.envs.kernel.finish` (the reference's period, the reward and
+the info); the stages then run in that order, and
+:func:`irs_gym.envs.kernel.observe` forms the observation (without stages
+:func:`~irs_gym.envs.kernel.finish` calls it). The single env is a core of one
 env, the native vector env a core of N: the same code.
 
 Randomness: each env has its own :class:`numpy.random.Generator` (the single
 env's ``np_random``; the vector env's per-env generators). At every reset an
 env draws four child seeds from it, in a fixed order, for its speed, its
 as-built car, its driver and its sensor noise, so changing one option (e.g.
-adding noise) does not change the others' draws for the same seed.
+adding noise) does not change the others' draws for the same seed. The envs
+that reset together (a vector env's autoreset) then compute their episodes'
+signals together (:meth:`irs_gym.envs.signals.EpisodeSignals.reset`).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,13 +46,13 @@ from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import OpenLoopDriver
-from irs_gym.envs.signals import EpisodeSignals
+from irs_gym.envs.signals import EpisodeSignals, OpenLoopSource
 from irs_gym.envs.stages import Stages, build_stages
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "yaw_rate_scale"]
+__all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
 
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
@@ -113,26 +115,29 @@ def yaw_rate_scale(vehicle: Vehicle, speed: float, reference: ReferenceConfig) -
     return abs(reference.dc_gain_scale * gain * front.gain) * front.command_limit
 
 
-def _open_loop_source(
-    driver: OpenLoopDriver,
-    limit: float,
-    dt: float,
-    noise: np.random.Generator | None,
-    channels: int,
-) -> Callable[[int, int], NDArray[np.float64]]:
-    # Signal rows of an open-loop episode: the saturated command [V], whether
-    # it was saturated, the unit noise (blocks continue the generator).
-    def source(start: int, count: int) -> NDArray[np.float64]:
-        out = np.zeros((count, channels))
-        raw = driver.command(np.arange(start, start + count) * dt)
-        saturated = np.minimum(np.maximum(raw, -limit), limit)
-        out[:, kernel.SIGNAL_FRONT] = saturated
-        out[:, kernel.SIGNAL_SATURATED] = saturated != raw
-        if noise is not None:
-            out[:, kernel.SIGNAL_NOISE] = noise.standard_normal(count)
-        return out
+def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
+    """Return zeros ``(entries, n_envs)`` whose rows lie an odd number of cache lines apart.
 
-    return source
+    A kernel that writes every entry of one env touches one element of each
+    row; rows a multiple of 4 KiB apart (``n_envs`` a multiple of 512) would
+    all map to the same L1 cache set and evict each other. The rows are
+    padded to ``8 (mod 16)`` elements (always: one array type for every batch
+    size) and the result is a view of the first ``n_envs`` columns.
+
+    Parameters
+    ----------
+    entries : int
+        Number of rows.
+    n_envs : int
+        Number of columns.
+
+    Returns
+    -------
+    ndarray, shape (entries, n_envs)
+        Zeros (a non-contiguous view).
+    """
+    width = n_envs + 1 + (7 - n_envs) % 16  # the smallest > n_envs that is 8 (mod 16)
+    return np.zeros((entries, width))[:, :n_envs]
 
 
 class YawTrackingCore:
@@ -225,8 +230,17 @@ class YawTrackingCore:
         self._float_info = tuple(
             name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
         )
-        self.stages.bind(self.info_columns, 3)
-        self.signals = EpisodeSignals(n, self.horizon, 3 + self.stages.signal_channels)
+        self._float_items = tuple((name, self.info_columns[name]) for name in self._float_info)
+        self._bool_items = tuple((name, self.info_columns[name]) for name in self._bool_info)
+        self._single_items = tuple(
+            (name, j, name in self._bool_info)
+            for j, name in enumerate(self.info_names)
+            if name not in self._pair_names
+        )
+        self.stages.bind(self.info_columns, kernel.SIGNAL_CHANNELS)
+        self._staged = self.stages.active
+        channels = kernel.SIGNAL_CHANNELS + self.stages.signal_channels
+        self.signals = EpisodeSignals(n, self.horizon, channels)
         self._signal_bound = 0  # upper bound of steps - signals.start over the envs
         rw = config.reward
         slices = self.layout.slices
@@ -247,7 +261,7 @@ class YawTrackingCore:
         self.env = np.zeros((n, kernel.ENV_COLUMNS))
         self.steps = np.zeros(n, np.int64)
         self.obs = np.zeros((n, self.layout.size))
-        self.info = np.zeros((len(self.info_names), n))  # one row per entry
+        self.info = entry_major(len(self.info_names), n)  # one row per entry
         self.reward = np.zeros(n)
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
@@ -341,6 +355,7 @@ class YawTrackingCore:
         speeds = self.speed.copy()
         vehicles: dict[int, Vehicle] = {}
         channels = self.signals.values.shape[2]
+        sources = []
         for i in envs:
             rng = self.rngs[i]
             if rng is None:
@@ -363,8 +378,9 @@ class YawTrackingCore:
             if source is None:
                 driver = cfg.driver.episode(driver_rng)
                 assert isinstance(driver, OpenLoopDriver)
-                source = _open_loop_source(driver, self.front_limit, self.dt, noise, channels)
-            self.signals.reset(i, source)
+                source = OpenLoopSource(driver, self.dt, noise, channels)
+            sources.append(source)
+        self.signals.reset(envs, sources)
         self.nominal_speed[mask] = speeds[mask]
         if vehicles:
             self.plant.set_vehicles(list(vehicles), list(vehicles.values()))
@@ -403,14 +419,17 @@ class YawTrackingCore:
         update = speeds != self.speed if mask is None else mask
         self.plant.set_speeds(speeds, update)
         self.reference.set_speeds(speeds, update)
-        cfg = self.config
-        env = self.env
-        for i in np.flatnonzero(update).tolist():
-            speed = float(speeds[i])
-            scale = yaw_rate_scale(cfg.vehicle, speed, cfg.reference)
-            env[i, kernel.SPEED] = speed
-            env[i, kernel.SCALE] = scale
-            env[i, kernel.INV_SCALE] = 1.0 / scale
+        envs = np.flatnonzero(update)
+        if envs.size:
+            # yaw_rate_scale once per distinct speed (the envs of a batch share few).
+            cfg = self.config
+            new, which = np.unique(speeds[envs], return_inverse=True)
+            scale = np.array([yaw_rate_scale(cfg.vehicle, u, cfg.reference) for u in new.tolist()])[
+                which
+            ]
+            self.env[envs, kernel.SPEED] = speeds[envs]
+            self.env[envs, kernel.SCALE] = scale
+            self.env[envs, kernel.INV_SCALE] = 1.0 / scale
 
     # ------------------------------------------------------------- step
     def _refill_signals(self) -> None:
@@ -467,12 +486,12 @@ class YawTrackingCore:
         plant, ref = self.plant.arrays, self.reference.arrays
         kernel.begin(actions, self.env, self._commands, plant.state, self.options.floats)
         self.plant.advance(self._commands)
-        staged = self.stages.active
+        staged = self._staged
         kernel.finish(
-            self.env, self.steps, self.obs, self.info, self.reward, plant.state, plant.history,
-            plant.flags, plant.readouts, ref.state, ref.history, ref.table, ref.rows,
-            self.signals.values, self.signals.start, self.options.ints, self.options.floats,
-            not staged,
+            self._all, self.env, self.steps, self.obs, self.info, self.reward, plant.state,
+            plant.history, plant.flags, plant.readouts, ref.state, ref.history, ref.table,
+            ref.rows, self.signals.values, self.signals.start, self.options.ints,
+            self.options.floats, not staged,
         )  # fmt: skip
         terminated = None
         if staged:
@@ -513,24 +532,26 @@ class YawTrackingCore:
     def info_batch(self) -> dict[str, NDArray]:
         """Return the info as per-env arrays (views of one new copy), without masks."""
         values = self.info.copy()
-        col = self.info_columns
-        out: dict[str, NDArray] = {name: values[col[name]] for name in self._float_info}
-        for name in self._bool_info:
-            out[name] = values[col[name]] != 0.0
+        rows = list(values)  # (row views)
+        out: dict[str, NDArray] = {name: rows[j] for name, j in self._float_items}
+        for name, j in self._bool_items:
+            out[name] = rows[j] != 0.0
         c = self._pair_columns
-        out["saturated"] = np.stack([values[c[0]] != 0.0, values[c[1]] != 0.0], axis=1)
-        out["rate_limited"] = np.stack([values[c[2]], values[c[3]]], axis=1)
+        saturated = np.empty((self.n_envs, 2), bool)
+        np.not_equal(values[c[0]], 0.0, out=saturated[:, 0])
+        np.not_equal(values[c[1]], 0.0, out=saturated[:, 1])
+        rate_limited = np.empty((self.n_envs, 2))
+        rate_limited[:, 0], rate_limited[:, 1] = values[c[2]], values[c[3]]
+        out["saturated"], out["rate_limited"] = saturated, rate_limited
         return out
 
     def info_single(self, i: int = 0) -> dict[str, object]:
         """Return the info of env ``i``: Python scalars, 2-element arrays for the pairs."""
         values = self.info[:, i].tolist()
-        out: dict[str, object] = dict(zip(self.info_names, values, strict=True))
-        for name in self._bool_info:
-            out[name] = out[name] != 0.0
+        out: dict[str, object] = {
+            name: values[j] != 0.0 if flag else values[j] for name, j, flag in self._single_items
+        }
         c = self._pair_columns
         out["saturated"] = np.array([values[c[0]] != 0.0, values[c[1]] != 0.0])
         out["rate_limited"] = np.array([values[c[2]], values[c[3]]])
-        for name in self._pair_names:
-            del out[name]
         return out
