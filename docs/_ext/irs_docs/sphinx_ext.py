@@ -85,8 +85,10 @@ def _report_page(src: Path) -> None:
             "The report below is the committed output of a run of `irs-bench` (the quick "
             f"benchmark): `docs/{REPORT_DIR}/report.md` and its `figures/`, as the program "
             "wrote them; its first section gives the command that made it, its last the "
-            "settings, seeds, versions and git commit. To refresh it, run "
-            f"`irs-bench --out docs/{REPORT_DIR}` and commit `report.md` and `figures/`.",
+            "settings, seeds, versions and git commit. To refresh it, run `time irs-bench`, "
+            "then `python docs/publish_benchmark.py irs_bench_output --wall TIME` (it "
+            f"copies the report and its figures into `docs/{REPORT_DIR}/` and the lead table "
+            "into the README), and commit both.",
             "",
             "```{include} latest/report.md",
             ":relative-images:",
@@ -96,9 +98,9 @@ def _report_page(src: Path) -> None:
     else:
         body = [
             f"**No report is committed**: `docs/{REPORT_DIR}/report.md` is not in this "
-            "checkout, so this page has no results. Run `irs-bench --out "
-            f"docs/{REPORT_DIR}` (about 5 minutes on 2 CPU cores) and rebuild the docs to "
-            "show one here.",
+            "checkout, so this page has no results. Run `irs-bench` (about 5 minutes on 2 "
+            "CPU cores), then `python docs/publish_benchmark.py irs_bench_output --wall "
+            "TIME`, and rebuild the docs to show one here.",
         ]
     _write(src / "benchmark" / "report.md", "\n".join(head + body) + "\n")
 
