@@ -41,7 +41,7 @@ class SignalSource:
     """An episode's signals: ``source(start, count) -> (count, channels)``.
 
     Blocks are requested in order, at control steps ``start .. start + count
-    - 1``. Subclasses implement :meth:`__call__`; :meth:`batch` writes the
+    - 1``. Subclasses implement ``__call__``; :meth:`batch` writes the
     blocks of many sources of one class at once (the default calls each).
     """
 
