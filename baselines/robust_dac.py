@@ -14,13 +14,13 @@ control period. Per step it reads ``front_cmd`` and ``yaw_rate`` only.
 
 On 20 cars with every chassis and servo parameter off by up to 15 % (the
 design set; sensor arm, 0.01 rad/s noise, 0.5 Hz sine at 3.0 m/s, last 10 s
-of 30 s) its NRMSE is 3.2 % median and 5.7 % worst, where the fixed DAC's is
-11 % and 46 % (``benchmarks/classical_competitors.py``). On the quick
+of 30 s) its NRMSE is 3.4 % median and 5.7 % worst, where the fixed DAC's is
+8.7 % and 35 % (``benchmarks/classical_competitors.py``). On the quick
 benchmark's ``as_built`` cars (per-parameter identification ranges, inside
 that set) it is the best classical controller, and on its ``as_built_ood``
 cars (+-25 %, longer delay), outside the set it was designed for, one of the
 worst: the report's lead table gives both.
-On the nominal car it gives up precision to the DAC (1.0 % at 3.0 m/s: its
+On the nominal car it gives up precision to the DAC (1.2 % at 3.0 m/s: its
 model matching is a weighted compromise, not an inverse). Like every
 fixed-speed design it follows its design speed's reference model, and it does
 so closely: at 2.0 m/s, where the env's reference differs from the 3.0 m/s one

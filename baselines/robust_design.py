@@ -25,15 +25,15 @@ over stabilizing controllers. The weights (:class:`RobustWeights`):
 ``W_d = delta_f |G_f(0)| f_a / (s/w_f + 1)``
     The as-built front path's error, an output disturbance: ``delta_f`` is the
     largest low-frequency relative error ``|G_f'/G_f - 1|`` over sampled cars
-    of the uncertainty set, times 1.1 (0.66 for +-15 %).
+    of the uncertainty set, times 1.1 (0.69 for +-15 %).
 ``W_u = (r_inf s/w_c + r_0) / (s/w_c + 1)``
     A first-order cover of the rear path's relative error ``|G_r'/G_r - 1|``
     over the same cars (times 1.1), ``r_0`` from the low frequencies, ``r_inf``
     from the largest error, ``w_c`` the highest corner that still covers every
     sampled car; flat at ``r_inf`` when no first-order rise covers them. For
-    +-15 % the sampled error is 0.71 at low frequency, dips to 0.48 near 10
-    rad/s and rises to 0.80 above the servos (their natural frequency and
-    damping vary), so the cover is flat: ``W_u = 0.88``. Penalizing ``u`` by it
+    +-15 % the sampled error is 0.51 at low frequency, dips to 0.39 near 6
+    rad/s and rises to 0.95 above the servos (their natural frequency and
+    damping vary), so the cover is flat: ``W_u = 1.05``. Penalizing ``u`` by it
     bounds the rear command the loop may spend where the rear path is least
     known.
 ``W_n = sigma_n``
@@ -47,15 +47,16 @@ over stabilizing controllers. The weights (:class:`RobustWeights`):
     ``w_b``.
 
 The performance bandwidth is the one free choice: the default
-:data:`DEFAULT_BANDWIDTH` = 16 rad/s minimizes the worst NRMSE on 20 *design*
-cars (env seeds 1000-1019 of the as-built protocol; the checks use seeds
-0-19): 6.74 % at 10, 6.62 at 12, 5.98 at 14, **5.87 at 16**, 5.94 at 18, 5.88 at
-20, 7.43 at 28, 7.04 % at 40 rad/s (``python benchmarks/classical_competitors.py
---robust-bandwidth``). With it the synthesis reaches ``gamma = 0.25`` (the
-weighted closed loop meets its bounds with a margin of four). The input
-complementary sensitivity against the rear cover is ``||W_u T_i|| = 1.19``:
-above 1, so the unstructured small-gain test does not certify stability for
-every rear path inside the cover (a disk of radius 0.88 around the nominal at
+:data:`DEFAULT_BANDWIDTH` = 18 rad/s minimizes the worst NRMSE on 20 *design*
+cars (env seeds 1000-1019, every chassis and servo parameter off by up to
+15 %; the checks use seeds 0-19): 6.79 % at 10, 5.75 at 12, 5.01 at 14, 4.99
+at 16, **4.47 at 18**, 5.77 at 20, 6.45 at 28, 7.17 % at 40 rad/s (``python
+benchmarks/classical_competitors.py --robust-bandwidth``). With it the
+synthesis reaches ``gamma = 0.30`` (the weighted closed loop meets its bounds
+with a margin of three). The input complementary sensitivity against the rear
+cover is ``||W_u T_i|| = 1.44``: above 1, so the unstructured small-gain test
+does not certify stability for every rear path inside the cover (a disk of
+radius 1.05 around the nominal at
 every frequency, far larger than the set of cars, whose parameters move the
 paths together). Stability is verified per car instead: every one of the 20
 cars of the checks and 400 more random cars of the set give a stable sampled
@@ -100,7 +101,7 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-DEFAULT_BANDWIDTH = 16.0
+DEFAULT_BANDWIDTH = 18.0
 """Default performance bandwidth ``w_b`` of :class:`RobustWeights` [rad/s]."""
 
 _COVER_MARGIN = 1.1
