@@ -184,7 +184,7 @@ def _verdict(runs: Runs, iqms: dict) -> list[str]:
         ratio = v2 / v1 if v1 > 0 else math.inf
         lines.append(
             f"`{k}`: best `{c1}` (IQM {_pct(v1)} %), then `{c2}` ({_pct(v2)} %, "
-            f"{ratio:.3g}x higher); their intervals "
+            f"{ratio:.2f}x higher); their intervals "
             + ("separate." if sep else "overlap: the ranking of the two is not resolved.")
         )
         learned = set(runs.learned)
