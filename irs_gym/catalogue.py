@@ -99,14 +99,14 @@ def get_vehicle(name: str) -> Vehicle:
         ) from None
 
 
-# The IRS front servo (irs2's, exactly as the design document gives it). The paper:
+# The IRS front servo (irs2's, irs-gym's canonical values). The paper:
 # "the actual servo motors are the same for the front and rear steering" (only the
 # linkages differ), and the bandwidth is "approximately 8 Hz"; irs1 reuses it.
 _IRS_FRONT_SERVO = SteerActuator(
     gain=0.35, natural_frequency=2 * math.pi * 8.0, damping=0.7, rate_limit=6.0
 )
 
-# IRS vehicle 2: the canonical set of the design document, exactly.
+# IRS vehicle 2: irs-gym's canonical set.
 register_vehicle(
     Vehicle(
         name="irs2",
@@ -124,11 +124,13 @@ register_vehicle(
         ),
         delay=0.015,
         design_speed=3.0,
-        # The footprint is not in the design document nor in the paper's text: an
+        # The footprint is not in the paper's text: an
         # irs-gym assumption (a 1/10-scale body around the 0.270 m wheelbase).
         body=Body(length=0.40, width=0.19),
         source=(
-            "Canonical IRS vehicle 2 of irs-gym's design document. " + _IRS_SOURCE + " The body "
+            "irs-gym's canonical IRS vehicle 2 (the default car of every env). "
+            + _IRS_SOURCE
+            + " The body "
             "footprint (0.40 m x 0.19 m) is an irs-gym assumption."
         ),
     )

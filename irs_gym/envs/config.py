@@ -220,7 +220,7 @@ class YawTrackingConfig:
         if isinstance(self.driver, LateralPositionDriver) and self.treadmill is None:
             raise ParameterError(
                 "the lateral-position driver steers on the treadmill: use IRS/Treadmill-v0 "
-                "or irs_gym.envs.TreadmillWrapper"
+                "(irs_gym.envs.TreadmillEnv)"
             )
         if self.treadmill is not None and not isinstance(self.driver, LateralPositionDriver):
             raise ParameterError(
