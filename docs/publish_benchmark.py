@@ -82,7 +82,7 @@ def results_section(report: str, command: str, wall: str, commit: str) -> str:
             "## Results: the quick benchmark",
             "",
             f"`{command}` on an idle 2-core machine (no GPU) took {wall} wall, at git commit "
-            f"`{commit[:10]}`. Its lead table and protocol checks, copied from the report "
+            f"`{commit[:10]}`. Its lead table, verdict and protocol checks, copied from the report "
             "([`docs/benchmark/latest/report.md`](docs/benchmark/latest/report.md), with its "
             "figures, every cell and the settings):",
             "",
