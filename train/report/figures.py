@@ -1,7 +1,6 @@
 """The report's figures (PNG, matplotlib's Agg backend).
 
 =========================  ==================================================================
-:func:`figure_traces`      yaw rate of every controller against the reference model
 :func:`figure_nrmse`       NRMSE against speed, one panel per plant condition
 :func:`figure_frequency`   measured closed-loop frequency responses and the reference's
 :func:`figure_bode`        the model's Bode plot of both steer paths, with and without
@@ -25,7 +24,6 @@ __all__ = [
     "figure_bode",
     "figure_frequency",
     "figure_nrmse",
-    "figure_traces",
     "pyplot",
 ]
 
@@ -48,63 +46,6 @@ def color_map(labels: Sequence[str]) -> dict[str, Any]:
         label: dark(i) if i < 10 else light((2 * (i - 10) + 1) % 20)
         for i, label in enumerate(labels)
     }
-
-
-def figure_traces(
-    traces: list[dict[str, Any]],
-    policies: Sequence[str],
-    maneuver: str,
-    condition: str,
-    path: Path,
-) -> bool:
-    """Plot yaw rate and reference against time, one panel per controller and speed.
-
-    Parameters
-    ----------
-    traces : list of dict
-        ``traces.csv`` rows.
-    policies : sequence of str
-        Controllers, in order.
-    maneuver, condition : str
-        The cell to plot.
-    path : Path
-        PNG file.
-
-    Returns
-    -------
-    bool
-        False (nothing written) when there is nothing to plot.
-    """
-    plt = pyplot()
-    rows = [r for r in traces if r["maneuver"] == maneuver and r["condition"] == condition]
-    speeds = sorted({r["speed"] for r in rows})
-    labels = [p for p in policies if any(r["policy"] == p for r in rows)]
-    if not rows or not labels:
-        return False
-    fig, axes = plt.subplots(
-        len(labels), len(speeds), figsize=(4.2 * len(speeds), 1.6 * len(labels) + 0.6),
-        sharex=True, squeeze=False,
-    )  # fmt: skip
-    for i, label in enumerate(labels):
-        for j, speed in enumerate(speeds):
-            ax = axes[i][j]
-            sel = [r for r in rows if r["policy"] == label and r["speed"] == speed]
-            t = [r["time"] for r in sel]
-            ax.plot(t, [r["yaw_rate_ref"] for r in sel], "k--", lw=1.0, label="reference")
-            ax.plot(t, [r["yaw_rate"] for r in sel], lw=1.0, label="yaw rate")
-            ax.grid(True, alpha=0.3)
-            if i == 0:
-                ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""))
-            if j == 0:
-                ax.set_ylabel(f"{label}\nr [rad/s]", fontsize=8)
-            if i == len(labels) - 1:
-                ax.set_xlabel("time [s]")
-    axes[0][0].legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"yaw rate vs reference model: {maneuver}, {condition}", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return True
 
 
 def figure_nrmse(

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.stats
@@ -107,6 +108,24 @@ def _strata(samples: Mapping[object, Sequence[float]]) -> list[NDArray[np.float6
     return out
 
 
+def _bootstrap(
+    data: tuple[NDArray[np.float64], ...], statistic: Callable[..., Any], value: float, n: int
+) -> Interval:
+    # The percentile bootstrap of every interval of the report (its resamples,
+    # confidence and seed); the interval always holds the point value.
+    res = scipy.stats.bootstrap(
+        data,
+        statistic,
+        n_resamples=BOOTSTRAP_RESAMPLES,
+        confidence_level=CONFIDENCE,
+        method="percentile",
+        vectorized=True,
+        rng=np.random.default_rng(BOOTSTRAP_SEED),
+    )
+    low, high = res.confidence_interval
+    return Interval(value, float(min(low, value)), float(max(high, value)), n)
+
+
 def interval(samples: Mapping[object, Sequence[float]], statistic: str = "iqm") -> Interval:
     """Return a statistic of every run and its stratified-bootstrap 95 % interval.
 
@@ -134,17 +153,7 @@ def interval(samples: Mapping[object, Sequence[float]], statistic: str = "iqm") 
     def pooled(*parts: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
         return fn(np.concatenate(parts, axis=axis), axis=axis)  # type: ignore[return-value]
 
-    res = scipy.stats.bootstrap(
-        tuple(strata),
-        pooled,
-        n_resamples=BOOTSTRAP_RESAMPLES,
-        confidence_level=CONFIDENCE,
-        method="percentile",
-        vectorized=True,
-        rng=np.random.default_rng(BOOTSTRAP_SEED),
-    )
-    low, high = res.confidence_interval
-    return Interval(value, float(min(low, value)), float(max(high, value)), n)
+    return _bootstrap(tuple(strata), pooled, value, n)
 
 
 def probability_of_improvement(
@@ -178,17 +187,7 @@ def probability_of_improvement(
     value = float(values.mean())
     if len(values) < 2:
         return Interval(value, value, value, len(values))
-    res = scipy.stats.bootstrap(
-        (values,),
-        np.mean,
-        n_resamples=BOOTSTRAP_RESAMPLES,
-        confidence_level=CONFIDENCE,
-        method="percentile",
-        vectorized=True,
-        rng=np.random.default_rng(BOOTSTRAP_SEED),
-    )
-    low, high = res.confidence_interval
-    return Interval(value, float(min(low, value)), float(max(high, value)), len(values))
+    return _bootstrap((values,), np.mean, value, len(values))
 
 
 def performance_profile(scores: ArrayLike, taus: ArrayLike) -> NDArray[np.float64]:
