@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,6 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "clamp_rate",
+    "clamp_servo",
     "delay_steps",
     "pade_delay",
     "servo_matrices",
@@ -129,6 +131,43 @@ def delay_steps(delay: float, plant_step: float) -> int:
     return int(steps)
 
 
+@numba.njit(cache=True, inline="always")
+def clamp_servo(
+    angle_before: float, angle_after: float, rate_after: float, rate_limit: float, plant_step: float
+) -> tuple[float, float, bool]:
+    """Apply a servo's gearing rate limit to one plant step.
+
+    The rate state is clipped to ``+-rate_limit`` and the angle change over
+    the step to ``+-rate_limit * plant_step``, so that neither the rate state
+    nor the finite-difference rate exceeds the limit.
+
+    Parameters
+    ----------
+    angle_before : float
+        Steer angle at the start of the step [rad].
+    angle_after, rate_after : float
+        Angle [rad] and rate [rad/s] at the end of the step, unclamped.
+    rate_limit : float
+        Rate limit [rad/s] (``inf``: none).
+    plant_step : float
+        Step [s].
+
+    Returns
+    -------
+    angle, rate : float
+        The clamped end-of-step angle and rate (the unclamped values where the
+        limit does not act: recomputing them would perturb their rounding).
+    engaged : bool
+        Whether the limit changed anything.
+    """
+    rate = min(max(rate_after, -rate_limit), rate_limit)
+    max_change = rate_limit * plant_step
+    change = angle_after - angle_before
+    clipped = min(max(change, -max_change), max_change)
+    angle = angle_after if clipped == change else angle_before + clipped
+    return angle, rate, (rate != rate_after) or (clipped != change)
+
+
 def clamp_rate(
     angle_before: NDArray[np.float64],
     angle_after: NDArray[np.float64],
@@ -136,7 +175,7 @@ def clamp_rate(
     rate_limit: NDArray[np.float64],
     plant_step: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
-    """Apply the gearing's rate limit to one plant step of a servo.
+    """Apply the gearing's rate limit to one plant step of many servos (:func:`clamp_servo` each).
 
     The servo's rate state is clipped to ``+-rate_limit`` and the angle change
     over the step to ``+-rate_limit * plant_step``, so that neither the rate
@@ -160,13 +199,26 @@ def clamp_rate(
     engaged : ndarray of bool
         Where the limit changed anything.
     """
-    # (np.minimum/np.maximum: the same values as np.clip without its Python wrapper.)
-    rate = np.minimum(np.maximum(rate_after, -rate_limit), rate_limit)
-    max_change = rate_limit * plant_step
-    change = angle_after - angle_before
-    clipped = np.minimum(np.maximum(change, -max_change), max_change)
-    # Where the change is within the limit keep angle_after itself: recomputing it
-    # as angle_before + change would perturb it by rounding and flag the step.
-    angle = np.where(clipped == change, angle_after, angle_before + clipped)
-    engaged = (rate != rate_after) | (clipped != change)
-    return angle, rate, engaged
+    before, after, rate, limit = np.broadcast_arrays(
+        *(
+            np.asarray(x, dtype=np.float64)
+            for x in (angle_before, angle_after, rate_after, rate_limit)
+        )
+    )
+    angle = np.empty(before.shape)
+    clamped = np.empty(before.shape)
+    engaged = np.empty(before.shape, dtype=np.bool_)
+    _clamp_each(
+        before.ravel(), after.ravel(), rate.ravel(), limit.ravel(), float(plant_step),
+        angle.reshape(-1), clamped.reshape(-1), engaged.reshape(-1),
+    )  # fmt: skip
+    return angle, clamped, engaged
+
+
+@numba.njit(cache=True)
+def _clamp_each(before, after, rate, limit, plant_step, angle, clamped, engaged):
+    # clamp_servo element by element (the compiled period's own clamp).
+    for i in range(before.size):
+        angle[i], clamped[i], engaged[i] = clamp_servo(
+            before[i], after[i], rate[i], limit[i], plant_step
+        )

@@ -21,7 +21,7 @@ order of the testbed's signal path:
    (:func:`~irs_gym.dynamics.tires.chassis_derivative`) and the servos;
 4. rate limit: each servo's rate is clipped to ``+-rate_limit`` and its angle
    change over the step to ``+-rate_limit * plant_step``
-   (:func:`clamp_servo`).
+   (:func:`~irs_gym.dynamics.actuator.clamp_servo`).
 
 In a plant step where the clamp engages, the chassis has integrated the
 unclamped servo angle over that step (the clamp acts at the step's end); the
@@ -70,6 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import tires
+from irs_gym.dynamics.actuator import clamp_servo
 from irs_gym.dynamics.chain import ChainConfig, chain_matrices
 from irs_gym.dynamics.discretize import zoh
 from irs_gym.vehicles import Vehicle
@@ -83,7 +84,6 @@ __all__ = [
     "advance_linear",
     "begin_periods",
     "chain_parameter_rows",
-    "clamp_servo",
     "delay_source",
 ]
 
@@ -144,43 +144,6 @@ def delay_source(delay: int, substeps: int, j: int) -> int:
     if j >= delay:
         return 0
     return (delay - j + substeps - 1) // substeps
-
-
-@numba.njit(cache=True, inline="always")
-def clamp_servo(
-    angle_before: float, angle_after: float, rate_after: float, rate_limit: float, plant_step: float
-) -> tuple[float, float, bool]:
-    """Apply a servo's gearing rate limit to one plant step.
-
-    The rate state is clipped to ``+-rate_limit`` and the angle change over
-    the step to ``+-rate_limit * plant_step``, so that neither the rate state
-    nor the finite-difference rate exceeds the limit.
-
-    Parameters
-    ----------
-    angle_before : float
-        Steer angle at the start of the step [rad].
-    angle_after, rate_after : float
-        Angle [rad] and rate [rad/s] at the end of the step, unclamped.
-    rate_limit : float
-        Rate limit [rad/s] (``inf``: none).
-    plant_step : float
-        Step [s].
-
-    Returns
-    -------
-    angle, rate : float
-        The clamped end-of-step angle and rate (the unclamped values where the
-        limit does not act: recomputing them would perturb their rounding).
-    engaged : bool
-        Whether the limit changed anything.
-    """
-    rate = min(max(rate_after, -rate_limit), rate_limit)
-    max_change = rate_limit * plant_step
-    change = angle_after - angle_before
-    clipped = min(max(change, -max_change), max_change)
-    angle = angle_after if clipped == change else angle_before + clipped
-    return angle, rate, (rate != rate_after) or (clipped != change)
 
 
 @numba.njit(cache=True, inline="always")

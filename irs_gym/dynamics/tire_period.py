@@ -3,7 +3,7 @@
 The same period as :func:`irs_gym.dynamics.period.advance_linear` (saturation
 and delay line by :func:`~irs_gym.dynamics.period.begin_periods`, the
 commands of each plant step by :func:`~irs_gym.dynamics.period.delay_source`,
-the rate limit by :func:`~irs_gym.dynamics.period.clamp_servo`) with the
+the rate limit by :func:`~irs_gym.dynamics.actuator.clamp_servo`) with the
 nonlinear chassis of :func:`irs_gym.dynamics.tires.chassis_rates` integrated
 by one classical RK4 step per plant step, one env at a time. The parameter
 rows are :func:`~irs_gym.dynamics.period.chain_parameter_rows`'.
@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import tires
+from irs_gym.dynamics.actuator import clamp_servo
 from irs_gym.dynamics.period import (
     CHASSIS,
     GAIN,
@@ -23,7 +24,6 @@ from irs_gym.dynamics.period import (
     RATE_LIMIT,
     SERVO,
     begin_periods,
-    clamp_servo,
     delay_source,
 )
 
