@@ -56,7 +56,8 @@ class YawTrackingVectorEnv(VectorEnv):
         1000); episodes also end after ``episode_length``, whichever comes
         first, as with the single env under ``gymnasium.make``.
     render_mode : {None, "rgb_array"}, optional
-        ``"rgb_array"``: :meth:`render` returns one frame per env.
+        ``"rgb_array"``: :meth:`render` returns one frame per env;
+        ``metadata["render_fps"]`` is ``1 / control_period`` (one frame per step).
     config : YawTrackingConfig, optional
         A ready configuration instead of the options.
     autoreset_mode : AutoresetMode or str, optional
@@ -126,6 +127,7 @@ class YawTrackingVectorEnv(VectorEnv):
         self, config: YawTrackingConfig, num_envs: int, max_episode_steps: int | None
     ) -> None:
         self.config = config
+        self.metadata = {**self.metadata, "render_fps": 1.0 / config.control_period}
         limit = config.max_episode_steps
         if max_episode_steps is not None:
             limit = min(limit, max_episode_steps)

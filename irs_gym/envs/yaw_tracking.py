@@ -21,8 +21,10 @@ from irs_gym.validation import ParameterError, check_no_unknown_keys
 
 __all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action"]
 
-RENDER_FPS = 25
-"""Frames per second of ``"human"`` rendering (the video rate, not the control rate)."""
+RENDER_FPS = 100
+"""``metadata["render_fps"]`` at the default 10 ms control period: one frame per step.
+
+An env instance's ``metadata["render_fps"]`` is ``1 / control_period`` of its own configuration."""
 
 
 def _single_action(action: Any) -> float:
@@ -257,6 +259,14 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     matplotlib window when an interactive backend is available (otherwise
     it warns once and shows nothing).
 
+    Every control step is one frame, and ``env.metadata["render_fps"]`` is
+    ``1 / control_period`` (100 at the default 10 ms), so a video of the
+    frames (``gymnasium.wrappers.RecordVideo``) plays in simulated real time:
+    2 s of simulated time is a 2 s video. ``"human"`` mode paces each step to
+    the wall clock and skips the window updates it has no time for, so the
+    window also plays in real time. A frame updates the artists of one
+    matplotlib figure (a few ms); the same seed gives the same frames.
+
     ## Version history
 
     * v0: initial release.
@@ -284,6 +294,8 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.render_mode = render_mode
         config = self.resolve_config(config, options)
         self.config = config
+        # One frame per control step: videos play in simulated real time.
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / config.control_period}
         traces = 0
         if self.render_mode is not None:
             from irs_gym.envs.rendering import trace_steps
