@@ -479,8 +479,11 @@ class Renderer:
 
     # ------------------------------------------------------------- window
     def _pump(self, seconds: float) -> None:
-        # Wait while the window handles its events.
-        self._window.canvas.start_event_loop(seconds)
+        # Wait while the window handles its events (a closed window: just wait).
+        if self._window is not None and self._plt.fignum_exists(self._window.number):
+            self._window.canvas.start_event_loop(seconds)
+        else:
+            time.sleep(seconds)
 
     def _show(self, frame: NDArray[np.uint8]) -> None:
         plt = self._plt
