@@ -264,8 +264,8 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     frames (``gymnasium.wrappers.RecordVideo``) plays in simulated real time:
     2 s of simulated time is a 2 s video. ``"human"`` mode paces each step to
     the wall clock and skips the window updates it has no time for, so the
-    window also plays in real time. A frame updates the artists of one
-    matplotlib figure (a few ms); the same seed gives the same frames.
+    window also plays in real time. A frame moves the artists of one
+    matplotlib figure (it is not redrawn); the same seed gives the same frames.
 
     ## Version history
 

@@ -259,3 +259,53 @@ def test_real_time_clock_drops_frames_it_has_no_time_for():
     assert 25 <= drawn <= 50  # about one frame in three drawn
     # A reset (simulated time going back) restarts the clock.
     assert clock.due(0.0)
+
+
+def test_vector_env_frames_equal_the_single_envs_frames():
+    # One renderer draws every env of the batch: each frame is still its env's own.
+    vec = gym.make_vec(
+        "IRS/Treadmill-v0",
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        render_mode="rgb_array",
+    )
+    singles = [gym.make("IRS/Treadmill-v0", render_mode="rgb_array") for _ in range(2)]
+    vec.reset(seed=[5, 6])
+    for env, seed in zip(singles, (5, 6), strict=True):
+        env.reset(seed=seed)
+    for k in range(40):
+        action = np.full((2, 1), 0.4 * np.sin(0.2 * k), np.float32)
+        vec.step(action)
+        for env in singles:
+            env.step(action[0])
+        if k % 13 == 0:
+            frames = vec.render()
+    for frame, env in zip(frames, singles, strict=True):
+        np.testing.assert_array_equal(frame, env.render())
+    vec.close()
+
+
+@pytest.mark.filterwarnings("ignore:FigureCanvasAgg is non-interactive")
+def test_human_mode_plays_in_simulated_real_time(monkeypatch):
+    # The window path on Agg (treated as interactive here): one simulated second takes
+    # at least one second of wall time, and the window shows the env's frame.
+    import time
+
+    import matplotlib.pyplot as plt
+
+    from irs_gym.envs import rendering
+
+    monkeypatch.setattr(rendering, "_NON_INTERACTIVE", set())
+    env = gym.make("IRS/YawTracking-v0", render_mode="human")
+    start = time.perf_counter()
+    env.reset(seed=0)
+    for _ in range(100):  # 1 s of simulated time
+        env.step(np.zeros(1, np.float32))
+    wall = time.perf_counter() - start
+    renderer = env.unwrapped._renderer
+    shown = renderer._image.get_array()
+    assert shown.shape == FRAME_SHAPE
+    assert wall >= 1.0
+    assert wall < 5.0  # (a loose bound: the machine may be busy)
+    env.close()
+    plt.close("all")
