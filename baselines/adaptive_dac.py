@@ -79,7 +79,7 @@ from numpy.typing import ArrayLike, NDArray
 from baselines.adaptive_parts import ControllerPack, ServoModel, estimated_model, multisine
 from baselines.dac import design_for_context
 from baselines.dac_design import DACDesign, design_from_model, vehicle_model
-from baselines.discretize import DiscreteLTI
+from baselines.discrete_lti import DiscreteLTI
 from baselines.errors import InfeasibleDesignError
 from baselines.estimation import (
     PARAMETER_NAMES,

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baselines.dac_design import DesignModel
-from baselines.discretize import DiscreteLTI
+from baselines.discrete_lti import DiscreteLTI
 from baselines.errors import InfeasibleDesignError
 from baselines.estimation import bicycle_parameters
 from baselines.policy import PolicyContext

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baselines.dac_design import DACDesign, design_dac
-from baselines.discretize import DiscreteLTI
+from baselines.discrete_lti import DiscreteLTI
 from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
 from irs_gym.validation import ParameterError, check_choice, check_positive
 

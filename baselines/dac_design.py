@@ -39,7 +39,7 @@ exact zero-order-hold model of the reference (``feedforward_filter``,
 ``feedback_filter``, ``reference_model``) is an idealized exact inverse with an
 internal copy of the env's scoring reference (the ``"dac_inverse"`` policy).
 The design is checked for stability in closed loop with the exact ZOH model of
-the design plant and its delay (:func:`~baselines.discretize.sampled_loop_poles`).
+the design plant and its delay (:func:`~baselines.discrete_lti.sampled_loop_poles`).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ import numpy as np
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
-from baselines.discretize import DiscreteLTI, sampled_loop_poles, tustin
+from baselines.discrete_lti import DiscreteLTI, sampled_loop_poles, tustin
 from baselines.errors import CausalityError, UnstableCancellationError, UnstableClosedLoopError
 from baselines.mrc import MRCPolynomials, mrc_design, observer_degree, split_zeros
 from baselines.polynomial import add_rational, cancel_common_roots, degree, poly_from_roots, trim

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.signal
 from numpy.typing import NDArray
 
-from baselines.discretize import DiscreteLTI
+from baselines.discrete_lti import DiscreteLTI
 from irs_gym.dynamics.bicycle import yaw_rate_polynomials
 from irs_gym.validation import check_in_range, check_positive
 from irs_gym.vehicles import Vehicle

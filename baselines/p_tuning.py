@@ -7,7 +7,7 @@ at the design speed, over the gains with a stated gain margin:
 1. **Stability limit.** ``|K|_max``, where the loop ``u = -K r`` around the
    exact zero-order-hold model of the nominal rear path (delay included) loses
    stability, by bisection on its closed-loop poles
-   (:func:`~baselines.discretize.sampled_loop_poles`). The admissible gains
+   (:func:`~baselines.discrete_lti.sampled_loop_poles`). The admissible gains
    are ``(0, |K|_max / gain_margin]``; the default margin 2 (6 dB) is the
    textbook minimum for a fielded loop.
 2. **Search.** The NRMSE of one episode of the env's default maneuver (the
@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.dac_design import SampledModel, vehicle_model
-from baselines.discretize import DiscreteLTI, sampled_loop_poles
+from baselines.discrete_lti import DiscreteLTI, sampled_loop_poles
 from baselines.policy import PolicyContext
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_in_range, check_positive

@@ -80,7 +80,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.dac_design import SampledModel
-from baselines.discretize import DiscreteLTI, sampled_loop_poles
+from baselines.discrete_lti import DiscreteLTI, sampled_loop_poles
 from baselines.errors import UnstableClosedLoopError
 from irs_gym.dynamics.actuator import pade_delay
 from irs_gym.dynamics.bicycle import yaw_rate_polynomials

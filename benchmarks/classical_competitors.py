@@ -42,7 +42,7 @@ import baselines
 import irs_gym
 from baselines.adaptive_study import AS_BUILT, parameter_error_history, plot_parameter_error
 from baselines.dac_design import SampledModel
-from baselines.discretize import sampled_loop_poles
+from baselines.discrete_lti import sampled_loop_poles
 from baselines.observer import best_observer_bandwidth
 from irs_gym.dynamics.chain import plant_transfer_function
 from irs_gym.envs import Randomization

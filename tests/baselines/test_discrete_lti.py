@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from baselines.discretize import DiscreteLTI, sampled_loop_poles, tustin
+from baselines.discrete_lti import DiscreteLTI, sampled_loop_poles, tustin
 from irs_gym.validation import ParameterError
 
 
