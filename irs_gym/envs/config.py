@@ -191,6 +191,10 @@ class YawTrackingConfig:
         Default 10 [-]: spinning out never pays for a policy whose tracking
         cost is below 10 per step (a tracking error below sqrt(10) *
         ``error_scale``, 16 % of ``yaw_rate_scale`` by default).
+    privileged : bool
+        Observe a ``Dict`` of the usual observation and the episode's true car
+        and speed as factors of the nominal (:mod:`irs_gym.envs.privileged`).
+        Default False.
     """
 
     vehicle: Vehicle
@@ -208,6 +212,7 @@ class YawTrackingConfig:
     treadmill: TreadmillConfig | None = None
     sideslip_limit: float | None = None
     sideslip_penalty: float = 10.0
+    privileged: bool = False
 
     def __post_init__(self) -> None:
         for name in ("vehicle", "plant_vehicle"):
@@ -284,6 +289,8 @@ class YawTrackingConfig:
             "sideslip_penalty",
             check_nonnegative(self.sideslip_penalty, "sideslip_penalty", "-"),
         )
+        if not isinstance(self.privileged, bool):
+            raise ParameterError(f"privileged must be a bool, got {self.privileged!r}")
 
     @property
     def substeps(self) -> int:
@@ -421,6 +428,7 @@ OPTIONS: tuple[str, ...] = (
     "reward",
     "sideslip_limit",
     "sideslip_penalty",
+    "privileged",
 )
 """The keyword options :func:`build_config` accepts (besides ``render_mode``)."""
 
@@ -449,6 +457,7 @@ def build_config(
     reward: RewardConfig | dict[str, Any] | None = None,
     sideslip_limit: float | None = None,
     sideslip_penalty: float = 10.0,
+    privileged: bool = False,
 ) -> YawTrackingConfig:
     """Build and validate a :class:`YawTrackingConfig` from the env options.
 
@@ -512,6 +521,9 @@ def build_config(
     sideslip_penalty : float, optional
         ``reward_spin = -sideslip_penalty * steps_left`` on spinning out.
         Default 10.
+    privileged : bool, optional
+        Observe a ``Dict`` with the episode's true car and speed beside the
+        usual observation (:mod:`irs_gym.envs.privileged`). Default False.
 
     Returns
     -------
@@ -543,4 +555,5 @@ def build_config(
         randomize=Randomization.parse(randomize),
         sideslip_limit=sideslip_limit,
         sideslip_penalty=sideslip_penalty,
+        privileged=privileged,
     )

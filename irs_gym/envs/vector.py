@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
+from irs_gym.envs.privileged import PrivilegedObservation
 from irs_gym.envs.yaw_tracking import RENDER_FPS, BicycleYawEnv, YawTrackingEnv, check_action
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
@@ -67,7 +68,9 @@ class YawTrackingVectorEnv(VectorEnv):
 
     Notes
     -----
-    Observations ``(N, size)`` float32, rewards ``(N,)`` float64,
+    Observations ``(N, size)`` float32 (with ``privileged=True`` a dict of
+    ``"observation"`` ``(N, size)`` and ``"privileged"`` ``(N, 15)``, see
+    :mod:`irs_gym.envs.privileged`), rewards ``(N,)`` float64,
     ``terminated``/``truncated`` ``(N,)`` bool. ``info`` holds one array per
     entry of the single env's info (``(N,)``, or ``(N, 2)`` for
     ``saturated``/``rate_limited``) and, as ``SyncVectorEnv`` does, a
@@ -139,6 +142,12 @@ class YawTrackingVectorEnv(VectorEnv):
         low, high = self.core.observation_bounds
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self._privileged = None
+        if config.privileged:
+            self._privileged = PrivilegedObservation(config.vehicle, num_envs)
+            self.single_observation_space = PrivilegedObservation.space(
+                self.single_observation_space
+            )
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, bool)
@@ -203,12 +212,24 @@ class YawTrackingVectorEnv(VectorEnv):
         for i in envs:
             if seeds[i] is not None or core.rngs[i] is None:
                 core.rngs[i], _ = seeding.np_random(seeds[i])
-        core.reset(envs)
+        self._reset_core(envs)
         self._autoreset[mask] = False
         self._any_autoreset = bool(self._autoreset.any())
         self._started[mask] = True
         self._all_started = bool(self._started.all())
-        return core.observation(), self._infos(None if mask.all() else mask)
+        return self._observation(), self._infos(None if mask.all() else mask)
+
+    def _reset_core(self, envs: NDArray[np.intp]) -> None:
+        # Reset the listed envs (and their privileged car entries).
+        self.core.reset(envs)
+        if self._privileged is not None:
+            self._privileged.reset(self.core.plant.vehicles, envs)
+
+    def _observation(self) -> NDArray[np.float32] | dict[str, NDArray[np.float32]]:
+        obs = self.core.observation()
+        if self._privileged is not None:
+            return self._privileged.observe(obs, self.core.speed)
+        return obs
 
     def step(
         self, actions: NDArray[np.float32]
@@ -231,7 +252,7 @@ class YawTrackingVectorEnv(VectorEnv):
         core = self.core
         reward, terminated, truncated = core.step(check_action(a, n))
         if any_auto:
-            core.reset(np.flatnonzero(auto))
+            self._reset_core(np.flatnonzero(auto))
             reward[auto] = 0.0
             terminated[auto] = False
             truncated[auto] = False
@@ -240,18 +261,22 @@ class YawTrackingVectorEnv(VectorEnv):
             self._autoreset = done
             self._any_autoreset = bool(done.any())
         elif self.autoreset_mode is AutoresetMode.SAME_STEP and done.any():
-            final_obs = core.observation()
+            final_obs = self._observation()
             final_info = self._infos(done)
-            core.reset(np.flatnonzero(done))
+            self._reset_core(np.flatnonzero(done))
             infos = self._infos(None)
             infos["final_obs"] = np.full(n, None, dtype=object)
             for i in np.flatnonzero(done):
-                infos["final_obs"][i] = final_obs[i]
+                infos["final_obs"][i] = (
+                    final_obs[i]
+                    if isinstance(final_obs, np.ndarray)
+                    else {key: value[i] for key, value in final_obs.items()}
+                )
             infos["_final_obs"] = done.copy()
             infos["final_info"] = final_info
             infos["_final_info"] = done.copy()
-            return core.observation(), reward, terminated, truncated, infos
-        return core.observation(), reward, terminated, truncated, self._infos(None)
+            return self._observation(), reward, terminated, truncated, infos
+        return self._observation(), reward, terminated, truncated, self._infos(None)
 
     def _infos(self, rows: NDArray[np.bool_] | None) -> dict[str, Any]:
         # Every entry with its mask, as SyncVectorEnv gathers them; with rows,

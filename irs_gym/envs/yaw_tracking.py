@@ -16,10 +16,14 @@ from numpy.typing import NDArray
 
 from irs_gym.envs.config import OPTIONS, YawTrackingConfig, build_config
 from irs_gym.envs.core import YawTrackingCore
+from irs_gym.envs.privileged import PrivilegedObservation
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_no_unknown_keys
 
 __all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action"]
+
+Observation = NDArray[np.float32] | dict[str, NDArray[np.float32]]
+"""An observation: the ``Box`` array, or the ``Dict`` of it and the privileged entry."""
 
 RENDER_FPS = 25
 """Frames per second of ``"human"`` rendering (the video rate, not the control rate)."""
@@ -242,12 +246,43 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | ``sideslip_limit`` | ``None`` | (0, pi/2] [rad] or ``None`` | terminate when |
     | | | | ``|atan2(v, U)|`` exceeds it; ``None``: never |
     | ``sideslip_penalty`` | 10 | >= 0 [-] | ``reward_spin = -sideslip_penalty * steps_left`` |
+    | ``privileged`` | ``False`` | bool | observe a ``Dict`` with the true car (see |
+    | | | | Privileged observation) |
     | ``render_mode`` | ``None`` | ``None``, ``"rgb_array"``, ``"human"`` | see Rendering |
     | ``config`` | ``None`` | a ``YawTrackingConfig`` | a ready configuration instead of the |
     | | | | options (then pass no other option) |
 
     Unknown options and bad values raise ``ValueError`` naming the option.
     The validated configuration is ``env.unwrapped.config``.
+
+    ## Privileged observation
+
+    With ``privileged=True`` the observation space is
+    ``Dict({"observation": Box, "privileged": Box(0, 100, (15,), float32)})``:
+    ``"observation"`` is the observation above, bit-equal to the env's
+    without the option for the same seed; ``"privileged"`` is what no
+    testbed controller can measure, the episode's as-built car as factors of
+    the nominal ``vehicle`` (value / nominal value) and the speed as a factor
+    of the nominal design speed, all exactly 1 on the nominal car at its
+    design speed (:mod:`irs_gym.envs.privileged`):
+
+    | index | name | factor of |
+    |---|---|---|
+    | 0 | ``mass`` | mass m |
+    | 1 | ``yaw_inertia`` | yaw inertia Iz |
+    | 2 | ``cg_to_front`` | CG to front axle a (the wheelbase is kept) |
+    | 3 | ``cornering_stiffness_front`` | front cornering stiffness Cf |
+    | 4 | ``cornering_stiffness_rear`` | rear cornering stiffness Cr |
+    | 5, 6, 7, 8 | ``front_gain``, ``front_natural_frequency``, | front servo |
+    | | ``front_damping``, ``front_rate_limit`` | |
+    | 9, 10, 11, 12 | ``rear_gain``, ``rear_natural_frequency``, | rear servo |
+    | | ``rear_damping``, ``rear_rate_limit`` | |
+    | 13 | ``delay`` | communication delay (1 if the nominal has none) |
+    | 14 | ``speed`` | speed of the coming period / nominal design speed |
+
+    The car entries are set at every reset, the speed at every step. They
+    are meant for training signals (an asymmetric critic, a teacher) and for
+    the ``dac_oracle`` bound of ``baselines``.
 
     ## Rendering
 
@@ -259,7 +294,8 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Version history
 
-    * v0: initial release.
+    * v0: initial release (``privileged`` added later, default off: the
+      observation is unchanged without it).
     """
 
     metadata: ClassVar[dict[str, Any]] = {  # type: ignore[misc]
@@ -294,6 +330,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self._renderer = None
+        self._privileged = None
+        if config.privileged:
+            self._privileged = PrivilegedObservation(config.vehicle, 1)
+            self.observation_space = PrivilegedObservation.space(self.observation_space)
 
     @classmethod
     def config_from_options(cls, options: dict[str, Any]) -> YawTrackingConfig:
@@ -377,7 +417,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     # --------------------------------------------------------------- API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+    ) -> tuple[Observation, dict[str, Any]]:
         """Start an episode; see the class docs. ``options`` must be empty."""
         super().reset(seed=seed)
         if options:
@@ -387,17 +427,24 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         core.reset([0])
         if self.render_mode == "human":
             self.render()
-        return core.observation()[0], core.info_single(0)
+        obs = core.observation()[0]
+        if self._privileged is not None:
+            self._privileged.reset(core.plant.vehicles, [0])
+            return self._privileged.observe(obs, core.speed), core.info_single(0)
+        return obs, core.info_single(0)
 
     def step(
         self, action: NDArray[np.float32]
-    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+    ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         """Apply one rear command for one control period; see the class docs."""
         core = self.core
         reward, terminated, truncated = core.step_single(_single_action(action))
         if self.render_mode == "human":
             self.render()
-        return core.observation_single(), reward, terminated, truncated, core.info_single(0)
+        obs = core.observation_single()
+        if self._privileged is not None:
+            obs = self._privileged.observe(obs, core.speed)
+        return obs, reward, terminated, truncated, core.info_single(0)
 
     def render(self) -> NDArray[np.uint8] | None:
         """Render a frame (see the class docs)."""
