@@ -18,7 +18,12 @@ from the env's own configuration; ``list_policies()`` names them:
 ``"scheduled_dac"``         bank of DAC designs interpolated on the measured speed
 ``"adaptive_dac"``          RLS identification of the car driven, then DAC redesigned
 ``"robust_dac"``            H-infinity 2-DOF model matching for the as-built set
+``"dac_oracle"``            oracle bound (kind ``oracle``): the DAC designed at every reset
+                            on the episode's true car; needs ``privileged=True``
 ==========================  ===========================================================
+
+Every policy but ``dac_oracle`` is of kind ``classical`` (``policy_kind(name)``):
+it reads only the observation a testbed controller has.
 
 Every policy has ``predict(obs, state=None, episode_start=None,
 deterministic=True) -> (action, state)`` (see :mod:`baselines.policy`).
@@ -28,6 +33,7 @@ from baselines import (  # noqa: F401  (registration)
     adaptive_dac,
     classic,
     dac,
+    dac_oracle,
     robust_dac,
     scheduled_dac,
 )
@@ -40,7 +46,14 @@ from baselines.errors import (
     UnstableCancellationError,
     UnstableClosedLoopError,
 )
-from baselines.policy import Policy, PolicyContext, list_policies, make_policy, register_policy
+from baselines.policy import (
+    Policy,
+    PolicyContext,
+    list_policies,
+    make_policy,
+    policy_kind,
+    register_policy,
+)
 
 __all__ = [
     "CausalityError",
@@ -55,5 +68,6 @@ __all__ = [
     "design_dac",
     "list_policies",
     "make_policy",
+    "policy_kind",
     "register_policy",
 ]

@@ -41,11 +41,13 @@ from irs_gym.validation import ParameterError, check_no_unknown_keys, check_posi
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
+    "POLICY_KINDS",
     "Policy",
     "PolicyContext",
     "PolicyState",
     "list_policies",
     "make_policy",
+    "policy_kind",
     "register_policy",
 ]
 
@@ -72,6 +74,10 @@ class PolicyContext:
         the delay are simulated).
     layout : ObservationLayout
         The observation layout.
+    privileged : bool, optional
+        The env observes a ``Dict`` with the true car's factors
+        (``privileged=True``, :mod:`irs_gym.envs.privileged`): only an
+        ``oracle`` policy reads them. Default False.
     """
 
     vehicle: Vehicle
@@ -80,6 +86,7 @@ class PolicyContext:
     reference: ReferenceConfig
     chain: ChainConfig
     layout: ObservationLayout
+    privileged: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -141,6 +148,7 @@ class PolicyContext:
                     reference=config.reference,
                     chain=config.chain,
                     layout=layout,
+                    privileged=bool(getattr(config, "privileged", False)),
                 )
         raise ParameterError(
             f"cannot build a policy for {env!r}: it needs `config` and `observation_layout` "
@@ -371,9 +379,17 @@ def _column(mask: NDArray[np.bool_], like: NDArray[np.float64]) -> NDArray[np.bo
 
 PolicyFactory = Callable[..., Policy]
 _REGISTRY: dict[str, tuple[PolicyFactory, str]] = {}
+_KINDS: dict[str, str] = {}
+
+POLICY_KINDS = ("classical", "oracle")
+"""Kinds of scripted policies: ``"classical"`` controllers could run on the testbed (they
+read only the documented observation); an ``"oracle"`` reads the privileged entry (the true
+car) and is a bound, never a contender."""
 
 
-def register_policy(name: str, factory: PolicyFactory, summary: str = "") -> None:
+def register_policy(
+    name: str, factory: PolicyFactory, summary: str = "", kind: str = "classical"
+) -> None:
     """Add a policy to the registry.
 
     Parameters
@@ -385,12 +401,34 @@ def register_policy(name: str, factory: PolicyFactory, summary: str = "") -> Non
         class); its keyword-only parameters are the policy's options.
     summary : str, optional
         One line for :func:`list_policies`.
+    kind : {"classical", "oracle"}, optional
+        See :data:`POLICY_KINDS`. Default ``"classical"``.
     """
     if not isinstance(name, str) or not name:
         raise ParameterError(f"policy name must be a non-empty str, got {name!r}")
     if name in _REGISTRY:
         raise ParameterError(f"a policy named {name!r} is already registered")
+    if kind not in POLICY_KINDS:
+        raise ParameterError(f"policy kind must be one of {list(POLICY_KINDS)}, got {kind!r}")
     _REGISTRY[name] = (factory, summary)
+    _KINDS[name] = kind
+
+
+def policy_kind(name: str) -> str:
+    """Return a registered policy's kind (see :data:`POLICY_KINDS`).
+
+    Parameters
+    ----------
+    name : str
+        Registry name.
+
+    Returns
+    -------
+    str
+        ``"classical"`` or ``"oracle"``.
+    """
+    _factory(name)
+    return _KINDS[name]
 
 
 def list_policies(*, summaries: bool = False) -> list[str] | dict[str, str]:

@@ -12,11 +12,13 @@ from irs_gym.validation import ParameterError
 
 from .helpers import make_env
 
-ALL = baselines.list_policies()
+ALL = [n for n in baselines.list_policies() if baselines.policy_kind(n) == "classical"]
+"""The classical policies (the oracle needs a privileged env: tests/baselines/test_dac_oracle.py)."""
 DRIVER = {"driver": "multisine", "driver_options": {"amplitude": (0.4, 0.6)}}
 
 
 def test_registry_lists_every_policy_of_the_issue():
+    assert set(baselines.list_policies()) == {*ALL, "dac_oracle"}
     assert set(ALL) == {
         "adaptive_dac",
         "dac",
