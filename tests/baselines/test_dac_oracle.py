@@ -48,7 +48,8 @@ def test_needs_a_privileged_env_and_its_dict_observation():
     with pytest.raises(ParameterError, match="factors > 0"):
         policy.predict({**obs, "privileged": np.zeros(15, np.float32)})
     action, state = policy.predict(obs)
-    assert action.shape == (1,) and action.dtype == np.float32
+    assert action.shape == (1,)
+    assert action.dtype == np.float32
     assert state["design"].tolist() == [0.0]
 
 

@@ -52,7 +52,7 @@ FULL_TRAIN_SEEDS = 5
 
 
 def every_baseline() -> tuple[str, ...]:
-    """Return every scripted controller the suite ships (:func:`baselines.list_policies`)."""
+    """Return every scripted controller the suite ships, the ``dac_oracle`` bound included."""
     import baselines
 
     return tuple(baselines.list_policies())

@@ -28,12 +28,14 @@ class PolicySource:
     label : str
         Name in the results.
     kind : str
-        ``"baseline"`` or ``"learned"``.
+        ``"baseline"`` (a classical controller), ``"oracle"`` (a bound that
+        reads the true car: :func:`baselines.policy_kind`) or ``"learned"``.
     source : str
         Baseline name or run folder.
     env_kwargs : dict
         Env options the controller needs in every evaluation env (a run's
-        observation options; empty for baselines).
+        observation options; ``privileged=True`` for an oracle; empty for the
+        other baselines).
     make : callable
         ``make(env) -> policy`` for one evaluation env.
     treadmill_only : bool
@@ -80,11 +82,13 @@ def resolve_policies(specs: Sequence[str], device: str = "cpu") -> list[PolicySo
             label, target = "", spec
         if target in known:
             name = target
+            oracle = baselines.policy_kind(name) == "oracle"
             out.append(
                 PolicySource(
                     label=label or name,
-                    kind="baseline",
+                    kind="oracle" if oracle else "baseline",
                     source=name,
+                    env_kwargs={"privileged": True} if oracle else {},
                     make=lambda env, name=name: baselines.make_policy(name, env),
                 )
             )

@@ -78,7 +78,7 @@ __all__ = [
 
 ID_COLUMNS: dict[str, str] = {
     "policy": "controller label",
-    "kind": "baseline or learned",
+    "kind": "baseline, oracle (reads the true car) or learned",
     "source": "baseline name or run folder",
     "maneuver": "maneuver name",
     "env_id": "env the maneuver runs on",

@@ -353,11 +353,15 @@ def evaluate_scale_transfer(
     settings = settings or ScaleTransferSettings()
     t0 = time.perf_counter()
     target = get_vehicle(settings.target)
-    runnable = [p for p in policies if not p.treadmill_only]
+    runnable = [p for p in policies if not p.treadmill_only and p.kind != "oracle"]
     skipped = [
         f"{p.label}: scale transfer (its observation has the treadmill entries)"
         for p in policies
         if p.treadmill_only
+    ] + [
+        f"{p.label}: scale transfer (an oracle reads the IRS car's true factors)"
+        for p in policies
+        if p.kind == "oracle"
     ]
     rows: list[dict[str, Any]] = []
     twins_of: dict[Vehicle, dict[str, Vehicle]] = {}

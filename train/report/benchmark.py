@@ -11,6 +11,15 @@ verdict, generated from those numbers (which controller is best in each
 condition, by how much, whether the intervals separate); and the checks the
 protocol asks for (the nominal design-speed cell, DAC against P on the
 as-built cars, the residual against its base).
+
+An ``oracle`` (kind ``"oracle"`` in ``metrics.csv``: ``dac_oracle``, the DAC
+designed on each test car's true parameters) is a row of every table and a
+line of every figure, but never a contender: the verdict ranks the classical
+and learned controllers without it, states the oracle's IQM as the bound, and
+says for each learned controller what fraction of the gap between the best
+classical controller and the best oracle it closes,
+``(IQM_classical - IQM_learned) / (IQM_classical - IQM_oracle)`` (1: the
+oracle's level; 0: no better than the best classical; negative: worse).
 """
 
 from __future__ import annotations
@@ -27,7 +36,7 @@ from train.evaluation.protocol import DESIGN_SPEED, get_condition
 from train.report.document import Block
 from train.report.statistics import Interval, interval, probability_of_improvement
 
-__all__ = ["Runs", "benchmark_blocks", "condition_intervals"]
+__all__ = ["Runs", "benchmark_blocks", "condition_intervals", "gap_closed", "oracle_names"]
 
 
 @dataclass(frozen=True)
@@ -63,6 +72,24 @@ class Runs:
         """Reported names of the learned controllers."""
         names = {self.name(r["policy"]) for r in self.rows if r["kind"] == "learned"}
         return [c for c in self.controllers if c in names]
+
+    @property
+    def oracles(self) -> list[str]:
+        """Reported names of the oracle bounds (they read the true car)."""
+        names = {self.name(r["policy"]) for r in self.rows if r["kind"] == "oracle"}
+        return [c for c in self.controllers if c in names]
+
+    @property
+    def classical(self) -> list[str]:
+        """Reported names of the classical controllers (neither learned nor oracle)."""
+        other = {*self.learned, *self.oracles}
+        return [c for c in self.controllers if c not in other]
+
+    def kind(self, controller: str) -> str:
+        """Return ``"learned"``, ``"oracle"`` or ``"classical"``."""
+        if controller in self.learned:
+            return "learned"
+        return "oracle" if controller in self.oracles else "classical"
 
     @property
     def conditions(self) -> list[str]:
@@ -131,11 +158,9 @@ def _ci(iv: Interval) -> str:
 def _lead_table(runs: Runs, iqms: dict, means: dict) -> list[Block]:
     header = ["controller", "kind"] + [f"{k} IQM [95 % CI]" for k in runs.conditions]
     header += [f"{k} mean" for k in runs.conditions]
-    learned = set(runs.learned)
     rows = []
     for c in runs.controllers:
-        kind = "learned" if c in learned else "classical"
-        row = [f"`{c}`", kind]
+        row = [f"`{c}`", runs.kind(c)]
         row += [_ci(iqms[(c, k)]) if (c, k) in iqms else "-" for k in runs.conditions]
         row += [_pct(means[(c, k)].value) if (c, k) in means else "-" for k in runs.conditions]
         rows.append(row)
@@ -150,6 +175,12 @@ def _lead_table(runs: Runs, iqms: dict, means: dict) -> list[Block]:
         + ", ".join(f"{k} {n[k]}" for k in runs.conditions)
         + "), with 95 % stratified-bootstrap intervals (runs resampled within each maneuver "
         "and speed; scipy.stats.bootstrap, percentile, 2000 resamples). Lower is better."
+        + (
+            " Kind `oracle`: a bound that reads each car's true parameters (no testbed "
+            "controller can), not a contender."
+            if runs.oracles
+            else ""
+        )
     )
     return [Block("p", caption), Block("table", (header, rows))]
 
@@ -173,22 +204,63 @@ def _seed_table(runs: Runs) -> list[Block]:
     ]
 
 
+def gap_closed(classical: float, learned: float, oracle: float) -> float:
+    """Return the fraction of the gap from the best classical controller to the oracle closed.
+
+    Parameters
+    ----------
+    classical, learned, oracle : float
+        The three IQMs (NRMSE) [-].
+
+    Returns
+    -------
+    float
+        ``(classical - learned) / (classical - oracle)``: 1 at the oracle's
+        level, 0 at the classical one's, negative when worse; NaN when the
+        oracle is not better than the classical controller (no gap).
+    """
+    gap = classical - oracle
+    return (classical - learned) / gap if gap > 0 else math.nan
+
+
 def _verdict(runs: Runs, iqms: dict) -> list[str]:
     lines = []
+    oracles = set(runs.oracles)
     for k in runs.conditions:
-        ranked = sorted((iqms[(c, k)].value, c) for c in runs.controllers if (c, k) in iqms)
-        if len(ranked) < 2:
-            continue
-        (v1, c1), (v2, c2) = ranked[0], ranked[1]
-        sep = iqms[(c1, k)].separates_from(iqms[(c2, k)])
-        ratio = v2 / v1 if v1 > 0 else math.inf
-        lines.append(
-            f"`{k}`: best `{c1}` (IQM {_pct(v1)} %), then `{c2}` ({_pct(v2)} %, "
-            f"{ratio:.2f}x higher); their intervals "
-            + ("separate." if sep else "overlap: the ranking of the two is not resolved.")
+        ranked = sorted(
+            (iqms[(c, k)].value, c) for c in runs.controllers if (c, k) in iqms and c not in oracles
         )
+        bounds = sorted((iqms[(c, k)].value, c) for c in runs.oracles if (c, k) in iqms)
+        if len(ranked) >= 2:
+            (v1, c1), (v2, c2) = ranked[0], ranked[1]
+            sep = iqms[(c1, k)].separates_from(iqms[(c2, k)])
+            ratio = v2 / v1 if v1 > 0 else math.inf
+            lines.append(
+                f"`{k}`: best `{c1}` (IQM {_pct(v1)} %), then `{c2}` ({_pct(v2)} %, "
+                f"{ratio:.2f}x higher); their intervals "
+                + ("separate." if sep else "overlap: the ranking of the two is not resolved.")
+            )
         learned = set(runs.learned)
         best_classical = next((c for _, c in ranked if c not in learned), None)
+        if bounds and best_classical is not None:
+            vo, co = bounds[0]
+            vc = iqms[(best_classical, k)].value
+            lines.append(
+                f"`{k}`: the oracle bound `{co}` (it reads each car's true parameters, not a "
+                f"contender) has IQM {_pct(vo)} %, against {_pct(vc)} % for the best classical "
+                f"controller `{best_classical}`."
+            )
+            for c in runs.learned:
+                if (c, k) not in iqms:
+                    continue
+                frac = gap_closed(vc, iqms[(c, k)].value, vo)
+                closed = (
+                    "no gap to close (the oracle is not better)"
+                    if not math.isfinite(frac)
+                    else f"closes {100 * frac:.0f} % of the gap between `{best_classical}` and "
+                    f"`{co}`"
+                )
+                lines.append(f"`{k}`: `{c}` (IQM {_pct(iqms[(c, k)].value)} %) {closed}.")
         for c in runs.learned:
             if (c, k) not in iqms or best_classical is None:
                 continue
@@ -204,7 +276,7 @@ def _verdict(runs: Runs, iqms: dict) -> list[str]:
 
 
 def _poi_table(runs: Runs) -> list[Block]:
-    classical = [c for c in runs.controllers if c not in set(runs.learned)]
+    classical = runs.classical
     if not runs.learned or not classical:
         return []
     header = ["learned", "condition"] + [f"`{c}`" for c in classical]
@@ -334,3 +406,8 @@ def benchmark_blocks(rows: list[dict[str, Any]], groups: dict[str, str]) -> list
 def learned_names(rows: Sequence[dict[str, Any]], groups: dict[str, str]) -> list[str]:
     """Return the reported names of the learned controllers of some rows."""
     return Runs(list(rows), groups).learned
+
+
+def oracle_names(rows: Sequence[dict[str, Any]], groups: dict[str, str]) -> list[str]:
+    """Return the reported names of the oracle bounds of some rows."""
+    return Runs(list(rows), groups).oracles

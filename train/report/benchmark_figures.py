@@ -28,7 +28,11 @@ __all__ = [
 
 
 def figure_profiles(
-    rows: list[dict[str, Any]], groups: dict[str, str], learned: Sequence[str], path: Path
+    rows: list[dict[str, Any]],
+    groups: dict[str, str],
+    learned: Sequence[str],
+    path: Path,
+    oracles: Sequence[str] = (),
 ) -> bool:
     """Plot the performance profiles: one panel per plant condition.
 
@@ -42,6 +46,9 @@ def figure_profiles(
         Reported names of the learned controllers (drawn thick).
     path : Path
         PNG file.
+    oracles : sequence of str, optional
+        Reported names of the oracle bounds (drawn grey and dashed: a bound,
+        not a contender).
 
     Returns
     -------
@@ -55,8 +62,9 @@ def figure_profiles(
     names = list(dict.fromkeys(groups.get(r["policy"], r["policy"]) for r in rows))
     # The classical controllers in the palette, the learned ones in black and
     # strong shades on top of them.
-    classical = [n for n in names if n not in learned]
+    classical = [n for n in names if n not in learned and n not in oracles]
     colors = color_map(classical)
+    colors.update({n: "dimgray" for n in names if n in oracles})
     strong = ("black", "crimson", "darkblue", "darkgreen", "darkorange")
     colors.update(
         {n: strong[i % len(strong)] for i, n in enumerate(x for x in names if x in learned)}
@@ -83,6 +91,7 @@ def figure_profiles(
                 ax.plot(
                     taus, performance_profile(vals, taus), color=colors[name],
                     lw=2.2 if name in learned else 1.0, label=name,
+                    ls="--" if name in oracles else "-",
                 )  # fmt: skip
         ax.set_xscale("log")
         ax.set_xlabel("tau: NRMSE [%]")

@@ -39,7 +39,7 @@ from irs_gym.validation import ParameterError
 from train.evaluation.frequency import FREQUENCY_COLUMNS
 from train.evaluation.protocol import DESIGN_SPEED
 from train.evaluation.scale_transfer import read_scale_transfer
-from train.report.benchmark import benchmark_blocks, learned_names
+from train.report.benchmark import benchmark_blocks, learned_names, oracle_names
 from train.report.benchmark_figures import (
     figure_error_traces,
     figure_learning_curves,
@@ -233,13 +233,15 @@ def _lead_blocks(res: _Results) -> list[Block]:
     blocks = benchmark_blocks(res.rows, res.groups)
     name = "figures/performance_profiles.png"
     learned = learned_names(res.rows, res.groups)
-    if blocks and figure_profiles(res.rows, res.groups, learned, res.folder / name):
+    oracles = oracle_names(res.rows, res.groups)
+    if blocks and figure_profiles(res.rows, res.groups, learned, res.folder / name, oracles):
         blocks.append(Block("h2", "Performance profiles"))
         blocks.append(
             Block(
                 "p",
                 "The fraction of runs (maneuver x speed x car x training seed) with an NRMSE "
-                "at most tau, per plant condition; learned policies drawn thick.",
+                "at most tau, per plant condition; learned policies drawn thick"
+                + ("; the oracle bound grey and dashed." if oracles else "."),
             )
         )
         blocks.append(Block("figure", (name, "performance profiles")))
