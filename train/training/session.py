@@ -47,7 +47,7 @@ from train.common.cli import status
 from train.common.files import atomic_write_text, write_json
 from train.common.lock import LOCK_FILE
 from train.common.versions import versions
-from train.training.algos import algo_class
+from train.training.algos import algo_class, policy_class
 from train.training.build import (
     check_algo_kwargs,
     eval_env_kwargs,
@@ -406,7 +406,7 @@ def _build_model(
         if point is None:
             try:
                 model = cls(
-                    hp.policy, venv, seed=config.seed, device=config.device,
+                    policy_class(hp.policy), venv, seed=config.seed, device=config.device,
                     verbose=config.verbose, **hp.algo_kwargs,
                 )  # fmt: skip
             except (AssertionError, TypeError, ValueError) as exc:

@@ -106,7 +106,7 @@ class GymnasiumVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [self._per_env_info(info, i) for i in range(self.num_envs)]
-        return np.asarray(obs)
+        return _obs_map(obs, np.asarray)
 
     def step_async(self, actions: NDArray) -> None:
         """Store the actions for :meth:`step_wait`."""
@@ -118,7 +118,7 @@ class GymnasiumVecEnv(VecEnv):
             raise ParameterError("step_wait called without step_async")
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         self._actions = None
-        obs = np.array(obs)
+        obs = _obs_map(obs, np.array)  # (a copy; a Dict observation key by key)
         terminated = np.asarray(terminated, dtype=bool)
         truncated = np.asarray(truncated, dtype=bool)
         done = terminated | truncated
@@ -128,11 +128,13 @@ class GymnasiumVecEnv(VecEnv):
             mode = self.autoreset_mode
             if mode is AutoresetMode.SAME_STEP:
                 final = info["final_obs"]
-                terminal = {int(i): np.asarray(final[i]) for i in index}
+                terminal = {int(i): _obs_map(final[i], np.asarray) for i in index}
             else:
-                terminal = {int(i): obs[i].copy() for i in index}
+                terminal = {int(i): _obs_map(obs, lambda v, i=i: v[i].copy()) for i in index}
                 fresh, _ = self.venv.reset(options={"reset_mask": done})
-                obs[done] = np.asarray(fresh)[done]
+                for key, value in obs.items() if isinstance(obs, dict) else [(None, obs)]:
+                    new = fresh[key] if key is not None else fresh
+                    value[done] = np.asarray(new)[done]
             for i in index:
                 infos[i]["terminal_observation"] = terminal[int(i)]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
@@ -171,6 +173,13 @@ class GymnasiumVecEnv(VecEnv):
     ) -> list[bool]:
         """Return False for every env: the vector env has no per-env wrappers."""
         return [False for _ in self._get_indices(indices)]
+
+
+def _obs_map(obs: Any, fn: Callable[[Any], Any]) -> Any:
+    # fn on an observation array, or on each entry of a Dict observation.
+    if isinstance(obs, dict):
+        return {key: fn(value) for key, value in obs.items()}
+    return fn(obs)
 
 
 def make_vec_env(

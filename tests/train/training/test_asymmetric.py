@@ -1,0 +1,113 @@
+"""PPO with an asymmetric critic: the value sees the privileged entry, the action does not."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+from irs_gym.validation import ParameterError
+from tests.train.conftest import TINY_ENV, TINY_PPO
+from train.training.algos import policy_class
+from train.training.asymmetric import AsymmetricActorCriticPolicy, actor_observation
+from train.training.vec_env import make_vec_env
+
+ENV = {**TINY_ENV, "privileged": True, "randomize": "as_built", "speed": (2.0, 4.5)}
+
+
+@pytest.fixture(scope="module")
+def model():
+    from stable_baselines3 import PPO
+
+    venv = make_vec_env("IRS/YawTracking-v0", 4, "native", ENV, seed=0)
+    policy_kwargs = {"log_std_init": -2, "net_arch": {"pi": [32, 32], "vf": [32, 32]}}
+    model = PPO(
+        AsymmetricActorCriticPolicy, venv, seed=0, policy_kwargs=policy_kwargs, **TINY_PPO
+    )
+    model.learn(256)  # a few updates: the critic's weights on the privileged entry are nonzero
+    return model
+
+
+def _tensor(model, obs):
+    tensor, _ = model.policy.obs_to_tensor(obs)
+    return tensor
+
+
+def test_the_action_does_not_depend_on_the_privileged_entry(model):
+    venv = model.get_env()
+    obs = venv.reset()
+    other = {
+        "observation": obs["observation"],
+        "privileged": np.random.default_rng(1).uniform(0.5, 1.5, obs["privileged"].shape),
+    }
+    other["privileged"] = other["privileged"].astype(np.float32)
+    assert not np.array_equal(other["privileged"], obs["privileged"])
+    a1, _ = model.predict(obs, deterministic=True)
+    a2, _ = model.predict(other, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    with th.no_grad():
+        d1 = model.policy.get_distribution(_tensor(model, obs)).distribution
+        d2 = model.policy.get_distribution(_tensor(model, other)).distribution
+        th.testing.assert_close(d1.mean, d2.mean, rtol=0, atol=0)
+        th.testing.assert_close(d1.stddev, d2.stddev, rtol=0, atol=0)
+        v1 = model.policy.predict_values(_tensor(model, obs))
+        v2 = model.policy.predict_values(_tensor(model, other))
+    assert not th.equal(v1, v2)  # the critic does read it
+    # The actor alone runs on a Box observation.
+    a3, _ = model.predict(
+        actor_observation(obs["observation"], model.observation_space), deterministic=True
+    )
+    np.testing.assert_array_equal(a1, a3)
+
+
+def test_no_actor_gradient_flows_from_the_privileged_entry(model):
+    obs = _tensor(model, model.get_env().reset())
+    obs["privileged"].requires_grad_(True)
+    obs["observation"].requires_grad_(True)
+    mean = model.policy.get_distribution(obs).distribution.mean
+    mean.sum().backward()
+    assert obs["privileged"].grad is None or not obs["privileged"].grad.any()
+    assert obs["observation"].grad.abs().sum() > 0
+
+
+def test_needs_the_privileged_dict_observation():
+    def get_schedule_fn(value):
+        return lambda _: value
+
+    box = spaces.Box(-1, 1, (7,))
+    action = spaces.Box(-1, 1, (1,))
+    with pytest.raises(ParameterError, match="privileged=True"):
+        AsymmetricActorCriticPolicy(box, action, get_schedule_fn(1e-3))
+    wrong = spaces.Dict({"observation": box, "extra": box})
+    with pytest.raises(ParameterError, match="privileged=True"):
+        AsymmetricActorCriticPolicy(wrong, action, get_schedule_fn(1e-3))
+
+
+def test_selectable_by_name_in_irs_train(tmp_path: Path):
+    from train.evaluation.learned import load_model
+    from train.training.algos import ALGOS
+    from train.training.config import TrainConfig
+    from train.training.session import run_training
+
+    assert policy_class("AsymmetricMultiInputPolicy") is AsymmetricActorCriticPolicy
+    assert policy_class("MlpPolicy") == "MlpPolicy"
+    run = run_training(
+        TrainConfig(
+            algo="ppo",
+            timesteps=256,
+            n_envs=2,
+            seed=0,
+            env_kwargs=ENV,
+            hyperparams={**TINY_PPO, "policy": "AsymmetricMultiInputPolicy"},
+            eval_freq=0,
+            checkpoint_freq=0,
+            out=str(tmp_path / "run"),
+            progress_bar=False,
+        )
+    )
+    loaded = load_model(ALGOS["ppo"], Path(run) / "model.zip")
+    assert isinstance(loaded.policy, AsymmetricActorCriticPolicy)
+    assert isinstance(loaded.observation_space, spaces.Dict)
