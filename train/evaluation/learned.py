@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from numpy.typing import NDArray
 
 from irs_gym.observation import ObservationLayout
@@ -96,6 +97,9 @@ class LearnedPolicy:
         self.normalizer = normalizer
         self.index = index
         self.recurrent = recurrent
+        # An asymmetric-critic model (train.training.asymmetric) observes a Dict; its
+        # actor reads only "observation", so it runs on the documented observation.
+        self.privileged = isinstance(model.observation_space, spaces.Dict)
         # The deterministic action without SB3's per-call overhead, where it
         # is the same to the bit (train.evaluation.actor).
         self.actor = None if recurrent else deterministic_actor(model)
@@ -113,20 +117,27 @@ class LearnedPolicy:
         batch = obs[None] if single else obs
         if self.index is not None:
             batch = batch[:, self.index]
-        if self.normalizer is not None:
+        if self.privileged:
+            from train.training.asymmetric import actor_observation
+
+            batch = actor_observation(batch, self.model.observation_space)
+            if self.normalizer is not None:
+                batch = self.normalizer.normalize_obs(batch)
+        elif self.normalizer is not None:
             batch = self.normalizer.normalize_obs(batch).astype(np.float32)
+        n = 1 if single else obs.shape[0]
         start = None
         if episode_start is not None:
             start = np.asarray(episode_start, dtype=bool).reshape(-1)
         elif self.recurrent and state is None:
-            start = np.ones(batch.shape[0], bool)
+            start = np.ones(n, bool)
         if deterministic and self.actor is not None:
             action = self.actor(batch)
         else:
             action, state = self.model.predict(
                 batch, state=state, episode_start=start, deterministic=deterministic
             )
-        action = np.clip(np.asarray(action, dtype=np.float32).reshape(batch.shape[0], -1), -1, 1)
+        action = np.clip(np.asarray(action, dtype=np.float32).reshape(n, -1), -1, 1)
         return (action[0] if single else action), state
 
 
@@ -270,7 +281,10 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
                 f"run folder {str(run_dir)!r} normalizes but has no {VECNORMALIZE_FILE}"
             )
         normalizer = load_normalizer(stats)
-    if model.observation_space.shape != (layout.size,):
+    space = getattr(model.observation_space, "spaces", {}).get(
+        "observation", model.observation_space
+    )
+    if space.shape != (layout.size,):
         raise ParameterError(
             f"run {str(run_dir)!r}: the model's observation size {model.observation_space.shape} "
             f"does not match its env's ({layout.size},)"

@@ -42,9 +42,12 @@ PROTOCOL_ENV_OPTIONS: tuple[str, ...] = (
     "speed_profile",
     "sensor_arm",
     "yaw_rate_filter",
+    "privileged",
 )
 """Options the evaluation protocol sets (a run's values are not carried over): the
-speed, the maneuver, the as-built car and the sensor model."""
+speed, the maneuver, the as-built car and the sensor model, and ``privileged`` (only an
+oracle observes the true car; a run trained with an asymmetric critic is evaluated on
+the documented observation, which is all its actor reads)."""
 
 POLICY_ENV_OPTIONS: tuple[str, ...] = (
     "vehicle",

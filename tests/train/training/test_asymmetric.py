@@ -24,9 +24,7 @@ def model():
 
     venv = make_vec_env("IRS/YawTracking-v0", 4, "native", ENV, seed=0)
     policy_kwargs = {"log_std_init": -2, "net_arch": {"pi": [32, 32], "vf": [32, 32]}}
-    model = PPO(
-        AsymmetricActorCriticPolicy, venv, seed=0, policy_kwargs=policy_kwargs, **TINY_PPO
-    )
+    model = PPO(AsymmetricActorCriticPolicy, venv, seed=0, policy_kwargs=policy_kwargs, **TINY_PPO)
     model.learn(256)  # a few updates: the critic's weights on the privileged entry are nonzero
     return model
 
@@ -111,3 +109,39 @@ def test_selectable_by_name_in_irs_train(tmp_path: Path):
     loaded = load_model(ALGOS["ppo"], Path(run) / "model.zip")
     assert isinstance(loaded.policy, AsymmetricActorCriticPolicy)
     assert isinstance(loaded.observation_space, spaces.Dict)
+
+
+def test_a_run_is_evaluated_on_the_documented_observation(tmp_path: Path):
+    import gymnasium as gym
+
+    from train.evaluation.learned import load_run
+    from train.training.config import TrainConfig
+    from train.training.session import run_training
+
+    run = run_training(
+        TrainConfig(
+            algo="ppo",
+            timesteps=128,
+            n_envs=2,
+            seed=1,
+            env_kwargs=ENV,
+            hyperparams={**TINY_PPO, "policy": "AsymmetricMultiInputPolicy"},
+            eval_freq=0,
+            checkpoint_freq=0,
+            out=str(tmp_path / "run"),
+            progress_bar=False,
+        )
+    )
+    loaded = load_run(run)
+    assert "privileged" not in loaded.policy_env_kwargs
+    env = gym.make("IRS/YawTracking-v0", **loaded.policy_env_kwargs)
+    twin = gym.make("IRS/YawTracking-v0", privileged=True, **loaded.policy_env_kwargs)
+    policy = loaded.policy_for(env)
+    obs, _ = env.reset(seed=0)
+    dict_obs, _ = twin.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert action.shape == (1,)
+    # The same action as the model given the true privileged entry (normalized alike).
+    normalized = loaded.normalizer.normalize_obs({k: v[None] for k, v in dict_obs.items()})
+    expected, _ = loaded.model.predict(normalized, deterministic=True)
+    np.testing.assert_array_equal(action, np.clip(expected[0], -1, 1))
