@@ -51,7 +51,7 @@ training_conditions:
 # Scripted controllers evaluated on the same grid: every one the suite ships
 # (baselines.list_policies()).
 baselines: [open_loop, feedforward, feedforward_filtered, yaw_feedback, p, p_tuned, dac,
-            dac_inverse, dac_no_actuator, scheduled_dac, adaptive_dac, robust_dac]
+            dac_inverse, dac_no_actuator, scheduled_dac, adaptive_dac, robust_dac, dac_oracle]
 
 # The evaluation grid of every controller (train.evaluate.EvalSettings).
 evaluation:
