@@ -13,7 +13,7 @@ from irs_gym.validation import ParameterError
 from .helpers import make_env
 
 ALL = [n for n in baselines.list_policies() if baselines.policy_kind(n) == "classical"]
-"""The classical policies (the oracle needs a privileged env: tests/baselines/test_dac_oracle.py)."""
+"""The classical policies (the oracle needs a privileged env: see test_dac_oracle.py)."""
 DRIVER = {"driver": "multisine", "driver_options": {"amplitude": (0.4, 0.6)}}
 
 
