@@ -20,6 +20,12 @@ no design (an infeasible or unstable one), that episode runs the nominal
 design and :attr:`DACOraclePolicy.fallbacks` counts it (a warning says so).
 A treadmill speed profile that changes the speed within an episode is not
 followed: the design is made at the episode's first speed.
+
+It designs for an env whenever that env's state is at rest (``state=None``,
+or ``episode_start`` true), from the observation of that call: pass
+``episode_start`` with the first observation of every episode, SB3's
+convention (a vector env with same-step autoreset, or the evaluation
+rollouts, which run one episode per env).
 """
 
 from __future__ import annotations

@@ -145,3 +145,36 @@ def test_a_run_is_evaluated_on_the_documented_observation(tmp_path: Path):
     normalized = loaded.normalizer.normalize_obs({k: v[None] for k, v in dict_obs.items()})
     expected, _ = loaded.model.predict(normalized, deterministic=True)
     np.testing.assert_array_equal(action, np.clip(expected[0], -1, 1))
+
+
+@pytest.mark.parametrize("mode", ["SameStep", "Disabled"])
+def test_the_sb3_adapter_passes_dict_observations_through_resets(mode):
+    import gymnasium as gym
+
+    from train.training.vec_env import GymnasiumVecEnv
+
+    kwargs = {**ENV, "episode_length": 0.05, "autoreset_mode": mode}
+    make = {"num_envs": 2, "vectorization_mode": "vector_entry_point"}
+    venv = GymnasiumVecEnv(gym.make_vec("IRS/YawTracking-v0", **make, **kwargs))
+    plain = GymnasiumVecEnv(
+        gym.make_vec("IRS/YawTracking-v0", **make, **{**kwargs, "privileged": False})
+    )
+    venv.seed(3)
+    plain.seed(3)
+    obs, ref = venv.reset(), plain.reset()
+    ends = 0
+    for k in range(12):
+        np.testing.assert_array_equal(obs["observation"], ref)
+        actions = np.full((2, 1), 0.1 * k, np.float32)
+        venv.step_async(actions)
+        plain.step_async(actions)
+        (obs, _, done, infos), (ref, _, _, ref_infos) = venv.step_wait(), plain.step_wait()
+        for i in np.flatnonzero(done):
+            ends += 1
+            terminal = infos[i]["terminal_observation"]
+            np.testing.assert_array_equal(
+                terminal["observation"], ref_infos[i]["terminal_observation"]
+            )
+            assert terminal["privileged"].shape == (15,)
+            assert not np.array_equal(terminal["privileged"], obs["privileged"][i])  # a new car
+    assert ends == 4  # two 5-step episodes ended in each env
