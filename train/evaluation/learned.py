@@ -1,7 +1,7 @@
 """A saved ``irs-train`` run as a policy with the common ``predict`` interface.
 
-:func:`load_run` reads a run folder (see :mod:`train.training.runs`): the model, its
-``VecNormalize`` statistics and the env options it was trained with. Bound to
+:func:`load_run` reads a run folder (see :mod:`train.training.runs`): the policy, its
+observation statistics and the env options it was trained with. Bound to
 an evaluation env (:meth:`LoadedRun.policy_for`), it is a policy like the
 scripted baselines::
 
@@ -12,10 +12,24 @@ on by name (so a model trained on ``IRS/YawTracking-v0`` runs on the
 treadmill, whose observation only adds entries), normalizes them with the
 saved statistics (frozen), asks the model, and for a residual run adds the
 base controller's command (:mod:`train.training.residual`).
+
+Loading runs no code from the folder: the policy is rebuilt from
+``policy.json`` and its weights (``policy.pt``, read with
+``torch.load(..., weights_only=True)``), the statistics come from
+``vecnormalize.npz`` and the options from ``config.yaml``
+(:mod:`train.training.loading`). A folder written before those files existed
+is loaded with SB3's pickles, after a one-line warning that it must be
+trusted.
+
+The benchmark's published runs ship with the package (:data:`PRETRAINED_DIR`,
+only those plain-data files): ``load_run("pretrained:ppo_s0")`` loads one
+by name, and :func:`list_pretrained` names them.
 """
 
 from __future__ import annotations
 
+import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,16 +37,48 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+import irs_gym
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from train.evaluation.actor import deterministic_actor
 from train.training.algos import RECURRENT_ALGOS, algo_class
 from train.training.env_options import POLICY_ENV_OPTIONS, env_kwargs_from_mapping
 from train.training.envs import make_env
-from train.training.loading import load_model, load_normalizer
+from train.training.loading import (
+    POLICY_META_FILE,
+    SAFE_NORMALIZER_FILE,
+    has_safe_files,
+    load_model,
+    load_normalizer,
+    load_safe_model,
+    load_safe_normalizer,
+    trust_warning,
+)
 from train.training.runs import CONFIG_FILE, MODEL_FILE, VECNORMALIZE_FILE, read_run_config
 
-__all__ = ["LearnedPolicy", "LoadedRun", "load_run", "observation_index"]
+__all__ = [
+    "PRETRAINED_DIR",
+    "PRETRAINED_INDEX",
+    "PRETRAINED_PREFIX",
+    "LearnedPolicy",
+    "LoadedRun",
+    "list_pretrained",
+    "load_run",
+    "observation_index",
+    "pretrained_index",
+    "pretrained_run_dir",
+]
+
+PRETRAINED_PREFIX = "pretrained:"
+"""Prefix of a shipped run's name (``load_run("pretrained:ppo_s0")``)."""
+
+PRETRAINED_DIR = Path(irs_gym.__file__).resolve().parent / "pretrained"
+"""The shipped runs, one folder per name (package data of ``irs_gym``)."""
+
+PRETRAINED_INDEX = "index.json"
+"""The shipped runs' index in :data:`PRETRAINED_DIR`: name -> algorithm, seed, budget, source."""
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
 def observation_index(source: ObservationLayout, target: ObservationLayout) -> NDArray[np.intp]:
@@ -221,15 +267,80 @@ class LoadedRun:
         return policy
 
 
+def list_pretrained() -> list[str]:
+    """Return the names of the shipped runs (``load_run("pretrained:<name>")``), sorted.
+
+    Returns
+    -------
+    list of str
+        Each a folder of :data:`PRETRAINED_DIR` with a ``config.yaml`` and a
+        ``policy.json``; empty when none is shipped.
+    """
+    root = PRETRAINED_DIR
+    if not root.is_dir():
+        return []
+    return sorted(
+        d.name
+        for d in root.iterdir()
+        if d.is_dir() and (d / CONFIG_FILE).is_file() and (d / POLICY_META_FILE).is_file()
+    )
+
+
+def pretrained_index() -> dict[str, Any]:
+    """Return the shipped runs' index (:data:`PRETRAINED_INDEX`; empty when none is shipped).
+
+    Returns
+    -------
+    dict
+        ``runs`` (name -> ``algo``, ``seed``, ``residual``, ``timesteps``...)
+        and where they come from.
+    """
+    path = PRETRAINED_DIR / PRETRAINED_INDEX
+    if not path.is_file():
+        return {"runs": {}}
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ParameterError(f"{str(path)!r} is not readable JSON: {exc}") from None
+
+
+def pretrained_run_dir(name: str) -> Path:
+    """Return the folder of the shipped run ``name`` (``"ppo_s0"`` or ``"pretrained:ppo_s0"``).
+
+    Parameters
+    ----------
+    name : str
+        The run's name, with or without :data:`PRETRAINED_PREFIX`.
+
+    Returns
+    -------
+    Path
+        Its folder in :data:`PRETRAINED_DIR`.
+
+    Raises
+    ------
+    ParameterError
+        For a name that is not one of :func:`list_pretrained` (the names listed).
+    """
+    name = str(name).removeprefix(PRETRAINED_PREFIX)
+    known = list_pretrained()
+    if not _NAME.fullmatch(name) or name not in known:
+        shipped = ", ".join(known) if known else "none are shipped in this installation"
+        raise ParameterError(f"no pretrained run {name!r}; pretrained runs: {shipped}")
+    return PRETRAINED_DIR / name
+
+
 def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "cpu") -> LoadedRun:
-    """Load a run folder.
+    """Load a run folder, or a shipped run by name; nothing in it is unpickled when it can be.
 
     Parameters
     ----------
     run_dir : str or Path
-        The run folder.
+        The run folder, or ``"pretrained:<name>"`` for a shipped run
+        (:func:`list_pretrained`).
     model_file : str, optional
-        Model inside it (default ``model.zip``; e.g. ``best/best_model.zip``).
+        Weights inside it (default the final policy, ``policy.pt``; e.g.
+        ``best/best_model.zip``, whose weights entry is read the same way).
     device : str, optional
         Torch device. Default ``"cpu"``.
 
@@ -242,17 +353,32 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
     ------
     ParameterError
         If the folder is not a run folder, or one of its files (``config.yaml``,
-        the model, ``vecnormalize.pkl``) is malformed, truncated or corrupt
-        (one line naming the file).
+        ``policy.json``, the weights, the statistics) is malformed, truncated
+        or corrupt (one line naming the file).
+
+    Notes
+    -----
+    A folder with ``policy.json``, ``policy.pt`` (and ``vecnormalize.npz``
+    when the run normalizes) is loaded from those and ``config.yaml`` alone:
+    weights through ``torch.load(..., weights_only=True)``, statistics from
+    plain arrays, options from YAML. A folder without them (written by an
+    older irs-gym) is loaded with SB3's ``model.zip`` and ``vecnormalize.pkl``,
+    which are pickles and can run code: a one-line warning on stderr says so
+    first. Load such folders only when you trust where they come from.
     """
+    if isinstance(run_dir, str) and run_dir.startswith(PRETRAINED_PREFIX):
+        run_dir = pretrained_run_dir(run_dir)
     run_dir = Path(run_dir)
-    config = read_run_config(run_dir)
+    config = read_run_config(run_dir, require_model=False)
     config_path = run_dir / CONFIG_FILE
+    normalizes = config.get("normalize") is not None
+    safe = has_safe_files(run_dir, normalizes=normalizes)
     path = run_dir / (model_file or MODEL_FILE)
-    if not path.is_file():
+    if (model_file is not None or not safe) and not path.is_file():
         raise ParameterError(f"run folder {str(run_dir)!r} has no {model_file or MODEL_FILE}")
     try:
-        cls = algo_class(str(config["irs_train"].get("algo")))
+        algo = str(config["irs_train"].get("algo"))
+        cls = algo_class(algo)
         env_id = str(config.get("env_id"))
         env_kwargs = env_kwargs_from_mapping(config.get("env_kwargs"))
         probe = make_env(env_id, env_kwargs)
@@ -261,15 +387,28 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
         raise ParameterError(f"{where!r} is not a valid irs-train config: {exc}") from None
     layout = probe.unwrapped.observation_layout
     probe.close()
-    model = load_model(cls, path, device=device)
-    normalizer = None
-    stats = run_dir / VECNORMALIZE_FILE
-    if config.get("normalize") is not None:
-        if not stats.is_file():
+    normalizer: Any = None
+    if safe:
+        model: Any = load_safe_model(run_dir, None if model_file is None else path, device=device)
+        if model.algo != algo:
             raise ParameterError(
-                f"run folder {str(run_dir)!r} normalizes but has no {VECNORMALIZE_FILE}"
+                f"{str(run_dir / POLICY_META_FILE)!r} describes a {model.algo} policy, "
+                f"{str(config_path)!r} a {algo} run"
             )
-        normalizer = load_normalizer(stats)
+        if normalizes:
+            normalizer = load_safe_normalizer(
+                run_dir / SAFE_NORMALIZER_FILE, model.observation_space.shape
+            )
+    else:
+        trust_warning(run_dir, f"it has no {POLICY_META_FILE}, written by an older irs-gym")
+        model = load_model(cls, path, device=device)
+        stats = run_dir / VECNORMALIZE_FILE
+        if normalizes:
+            if not stats.is_file():
+                raise ParameterError(
+                    f"run folder {str(run_dir)!r} normalizes but has no {VECNORMALIZE_FILE}"
+                )
+            normalizer = load_normalizer(stats, model.observation_space.shape)
     if model.observation_space.shape != (layout.size,):
         raise ParameterError(
             f"run {str(run_dir)!r}: the model's observation size {model.observation_space.shape} "

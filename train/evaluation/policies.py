@@ -1,8 +1,10 @@
 """The controllers an evaluation runs: scripted baselines by name, trained runs by folder.
 
 :func:`resolve_policies` turns ``--policies`` items (baseline names, run
-folders, ``LABEL=PATH``) into :class:`PolicySource` objects, each of which
-builds its policy for one evaluation env.
+folders, the shipped runs as ``pretrained:<name>``, ``LABEL=...``) into
+:class:`PolicySource` objects, each of which builds its policy for one
+evaluation env. A run is loaded by :func:`train.evaluation.learned.load_run`
+(no unpickling, see there).
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from typing import Any
 
 import baselines
 from irs_gym.validation import ParameterError
-from train.training.runs import is_run_dir
+from train.training.loading import POLICY_META_FILE
+from train.training.runs import CONFIG_FILE, MODEL_FILE
 
 __all__ = ["PolicySource", "resolve_policies"]
 
@@ -30,7 +33,7 @@ class PolicySource:
     kind : str
         ``"baseline"`` or ``"learned"``.
     source : str
-        Baseline name or run folder.
+        Baseline name, run folder or ``pretrained:<name>``.
     env_kwargs : dict
         Env options the controller needs in every evaluation env (a run's
         observation options; empty for baselines).
@@ -50,13 +53,24 @@ class PolicySource:
     treadmill_only: bool = False
 
 
+def _is_run_dir(path: Path) -> bool:
+    # A run folder: config.yaml, and the policy (plain-data files or SB3's zip).
+    return (
+        path.is_dir()
+        and (path / CONFIG_FILE).is_file()
+        and ((path / POLICY_META_FILE).is_file() or (path / MODEL_FILE).is_file())
+    )
+
+
 def resolve_policies(specs: Sequence[str], device: str = "cpu") -> list[PolicySource]:
     """Turn ``--policies`` items into :class:`PolicySource` objects.
 
     Parameters
     ----------
     specs : sequence of str
-        Baseline names, run folders, or ``LABEL=RUN_FOLDER`` / ``LABEL=BASELINE``.
+        Baseline names, run folders, shipped runs ``pretrained:<name>``
+        (labelled ``<name>``), or ``LABEL=RUN_FOLDER`` / ``LABEL=BASELINE`` /
+        ``LABEL=pretrained:<name>``.
     device : str, optional
         Torch device for the models.
 
@@ -68,8 +82,11 @@ def resolve_policies(specs: Sequence[str], device: str = "cpu") -> list[PolicySo
     Raises
     ------
     ParameterError
-        For an unknown baseline, a missing or invalid run folder, or a repeated label.
+        For an unknown baseline or pretrained run, a missing or invalid run
+        folder, or a repeated label.
     """
+    from train.evaluation.learned import PRETRAINED_PREFIX
+
     if not specs:
         raise ParameterError("--policies needs at least one baseline name or run folder")
     out: list[PolicySource] = []
@@ -89,22 +106,31 @@ def resolve_policies(specs: Sequence[str], device: str = "cpu") -> list[PolicySo
                 )
             )
             continue
-        path = Path(target)
-        if not path.exists():
-            raise ParameterError(
-                f"policy {target!r} is neither a baseline ({', '.join(known)}) nor an existing "
-                "run folder"
-            )
-        if not is_run_dir(path):
-            raise ParameterError(f"{target!r} is not a run folder (no config.yaml and model.zip)")
-        from train.evaluation.learned import load_run
+        from train.evaluation.learned import load_run, pretrained_run_dir
 
-        run = load_run(path, device=device)
+        if target.startswith(PRETRAINED_PREFIX):
+            name = pretrained_run_dir(target).name
+            run = load_run(target, device=device)
+            default_label, source = name, target
+        else:
+            path = Path(target)
+            if not path.exists():
+                raise ParameterError(
+                    f"policy {target!r} is neither a baseline ({', '.join(known)}), a pretrained "
+                    "run (pretrained:<name>) nor an existing run folder"
+                )
+            if not _is_run_dir(path):
+                raise ParameterError(
+                    f"{target!r} is not a run folder (no {CONFIG_FILE} with {POLICY_META_FILE} "
+                    f"or {MODEL_FILE})"
+                )
+            run = load_run(path, device=device)
+            default_label, source = path.resolve().name, str(path)
         out.append(
             PolicySource(
-                label=label or path.resolve().name,
+                label=label or default_label,
                 kind="learned",
-                source=str(path),
+                source=source,
                 env_kwargs=run.policy_env_kwargs,
                 make=run.policy_for,
                 treadmill_only=run.layout.treadmill,

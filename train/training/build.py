@@ -17,6 +17,7 @@ from train.training.algos import algo_class
 from train.training.config import EVAL_SEED_OFFSET, TrainConfig
 from train.training.envs import make_env
 from train.training.hyperparams import Hyperparams, load_hyperparams, resolve_hyperparams
+from train.training.loading import write_safe_files
 from train.training.runs import (
     CHECKPOINTS_DIR,
     MODEL_FILE,
@@ -297,6 +298,7 @@ def save_model(model: Any, venv: Any, run_dir: Path, off_policy: bool) -> None:
     if off_policy and hasattr(model, "save_replay_buffer"):
         atomic_replace(run_dir / REPLAY_BUFFER_FILE, lambda tmp: model.save_replay_buffer(str(tmp)))
     atomic_replace(run_dir / MODEL_FILE, lambda tmp: model.save(str(tmp)))
+    write_safe_files(model, venv, run_dir)  # what evaluation loads with no unpickling
 
 
 _SET_BY_IRS_TRAIN = {"policy": "the file's policy", "env": "the run", "seed": "--seed",

@@ -20,14 +20,18 @@ constructor as is):
 ``policy``          SB3 policy name (``MlpPolicy``, ``MlpLstmPolicy``)
 ``n_envs``          number of envs (``--n-envs`` overrides)
 ``normalize``       ``VecNormalize``: bool, or a dict / dict string of its
-                    keyword arguments (``norm_obs``, ``norm_reward``, ``gamma``...)
+                    keyword arguments (:data:`NORMALIZE_KEYS`: ``norm_obs``,
+                    ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``,
+                    ``epsilon``; any other key is refused)
 ``policy_kwargs``   dict or dict string; names allowed: ``nn.<Module>`` and
                     ``th.optim.<Optimizer>`` / ``optim.<Optimizer>`` (torch)
 ``env_kwargs``      the env's options (irs-gym extension; ``--env-kwargs``
                     and the convenience flags are merged on top)
 ``env_wrapper``     dotted path, or list of paths / ``{path: kwargs}``, of
                     Gymnasium wrappers applied to each env (not with the
-                    native vector env)
+                    native vector env): each must name a subclass of
+                    ``gymnasium.Wrapper`` whose constructor takes those
+                    kwargs, or it is refused when the entry is resolved
 ``noise_type``,     action noise of off-policy algorithms: ``normal`` or
 ``noise_std``       ``ornstein-uhlenbeck`` with that std (per unit action)
 ``lin_<x>``         any value written ``lin_<x>`` (``learning_rate``,
@@ -47,6 +51,8 @@ import ast
 import copy
 import functools
 import importlib
+import inspect
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,6 +64,7 @@ from irs_gym.validation import ParameterError
 
 __all__ = [
     "HYPERPARAMS_DIR",
+    "NORMALIZE_KEYS",
     "Hyperparams",
     "load_hyperparams",
     "parse_expression",
@@ -66,6 +73,11 @@ __all__ = [
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
 """The shipped hyperparameter files, one ``<algo>.yml`` per algorithm."""
+
+NORMALIZE_KEYS: tuple[str, ...] = (
+    "norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon",
+)  # fmt: skip
+"""The ``VecNormalize`` keyword arguments ``normalize`` may set (``training`` is irs-train's)."""
 
 _UNSUPPORTED = ("frame_stack", "callback", "vec_env_wrapper")
 _NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
@@ -235,14 +247,36 @@ def _as_dict(value: Any, key: str) -> dict[str, Any]:
     return dict(value)
 
 
-def _import(path: str) -> Any:
+def _import(path: str) -> type[Any]:
+    # The Gymnasium wrapper class a dotted path names; anything else is refused.
+    import gymnasium
+
+    if not isinstance(path, str):
+        raise ParameterError(f"env_wrapper must be a dotted path module.Class, got {path!r}")
     module, _, name = path.rpartition(".")
-    if not module:
+    if not module or not all(part.isidentifier() for part in path.split(".")):
         raise ParameterError(f"env_wrapper {path!r} must be a dotted path module.Class")
     try:
-        return getattr(importlib.import_module(module), name)
+        value = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError):
         raise ParameterError(f"env_wrapper {path!r} cannot be imported") from None
+    if not (isinstance(value, type) and issubclass(value, gymnasium.Wrapper)):
+        raise ParameterError(
+            f"env_wrapper {path!r} is not a gymnasium.Wrapper subclass (got "
+            f"{type(value).__name__} {value!r:.60}); only Gymnasium wrapper classes are accepted"
+        )
+    return value
+
+
+def _check_wrapper_kwargs(path: str, cls: type[Any], kwargs: dict[str, Any]) -> None:
+    try:
+        signature = inspect.signature(cls)
+    except (TypeError, ValueError):  # no signature to check against
+        return
+    try:
+        signature.bind(None, **kwargs)
+    except TypeError as exc:
+        raise ParameterError(f"env_wrapper {path!r} does not take {kwargs!r}: {exc}") from None
 
 
 def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
@@ -250,16 +284,42 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
     out = []
     for item in items:
         if isinstance(item, str):
-            out.append((item, {}))
+            path, kwargs = item, {}
         elif isinstance(item, dict) and len(item) == 1:
             ((path, kwargs),) = item.items()
-            out.append((path, dict(kwargs or {})))
+            if kwargs is not None and not isinstance(kwargs, dict):
+                raise ParameterError(
+                    f"env_wrapper {path!r}: kwargs must be a mapping, got {kwargs!r}"
+                )
+            kwargs = dict(kwargs or {})
         else:
             raise ParameterError(
                 f"env_wrapper entries must be 'module.Class' or {{'module.Class': kwargs}}, "
                 f"got {item!r}"
             )
+        _check_wrapper_kwargs(path, _import(path), kwargs)
+        out.append((path, kwargs))
     return out
+
+
+def _check_normalize(normalize: dict[str, Any], key: str) -> dict[str, Any]:
+    # Only VecNormalize's user keys, each of its type and range.
+    for name, value in normalize.items():
+        if name not in NORMALIZE_KEYS:
+            raise ParameterError(
+                f"{key} has unknown key {name!r}; allowed: {', '.join(NORMALIZE_KEYS)}"
+            )
+        if name in ("norm_obs", "norm_reward"):
+            if not isinstance(value, bool):
+                raise ParameterError(f"{key}.{name} must be True or False, got {value!r}")
+            continue
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if name == "gamma":
+            if not (number and 0 < value <= 1):
+                raise ParameterError(f"{key}.gamma must be a number in (0, 1], got {value!r}")
+        elif not (number and math.isfinite(value) and value > 0):
+            raise ParameterError(f"{key}.{name} must be a finite number > 0, got {value!r}")
+    return normalize
 
 
 @dataclass
@@ -347,9 +407,12 @@ def resolve_hyperparams(
         normalize = {} if normalize_value else None
     else:
         normalize = _as_dict(normalize_value, "normalize")
+    if normalize is not None:
+        _check_normalize(normalize, "normalize")
     normalize_kwargs = hp.pop("normalize_kwargs", None)
     if normalize_kwargs is not None:
-        normalize = {**(normalize or {}), **_as_dict(normalize_kwargs, "normalize_kwargs")}
+        extra = _check_normalize(_as_dict(normalize_kwargs, "normalize_kwargs"), "normalize_kwargs")
+        normalize = {**(normalize or {}), **extra}
     env_kwargs = _as_dict(hp.pop("env_kwargs", {}) or {}, "env_kwargs")
     wrappers = _wrappers(hp.pop("env_wrapper")) if "env_wrapper" in hp else []
     if "policy_kwargs" in hp:

@@ -63,7 +63,7 @@ from train.training.build import (
 from train.training.config import TrainConfig
 from train.training.env_options import env_kwargs_from_mapping, resolved_env_options
 from train.training.hyperparams import Hyperparams, resolve_hyperparams
-from train.training.loading import ResumePoint, resume_point
+from train.training.loading import ResumePoint, resume_point, trust_warning
 from train.training.residual import zero_correction
 from train.training.runs import (
     CONFIG_FILE,
@@ -275,6 +275,7 @@ def resume_training(
     with lock_run_folder(run_dir):
         record = read_run_config(run_dir, require_model=False)
         config, hp = _resumed_config(record, run_dir, progress_bar, torch_threads)
+        trust_warning(run_dir, "a resume needs SB3's full load", "irs-train")
         point = resume_point(
             run_dir, algo_class(config.algo), normalize=hp.normalize is not None,
             device=config.device,
@@ -301,6 +302,10 @@ def _resumed_config(
     # anything wrong there is one line naming the file.
     path = run_dir / CONFIG_FILE
     check_run_record(record, path)
+    if not isinstance(record.get("sessions"), list):
+        raise ParameterError(
+            f"{str(path)!r} is not a valid irs-train config: it has no 'sessions' list"
+        )
     fields_ = {f.name for f in dataclasses.fields(TrainConfig)}
     try:
         args = {k: v for k, v in record["irs_train"].items() if k in fields_}
@@ -399,7 +404,14 @@ def _build_model(
     cls = algo_class(config.algo)
     try:
         if point is not None and point.normalizer is not None and hp.normalize is not None:
-            venv = VecNormalize.load(str(point.normalizer), with_residual(venv, config, env_kwargs))
+            inner = with_residual(venv, config, env_kwargs)
+            try:
+                venv = VecNormalize.load(str(point.normalizer), inner)
+            except (AssertionError, ValueError) as exc:  # statistics of another env
+                raise ParameterError(
+                    f"{str(point.normalizer)!r} does not fit the run's env "
+                    f"{inner.observation_space.shape}: {_reason(exc)}"
+                ) from None
             venv.training = True
         else:
             venv = wrap_vec_env(venv, config, hp, env_kwargs, training=True)
@@ -416,7 +428,12 @@ def _build_model(
             if config.residual is not None:
                 zero_correction(model)  # a residual starts as exactly its base
             return venv, model
-        model = cls.load(str(point.model), env=venv, device=config.device)
+        try:
+            model = cls.load(str(point.model), env=venv, device=config.device)
+        except (AssertionError, ValueError) as exc:  # a model of another env
+            raise ParameterError(
+                f"{str(point.model)!r} does not fit the run's env: {_reason(exc)}"
+            ) from None
         model.set_random_seed(seed)  # SB3's load reseeds with the run's own seed
         buffer = run_dir / REPLAY_BUFFER_FILE
         if config.algo in ("sac", "td3") and buffer.is_file():
