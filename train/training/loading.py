@@ -599,7 +599,7 @@ def load_safe_normalizer(
     if not path.is_file():
         raise ParameterError(f"{str(path)!r} does not exist")
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
             mean = np.asarray(data["obs_mean"], np.float64)
             var = np.asarray(data["obs_var"], np.float64)
             clip_obs = float(data["clip_obs"])

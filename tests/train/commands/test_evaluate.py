@@ -1,4 +1,9 @@
-"""irs-eval on damaged run folders: one line naming the file and what is wrong, status 2."""
+"""irs-eval on damaged run folders: one line naming the file and what is wrong, status 2.
+
+SB3's own files are read only for a folder without ``policy.json`` (written
+by an older irs-gym): those damages remove it first, and then the one-line
+warning that the folder must be trusted comes before the error.
+"""
 
 from __future__ import annotations
 
@@ -43,11 +48,17 @@ def test_a_damaged_run_file_is_one_line_naming_it(
 ) -> None:
     name, spoil, needle = DAMAGES[damage]
     run = Path(shutil.copytree(tiny_run, tmp_path / "run"))
+    legacy = name in ("model.zip", "vecnormalize.pkl")
+    if legacy:
+        (run / "policy.json").unlink()
     spoil(run / name)
     argv = ["--policies", str(run), "--speeds", "3", "--maneuvers", "sine", "--seeds", "1",
             "--no-frequency", "--no-progress", "--out", str(tmp_path / "out")]  # fmt: skip
     assert main(argv) == 2
     err = capsys.readouterr().err
+    if legacy:
+        warning, err = err.split("\n", 1)
+        assert "load only run folders you trust" in warning
     assert err.count("\n") == 1, err
     assert err.startswith("irs-eval: error: ")
     assert f"'{run / name}'" in err

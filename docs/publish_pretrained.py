@@ -1,0 +1,193 @@
+"""Publish a benchmark's trained runs as the package's pretrained policies.
+
+Run from the repository root after ``irs-bench`` (and after
+``docs/publish_benchmark.py``, which replaces ``docs/benchmark/latest/``)::
+
+    python docs/publish_pretrained.py irs_bench_output
+
+It copies each trained run of the output folder (``runs/<label>/``: ``ppo_s0``,
+``ppo_residual_s1``...) into ``irs_gym/pretrained/<label>/``, keeping only the
+files that load with no code run (:mod:`train.training.loading`):
+
+- ``config.yaml`` (the run's configuration), ``policy.json`` and
+  ``policy.pt`` (the policy and its weights), ``vecnormalize.npz`` (the
+  observation statistics), ``residual_authority.json`` (a residual run's
+  gain) and ``versions.json``;
+- ``metrics.csv``: the run's rows of the benchmark's ``metrics.csv``, so that
+  ``irs-eval --policies pretrained:<label>`` can be checked against them.
+
+It writes ``irs_gym/pretrained/index.json`` (name -> algorithm, seed,
+residual base, steps, the benchmark's command and commit), removes the runs
+an earlier publication shipped, and copies the benchmark's ``metrics.csv``
+into ``docs/benchmark/latest/``. SB3's pickles (``model.zip``,
+``vecnormalize.pkl``) are never shipped. A run is then loaded by name:
+``irs_gym.load_run("pretrained:ppo_s0")``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import re
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as a script from anywhere: import this checkout
+    sys.path.insert(0, str(ROOT))
+
+from irs_gym.validation import ParameterError  # noqa: E402
+from train.evaluation.learned import PRETRAINED_DIR, PRETRAINED_INDEX  # noqa: E402
+from train.training.authority import AUTHORITY_FILE  # noqa: E402
+from train.training.loading import (  # noqa: E402
+    POLICY_META_FILE,
+    POLICY_WEIGHTS_FILE,
+    SAFE_NORMALIZER_FILE,
+    has_safe_files,
+)
+from train.training.runs import CONFIG_FILE, VERSIONS_FILE, read_run_config, run_totals  # noqa: E402
+
+__all__ = ["DOCS_METRICS", "SHIPPED_FILES", "publish_pretrained"]
+
+SHIPPED_FILES: tuple[str, ...] = (
+    CONFIG_FILE, POLICY_META_FILE, POLICY_WEIGHTS_FILE, SAFE_NORMALIZER_FILE, AUTHORITY_FILE,
+    VERSIONS_FILE,
+)  # fmt: skip
+"""The files of a run that are shipped (each when the run has it); none is a pickle."""
+
+DOCS_METRICS = ROOT / "docs" / "benchmark" / "latest" / "metrics.csv"
+"""Where the benchmark's ``metrics.csv`` is published beside its report."""
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+def _metric_rows(metrics: Path, label: str) -> tuple[list[str], list[dict[str, str]]]:
+    with metrics.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        rows = [row for row in reader if row["policy"] == label]
+        return list(reader.fieldnames or []), rows
+
+
+def publish_pretrained(
+    bench_out: str | Path,
+    dest: str | Path = PRETRAINED_DIR,
+    *,
+    labels: list[str] | None = None,
+    docs_metrics: str | Path | None = DOCS_METRICS,
+) -> dict[str, Any]:
+    """Copy a benchmark's trained runs into the pretrained folder and write its index.
+
+    Parameters
+    ----------
+    bench_out : str or Path
+        A finished ``irs-bench`` output folder (``runs/``, ``metrics.csv``,
+        ``bench.json``).
+    dest : str or Path, optional
+        The pretrained folder (default the package's, :data:`PRETRAINED_DIR`).
+    labels : list of str, optional
+        The runs to publish (default every run under ``runs/``).
+    docs_metrics : str or Path or None, optional
+        Where to copy the benchmark's ``metrics.csv`` (None: nowhere).
+
+    Returns
+    -------
+    dict
+        The index written to ``dest/index.json``.
+
+    Raises
+    ------
+    ParameterError
+        If the folder holds no trained run, a run lacks the files that load
+        with no code run (it was trained before they existed: retrain it),
+        or has no rows in ``metrics.csv``.
+    """
+    bench_out, dest = Path(bench_out), Path(dest)
+    runs_dir, metrics = bench_out / "runs", bench_out / "metrics.csv"
+    if not runs_dir.is_dir() or not metrics.is_file():
+        raise ParameterError(
+            f"{str(bench_out)!r} is not a finished irs-bench output (no runs/ or metrics.csv)"
+        )
+    found = sorted(d.name for d in runs_dir.iterdir() if (d / CONFIG_FILE).is_file())
+    chosen = found if labels is None else list(labels)
+    missing = sorted(set(chosen) - set(found))
+    if not chosen or missing:
+        raise ParameterError(
+            f"{str(runs_dir)!r} has no trained run {missing or ''}; it has {found}"
+        )
+    bench, tables = bench_out / "bench.json", bench_out / "metrics.json"
+    command = json.loads(bench.read_text()).get("command") if bench.is_file() else None
+    built = json.loads(tables.read_text()).get("versions") if tables.is_file() else None
+    prepared: dict[str, tuple[Path, dict[str, Any], list[str], list[dict[str, str]]]] = {}
+    for label in chosen:
+        run = runs_dir / label
+        if not _NAME.fullmatch(label):
+            raise ParameterError(f"run name {label!r} must match {_NAME.pattern}")
+        config = read_run_config(run, require_model=False)
+        if not has_safe_files(run, normalizes=config.get("normalize") is not None):
+            raise ParameterError(
+                f"run {str(run)!r} has no {POLICY_META_FILE} and {POLICY_WEIGHTS_FILE} (trained "
+                "by an older irs-gym): rerun irs-bench with --retrain"
+            )
+        columns, rows = _metric_rows(metrics, label)
+        if not rows:
+            raise ParameterError(f"{str(metrics)!r} has no row of policy {label!r}")
+        prepared[label] = (run, config, columns, rows)
+    dest.mkdir(parents=True, exist_ok=True)
+    for old in dest.iterdir():  # what an earlier publication shipped
+        if old.is_dir() and (old / CONFIG_FILE).is_file():
+            shutil.rmtree(old)
+    entries: dict[str, Any] = {}
+    for label, (run, config, columns, rows) in prepared.items():
+        target = dest / label
+        target.mkdir()
+        files = [name for name in SHIPPED_FILES if (run / name).is_file()]
+        for name in files:
+            shutil.copy2(run / name, target / name)
+        with (target / "metrics.csv").open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows(rows)
+        timesteps, wall_s = run_totals(config)
+        train = config["irs_train"]
+        entries[label] = {
+            "algo": train.get("algo"),
+            "seed": train.get("seed"),
+            "env_id": config.get("env_id"),
+            "residual": config.get("residual"),
+            "timesteps": timesteps,
+            "train_wall_s": wall_s,
+            "files": [*files, "metrics.csv"],
+        }
+    index = {
+        "about": "irs-gym's pretrained runs: load one with "
+        "irs_gym.load_run('pretrained:<name>') or irs-eval --policies pretrained:<name>",
+        "source": {"command": command, "versions": built},
+        "runs": entries,
+    }
+    (dest / PRETRAINED_INDEX).write_text(json.dumps(index, indent=2) + "\n")
+    if docs_metrics is not None:
+        Path(docs_metrics).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(metrics, docs_metrics)
+    return index
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Publish the runs of the output folder given on the command line (see the module docs)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("bench_out", type=Path, help="the irs-bench output folder")
+    parser.add_argument("--runs", nargs="+", metavar="LABEL", help="runs to publish (default all)")
+    args = parser.parse_args(argv)
+    try:
+        index = publish_pretrained(args.bench_out, labels=args.runs)
+    except ParameterError as exc:
+        parser.error(str(exc))
+    names = ", ".join(index["runs"])
+    print(f"publish_pretrained: {PRETRAINED_DIR.relative_to(ROOT)}/ holds {names}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
