@@ -1,0 +1,115 @@
+"""Shipped runs: published from a benchmark's output, loaded by name, giving its rows back."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from irs_gym.validation import ParameterError
+from tests.train.conftest import TINY_ARGV
+from train.commands.evaluate import main as irs_eval
+from train.commands.train import main as irs_train
+from train.evaluation import learned
+from train.evaluation.learned import list_pretrained, load_run
+
+ROOT = Path(__file__).resolve().parents[3]
+sys.path.insert(0, str(ROOT / "docs"))
+
+import publish_pretrained  # noqa: E402
+
+CELL = ["--speeds", "3.0", "--maneuvers", "sine", "--conditions", "nominal", "--no-frequency",
+        "--no-progress"]  # fmt: skip
+"""One cell of the protocol: the sine at 3.0 m/s on the nominal car."""
+
+
+def metric_rows(path: Path, label: str) -> list[dict[str, str]]:
+    """The rows of ``label`` in a ``metrics.csv``, every column but ``source`` (a path)."""
+    with path.open(newline="") as handle:
+        rows = [r for r in csv.DictReader(handle) if r["policy"] == label]
+    return [{k: v for k, v in r.items() if k != "source"} for r in rows]
+
+
+def cell(row: dict[str, str]) -> tuple[str, ...]:
+    return (row["maneuver"], row["condition"], row["speed"], row["seed"])
+
+
+@pytest.mark.slow
+def test_a_published_run_loads_by_name_and_gives_the_benchmarks_rows_to_the_digit(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bench = tmp_path / "irs_bench_output"
+    run = bench / "runs" / "ppo_s0"
+    flags = ["--timesteps", "256", "--eval-freq", "0", "--checkpoint-freq", "0"]
+    assert irs_train([*flags, *TINY_ARGV, "--out", str(run)]) == 0
+    # The "benchmark": its evaluation of the run folder, labelled as irs-bench labels it.
+    assert irs_eval(["--policies", f"ppo_s0={run}", *CELL, "--out", str(bench)]) == 0
+    package = tmp_path / "pretrained"
+    index = publish_pretrained.publish_pretrained(bench, package, docs_metrics=None)
+    assert list(index["runs"]) == ["ppo_s0"]
+    assert index["runs"]["ppo_s0"]["algo"] == "ppo"
+    shipped = sorted(p.name for p in (package / "ppo_s0").iterdir())
+    assert not [name for name in shipped if name.endswith((".pkl", ".zip"))], shipped
+    assert {"config.yaml", "policy.json", "policy.pt", "vecnormalize.npz"} <= set(shipped)
+    monkeypatch.setattr(learned, "PRETRAINED_DIR", package)
+    assert list_pretrained() == ["ppo_s0"]
+    loaded = load_run("pretrained:ppo_s0")
+    assert loaded.run_dir == package / "ppo_s0"
+    capsys.readouterr()
+    assert irs_eval(["--policies", "pretrained:ppo_s0", *CELL, "--out", str(tmp_path / "e")]) == 0
+    assert "warning" not in capsys.readouterr().err  # nothing unpickled
+    got = metric_rows(tmp_path / "e" / "metrics.csv", "ppo_s0")
+    published = metric_rows(bench / "metrics.csv", "ppo_s0")
+    assert got
+    assert got == published
+    assert metric_rows(package / "ppo_s0" / "metrics.csv", "ppo_s0") == published
+
+
+def test_an_unknown_pretrained_name_is_one_line_naming_the_shipped_ones(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(learned, "PRETRAINED_DIR", tmp_path)
+    with pytest.raises(ParameterError, match="none are shipped"):
+        load_run("pretrained:ppo_s0")
+    for name in ("../runs", "ppo_s0/../../x", ""):
+        with pytest.raises(ParameterError, match="no pretrained run"):
+            load_run(f"pretrained:{name}")
+    assert irs_eval(["--policies", "pretrained:nope", *CELL, "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "no pretrained run 'nope'" in err
+
+
+def test_publishing_refuses_a_run_without_its_safe_files(tiny_run: Path, tmp_path: Path) -> None:
+    bench = tmp_path / "bench"
+    run = Path(shutil.copytree(tiny_run, bench / "runs" / "ppo_s0"))
+    (bench / "metrics.csv").write_text("policy,kind\nppo_s0,learned\n")
+    (run / "policy.json").unlink()
+    with pytest.raises(ParameterError, match="retrain"):
+        publish_pretrained.publish_pretrained(bench, tmp_path / "pkg", docs_metrics=None)
+    assert not (tmp_path / "pkg").exists()
+
+
+SHIPPED = list_pretrained()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SHIPPED, reason="no pretrained run is shipped yet (publish_pretrained.py)")
+def test_a_shipped_run_gives_its_published_metrics_row_to_the_digit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    name = "ppo_s0" if "ppo_s0" in SHIPPED else SHIPPED[0]
+    assert irs_eval(["--policies", f"pretrained:{name}", *CELL, "--out", str(tmp_path)]) == 0
+    assert "warning" not in capsys.readouterr().err
+    got = metric_rows(tmp_path / "metrics.csv", name)
+    assert got
+    sources = [learned.PRETRAINED_DIR / name / "metrics.csv"]
+    docs = ROOT / "docs" / "benchmark" / "latest" / "metrics.csv"
+    if (ROOT / "docs").is_dir():  # a checkout: the published table beside the report
+        sources.append(docs)
+    for path in sources:
+        published = [r for r in metric_rows(path, name) if cell(r) in {cell(g) for g in got}]
+        assert published == got, path
