@@ -5,8 +5,12 @@ Example::
     irs-eval --policies dac p runs/ppo_1 --speeds 3.0 3.5 --maneuvers sine step \
         --seeds 3 --out results/
 
-Policies are baseline names (:func:`baselines.list_policies`) or run folders
-of ``irs-train`` (``LABEL=PATH`` names one); the grid is described in
+Policies are baseline names (:func:`baselines.list_policies`), run folders
+of ``irs-train`` or the runs the package ships, ``pretrained:<name>``
+(:func:`train.evaluation.learned.list_pretrained`; ``LABEL=...`` names one).
+A run is loaded without unpickling anything (:func:`~train.evaluation.learned.load_run`);
+a folder written before that was possible loads after a one-line warning
+that it must be trusted. The grid is described in
 :mod:`train.evaluation.grid` and the output folder in
 :mod:`train.evaluation.results`. ``--report`` also builds the report
 (:func:`train.report.build.build_report`).
@@ -38,7 +42,8 @@ def build_parser() -> ArgumentParser:
     )
     p.add_argument(
         "--policies", nargs="+", required=True, metavar="POLICY",
-        help="baseline names and/or run folders (LABEL=PATH to name one)",
+        help="baseline names, run folders and/or shipped runs pretrained:NAME (LABEL=... to "
+        "name one)",
     )  # fmt: skip
     p.add_argument(
         "--speeds", nargs="+", metavar="U",

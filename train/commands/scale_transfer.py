@@ -40,7 +40,8 @@ def build_parser() -> ArgumentParser:
     )
     p.add_argument(
         "--policies", nargs="+", required=True, metavar="POLICY",
-        help="baseline names and/or run folders (LABEL=PATH to name one)",
+        help="baseline names, run folders and/or shipped runs pretrained:NAME (LABEL=... to "
+        "name one)",
     )  # fmt: skip
     p.add_argument("--target", default=defaults.target, help="full-size catalogue car")
     p.add_argument("--speed", type=float, default=defaults.speed, help="IRS speed [m/s]")
