@@ -42,7 +42,7 @@ if str(ROOT) not in sys.path:  # run as a script from anywhere: import this chec
 from irs_gym.validation import ParameterError  # noqa: E402
 from train.evaluation.learned import PRETRAINED_DIR, PRETRAINED_INDEX  # noqa: E402
 from train.training.authority import AUTHORITY_FILE  # noqa: E402
-from train.training.loading import (  # noqa: E402
+from train.training.policy_files import (  # noqa: E402
     POLICY_META_FILE,
     POLICY_WEIGHTS_FILE,
     SAFE_NORMALIZER_FILE,

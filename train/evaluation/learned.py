@@ -17,7 +17,7 @@ Loading runs no code from the folder: the policy is rebuilt from
 ``policy.json`` and its weights (``policy.pt``, read with
 ``torch.load(..., weights_only=True)``), the statistics come from
 ``vecnormalize.npz`` and the options from ``config.yaml``
-(:mod:`train.training.loading`). A folder written before those files existed
+(:mod:`train.training.policy_files`). A folder written before those files existed
 is loaded with SB3's pickles, after a one-line warning that it must be
 trusted.
 
@@ -44,15 +44,13 @@ from train.evaluation.actor import deterministic_actor
 from train.training.algos import RECURRENT_ALGOS, algo_class
 from train.training.env_options import POLICY_ENV_OPTIONS, env_kwargs_from_mapping
 from train.training.envs import make_env
-from train.training.loading import (
+from train.training.loading import load_model, load_normalizer, trust_warning
+from train.training.policy_files import (
     POLICY_META_FILE,
     SAFE_NORMALIZER_FILE,
     has_safe_files,
-    load_model,
-    load_normalizer,
     load_safe_model,
     load_safe_normalizer,
-    trust_warning,
 )
 from train.training.runs import CONFIG_FILE, MODEL_FILE, VECNORMALIZE_FILE, read_run_config
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import baselines
 from irs_gym.validation import ParameterError
-from train.training.loading import POLICY_META_FILE
+from train.training.policy_files import POLICY_META_FILE
 from train.training.runs import CONFIG_FILE, MODEL_FILE
 
 __all__ = ["PolicySource", "resolve_policies"]

@@ -17,7 +17,7 @@ from train.training.algos import algo_class
 from train.training.config import EVAL_SEED_OFFSET, TrainConfig
 from train.training.envs import make_env
 from train.training.hyperparams import Hyperparams, load_hyperparams, resolve_hyperparams
-from train.training.loading import write_safe_files
+from train.training.policy_files import write_safe_files
 from train.training.runs import (
     CHECKPOINTS_DIR,
     MODEL_FILE,

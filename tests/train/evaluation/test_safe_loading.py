@@ -18,11 +18,10 @@ from irs_gym.validation import ParameterError
 from train.commands.evaluate import main as irs_eval
 from train.evaluation.learned import LearnedPolicy, load_run
 from train.training.algos import ALGOS, algo_class
-from train.training.loading import (
+from train.training.loading import load_model, load_normalizer
+from train.training.policy_files import (
     POLICY_META_FILE,
     SAFE_NORMALIZER_FILE,
-    load_model,
-    load_normalizer,
     load_safe_model,
     write_safe_files,
 )
