@@ -76,6 +76,23 @@ def test_irs_eval_of_a_run_with_pickle_payloads_runs_none_of_them(
     assert marker.with_suffix(".zip").exists()
 
 
+@pytest.mark.slow
+def test_irs_scale_transfer_of_a_run_with_pickle_payloads_runs_none_of_them(
+    tiny_run: Path, tmp_path: Path
+) -> None:
+    from train.commands.scale_transfer import main as irs_scale_transfer
+
+    run = Path(shutil.copytree(tiny_run, tmp_path / "run"))
+    marker = tmp_path / "pwned"
+    plant_payloads(run, marker)
+    argv = ["--policies", str(run), "--episode-length", "0.5", "--amplitudes", "0.2",
+            "--maneuvers", "sine", "--conditions", "nominal", "--tire-model", "linear",
+            "--out", str(tmp_path / "out"), "--no-progress"]  # fmt: skip
+    assert irs_scale_transfer(argv) == 0
+    assert not marker.with_suffix(".pkl").exists()
+    assert not marker.with_suffix(".zip").exists()
+
+
 def test_a_folder_without_the_safe_files_loads_after_a_one_line_trust_warning(
     tiny_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
