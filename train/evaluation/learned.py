@@ -47,6 +47,7 @@ from train.training.envs import make_env
 from train.training.loading import load_model, load_normalizer, trust_warning
 from train.training.policy_files import (
     POLICY_META_FILE,
+    POLICY_WEIGHTS_FILE,
     SAFE_NORMALIZER_FILE,
     has_safe_files,
     load_safe_model,
@@ -398,7 +399,9 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
                 run_dir / SAFE_NORMALIZER_FILE, model.observation_space.shape
             )
     else:
-        trust_warning(run_dir, f"it has no {POLICY_META_FILE}, written by an older irs-gym")
+        wanted = [POLICY_META_FILE, POLICY_WEIGHTS_FILE, *([SAFE_NORMALIZER_FILE] * normalizes)]
+        missing = ", ".join(name for name in wanted if not (run_dir / name).is_file())
+        trust_warning(run_dir, f"it has no {missing}: written by an older irs-gym")
         model = load_model(cls, path, device=device)
         stats = run_dir / VECNORMALIZE_FILE
         if normalizes:

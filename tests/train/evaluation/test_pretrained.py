@@ -56,6 +56,7 @@ def test_a_published_run_loads_by_name_and_gives_the_benchmarks_rows_to_the_digi
     assert {"config.yaml", "policy.json", "policy.pt", "vecnormalize.npz"} <= set(shipped)
     monkeypatch.setattr(learned, "PRETRAINED_DIR", package)
     assert list_pretrained() == ["ppo_s0"]
+    assert learned.pretrained_index()["runs"]["ppo_s0"]["timesteps"] == 256
     loaded = load_run("pretrained:ppo_s0")
     assert loaded.run_dir == package / "ppo_s0"
     capsys.readouterr()

@@ -73,8 +73,8 @@ def test_irs_train_refuses_them_in_one_line_before_any_file(
     override: str, tmp_path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    assert main(["--timesteps", "64", "--out", str(out), "--hyperparams", override,
-                 "--no-progress"]) == 2  # fmt: skip
+    assert main(["--timesteps", "64", "--out", str(out), "--vec", "dummy",
+                 "--hyperparams", override, "--no-progress"]) == 2  # fmt: skip
     err = capsys.readouterr().err
     assert err.count("\n") == 1, err
     assert "Traceback" not in err
