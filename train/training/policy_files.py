@@ -504,7 +504,10 @@ def load_safe_model(
             f"{where!r}: {meta['algo']} has no policy {meta['policy']!r}; "
             f"it has {sorted(getattr(cls, 'policy_aliases', {}))}"
         )
-    kwargs = _decode(meta["policy_kwargs"], where)
+    try:
+        kwargs = _decode(meta["policy_kwargs"], where)
+    except ValueError as exc:  # a bad marker: not a number, not a torch class
+        raise ParameterError(f"{where!r} holds unreadable policy_kwargs: {_reason(exc)}") from None
     obs_space = _decode_space(meta.get("observation_space"), where, "observation_space")
     action_space = _decode_space(meta.get("action_space"), where, "action_space")
     path = run_dir / POLICY_WEIGHTS_FILE if weights is None else Path(weights)

@@ -172,6 +172,12 @@ def other_net_arch(path: Path) -> None:
     path.write_text(json.dumps(meta))
 
 
+def a_callable_as_activation(path: Path) -> None:
+    meta = json.loads(path.read_text())
+    meta["policy_kwargs"]["activation_fn"] = {"__torch__": "os.system"}
+    path.write_text(json.dumps(meta))
+
+
 DAMAGES = {
     "truncated policy.pt": ("policy.pt", lambda p: p.write_bytes(p.read_bytes()[:300]),
                             "holds no readable policy weights"),
@@ -180,6 +186,8 @@ DAMAGES = {
     "garbage policy.json": ("policy.json", lambda p: p.write_text("{algo: "),
                             "is not readable JSON"),
     "policy.json of another network": ("policy.json", other_net_arch, "do not fit"),
+    "policy.json naming os.system": ("policy.json", a_callable_as_activation,
+                                     "name 'os.system' is not allowed"),
     "truncated vecnormalize.npz": ("vecnormalize.npz", lambda p: p.write_bytes(p.read_bytes()[:99]),
                                    "holds no readable normalization statistics"),
     "vecnormalize.npz of another observation size": (
