@@ -9,6 +9,12 @@ and the checkpoints that loads (with its ``VecNormalize`` statistics when the
 run normalizes). A corrupt newest file, e.g. a checkpoint a kill cut short,
 falls back to the previous good one; with none the resume is refused before
 any file is touched.
+
+SB3's files are pickles, and unpickling runs whatever code a file names:
+these functions are for ``irs-train --resume`` and for run folders written
+before the plain-data files of :mod:`train.training.policy_files` existed,
+each after :func:`trust_warning`. Evaluation loads a run from those
+plain-data files and unpickles nothing.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from __future__ import annotations
 import json
 import pickle
 import re
+import sys
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +31,14 @@ from typing import Any
 from irs_gym.validation import ParameterError
 from train.training.runs import CHECKPOINTS_DIR, MODEL_FILE, VECNORMALIZE_FILE
 
-__all__ = ["ResumePoint", "load_model", "load_normalizer", "model_timesteps", "resume_point"]
+__all__ = [
+    "ResumePoint",
+    "load_model",
+    "load_normalizer",
+    "model_timesteps",
+    "resume_point",
+    "trust_warning",
+]
 
 _CHECKPOINT = re.compile(r"model_(\d+)_steps\.zip")
 
@@ -69,13 +83,17 @@ def load_model(algo_class: type[Any], path: str | Path, *, device: str = "cpu") 
         ) from None
 
 
-def load_normalizer(path: str | Path) -> Any:
+def load_normalizer(path: str | Path, observation_shape: tuple[int, ...] | None = None) -> Any:
     """Load ``VecNormalize`` statistics (frozen), or say which file is unreadable and why.
+
+    This unpickles the file: only for folders the user trusts (see the module docs).
 
     Parameters
     ----------
     path : str or Path
         The ``.pkl`` file.
+    observation_shape : tuple of int, optional
+        The observation shape the statistics must have (the model's).
 
     Returns
     -------
@@ -103,6 +121,12 @@ def load_normalizer(path: str | Path) -> Any:
     if not isinstance(normalizer, VecNormalize):
         raise ParameterError(
             f"{str(path)!r} holds a {type(normalizer).__name__}, not VecNormalize statistics"
+        )
+    shape = getattr(getattr(normalizer, "observation_space", None), "shape", None)
+    if observation_shape is not None and shape != tuple(observation_shape):
+        raise ParameterError(
+            f"{str(path)!r} holds statistics of observations of shape {shape}, the model reads "
+            f"{tuple(observation_shape)}: it belongs to another run"
         )
     normalizer.training = False
     return normalizer
@@ -201,13 +225,13 @@ def resume_point(
     skipped: list[str] = []
     for steps, _, model, stats in candidates:
         try:
-            load_model(algo_class, model, device=device)
+            loaded = load_model(algo_class, model, device=device)
             if normalize:
                 if not stats.is_file():
                     raise ParameterError(
                         f"{str(model)!r} has no VecNormalize statistics ({stats.name} is missing)"
                     )
-                load_normalizer(stats)
+                load_normalizer(stats, loaded.observation_space.shape)
         except ParameterError as exc:
             skipped.append(str(exc))
             continue
@@ -220,4 +244,23 @@ def resume_point(
     raise ParameterError(
         f"cannot resume {str(run_dir)!r}: none of its {len(skipped)} model file(s) loads "
         f"({MODEL_FILE}, {CHECKPOINTS_DIR}/); the newest: {skipped[0]}"
+    )
+
+
+def trust_warning(run_dir: str | Path, why: str, prog: str | None = None) -> None:
+    """Print the one-line warning that a run folder is about to be unpickled.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        The run folder.
+    why : str
+        Why its pickles are loaded (e.g. ``"it has no policy.json"``).
+    prog : str, optional
+        Program name the line starts with (default none: ``warning: ...``).
+    """
+    print(
+        f"{prog + ': ' if prog else ''}warning: loading {str(run_dir)!r} with SB3's pickles "
+        f"({why}); unpickling runs any code the files hold: load only run folders you trust",
+        file=sys.stderr,
     )
