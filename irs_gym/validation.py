@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = [
     "ParameterError",
+    "check_action",
     "check_choice",
     "check_finite",
     "check_floats",
@@ -25,7 +28,10 @@ __all__ = [
     "check_nonnegative",
     "check_positive",
     "check_positive_int",
+    "check_size",
     "dataclass_from",
+    "is_integer",
+    "is_real",
 ]
 
 
@@ -37,8 +43,42 @@ def _unit(unit: str) -> str:
     return f" [{unit}]" if unit else ""
 
 
+def is_real(value: Any) -> bool:
+    """Whether ``value`` is a real number: a Python or numpy int or float, not a bool.
+
+    Parameters
+    ----------
+    value : object
+        The value to test.
+
+    Returns
+    -------
+    bool
+        ``True`` for ``int``, ``float`` and numpy real scalars (``np.float32(3.0)``,
+        ``np.int64(4)``); ``False`` for bools (Python or numpy), complex numbers,
+        strings and everything else.
+    """
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def is_integer(value: Any) -> bool:
+    """Whether ``value`` is an integer: a Python or numpy int, not a bool.
+
+    Parameters
+    ----------
+    value : object
+        The value to test.
+
+    Returns
+    -------
+    bool
+        ``True`` for ``int`` and numpy integer scalars (``np.int64(4)``).
+    """
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+
+
 def _as_float(value: Any, name: str) -> float:
-    if isinstance(value, bool | str | bytes):
+    if isinstance(value, bool | np.bool_ | str | bytes):
         raise ParameterError(f"{name} must be a real number, got {value!r}")
     try:
         return float(value)
@@ -219,8 +259,39 @@ def check_positive_int(value: Any, name: str) -> int:
     int
         ``value`` converted to ``int``.
     """
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+    if not is_integer(value) or value < 1:
         raise ParameterError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def check_size(value: Any, name: str, high: int, low: int = 1, unit: str = "") -> int:
+    """Return ``value`` as an int, raising unless it is an integer in ``[low, high]``.
+
+    Every size (a count of envs, sines, steps, samples) has an upper bound, so
+    that a typo cannot ask for all the memory of the machine; the error names it.
+
+    Parameters
+    ----------
+    value : int
+        The value to check (a Python or numpy integer, not a bool).
+    name : str
+        Argument name used in the error message.
+    high : int
+        Largest allowed value.
+    low : int, optional
+        Smallest allowed value. Default 1.
+    unit : str, optional
+        Unit shown in the error message.
+
+    Returns
+    -------
+    int
+        ``value`` converted to ``int``.
+    """
+    if not is_integer(value) or not low <= value <= high:
+        raise ParameterError(
+            f"{name} must be an integer in [{low}, {high}]{_unit(unit)}, got {value!r}"
+        )
     return int(value)
 
 
@@ -291,3 +362,72 @@ def dataclass_from(cls: type, value: Any, name: str) -> Any:
         check_no_unknown_keys(value, known, f"{name} option")
         return cls(**value)
     raise ParameterError(f"{name} must be a {cls.__name__} or a dict of its fields, got {value!r}")
+
+
+def _one_line(value: Any, limit: int = 200) -> str:
+    # repr(value) on one line (an array's repr breaks lines), cut to ``limit`` characters.
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_action(
+    action: Any, n_envs: int, skip: NDArray[np.bool_] | None = None
+) -> NDArray[np.float64]:
+    """Validate actions: shape ``(n_envs, 1)``, ``(n_envs,)`` or a scalar for one env; finite.
+
+    The one action check of the IRS envs: the single env and the native vector
+    env both call it, so a bad action gets the same one-line error from each.
+
+    Parameters
+    ----------
+    action : array_like
+        Normalized rear command(s).
+    n_envs : int
+        Number of envs.
+    skip : ndarray of bool, shape (n_envs,), optional
+        Envs whose action is ignored (autoresetting envs of a vector env):
+        their entries are set to 0 and need not be finite. The action's type
+        and shape are checked all the same.
+
+    Returns
+    -------
+    ndarray, shape (n_envs,)
+        The actions as float64 (not yet clipped).
+
+    Raises
+    ------
+    ParameterError
+        If an action is missing (``None``), not a real number (complex,
+        datetime, text, dicts, objects), NaN or infinite, or the shape is wrong.
+    """
+    if action is None:
+        raise ParameterError(
+            f"action must be {n_envs} normalized rear command(s) in [-1, 1], got None"
+        )
+    try:
+        raw = np.asarray(action)
+    except (TypeError, ValueError) as err:
+        raise ParameterError(
+            f"action must be an array of real numbers, got {_one_line(action)}: {err}"
+        ) from None
+    if raw.dtype.kind not in "fiub":
+        raise ParameterError(
+            "action must be real numbers (a normalized rear command in [-1, 1]), got an array "
+            f"of dtype {raw.dtype}: {_one_line(action)}"
+        )
+    a = raw.astype(np.float64, copy=False)
+    if a.shape != (n_envs,):
+        if a.size != n_envs:
+            raise ParameterError(
+                f"action must hold {n_envs} rear command(s) (shape ({n_envs}, 1) or ({n_envs},)), "
+                f"got shape {a.shape}"
+            )
+        a = a.reshape(n_envs)
+    if skip is not None:
+        a = np.where(skip, 0.0, a)
+    # (A finite sum means finite entries; only an overflowing sum needs the full check.)
+    if not math.isfinite(np.add.reduce(a)) and not np.isfinite(a).all():
+        raise ParameterError(
+            f"action must be finite (a normalized rear command in [-1, 1]), got {a.tolist()}"
+        )
+    return a

@@ -222,14 +222,10 @@ class YawTrackingVectorEnv(VectorEnv):
             )
         auto = self._autoreset
         any_auto = self._any_autoreset
-        a = np.asarray(actions, dtype=np.float64)
-        if any_auto and a.size == n:
-            # The actions of autoresetting envs are ignored (they may be anything);
-            # a wrong shape is left to check_action's error.
-            a = a.reshape(n).copy()
-            a[auto] = 0.0
         core = self.core
-        reward, terminated, truncated = core.step(check_action(a, n))
+        # The actions of autoresetting envs are ignored (any real number, NaN too).
+        a = check_action(actions, n, skip=auto if any_auto else None)
+        reward, terminated, truncated = core.step(a)
         if any_auto:
             core.reset(np.flatnonzero(auto))
             reward[auto] = 0.0

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from irs_gym.envs.config import OPTIONS, YawTrackingConfig, build_config
 from irs_gym.envs.core import YawTrackingCore
 from irs_gym.observation import ObservationLayout
-from irs_gym.validation import ParameterError, check_no_unknown_keys
+from irs_gym.validation import ParameterError, check_action, check_no_unknown_keys
 
 __all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action"]
 
@@ -32,58 +32,6 @@ def _single_action(action: Any) -> float:
         if math.isfinite(a):
             return a
     return float(check_action(action, 1)[0])
-
-
-def check_action(action: Any, n_envs: int) -> NDArray[np.float64]:
-    """Validate actions: shape ``(n_envs, 1)``, ``(n_envs,)`` or a scalar for one env; finite.
-
-    Parameters
-    ----------
-    action : array_like
-        Normalized rear command(s).
-    n_envs : int
-        Number of envs.
-
-    Returns
-    -------
-    ndarray, shape (n_envs,)
-        The actions as float64 (not yet clipped).
-
-    Raises
-    ------
-    ValueError
-        If an action is missing (``None``), not a real number (complex,
-        text, objects), NaN or infinite, or the shape is wrong.
-    """
-    if action is None:
-        raise ParameterError(
-            f"action must be {n_envs} normalized rear command(s) in [-1, 1], got None"
-        )
-    try:
-        raw = np.asarray(action)
-    except (TypeError, ValueError) as err:
-        raise ParameterError(
-            f"action must be an array of real numbers, got {action!r}: {err}"
-        ) from None
-    if raw.dtype.kind not in "fiub":
-        raise ParameterError(
-            "action must be real numbers (a normalized rear command in [-1, 1]), got an array "
-            f"of dtype {raw.dtype}: {action!r}"
-        )
-    a = raw.astype(np.float64, copy=False)
-    if a.shape != (n_envs,):
-        if a.size != n_envs:
-            raise ParameterError(
-                f"action must hold {n_envs} rear command(s) (shape ({n_envs}, 1) or ({n_envs},)), "
-                f"got shape {a.shape}"
-            )
-        a = a.reshape(n_envs)
-    # (A finite sum means finite entries; only an overflowing sum needs the full check.)
-    if not math.isfinite(np.add.reduce(a)) and not np.isfinite(a).all():
-        raise ParameterError(
-            f"action must be finite (a normalized rear command in [-1, 1]), got {a.tolist()}"
-        )
-    return a
 
 
 class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
