@@ -441,10 +441,21 @@ _GAMMA_ZERO = np.zeros((N_STATES, 2), bool)
 _GAMMA_ZERO[4:6, 1] = _GAMMA_ZERO[6:8, 0] = True  # each servo its own command
 
 
+_STRUCTURE_TOLERANCE = 1e-12
+"""Entries outside the block structure up to this fraction of the map's largest entry are rounding."""
+
+
 def _check_structure(phi: NDArray[np.float64], gamma: NDArray[np.float64]) -> None:
     # The kernel's linear step skips the entries that the chain's structure
-    # makes zero; they must be exactly zero in the computed maps.
-    if np.any(phi[:, _PHI_ZERO] != 0.0) or np.any(gamma[:, _GAMMA_ZERO] != 0.0):
+    # makes zero. The matrix exponential leaves rounding there (1e-16 of the
+    # map's scale): entries up to _STRUCTURE_TOLERANCE times the largest entry
+    # of the env's map [phi, gamma] are set to zero in place, so the structure
+    # holds exactly; a larger one raises.
+    scale = np.maximum(np.abs(phi).max(axis=(1, 2)), np.abs(gamma).max(axis=(1, 2)))
+    tol = (_STRUCTURE_TOLERANCE * scale)[:, None]
+    if np.any(np.abs(phi[:, _PHI_ZERO]) > tol) or np.any(np.abs(gamma[:, _GAMMA_ZERO]) > tol):
         raise RuntimeError(
             "a one-plant-step map has a nonzero entry outside the chain's block structure"
         )
+    phi[:, _PHI_ZERO] = 0.0
+    gamma[:, _GAMMA_ZERO] = 0.0
