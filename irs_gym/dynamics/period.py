@@ -442,7 +442,7 @@ _GAMMA_ZERO[4:6, 1] = _GAMMA_ZERO[6:8, 0] = True  # each servo its own command
 
 
 _STRUCTURE_TOLERANCE = 1e-12
-"""Entries outside the block structure up to this fraction of the map's largest entry are rounding."""
+"""Entries outside the block structure up to this fraction of the map's largest are rounding."""
 
 
 def _check_structure(phi: NDArray[np.float64], gamma: NDArray[np.float64]) -> None:

@@ -16,6 +16,8 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from irs_gym.catalogue import get_vehicle
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
@@ -25,9 +27,9 @@ from irs_gym.envs.randomization import Randomization
 from irs_gym.validation import (
     ParameterError,
     check_in_range,
-    check_nonnegative,
-    check_positive,
     dataclass_from,
+    is_integer,
+    is_real,
 )
 from irs_gym.vehicles import Vehicle
 
@@ -36,9 +38,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAX_CONTROL_PERIOD",
+    "MAX_ENCODER_COUNTS",
     "MAX_EPISODE_LENGTH",
+    "MAX_ERROR_SCALE",
+    "MAX_FRICTION",
     "MAX_HISTORY",
+    "MAX_PENALTY",
+    "MAX_REWARD_WEIGHT",
     "MAX_SPEED",
+    "MAX_YAW_RATE_FILTER",
+    "MAX_YAW_RATE_NOISE",
+    "MIN_ERROR_SCALE",
     "OPTIONS",
     "Randomization",
     "RewardConfig",
@@ -62,6 +72,30 @@ MAX_SPEED = 100.0
 MAX_CONTROL_PERIOD = 1.0
 """Longest ``control_period`` [s]."""
 
+MIN_ERROR_SCALE = 1e-6
+"""Smallest reward ``error_scale`` [-] (the squared scaled error stays far below overflow)."""
+
+MAX_ERROR_SCALE = 1e6
+"""Largest reward ``error_scale`` [-]."""
+
+MAX_REWARD_WEIGHT = 1e6
+"""Largest reward ``effort_weight`` and ``rate_weight`` [-]."""
+
+MAX_PENALTY = 1e6
+"""Largest ``sideslip_penalty`` (and the treadmill's ``off_belt_penalty``) [-] per step left."""
+
+MAX_YAW_RATE_NOISE = 1.0
+"""Largest ``yaw_rate_noise`` standard deviation [rad/s] (50 sigma inside the yaw-rate bound)."""
+
+MAX_YAW_RATE_FILTER = 10.0
+"""Longest ``yaw_rate_filter`` time constant [s]."""
+
+MAX_FRICTION = 10.0
+"""Largest ``friction_coefficient`` [-]."""
+
+MAX_ENCODER_COUNTS = 2**31
+"""Largest ``sensor_arm`` encoder resolution given as an int [counts/rev]."""
+
 
 def _whole_steps(value: float, step: float, name: str, step_name: str) -> int:
     ratio = value / step
@@ -80,13 +114,15 @@ class RewardConfig:
     Parameters
     ----------
     error_scale : float, optional
-        Scaled tracking error that costs 1 per step [-]. Default 0.05 (5 % of
-        ``yaw_rate_scale``).
+        Scaled tracking error that costs 1 per step [-], in [1e-6, 1e6]
+        (:data:`MIN_ERROR_SCALE`, :data:`MAX_ERROR_SCALE`). Default 0.05 (5 %
+        of ``yaw_rate_scale``).
     effort_weight : float, optional
-        Weight ``w_u`` of the squared normalized rear command. Default 0.01.
+        Weight ``w_u`` of the squared normalized rear command, in [0, 1e6]
+        (:data:`MAX_REWARD_WEIGHT`). Default 0.01.
     rate_weight : float, optional
         Weight ``w_du`` of the squared change of the normalized rear command
-        per step. Default 0.1.
+        per step, in [0, 1e6]. Default 0.1.
     """
 
     error_scale: float = 0.05
@@ -95,12 +131,15 @@ class RewardConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "error_scale", check_positive(self.error_scale, "reward error_scale", "-")
+            self,
+            "error_scale",
+            check_in_range(
+                self.error_scale, "reward error_scale", MIN_ERROR_SCALE, MAX_ERROR_SCALE, "-"
+            ),
         )
         for name in ("effort_weight", "rate_weight"):
-            object.__setattr__(
-                self, name, check_nonnegative(getattr(self, name), f"reward {name}", "-")
-            )
+            value = check_in_range(getattr(self, name), f"reward {name}", 0.0, MAX_REWARD_WEIGHT)
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -111,7 +150,8 @@ class SensorConfig:
     ----------
     yaw_rate_noise : float, optional
         Standard deviation of white Gaussian noise on the measured yaw rate
-        [rad/s], drawn from the env's ``np_random``. Default 0.
+        [rad/s], in [0, 1] (:data:`MAX_YAW_RATE_NOISE`), drawn from the env's
+        ``np_random``. Default 0.
     arm : SensorArmParams or None, optional
         ``None`` (default): the yaw rate is measured directly (an ideal rate
         gyro, plus the noise). A :class:`SensorArmParams`: the yaw rate is the
@@ -119,8 +159,9 @@ class SensorConfig:
         differenced over the control period, see
         :mod:`irs_gym.dynamics.sensor_arm`), plus the noise.
     yaw_rate_filter : float, optional
-        Time constant of the arm estimate's first-order low-pass [s]; 0 for
-        none (default). Only with ``arm``.
+        Time constant of the arm estimate's first-order low-pass [s], in [0,
+        10] (:data:`MAX_YAW_RATE_FILTER`); 0 for none (default). Only with
+        ``arm``.
     """
 
     yaw_rate_noise: float = 0.0
@@ -131,14 +172,14 @@ class SensorConfig:
         object.__setattr__(
             self,
             "yaw_rate_noise",
-            check_nonnegative(self.yaw_rate_noise, "yaw_rate_noise", "rad/s"),
+            check_in_range(self.yaw_rate_noise, "yaw_rate_noise", 0.0, MAX_YAW_RATE_NOISE, "rad/s"),
         )
         if self.arm is not None and not isinstance(self.arm, SensorArmParams):
             raise ParameterError(f"sensor arm must be SensorArmParams or None, got {self.arm!r}")
         object.__setattr__(
             self,
             "yaw_rate_filter",
-            check_nonnegative(self.yaw_rate_filter, "yaw_rate_filter", "s"),
+            check_in_range(self.yaw_rate_filter, "yaw_rate_filter", 0.0, MAX_YAW_RATE_FILTER, "s"),
         )
         if self.yaw_rate_filter > 0 and self.arm is None:
             raise ParameterError(
@@ -163,7 +204,8 @@ class YawTrackingConfig:
     driver : Driver
         Front-steer driver.
     reference : ReferenceConfig
-        Reference-model settings (``speed`` freezes it).
+        Reference-model settings (``speed`` freezes it; in (0, 100] [m/s],
+        :data:`MAX_SPEED`, like the env's speed).
     chain : ChainConfig
         Which parts of the steer chain are simulated.
     control_period : float
@@ -187,10 +229,11 @@ class YawTrackingConfig:
         speed bicycle model can slide to sideslips it no longer describes.
     sideslip_penalty : float
         Reward on the step the car spins out, per control step left in the
-        episode, negated (``reward_spin = -sideslip_penalty * steps_left``).
-        Default 10 [-]: spinning out never pays for a policy whose tracking
-        cost is below 10 per step (a tracking error below sqrt(10) *
-        ``error_scale``, 16 % of ``yaw_rate_scale`` by default).
+        episode, negated (``reward_spin = -sideslip_penalty * steps_left``),
+        in [0, 1e6] (:data:`MAX_PENALTY`). Default 10 [-]: spinning out never
+        pays for a policy whose tracking cost is below 10 per step (a
+        tracking error below sqrt(10) * ``error_scale``, 16 % of
+        ``yaw_rate_scale`` by default).
     """
 
     vehicle: Vehicle
@@ -257,14 +300,15 @@ class YawTrackingConfig:
             ),
         )  # fmt: skip
         _whole_steps(self.episode_length, self.control_period, "episode_length", "control period")
-        if (
-            isinstance(self.history, bool)
-            or not isinstance(self.history, int)
-            or not 0 <= self.history <= MAX_HISTORY
-        ):
+        if not is_integer(self.history) or not 0 <= self.history <= MAX_HISTORY:
             raise ParameterError(
                 f"history must be an int in [0, {MAX_HISTORY}] [control steps], "
                 f"got {self.history!r}"
+            )
+        object.__setattr__(self, "history", int(self.history))
+        if self.reference.speed is not None:
+            check_in_range(
+                self.reference.speed, "reference speed", 0.0, MAX_SPEED, "m/s", low_inclusive=False
             )
         if self.sideslip_limit is not None:
             object.__setattr__(
@@ -282,7 +326,7 @@ class YawTrackingConfig:
         object.__setattr__(
             self,
             "sideslip_penalty",
-            check_nonnegative(self.sideslip_penalty, "sideslip_penalty", "-"),
+            check_in_range(self.sideslip_penalty, "sideslip_penalty", 0.0, MAX_PENALTY, "-"),
         )
 
     @property
@@ -310,7 +354,7 @@ def _one_speed(value: Any, name: str) -> float:
 
 
 def _speed(value: Any) -> float | tuple[float, float]:
-    if isinstance(value, int | float) and not isinstance(value, bool):
+    if is_real(value):
         return _one_speed(value, "speed")
     try:
         low, high = value
@@ -363,11 +407,15 @@ def _with_friction(vehicle: Vehicle, friction_coefficient: float | None) -> Vehi
     # The friction override: mu of the car's chassis (validated by Chassis).
     if friction_coefficient is None:
         return vehicle
-    if isinstance(friction_coefficient, bool) or not isinstance(friction_coefficient, int | float):
+    if not is_real(friction_coefficient):
         raise ParameterError(
-            f"friction_coefficient must be a number > 0 [-] or None, got {friction_coefficient!r}"
+            f"friction_coefficient must be a number in (0, {MAX_FRICTION:g}] [-] or None, "
+            f"got {friction_coefficient!r}"
         )
-    chassis = dataclasses.replace(vehicle.chassis, friction_coefficient=friction_coefficient)
+    mu = check_in_range(
+        friction_coefficient, "friction_coefficient", 0.0, MAX_FRICTION, "-", low_inclusive=False
+    )
+    chassis = dataclasses.replace(vehicle.chassis, friction_coefficient=mu)
     return vehicle.replace(chassis=chassis)
 
 
@@ -384,14 +432,19 @@ def _reference(value: Any, chain: ChainConfig) -> ReferenceConfig:
 
 
 def _arm(value: Any) -> SensorArmParams | None:
-    if value is None or value is False:
+    if value is None or value is False or value is np.False_:
         return None
-    if value is True:
+    if value is True or value is np.True_:
         return SensorArmParams()
     if isinstance(value, SensorArmParams):
         return value
-    if isinstance(value, int) and not isinstance(value, bool):
-        return SensorArmParams(counts_per_revolution=value)
+    if is_integer(value):
+        if not 1 <= value <= MAX_ENCODER_COUNTS:
+            raise ParameterError(
+                f"sensor_arm encoder counts must be in [1, {MAX_ENCODER_COUNTS}] [counts/rev], "
+                f"got {value!r}"
+            )
+        return SensorArmParams(counts_per_revolution=int(value))
     raise ParameterError(
         "sensor_arm must be False, True, encoder counts per revolution (int) or "
         f"SensorArmParams; got {value!r}"

@@ -49,10 +49,13 @@ from irs_gym.envs.drivers import OpenLoopDriver
 from irs_gym.envs.signals import EpisodeSignals, OpenLoopSource
 from irs_gym.envs.stages import Stages, build_stages
 from irs_gym.observation import ObservationLayout
-from irs_gym.validation import ParameterError
+from irs_gym.validation import ParameterError, check_size
 from irs_gym.vehicles import Vehicle
 
 __all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
+
+MAX_ENVS = 65536
+"""Most envs one core (a native vector env) simulates; more raise before allocating."""
 
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
@@ -183,9 +186,7 @@ class YawTrackingCore:
         max_episode_steps: int | None = None,
         keep_traces: int = 0,
     ) -> None:
-        if isinstance(n_envs, bool) or not isinstance(n_envs, int | np.integer) or n_envs < 1:
-            raise ParameterError(f"num_envs must be an int >= 1, got {n_envs!r}")
-        n = self.n_envs = int(n_envs)
+        n = self.n_envs = check_size(n_envs, "num_envs", MAX_ENVS)
         self.config = config
         self.dt = config.control_period
         self.horizon = config.max_episode_steps
@@ -368,7 +369,10 @@ class YawTrackingCore:
                 speeds[i] = cfg.speed
             if cfg.randomize.active:
                 vehicles[i] = cfg.randomize.sample(
-                    cfg.plant_vehicle, np.random.default_rng(seeds[1]), chain.plant_step
+                    cfg.plant_vehicle,
+                    np.random.default_rng(seeds[1]),
+                    chain.plant_step,
+                    max_speed=cfg.speed_range[1],
                 )
             driver_rng = np.random.default_rng(seeds[2]) if self._driver_draws else None
             noise = np.random.default_rng(seeds[3]) if self.noise_std > 0 else None

@@ -10,7 +10,20 @@ baselines) is never perturbed. What a built car can and cannot differ in:
 - mass, yaw inertia, both cornering stiffnesses, and each servo's gain,
   natural frequency, damping and rate limit are drawn independently;
 - the communication delay may be drawn too (``delay``), rounded to whole
-  plant steps.
+  plant steps;
+- a drawn car must be stable, with a margin, at every speed the env runs at
+  (its open loop: the linear bicycle model): a car whose steady-state yaw
+  gain ``U / (L + K_us U^2)`` at the top speed ``U`` is negative (unstable) or
+  more than :data:`MAX_YAW_GAIN_RATIO` times that of the car it is drawn from
+  (an oversteering car near or past its critical speed, whose yaw rate would
+  grow without bound) is rejected and drawn again from the same generator, so
+  the draw stays reproducible from the seed; after :data:`MAX_DRAWS`
+  rejections in a row the reset raises. The stable draws keep the
+  observations inside the env's observation space.
+
+Factor ranges are bounded: a fraction in ``[0, 0.999]``
+(:data:`MAX_FRACTION`), a ``(low, high)`` pair in ``[0.001, 10]``
+(:data:`MIN_FACTOR`, :data:`MAX_FACTOR`).
 
 :data:`AS_BUILT` is the identification uncertainty of the paper's procedure,
 parameter by parameter; :data:`AS_BUILT_OOD` a wider, held-out set.
@@ -19,16 +32,73 @@ parameter by parameter; :data:`AS_BUILT_OOD` a wider, held-out set.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
-from irs_gym.validation import ParameterError, check_in_range, check_positive
-from irs_gym.vehicles import Vehicle
+from irs_gym.validation import ParameterError, check_in_range, is_real
+from irs_gym.vehicles import Chassis, Vehicle
 
-__all__ = ["AS_BUILT", "AS_BUILT_OOD", "Randomization"]
+__all__ = [
+    "AS_BUILT",
+    "AS_BUILT_OOD",
+    "MAX_DRAWS",
+    "MAX_FACTOR",
+    "MAX_FRACTION",
+    "MAX_YAW_GAIN_RATIO",
+    "MIN_FACTOR",
+    "Randomization",
+    "is_stable_enough",
+]
+
+MAX_FRACTION = 0.999
+"""Largest randomization fraction ``f`` (factors ``[1 - f, 1 + f]``) [-]."""
+
+MIN_FACTOR = 1e-3
+"""Smallest factor of a ``(low, high)`` randomization range [-]."""
+
+MAX_FACTOR = 10.0
+"""Largest factor of a ``(low, high)`` randomization range [-]."""
+
+MAX_YAW_GAIN_RATIO = 4.0
+"""Largest steady-state yaw gain of a drawn car over the undrawn car's, at the top speed [-].
+
+The gain is ``U / (L + K_us U^2)``, and ``L + K_us U^2`` is, up to a positive
+factor, the constant term ``D(0)`` of the bicycle model's characteristic
+polynomial (its other coefficient is always positive): the car is stable
+exactly when it is positive, and the ratio bounds how close to its critical
+speed a drawn car may be.
+"""
+
+MAX_DRAWS = 100
+"""Draws of an as-built car at one reset before an unstable draw raises."""
+
+
+def is_stable_enough(chassis: Chassis, speed: float, nominal: Chassis) -> bool:
+    """Whether a drawn chassis is stable at a speed, with the margin :data:`MAX_YAW_GAIN_RATIO`.
+
+    Parameters
+    ----------
+    chassis : Chassis
+        The drawn car's chassis.
+    speed : float
+        Forward speed U [m/s].
+    nominal : Chassis
+        The chassis it was drawn from (same wheelbase ``L``).
+
+    Returns
+    -------
+    bool
+        ``L + K_us U^2 > 0`` (stable) and, where the nominal chassis is stable
+        at ``speed``, ``L + K_us U^2 >= (L + K_us0 U^2) / MAX_YAW_GAIN_RATIO``
+        (a steady-state yaw gain at most that many times the nominal's).
+    """
+    u2 = speed * speed
+    d = chassis.wheelbase + chassis.understeer_gradient * u2
+    d0 = nominal.wheelbase + nominal.understeer_gradient * u2
+    return d > 0.0 and d >= d0 / MAX_YAW_GAIN_RATIO
+
 
 _DRAW_ORDER = (
     "mass",
@@ -60,8 +130,8 @@ class Randomization:
     Parameters
     ----------
     ranges : tuple of (str, (float, float))
-        ``(field, (low, high))`` factor ranges, ``0 < low <= high``, or
-        ``(field, f)`` fractions in ``[0, 1)``. Fields: ``FIELDS``
+        ``(field, (low, high))`` factor ranges, ``0.001 <= low <= high <=
+        10``, or ``(field, f)`` fractions in ``[0, 0.999]``. Fields: ``FIELDS``
         (chassis fields, ``front_``/``rear_`` plus a servo field, ``delay``).
         ``cg_to_front`` moves the CG along the fixed wheelbase.
 
@@ -115,7 +185,7 @@ class Randomization:
         Parameters
         ----------
         value : None, float, str, dict or Randomization
-            ``None`` or 0: none; a fraction: that fraction for every chassis
+            ``None`` or 0: none; a fraction in ``[0, 0.999]``: that fraction for every chassis
             and servo field (not the delay); ``"as_built"`` or
             ``"as_built_ood"``: :data:`AS_BUILT`, :data:`AS_BUILT_OOD`; a dict:
             field -> fraction or ``(low, high)``.
@@ -138,12 +208,13 @@ class Randomization:
                     f"randomize must be one of {sorted(presets)} as a name, got {value!r}"
                 )
             return presets[value]
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            fraction = check_in_range(value, "randomize", 0.0, 1.0, "-", high_inclusive=False)
+        if is_real(value):
+            fraction = check_in_range(value, "randomize", 0.0, MAX_FRACTION, "-")
             fields = [f for f in cls.FIELDS if f != "delay"]
             return cls(tuple((f, fraction) for f in fields)) if fraction > 0 else cls()
         raise ParameterError(
-            "randomize must be None, a fraction in [0, 1), 'as_built', 'as_built_ood' or a dict "
+            f"randomize must be None, a fraction in [0, {MAX_FRACTION:g}], 'as_built', "
+            "'as_built_ood' or a dict "
             f"field -> fraction or (low, high); got {value!r}"
         )
 
@@ -190,9 +261,14 @@ class Randomization:
         return out
 
     def sample(
-        self, vehicle: Vehicle, rng: np.random.Generator, plant_step: float = 0.001
+        self,
+        vehicle: Vehicle,
+        rng: np.random.Generator,
+        plant_step: float = 0.001,
+        *,
+        max_speed: float | None = None,
     ) -> Vehicle:
-        """Draw one as-built car.
+        """Draw one as-built car (stable at ``max_speed``: drawn again until it is).
 
         Parameters
         ----------
@@ -203,12 +279,35 @@ class Randomization:
         plant_step : float, optional
             The plant step [s]: a drawn delay is rounded to whole steps.
             Default 0.001.
+        max_speed : float, optional
+            The env's top speed [m/s]: a car that fails
+            :func:`is_stable_enough` there is drawn again from ``rng`` (the
+            first draw that passes is returned, so the result is reproducible
+            from the generator's state). ``None`` (default): no check.
 
         Returns
         -------
         Vehicle
             The perturbed copy (same wheelbase).
+
+        Raises
+        ------
+        ParameterError
+            If :data:`MAX_DRAWS` draws in a row fail the stability check.
         """
+        for _ in range(MAX_DRAWS):
+            car = self._draw(vehicle, rng, plant_step)
+            if max_speed is None or is_stable_enough(car.chassis, max_speed, vehicle.chassis):
+                return car
+        raise ParameterError(
+            f"randomize: {MAX_DRAWS} as-built cars drawn in a row from {vehicle.name!r} were "
+            f"unstable at {max_speed:g} m/s, or had more than {MAX_YAW_GAIN_RATIO:g} times its "
+            "steady-state yaw gain there; narrow the randomization of the chassis or lower the "
+            "speed"
+        )
+
+    def _draw(self, vehicle: Vehicle, rng: np.random.Generator, plant_step: float) -> Vehicle:
+        # One draw of sample(), unchecked.
         draws = rng.uniform(0.0, 1.0, size=len(_DRAW_ORDER)).tolist()
         ranges = dict(self.ranges)
         factors = {}
@@ -236,19 +335,21 @@ class Randomization:
 
 
 def _factor_range(value: Any, name: str) -> tuple[float, float]:
-    # A fraction f -> (1 - f, 1 + f); a (low, high) pair of factors, 0 < low <= high.
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        f = check_in_range(value, name, 0.0, 1.0, "-", high_inclusive=False)
+    # A fraction f -> (1 - f, 1 + f); a (low, high) pair of factors, low <= high.
+    if is_real(value):
+        f = check_in_range(value, name, 0.0, MAX_FRACTION, "-")
         return (1.0 - f, 1.0 + f) if f else (1.0, 1.0)
     try:
         low, high = value
     except (TypeError, ValueError):
         raise ParameterError(
-            f"{name} must be a fraction in [0, 1) or a (low, high) factor range, got {value!r}"
+            f"{name} must be a fraction in [0, {MAX_FRACTION:g}] or a (low, high) factor range, "
+            f"got {value!r}"
         ) from None
-    low, high = check_positive(low, f"{name}[0]", "-"), check_positive(high, f"{name}[1]", "-")
-    if low > high or not math.isfinite(high):
-        raise ParameterError(f"{name} must have 0 < low <= high < inf, got {value!r}")
+    low = check_in_range(low, f"{name}[0]", MIN_FACTOR, MAX_FACTOR, "-")
+    high = check_in_range(high, f"{name}[1]", MIN_FACTOR, MAX_FACTOR, "-")
+    if low > high:
+        raise ParameterError(f"{name} must have low <= high, got {value!r}")
     return (low, high)
 
 
