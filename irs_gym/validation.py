@@ -23,6 +23,7 @@ __all__ = [
     "check_choice",
     "check_finite",
     "check_floats",
+    "check_floats_in_range",
     "check_in_range",
     "check_no_unknown_keys",
     "check_nonnegative",
@@ -431,3 +432,35 @@ def check_action(
             f"action must be finite (a normalized rear command in [-1, 1]), got {a.tolist()}"
         )
     return a
+
+
+def check_floats_in_range(
+    values: Iterable[Any], name: str, low: float, high: float, unit: str = ""
+) -> tuple[float, ...]:
+    """Return ``values`` as a tuple of floats, raising unless each is in ``[low, high]``.
+
+    The same result and error as ``check_in_range`` on each value, checked in
+    one vectorized pass when they all pass.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The values to check.
+    name : str
+        Argument name used in the error message.
+    low, high : float
+        Allowed range (inclusive).
+    unit : str, optional
+        Unit shown in the error message.
+
+    Returns
+    -------
+    tuple of float
+        The values as floats.
+    """
+    values = tuple(values)
+    if all(type(x) is float for x in values):
+        a = np.array(values, dtype=float)
+        if bool(np.all((a >= low) & (a <= high))):
+            return values
+    return tuple(check_in_range(x, name, low, high, unit) for x in values)

@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.validation import ParameterError, check_nonnegative, check_positive
+from irs_gym.validation import ParameterError, check_nonnegative, check_positive, is_real
 
 __all__ = [
     "TWO_PI",
@@ -50,7 +50,7 @@ def value_range(value: Any, name: str, unit: str, *, positive: bool = True) -> t
     tuple of 2 float
         ``(low, high)``.
     """
-    if isinstance(value, int | float) and not isinstance(value, bool):
+    if is_real(value):
         low = high = value
     else:
         try:

@@ -49,14 +49,21 @@ from irs_gym.validation import (
     ParameterError,
     check_finite,
     check_floats,
+    check_floats_in_range,
+    check_in_range,
     check_no_unknown_keys,
-    check_nonnegative,
-    check_positive,
-    check_positive_int,
+    check_size,
 )
 
 __all__ = [
     "DRIVERS",
+    "MAX_AMPLITUDE",
+    "MAX_DRIVER_TIME",
+    "MAX_FREQUENCY",
+    "MAX_SINES",
+    "MAX_SWITCHES",
+    "MIN_DURATION",
+    "MIN_HOLD",
     "ChirpDriver",
     "Driver",
     "LaneChangeDriver",
@@ -85,6 +92,45 @@ from irs_gym.envs.driver_base import (
 )
 from irs_gym.envs.lateral_driver import LaneChangePath, LateralPositionDriver, Path, RandomLanePath
 
+MAX_AMPLITUDE = 100.0
+"""Largest driver amplitude or level [V] (the IRS command limit is 1 V)."""
+
+MAX_FREQUENCY = 500.0
+"""Highest driver frequency [Hz] (the Nyquist frequency of the 1 ms plant step)."""
+
+MAX_DRIVER_TIME = 86400.0
+"""Latest driver time (start, switch, hold, duration) [s]: the longest episode."""
+
+MIN_DURATION = 1e-3
+"""Shortest chirp sweep or lane change [s] (one plant step)."""
+
+MIN_HOLD = 0.05
+"""Shortest hold of the random driver's step sequence [s] (bounds the switches drawn)."""
+
+MAX_SINES = 1000
+"""Most sines of a sum-of-sines or multisine driver."""
+
+MAX_SWITCHES = 100_000
+"""Most switches of a step-sequence driver."""
+
+
+def _amplitude(value: Any, name: str) -> float:
+    return check_in_range(value, name, -MAX_AMPLITUDE, MAX_AMPLITUDE, "V")
+
+
+def _frequency(value: Any, name: str) -> float:
+    return check_in_range(value, name, 0.0, MAX_FREQUENCY, "Hz", low_inclusive=False)
+
+
+def _time(value: Any, name: str, low: float = 0.0) -> float:
+    return check_in_range(value, name, low, MAX_DRIVER_TIME, "s")
+
+
+def _within(pair: tuple[float, float], name: str, low: float, high: float, unit: str) -> None:
+    for i, x in enumerate(pair):
+        check_in_range(x, f"{name}[{i}]", low, high, unit)
+
+
 # -------------------------------------------------------------- fixed drivers
 
 
@@ -110,12 +156,10 @@ class SineDriver(OpenLoopDriver):
     start: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", check_finite(self.amplitude, "sine amplitude", "V"))
-        object.__setattr__(
-            self, "frequency", check_positive(self.frequency, "sine frequency", "Hz")
-        )
+        object.__setattr__(self, "amplitude", _amplitude(self.amplitude, "sine amplitude"))
+        object.__setattr__(self, "frequency", _frequency(self.frequency, "sine frequency"))
         object.__setattr__(self, "phase", check_finite(self.phase, "sine phase", "rad"))
-        object.__setattr__(self, "start", check_nonnegative(self.start, "sine start", "s"))
+        object.__setattr__(self, "start", _time(self.start, "sine start"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
         return _sine(self.amplitude, self.frequency, self.phase, self.start, time_array(t))
@@ -149,8 +193,8 @@ class StepDriver(OpenLoopDriver):
     start: float = 0.5
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", check_finite(self.amplitude, "step amplitude", "V"))
-        object.__setattr__(self, "start", check_nonnegative(self.start, "step start", "s"))
+        object.__setattr__(self, "amplitude", _amplitude(self.amplitude, "step amplitude"))
+        object.__setattr__(self, "start", _time(self.start, "step start"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
         return np.where(time_array(t) >= self.start, self.amplitude, 0.0)
@@ -182,13 +226,11 @@ class ChirpDriver(OpenLoopDriver):
     start: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", check_finite(self.amplitude, "chirp amplitude", "V"))
+        object.__setattr__(self, "amplitude", _amplitude(self.amplitude, "chirp amplitude"))
         for name in ("start_frequency", "end_frequency"):
-            object.__setattr__(
-                self, name, check_positive(getattr(self, name), f"chirp {name}", "Hz")
-            )
-        object.__setattr__(self, "duration", check_positive(self.duration, "chirp duration", "s"))
-        object.__setattr__(self, "start", check_nonnegative(self.start, "chirp start", "s"))
+            object.__setattr__(self, name, _frequency(getattr(self, name), f"chirp {name}"))
+        object.__setattr__(self, "duration", _time(self.duration, "chirp duration", MIN_DURATION))
+        object.__setattr__(self, "start", _time(self.start, "chirp start"))
 
     def command(self, t: NDArray[np.floating]) -> NDArray[np.float64]:  # noqa: D102
         return _chirp(
@@ -240,14 +282,12 @@ class LaneChangeDriver(OpenLoopDriver):
     hold: float = 1.5
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude", _amplitude(self.amplitude, "lane_change amplitude"))
         object.__setattr__(
-            self, "amplitude", check_finite(self.amplitude, "lane_change amplitude", "V")
+            self, "duration", _time(self.duration, "lane_change duration", MIN_DURATION)
         )
-        object.__setattr__(
-            self, "duration", check_positive(self.duration, "lane_change duration", "s")
-        )
-        object.__setattr__(self, "start", check_nonnegative(self.start, "lane_change start", "s"))
-        object.__setattr__(self, "hold", check_nonnegative(self.hold, "lane_change hold", "s"))
+        object.__setattr__(self, "start", _time(self.start, "lane_change start"))
+        object.__setattr__(self, "hold", _time(self.hold, "lane_change hold"))
         if not isinstance(self.double, bool):
             raise ParameterError(f"lane_change double must be a bool, got {self.double!r}")
 
@@ -283,8 +323,20 @@ class SumOfSinesDriver(OpenLoopDriver):
     phases: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        amps = check_floats(self.amplitudes, check_finite, "sum_of_sines amplitudes", "V")
-        freqs = check_floats(self.frequencies, check_positive, "sum_of_sines frequencies", "Hz")
+        for name in ("amplitudes", "frequencies", "phases"):
+            size = len(getattr(self, name))
+            if size > MAX_SINES:
+                raise ParameterError(
+                    f"sum_of_sines {name} must hold at most {MAX_SINES} sines, got {size}"
+                )
+        amps = check_floats_in_range(
+            self.amplitudes, "sum_of_sines amplitudes", -MAX_AMPLITUDE, MAX_AMPLITUDE, "V"
+        )
+        freqs = check_floats_in_range(
+            self.frequencies, "sum_of_sines frequencies", 0.0, MAX_FREQUENCY, "Hz"
+        )
+        if 0.0 in freqs:
+            _frequency(0.0, "sum_of_sines frequencies")
         phases = check_floats(self.phases, check_finite, "sum_of_sines phases", "rad")
         if not (len(amps) == len(freqs) == len(phases) >= 1):
             raise ParameterError(
@@ -338,8 +390,16 @@ class StepSequenceDriver(OpenLoopDriver):
     levels: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        times = check_floats(self.times, check_nonnegative, "step_sequence times", "s")
-        levels = check_floats(self.levels, check_finite, "step_sequence levels", "V")
+        for name in ("times", "levels"):
+            size = len(getattr(self, name))
+            if size > MAX_SWITCHES:
+                raise ParameterError(
+                    f"step_sequence {name} must hold at most {MAX_SWITCHES} switches, got {size}"
+                )
+        times = check_floats_in_range(self.times, "step_sequence times", 0.0, MAX_DRIVER_TIME, "s")
+        levels = check_floats_in_range(
+            self.levels, "step_sequence levels", -MAX_AMPLITUDE, MAX_AMPLITUDE, "V"
+        )
         if len(times) != len(levels) or not times:
             raise ParameterError(
                 "step_sequence times and levels must have one equal length >= 1, "
@@ -400,13 +460,17 @@ class MultisineDriver(Driver):
     frequency: tuple[float, float] = (0.1, 3.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "n_sines", check_positive_int(self.n_sines, "multisine n_sines"))
+        object.__setattr__(
+            self, "n_sines", check_size(self.n_sines, "multisine n_sines", MAX_SINES)
+        )
         object.__setattr__(
             self, "amplitude", value_range(self.amplitude, "multisine amplitude", "V")
         )
         object.__setattr__(
             self, "frequency", value_range(self.frequency, "multisine frequency", "Hz")
         )
+        _within(self.amplitude, "multisine amplitude", 0.0, MAX_AMPLITUDE, "V")
+        _within(self.frequency, "multisine frequency", 0.0, MAX_FREQUENCY, "Hz")
 
     def episode(self, rng: np.random.Generator) -> SumOfSinesDriver:  # noqa: D102
         return _draw_sum_of_sines(rng, self.n_sines, self.amplitude, self.frequency)
@@ -498,6 +562,10 @@ class RandomDriver(Driver):
         object.__setattr__(self, "frequency", value_range(self.frequency, "random frequency", "Hz"))
         object.__setattr__(self, "hold", value_range(self.hold, "random hold", "s"))
         object.__setattr__(self, "sweep", value_range(self.sweep, "random sweep", "s"))
+        _within(self.amplitude, "random amplitude", 0.0, MAX_AMPLITUDE, "V")
+        _within(self.frequency, "random frequency", 0.0, MAX_FREQUENCY, "Hz")
+        _within(self.hold, "random hold", MIN_HOLD, MAX_DRIVER_TIME, "s")
+        _within(self.sweep, "random sweep", MIN_DURATION, MAX_DRIVER_TIME, "s")
         kinds = tuple(self.kinds) if not isinstance(self.kinds, str) else (self.kinds,)
         if not kinds or any(k not in self.KINDS for k in kinds):
             raise ParameterError(

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.envs.driver_base import Driver, time_array, value_range
-from irs_gym.validation import ParameterError, check_in_range, check_nonnegative, check_positive
+from irs_gym.validation import ParameterError, check_in_range, check_nonnegative
 
 __all__ = [
     "LaneChangePath",
@@ -123,12 +123,20 @@ class LaneChangePath(Path):
     start: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "offset", check_nonnegative(self.offset, "path offset", "m"))
-        object.__setattr__(self, "interval", check_positive(self.interval, "path interval", "s"))
+        # Bounded so that a path holds a bounded number of changes per episode:
+        # interval in [0.05, 86400] s, transition in [1e-3, 86400] s, offset <= 10 m.
+        object.__setattr__(self, "offset", check_in_range(self.offset, "path offset", 0, 10, "m"))
         object.__setattr__(
-            self, "transition", check_positive(self.transition, "path transition", "s")
+            self, "interval", check_in_range(self.interval, "path interval", 0.05, 86400.0, "s")
         )
-        object.__setattr__(self, "start", check_nonnegative(self.start, "path start", "s"))
+        object.__setattr__(
+            self,
+            "transition",
+            check_in_range(self.transition, "path transition", 1e-3, 86400.0, "s"),
+        )
+        object.__setattr__(
+            self, "start", check_in_range(self.start, "path start", 0.0, 86400.0, "s")
+        )
 
     @property
     def max_offset(self) -> float:  # noqa: D102
@@ -172,6 +180,11 @@ class RandomLanePath(Path):
         )
         object.__setattr__(self, "interval", value_range(self.interval, "path interval", "s"))
         object.__setattr__(self, "transition", value_range(self.transition, "path transition", "s"))
+        # Bounded as LaneChangePath's (ceil(120 s / interval[0]) changes are drawn).
+        check_in_range(self.max_offset, "path max_offset", 0.0, 10.0, "m")
+        for i in (0, 1):
+            check_in_range(self.interval[i], f"path interval[{i}]", 0.05, 86400.0, "s")
+            check_in_range(self.transition[i], f"path transition[{i}]", 1e-3, 86400.0, "s")
 
     def episode(self, rng: np.random.Generator) -> Path:  # noqa: D102
         n = math.ceil(120.0 / self.interval[0]) + 1  # enough changes for 2 minutes
@@ -251,7 +264,14 @@ class LateralPositionDriver(Driver):
         object.__setattr__(
             self,
             "natural_frequency",
-            check_positive(self.natural_frequency, "lateral natural_frequency", "rad/s"),
+            check_in_range(
+                self.natural_frequency,
+                "lateral natural_frequency",
+                0.0,
+                1000.0,
+                "rad/s",
+                low_inclusive=False,
+            ),
         )
         object.__setattr__(
             self, "damping", check_in_range(self.damping, "lateral damping", 0.0, 10.0, "-")

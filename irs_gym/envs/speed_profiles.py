@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.validation import ParameterError, check_nonnegative, check_positive
+from irs_gym.validation import ParameterError, check_nonnegative, check_positive, is_real
 
 __all__ = [
     "ConstantSpeed",
@@ -200,7 +200,7 @@ def make_speed_profile(value: Any) -> SpeedProfile | None:
     """
     if value is None or isinstance(value, SpeedProfile):
         return value
-    if isinstance(value, int | float) and not isinstance(value, bool):
+    if is_real(value):
         return ConstantSpeed(value)
     if isinstance(value, str) and value in _PROFILES:
         return _PROFILES[value]()

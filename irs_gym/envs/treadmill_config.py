@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.treadmill import BeltParams, PositionServoParams
+from irs_gym.envs.config import MAX_PENALTY, MAX_SPEED
 from irs_gym.envs.speed_profiles import SpeedProfile, make_speed_profile
-from irs_gym.validation import ParameterError, check_nonnegative
+from irs_gym.validation import ParameterError, check_in_range
 from irs_gym.vehicles import Vehicle
 
 __all__ = ["TREADMILL_OPTIONS", "TreadmillConfig", "lateral_accel_gain"]
@@ -25,15 +26,17 @@ class TreadmillConfig:
     Parameters
     ----------
     speed_profile : SpeedProfile or None, optional
-        Forward speed over the episode; ``None`` (default) keeps the env's
-        per-episode speed constant.
+        Forward speed over the episode, within (0, 100] m/s like the env's
+        ``speed`` (:data:`~irs_gym.envs.config.MAX_SPEED`); ``None`` (default)
+        keeps the env's per-episode speed constant.
     belt : BeltParams, optional
         Belt and drive parameters.
     servo : PositionServoParams, optional
         The belt's position servo.
     off_belt_penalty : float, optional
         Reward when the car leaves the belt, per step left in the episode
-        (``reward_off_belt = -off_belt_penalty * steps_left``). Default 10:
+        (``reward_off_belt = -off_belt_penalty * steps_left``), in [0, 1e6]
+        (:data:`~irs_gym.envs.config.MAX_PENALTY`). Default 10:
         leaving never pays for a policy whose tracking cost is below 10 per
         step.
     """
@@ -45,6 +48,11 @@ class TreadmillConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "speed_profile", make_speed_profile(self.speed_profile))
+        if self.speed_profile is not None:
+            low, high = self.speed_profile.bounds
+            name = "speed_profile lowest speed"
+            check_in_range(low, name, 0.0, MAX_SPEED, "m/s", low_inclusive=False)
+            check_in_range(high, "speed_profile highest speed", 0.0, MAX_SPEED, "m/s")
         if not isinstance(self.belt, BeltParams):
             raise ParameterError(f"belt must be BeltParams, got {self.belt!r}")
         if not isinstance(self.servo, PositionServoParams):
@@ -52,7 +60,7 @@ class TreadmillConfig:
         object.__setattr__(
             self,
             "off_belt_penalty",
-            check_nonnegative(self.off_belt_penalty, "off_belt_penalty", "-"),
+            check_in_range(self.off_belt_penalty, "off_belt_penalty", 0.0, MAX_PENALTY, "-"),
         )
 
 
