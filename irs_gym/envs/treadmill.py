@@ -165,7 +165,8 @@ class TreadmillEnv(YawTrackingEnv):
     | ``belt`` | ``BeltParams()`` | ``BeltParams`` or dict | belt size, top speed, drive, friction |
     | ``servo`` | ``PositionServoParams()`` | ``PositionServoParams`` or dict | belt position |
     | | | | servo gains |
-    | ``off_belt_penalty`` | 10 | >= 0 [-] | penalty per step left when the car leaves the belt |
+    | ``off_belt_penalty`` | 10 | [0, 1e6] [-] | penalty per step left when the car leaves |
+    | | | | the belt |
 
     ``IRS/Treadmill-v0`` takes these and every option of
     ``IRS/YawTracking-v0`` (whose ``driver`` it replaces). Speeds must stay

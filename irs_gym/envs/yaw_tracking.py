@@ -159,18 +159,22 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | | | with low <= high | range is drawn uniformly per episode |
     | ``driver`` | ``"random"`` | a name of ``drivers.DRIVERS`` | front-steer driver |
     | | | or a ``Driver`` | |
-    | ``driver_options`` | ``{}`` | dict of the driver's fields | e.g. ``{"amplitude": 0.5}`` |
+    | ``driver_options`` | ``{}`` | dict of the driver's fields | e.g. ``{"amplitude": 0.5}``; |
+    | | | (each bounded, see ``drivers``) | |
     | ``reference`` | default | ``ReferenceConfig`` or dict | reference model: ``damping``, |
-    | | | | ``dc_gain_scale``, ``speed`` to freeze it, ``actuator`` |
-    | ``randomize`` | ``None`` | fraction in [0, 1), | the as-built car per episode: one +- |
+    | | | | ``dc_gain_scale``, ``speed`` to freeze it (in (0, 100] |
+    | | | | [m/s]), ``actuator`` |
+    | ``randomize`` | ``None`` | fraction in [0, 0.999], | the as-built car per episode: one +- |
     | | | ``"as_built"``, ``"as_built_ood"``, | fraction for every chassis and servo |
     | | | dict or ``Randomization`` | field, the presets (identification |
     | | | | uncertainty; held-out), or field -> fraction |
-    | | | | or (low, high); the wheelbase is kept |
-    | ``yaw_rate_noise`` | 0 | >= 0 [rad/s] | yaw-rate noise standard deviation |
+    | | | | or (low, high) in [0.001, 10]; the wheelbase |
+    | | | | is kept; unstable draws are drawn again |
+    | ``yaw_rate_noise`` | 0 | [0, 1] [rad/s] | yaw-rate noise standard deviation |
     | ``sensor_arm`` | ``False`` | bool, counts per revolution | yaw rate from the quantized |
-    | | | (int >= 1) or ``SensorArmParams`` | sensor arm |
-    | ``yaw_rate_filter`` | 0 | >= 0 [s]; needs ``sensor_arm`` | low-pass time constant of the |
+    | | | (int in [1, 2**31]) or | sensor arm |
+    | | | ``SensorArmParams`` | |
+    | ``yaw_rate_filter`` | 0 | [0, 10] [s]; needs ``sensor_arm`` | low-pass time constant of the |
     | | | | arm's yaw-rate estimate |
     | ``control_period`` | 0.01 | (0, 1] [s], whole 1 ms plant steps | time between actions |
     | ``episode_length`` | 10.0 | (0, 86400] [s], whole periods | episode duration |
@@ -183,13 +187,13 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | | | ``"pacejka"`` | saturating tires (force limit mu times the axle |
     | | | | load; equal to linear at small slip) |
     | ``tire_shape`` | 1.3 | [1, 2) | Pacejka shape factor |
-    | ``friction_coefficient`` | the car's | > 0 [-] | tire-road mu of the nominal and as-built |
-    | | | | car (1.0 for irs2; only saturating tires use it) |
-    | ``reward`` | default | ``RewardConfig`` or dict | ``error_scale`` (> 0), |
-    | | | | ``effort_weight``, ``rate_weight`` (>= 0) |
+    | ``friction_coefficient`` | the car's | (0, 10] [-] | tire-road mu of the nominal and |
+    | | | | as-built car (1.0 for irs2; only saturating tires use it) |
+    | ``reward`` | default | ``RewardConfig`` or dict | ``error_scale`` in [1e-6, 1e6], |
+    | | | | ``effort_weight``, ``rate_weight`` in [0, 1e6] |
     | ``sideslip_limit`` | ``None`` | (0, pi/2] [rad] or ``None`` | terminate when |
     | | | | ``|atan2(v, U)|`` exceeds it; ``None``: never |
-    | ``sideslip_penalty`` | 10 | >= 0 [-] | ``reward_spin = -sideslip_penalty * steps_left`` |
+    | ``sideslip_penalty`` | 10 | [0, 1e6] [-] | ``reward_spin = -sideslip_penalty * steps_left`` |
     | ``render_mode`` | ``None`` | ``None``, ``"rgb_array"``, ``"human"`` | see Rendering |
     | ``config`` | ``None`` | a ``YawTrackingConfig`` | a ready configuration instead of the |
     | | | | options (then pass no other option) |
