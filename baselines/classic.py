@@ -43,6 +43,14 @@ both channels share the delay).
     ``delta_r = K_r(U) r`` with ``K_r`` from :func:`zero_sideslip_yaw_gain`:
     the yaw-rate feedback that zeroes the steady-state sideslip without any
     feedforward; ``gain`` overrides it [V/(rad/s)].
+
+Any finite observation gives a finite action. The laws are linear in every
+entry but the measured speed (the policy base clips entries to
+``+-OBSERVATION_LIMIT`` so that no product overflows, see
+:mod:`baselines.policy`); the speed-dependent ones (``"feedforward"``,
+``"feedforward_filtered"``, ``"yaw_feedback"``) refuse a speed outside the
+envs' ``(0, 100]`` m/s (:data:`~irs_gym.envs.config.MAX_SPEED`), where their
+constants are computed, with a one-line error.
 """
 
 from __future__ import annotations
@@ -58,6 +66,7 @@ from baselines.dac_design import DACDesign
 from baselines.p_tuning import tune_p_gain
 from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
 from irs_gym.dynamics.bicycle import BicycleModel
+from irs_gym.envs.config import MAX_SPEED
 from irs_gym.validation import ParameterError, check_finite, check_nonnegative, check_positive
 from irs_gym.vehicles import Vehicle
 
@@ -168,8 +177,13 @@ class _SpeedCache:
 
 
 def _positive_speeds(speeds: Array) -> Array:
-    if not np.all(np.isfinite(speeds) & (speeds > 0)):
-        raise ParameterError(f"observation speed must be > 0 [m/s], got {speeds}")
+    # The domain of the speed-dependent laws: the env's speeds, (0, MAX_SPEED]
+    # (their constants overflow far above it: a NaN action at 1e154 m/s).
+    if not np.all((speeds > 0) & (speeds <= MAX_SPEED)):
+        raise ParameterError(
+            f"observation speed must be in (0, {MAX_SPEED:g}] [m/s] (the env's speeds), "
+            f"got {speeds}"
+        )
     return speeds
 
 

@@ -4,18 +4,22 @@ A policy has the shape of a Stable-Baselines3 model::
 
     action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
 
-``obs`` is one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)``
-laid out as :class:`~irs_gym.observation.ObservationLayout` says. Every
-policy checks it once, in :meth:`Policy.predict`: anything but a finite real
-array of that shape is refused with a :class:`~irs_gym.validation.ParameterError`
-that says what is wrong. ``action`` is ``float32`` of shape ``(1,)`` or ``(n_envs, 1)``: the rear
-command divided by the rear actuator's command limit, clipped to ``[-1, 1]``
-(as SB3 clips to a ``Box``). ``state`` holds the filter states of a dynamic
-controller, one row per env: pass back what the last call returned; ``None``
-starts every env at rest, and ``episode_start`` (``(n_envs,)`` bool, SB3's
-convention: the observation is the first of a new episode) resets those envs
-first. Stateless policies return ``state=None``. ``predict`` never changes the
-arrays it is given.
+``obs`` is one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)`` laid
+out as :class:`~irs_gym.observation.ObservationLayout` says. Every policy
+checks it once, in :meth:`Policy.predict`: anything but a finite real array of
+that shape is refused with a :class:`~irs_gym.validation.ParameterError` that
+says what is wrong. Entries beyond ``+-OBSERVATION_LIMIT`` (1e150, far outside
+every observation space, where any law's action has long saturated) are clipped
+to it before a law acts, so that the products of a linear law cannot overflow:
+the classic laws give a finite action for any finite observation
+(:mod:`baselines.classic`). ``action`` is ``float32`` of shape ``(1,)`` or
+``(n_envs, 1)``: the rear command divided by the rear actuator's command limit,
+clipped to ``[-1, 1]`` (as SB3 clips to a ``Box``). ``state`` holds the filter
+states of a dynamic controller, one row per env: pass back what the last call
+returned; ``None`` starts every env at rest, and ``episode_start``
+(``(n_envs,)`` bool, SB3's convention: the observation is the first of a new
+episode) resets those envs first. Stateless policies return ``state=None``.
+``predict`` never changes the arrays it is given.
 
 Policies read only the documented observation. At construction a policy may
 read the env's configuration through a :class:`PolicyContext` (nominal
@@ -41,6 +45,7 @@ from irs_gym.validation import ParameterError, check_no_unknown_keys, check_posi
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
+    "OBSERVATION_LIMIT",
     "Policy",
     "PolicyContext",
     "PolicyState",
@@ -48,6 +53,14 @@ __all__ = [
     "make_policy",
     "register_policy",
 ]
+
+OBSERVATION_LIMIT = 1e150
+"""Magnitude observation entries are clipped to before a law acts [entry's unit].
+
+Far beyond any observation space (yaw rates are bounded by 50 rad/s, speeds by
+100 m/s), and far enough below the float64 overflow (1.8e308) that a gain
+times an entry, or a sum of such products, stays finite.
+"""
 
 PolicyState = dict[str, NDArray[np.float64]]
 """Filter states of a dynamic policy: name -> array with a leading env axis."""
@@ -265,7 +278,7 @@ class Policy(ABC):
                     )
                 if mask.any():
                     current = self._reset_state(current, mask)
-        volts, new_state = self._act(batch, current)
+        volts, new_state = self._act(np.clip(batch, -OBSERVATION_LIMIT, OBSERVATION_LIMIT), current)
         action = np.clip(volts / self.context.rear_command_limit, -1.0, 1.0).astype(np.float32)
         action = action.reshape(n, 1)
         return (action[0] if single else action), new_state

@@ -282,6 +282,10 @@ class YawTrackingConfig:
                     f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}"
                 )
         object.__setattr__(self, "speed", _speed(self.speed))
+        if self.treadmill is not None and self.treadmill.speed_profile is not None:
+            low, high = self.treadmill.speed_profile.bounds
+            _one_speed(low, "speed_profile lowest speed")
+            _one_speed(high, "speed_profile highest speed")
         object.__setattr__(
             self,
             "control_period",

@@ -92,8 +92,12 @@ from irs_gym.envs.driver_base import (
 )
 from irs_gym.envs.lateral_driver import LaneChangePath, LateralPositionDriver, Path, RandomLanePath
 
-MAX_AMPLITUDE = 100.0
-"""Largest driver amplitude or level [V] (the IRS command limit is 1 V)."""
+MAX_AMPLITUDE = 10.0
+"""Largest driver command [V]: amplitude, level, or a sum of sines' amplitudes.
+
+Ten times the IRS cars' 1 V command limit, the front-command bound of the
+observation space on a chain without saturation.
+"""
 
 MAX_FREQUENCY = 500.0
 """Highest driver frequency [Hz] (the Nyquist frequency of the 1 ms plant step)."""
@@ -337,6 +341,12 @@ class SumOfSinesDriver(OpenLoopDriver):
         )
         if 0.0 in freqs:
             _frequency(0.0, "sum_of_sines frequencies")
+        peak = math.fsum(abs(a) for a in amps)
+        if peak > MAX_AMPLITUDE:
+            raise ParameterError(
+                f"sum_of_sines amplitudes must have |A_1| + ... + |A_n| <= {MAX_AMPLITUDE:g} [V] "
+                f"(the peak command), got {peak:g}"
+            )
         phases = check_floats(self.phases, check_finite, "sum_of_sines phases", "rad")
         if not (len(amps) == len(freqs) == len(phases) >= 1):
             raise ParameterError(

@@ -11,12 +11,14 @@ from dataclasses import dataclass, field
 
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.treadmill import BeltParams, PositionServoParams
-from irs_gym.envs.config import MAX_PENALTY, MAX_SPEED
 from irs_gym.envs.speed_profiles import SpeedProfile, make_speed_profile
 from irs_gym.validation import ParameterError, check_in_range
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["TREADMILL_OPTIONS", "TreadmillConfig", "lateral_accel_gain"]
+__all__ = ["MAX_OFF_BELT_PENALTY", "TREADMILL_OPTIONS", "TreadmillConfig", "lateral_accel_gain"]
+
+MAX_OFF_BELT_PENALTY = 1e6
+"""Largest ``off_belt_penalty`` [-] per step left (as the env's ``sideslip_penalty``)."""
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,7 @@ class TreadmillConfig:
     ----------
     speed_profile : SpeedProfile or None, optional
         Forward speed over the episode, within (0, 100] m/s like the env's
-        ``speed`` (:data:`~irs_gym.envs.config.MAX_SPEED`); ``None`` (default)
+        ``speed`` (checked by the env's configuration); ``None`` (default)
         keeps the env's per-episode speed constant.
     belt : BeltParams, optional
         Belt and drive parameters.
@@ -36,7 +38,7 @@ class TreadmillConfig:
     off_belt_penalty : float, optional
         Reward when the car leaves the belt, per step left in the episode
         (``reward_off_belt = -off_belt_penalty * steps_left``), in [0, 1e6]
-        (:data:`~irs_gym.envs.config.MAX_PENALTY`). Default 10:
+        (:data:`MAX_OFF_BELT_PENALTY`). Default 10:
         leaving never pays for a policy whose tracking cost is below 10 per
         step.
     """
@@ -48,11 +50,6 @@ class TreadmillConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "speed_profile", make_speed_profile(self.speed_profile))
-        if self.speed_profile is not None:
-            low, high = self.speed_profile.bounds
-            name = "speed_profile lowest speed"
-            check_in_range(low, name, 0.0, MAX_SPEED, "m/s", low_inclusive=False)
-            check_in_range(high, "speed_profile highest speed", 0.0, MAX_SPEED, "m/s")
         if not isinstance(self.belt, BeltParams):
             raise ParameterError(f"belt must be BeltParams, got {self.belt!r}")
         if not isinstance(self.servo, PositionServoParams):
@@ -60,7 +57,9 @@ class TreadmillConfig:
         object.__setattr__(
             self,
             "off_belt_penalty",
-            check_in_range(self.off_belt_penalty, "off_belt_penalty", 0.0, MAX_PENALTY, "-"),
+            check_in_range(
+                self.off_belt_penalty, "off_belt_penalty", 0.0, MAX_OFF_BELT_PENALTY, "-"
+            ),
         )
 
 

@@ -93,7 +93,7 @@ def test_the_largest_sizes_are_accepted() -> None:
         ({"sensor_arm": 10**30}, "sensor_arm"),
         ({"randomize": {"mass": (0.5, 1e300)}}, "mass"),
         ({"randomize": {"mass": (1e-300, 1.0)}}, "mass"),
-        ({"driver": "sine", "driver_options": {"amplitude": 1e300}}, "amplitude"),
+        ({"driver": "sine", "driver_options": {"amplitude": 11.0}}, "amplitude"),
         ({"driver": "sine", "driver_options": {"frequency": 1e300}}, "frequency"),
         ({"driver": "step", "driver_options": {"start": 1e300}}, "start"),
         ({"driver": "random", "driver_options": {"amplitude": (0.1, 1e300)}}, "amplitude"),
