@@ -46,9 +46,11 @@ __all__ = [
     "MAX_PENALTY",
     "MAX_REWARD_WEIGHT",
     "MAX_SPEED",
+    "MAX_SUBSTEPS",
     "MAX_YAW_RATE_FILTER",
     "MAX_YAW_RATE_NOISE",
     "MIN_ERROR_SCALE",
+    "MIN_PLANT_STEP",
     "OPTIONS",
     "Randomization",
     "RewardConfig",
@@ -71,6 +73,12 @@ MAX_SPEED = 100.0
 
 MAX_CONTROL_PERIOD = 1.0
 """Longest ``control_period`` [s]."""
+
+MIN_PLANT_STEP = 1e-6
+"""Shortest ``chain`` plant step [s] (bounds the delay buffers)."""
+
+MAX_SUBSTEPS = 10_000
+"""Most plant steps per control period."""
 
 MIN_ERROR_SCALE = 1e-6
 """Smallest reward ``error_scale`` [-] (the squared scaled error stays far below overflow)."""
@@ -209,7 +217,9 @@ class YawTrackingConfig:
     chain : ChainConfig
         Which parts of the steer chain are simulated.
     control_period : float
-        Time between agent actions [s], a whole number of plant steps.
+        Time between agent actions [s], in (0, 1], a whole number (at most
+        :data:`MAX_SUBSTEPS`) of plant steps; the chain's plant step is in
+        [1e-6, 1] s (:data:`MIN_PLANT_STEP`).
     episode_length : float
         Episode duration [s], a whole number of control periods.
     history : int
@@ -294,7 +304,17 @@ class YawTrackingConfig:
                 low_inclusive=False,
             ),
         )  # fmt: skip
-        _whole_steps(self.control_period, self.chain.plant_step, "control_period", "plant step")
+        check_in_range(
+            self.chain.plant_step, "chain plant_step", MIN_PLANT_STEP, MAX_CONTROL_PERIOD, "s"
+        )
+        substeps = _whole_steps(
+            self.control_period, self.chain.plant_step, "control_period", "plant step"
+        )
+        if substeps > MAX_SUBSTEPS:
+            raise ParameterError(
+                f"control_period must be at most {MAX_SUBSTEPS} plant steps, got {substeps} "
+                f"({self.control_period:g} s / {self.chain.plant_step:g} s)"
+            )
         object.__setattr__(
             self,
             "episode_length",

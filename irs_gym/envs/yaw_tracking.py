@@ -180,7 +180,8 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | ``episode_length`` | 10.0 | (0, 86400] [s], whole periods | episode duration |
     | ``history`` | 0 | int in [0, 1000] | observation history length ``h`` |
     | ``chain`` | ``"full"`` | ``"full"``, ``"linear"``, ``"ideal"``, | simulated steer chain |
-    | | | ``ChainConfig`` or dict | |
+    | | | ``ChainConfig`` or dict | (plant step in [1e-6, 1] [s], |
+    | | | | at most 10000 per control period) |
     | ``rate_limit``, ``saturation`` | the chain's | bool or ``None`` | override the chain's rate |
     | | | | limit / command saturation |
     | ``tire_model`` | ``"linear"`` | ``"linear"``, ``"brush"``, | ``"brush"``, ``"pacejka"``: |

@@ -190,3 +190,10 @@ def test_is_real_and_is_integer() -> None:
     assert is_integer(np.int64(4))
     assert not is_integer(np.float64(4.0))
     assert not is_integer(np.bool_(True))
+
+
+def test_the_plant_steps_per_control_period_are_bounded() -> None:
+    with pytest.raises(ParameterError, match="plant_step"):
+        gym.make(ENV, chain={"plant_step": 1e-300})
+    with pytest.raises(ParameterError, match=f"at most {cfg.MAX_SUBSTEPS} plant steps"):
+        gym.make(ENV, chain={"plant_step": 1e-5}, control_period=0.5)

@@ -352,7 +352,7 @@ def test_config_exposes_what_the_baselines_need():
         ({"control_period": 0.0105}, "control_period must be a whole number"),
         ({"episode_length": 0.015}, "episode_length must be a whole number"),
         ({"history": -1}, "history must be an int"),
-        ({"randomize": 1.5}, r"randomize must be in \[0, 1\)"),
+        ({"randomize": 1.5}, r"randomize must be in \[0, 0.999\]"),
         ({"randomize": {"mas": 0.1}}, "unknown randomize field 'mas'"),
         ({"reference": {"dampin": 1.0}}, "unknown reference option"),
         ({"reward": {"error_scale": 0.0}}, "reward error_scale"),
