@@ -18,8 +18,11 @@ baselines) is never perturbed. What a built car can and cannot differ in:
   (an oversteering car near or past its critical speed, whose yaw rate would
   grow without bound) is rejected and drawn again from the same generator, so
   the draw stays reproducible from the seed; after :data:`MAX_DRAWS`
-  rejections in a row the reset raises. The stable draws keep the
-  observations inside the env's observation space.
+  rejections in a row the reset raises. With it the observations of
+  ``randomize=0.9`` stay inside the observation space from 4.5 to 40 m/s
+  under zero and bang-bang rear commands. (Near 100 m/s, the top of the
+  speed range, a rear command at the yaw resonance drives even the nominal
+  irs2 past the 50 rad/s yaw-rate bound of the observation space.)
 
 Factor ranges are bounded: a fraction in ``[0, 0.999]``
 (:data:`MAX_FRACTION`), a ``(low, high)`` pair in ``[0.001, 10]``
