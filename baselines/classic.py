@@ -179,10 +179,12 @@ class _SpeedCache:
 def _positive_speeds(speeds: Array) -> Array:
     # The domain of the speed-dependent laws: the env's speeds, (0, MAX_SPEED]
     # (their constants overflow far above it: a NaN action at 1e154 m/s).
-    if not np.all((speeds > 0) & (speeds <= MAX_SPEED)):
+    ok = (speeds > 0) & (speeds <= MAX_SPEED)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
         raise ParameterError(
             f"observation speed must be in (0, {MAX_SPEED:g}] [m/s] (the env's speeds), "
-            f"got {speeds}"
+            f"got {float(speeds[i])!r}" + (f" in env {i}" if speeds.size > 1 else "")
         )
     return speeds
 
@@ -259,8 +261,11 @@ class FeedforwardPolicy(Policy):
             lambda u: BicycleModel(vehicle, u).steady_state_sideslip_rear_ratio() * kf / kr
         )
 
+    def _check_domain(self, obs: Array) -> None:
+        _positive_speeds(self.read(obs, "speed"))
+
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, None]:
-        speeds = _positive_speeds(self.read(obs, "speed"))
+        speeds = self.read(obs, "speed")
         return self._ratio(speeds) * self.read(obs, "front_cmd"), None
 
 
@@ -314,9 +319,12 @@ class FeedforwardFilteredPolicy(Policy):
         # The lag-filtered front command [V], at rest.
         return {"lag": np.zeros((n_envs, 1))}
 
+    def _check_domain(self, obs: Array) -> None:
+        _positive_speeds(self.read(obs, "speed"))
+
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, PolicyState]:
         assert state is not None
-        speeds = _positive_speeds(self.read(obs, "speed"))
+        speeds = self.read(obs, "speed")
         front = self.read(obs, "front_cmd")
         lag = state["lag"][:, 0]
         high, low, pole = self._constants(speeds).T
@@ -363,8 +371,11 @@ class YawFeedbackPolicy(Policy):
         """
         return float(self._gain(np.array([check_positive(speed, "speed", "m/s")]))[0])
 
+    def _check_domain(self, obs: Array) -> None:
+        _positive_speeds(self.read(obs, "speed"))
+
     def _act(self, obs: Array, state: PolicyState | None) -> tuple[Array, None]:
-        speeds = _positive_speeds(self.read(obs, "speed"))
+        speeds = self.read(obs, "speed")
         return self._gain(speeds) * self.read(obs, "yaw_rate"), None
 
 

@@ -278,6 +278,7 @@ class Policy(ABC):
                     )
                 if mask.any():
                     current = self._reset_state(current, mask)
+        self._check_domain(batch)
         volts, new_state = self._act(np.clip(batch, -OBSERVATION_LIMIT, OBSERVATION_LIMIT), current)
         action = np.clip(volts / self.context.rear_command_limit, -1.0, 1.0).astype(np.float32)
         action = action.reshape(n, 1)
@@ -335,6 +336,10 @@ class Policy(ABC):
                 f"{column} ({entry!r})"
             )
         return obs
+
+    def _check_domain(self, obs: NDArray[np.float64]) -> None:
+        """Raise if a batch is outside the law's domain (default: every finite observation)."""
+        return
 
     @abstractmethod
     def _act(

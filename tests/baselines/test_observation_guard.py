@@ -73,3 +73,12 @@ def test_the_guard_leaves_ordinary_observations_alone(env) -> None:
     b, _ = policy.predict(clipped)
     assert a == b
     assert np.array_equal(obs, _obs(env, front_cmd=0.4))  # predict changes nothing given
+
+
+def test_a_bad_speed_in_a_large_batch_gives_one_line_naming_the_env(env) -> None:
+    policy = baselines.make_policy("feedforward", env)
+    batch = np.tile(_obs(env, front_cmd=0.4), (64, 1))
+    batch[37, env.unwrapped.observation_layout.slices["speed"]] = 1e154
+    with pytest.raises(ParameterError, match=r"got 1e\+154 in env 37") as err:
+        policy.predict(batch)
+    assert "\n" not in str(err.value)
