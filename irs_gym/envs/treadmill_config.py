@@ -12,10 +12,13 @@ from dataclasses import dataclass, field
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.treadmill import BeltParams, PositionServoParams
 from irs_gym.envs.speed_profiles import SpeedProfile, make_speed_profile
-from irs_gym.validation import ParameterError, check_nonnegative
+from irs_gym.validation import ParameterError, check_in_range
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["TREADMILL_OPTIONS", "TreadmillConfig", "lateral_accel_gain"]
+__all__ = ["MAX_OFF_BELT_PENALTY", "TREADMILL_OPTIONS", "TreadmillConfig", "lateral_accel_gain"]
+
+MAX_OFF_BELT_PENALTY = 1e6
+"""Largest ``off_belt_penalty`` [-] per step left (as the env's ``sideslip_penalty``)."""
 
 
 @dataclass(frozen=True)
@@ -25,15 +28,17 @@ class TreadmillConfig:
     Parameters
     ----------
     speed_profile : SpeedProfile or None, optional
-        Forward speed over the episode; ``None`` (default) keeps the env's
-        per-episode speed constant.
+        Forward speed over the episode, within (0, 100] m/s like the env's
+        ``speed`` (checked by the env's configuration); ``None`` (default)
+        keeps the env's per-episode speed constant.
     belt : BeltParams, optional
         Belt and drive parameters.
     servo : PositionServoParams, optional
         The belt's position servo.
     off_belt_penalty : float, optional
         Reward when the car leaves the belt, per step left in the episode
-        (``reward_off_belt = -off_belt_penalty * steps_left``). Default 10:
+        (``reward_off_belt = -off_belt_penalty * steps_left``), in [0, 1e6]
+        (:data:`MAX_OFF_BELT_PENALTY`). Default 10:
         leaving never pays for a policy whose tracking cost is below 10 per
         step.
     """
@@ -52,7 +57,9 @@ class TreadmillConfig:
         object.__setattr__(
             self,
             "off_belt_penalty",
-            check_nonnegative(self.off_belt_penalty, "off_belt_penalty", "-"),
+            check_in_range(
+                self.off_belt_penalty, "off_belt_penalty", 0.0, MAX_OFF_BELT_PENALTY, "-"
+            ),
         )
 
 

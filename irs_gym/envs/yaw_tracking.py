@@ -18,7 +18,7 @@ from irs_gym.envs.config import OPTIONS, YawTrackingConfig, build_config
 from irs_gym.envs.core import YawTrackingCore
 from irs_gym.envs.privileged import PrivilegedObservation
 from irs_gym.observation import ObservationLayout
-from irs_gym.validation import ParameterError, check_no_unknown_keys
+from irs_gym.validation import ParameterError, check_action, check_no_unknown_keys
 
 __all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action"]
 
@@ -38,58 +38,6 @@ def _single_action(action: Any) -> float:
         if math.isfinite(a):
             return a
     return float(check_action(action, 1)[0])
-
-
-def check_action(action: Any, n_envs: int) -> NDArray[np.float64]:
-    """Validate actions: shape ``(n_envs, 1)``, ``(n_envs,)`` or a scalar for one env; finite.
-
-    Parameters
-    ----------
-    action : array_like
-        Normalized rear command(s).
-    n_envs : int
-        Number of envs.
-
-    Returns
-    -------
-    ndarray, shape (n_envs,)
-        The actions as float64 (not yet clipped).
-
-    Raises
-    ------
-    ValueError
-        If an action is missing (``None``), not a real number (complex,
-        text, objects), NaN or infinite, or the shape is wrong.
-    """
-    if action is None:
-        raise ParameterError(
-            f"action must be {n_envs} normalized rear command(s) in [-1, 1], got None"
-        )
-    try:
-        raw = np.asarray(action)
-    except (TypeError, ValueError) as err:
-        raise ParameterError(
-            f"action must be an array of real numbers, got {action!r}: {err}"
-        ) from None
-    if raw.dtype.kind not in "fiub":
-        raise ParameterError(
-            "action must be real numbers (a normalized rear command in [-1, 1]), got an array "
-            f"of dtype {raw.dtype}: {action!r}"
-        )
-    a = raw.astype(np.float64, copy=False)
-    if a.shape != (n_envs,):
-        if a.size != n_envs:
-            raise ParameterError(
-                f"action must hold {n_envs} rear command(s) (shape ({n_envs}, 1) or ({n_envs},)), "
-                f"got shape {a.shape}"
-            )
-        a = a.reshape(n_envs)
-    # (A finite sum means finite entries; only an overflowing sum needs the full check.)
-    if not math.isfinite(np.add.reduce(a)) and not np.isfinite(a).all():
-        raise ParameterError(
-            f"action must be finite (a normalized rear command in [-1, 1]), got {a.tolist()}"
-        )
-    return a
 
 
 class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -217,37 +165,42 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | | | with low <= high | range is drawn uniformly per episode |
     | ``driver`` | ``"random"`` | a name of ``drivers.DRIVERS`` | front-steer driver |
     | | | or a ``Driver`` | |
-    | ``driver_options`` | ``{}`` | dict of the driver's fields | e.g. ``{"amplitude": 0.5}`` |
+    | ``driver_options`` | ``{}`` | dict of the driver's fields | e.g. ``{"amplitude": 0.5}``; |
+    | | | (each bounded, see ``drivers``) | |
     | ``reference`` | default | ``ReferenceConfig`` or dict | reference model: ``damping``, |
-    | | | | ``dc_gain_scale``, ``speed`` to freeze it, ``actuator`` |
-    | ``randomize`` | ``None`` | fraction in [0, 1), | the as-built car per episode: one +- |
+    | | | | ``dc_gain_scale``, ``speed`` to freeze it (in (0, 100] |
+    | | | | [m/s]), ``actuator`` |
+    | ``randomize`` | ``None`` | fraction in [0, 0.999], | the as-built car per episode: one +- |
     | | | ``"as_built"``, ``"as_built_ood"``, | fraction for every chassis and servo |
     | | | dict or ``Randomization`` | field, the presets (identification |
     | | | | uncertainty; held-out), or field -> fraction |
-    | | | | or (low, high); the wheelbase is kept |
-    | ``yaw_rate_noise`` | 0 | >= 0 [rad/s] | yaw-rate noise standard deviation |
+    | | | | or (low, high) in [0.001, 10]; the wheelbase |
+    | | | | is kept; unstable draws are drawn again |
+    | ``yaw_rate_noise`` | 0 | [0, 1] [rad/s] | yaw-rate noise standard deviation |
     | ``sensor_arm`` | ``False`` | bool, counts per revolution | yaw rate from the quantized |
-    | | | (int >= 1) or ``SensorArmParams`` | sensor arm |
-    | ``yaw_rate_filter`` | 0 | >= 0 [s]; needs ``sensor_arm`` | low-pass time constant of the |
+    | | | (int in [1, 2**31]) or | sensor arm |
+    | | | ``SensorArmParams`` | |
+    | ``yaw_rate_filter`` | 0 | [0, 10] [s]; needs ``sensor_arm`` | low-pass time constant of the |
     | | | | arm's yaw-rate estimate |
     | ``control_period`` | 0.01 | (0, 1] [s], whole 1 ms plant steps | time between actions |
     | ``episode_length`` | 10.0 | (0, 86400] [s], whole periods | episode duration |
     | ``history`` | 0 | int in [0, 1000] | observation history length ``h`` |
     | ``chain`` | ``"full"`` | ``"full"``, ``"linear"``, ``"ideal"``, | simulated steer chain |
-    | | | ``ChainConfig`` or dict | |
+    | | | ``ChainConfig`` or dict | (plant step in [1e-6, 1] [s], |
+    | | | | at most 10000 per control period) |
     | ``rate_limit``, ``saturation`` | the chain's | bool or ``None`` | override the chain's rate |
     | | | | limit / command saturation |
     | ``tire_model`` | ``"linear"`` | ``"linear"``, ``"brush"``, | ``"brush"``, ``"pacejka"``: |
     | | | ``"pacejka"`` | saturating tires (force limit mu times the axle |
     | | | | load; equal to linear at small slip) |
     | ``tire_shape`` | 1.3 | [1, 2) | Pacejka shape factor |
-    | ``friction_coefficient`` | the car's | > 0 [-] | tire-road mu of the nominal and as-built |
-    | | | | car (1.0 for irs2; only saturating tires use it) |
-    | ``reward`` | default | ``RewardConfig`` or dict | ``error_scale`` (> 0), |
-    | | | | ``effort_weight``, ``rate_weight`` (>= 0) |
+    | ``friction_coefficient`` | the car's | (0, 10] [-] | tire-road mu of the nominal and |
+    | | | | as-built car (1.0 for irs2; only saturating tires use it) |
+    | ``reward`` | default | ``RewardConfig`` or dict | ``error_scale`` in [1e-6, 1e6], |
+    | | | | ``effort_weight``, ``rate_weight`` in [0, 1e6] |
     | ``sideslip_limit`` | ``None`` | (0, pi/2] [rad] or ``None`` | terminate when |
     | | | | ``|atan2(v, U)|`` exceeds it; ``None``: never |
-    | ``sideslip_penalty`` | 10 | >= 0 [-] | ``reward_spin = -sideslip_penalty * steps_left`` |
+    | ``sideslip_penalty`` | 10 | [0, 1e6] [-] | ``reward_spin = -sideslip_penalty * steps_left`` |
     | ``privileged`` | ``False`` | bool | observe a ``Dict`` with the true car (see |
     | | | | Privileged observation) |
     | ``render_mode`` | ``None`` | ``None``, ``"rgb_array"``, ``"human"`` | see Rendering |
