@@ -59,13 +59,28 @@ VEC_KINDS: tuple[str, ...] = ("native", "subproc", "dummy")
 """Vector-env kinds of :func:`make_vec_env`."""
 
 
+def _copy(obs: Any) -> Any:
+    # A batch (or one env's) observation as fresh arrays: a dict of them for a Dict space.
+    if isinstance(obs, dict):
+        return {key: np.array(value) for key, value in obs.items()}
+    return np.array(obs)
+
+
+def _row(obs: Any, i: int) -> Any:
+    # Env i's observation out of a batch.
+    if isinstance(obs, dict):
+        return {key: value[i].copy() for key, value in obs.items()}
+    return obs[i].copy()
+
+
 class GymnasiumVecEnv(VecEnv):
     """SB3 ``VecEnv`` view of a Gymnasium ``VectorEnv`` (see the module docs).
 
     Parameters
     ----------
     venv : gymnasium.vector.VectorEnv
-        The vector env (Box observations and actions).
+        The vector env (Box actions; Box observations, or a Dict of Boxes, which SB3's
+        ``MultiInputPolicy`` takes as a dict of arrays).
     info_keys : sequence of str, optional
         ``info`` entries of the vector env to copy into every per-env info
         dict at every step (default none: cheaper).
@@ -106,7 +121,7 @@ class GymnasiumVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [self._per_env_info(info, i) for i in range(self.num_envs)]
-        return np.asarray(obs)
+        return _copy(obs)
 
     def step_async(self, actions: NDArray) -> None:
         """Store the actions for :meth:`step_wait`."""
@@ -118,7 +133,7 @@ class GymnasiumVecEnv(VecEnv):
             raise ParameterError("step_wait called without step_async")
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         self._actions = None
-        obs = np.array(obs)
+        obs = _copy(obs)
         terminated = np.asarray(terminated, dtype=bool)
         truncated = np.asarray(truncated, dtype=bool)
         done = terminated | truncated
@@ -128,11 +143,15 @@ class GymnasiumVecEnv(VecEnv):
             mode = self.autoreset_mode
             if mode is AutoresetMode.SAME_STEP:
                 final = info["final_obs"]
-                terminal = {int(i): np.asarray(final[i]) for i in index}
+                terminal = {int(i): _copy(final[i]) for i in index}
             else:
-                terminal = {int(i): obs[i].copy() for i in index}
+                terminal = {int(i): _row(obs, i) for i in index}
                 fresh, _ = self.venv.reset(options={"reset_mask": done})
-                obs[done] = np.asarray(fresh)[done]
+                if isinstance(obs, dict):
+                    for key, value in obs.items():
+                        value[done] = np.asarray(fresh[key])[done]
+                else:
+                    obs[done] = np.asarray(fresh)[done]
             for i in index:
                 infos[i]["terminal_observation"] = terminal[int(i)]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
