@@ -1,12 +1,17 @@
 """What ``irs-bench`` runs: ``BenchConfig``, its training jobs and the two presets.
 
 :func:`quick_config` is the quick benchmark: PPO and PPO as a residual on the
-paper's DAC, 3 training seeds each, against every scripted controller the
-suite ships, on the three plant conditions (``nominal``, ``as_built``,
+paper's DAC, 3 training seeds each, 100k steps (a short budget: its learning
+curves have not flattened), against every scripted controller the suite
+ships, on the three plant conditions (``nominal``, ``as_built``,
 ``as_built_ood``: :mod:`train.evaluation.protocol`) with 20 test cars per
 as-built condition; :func:`full_config` the same protocol with every
-algorithm, 5 training seeds and the full grid. :mod:`train.bench.run` runs
-them.
+algorithm, 5 training seeds, the full grid and the budget where learning
+competes: PPO and its residuals on the big-batch file
+(``train/hyperparams/ppo_big_batch.yml``: 256 native envs, minibatches of
+4096, 10M steps, 2 torch threads), residuals on both the paper's DAC and
+``robust_dac``, an evaluation every :data:`FULL_EVAL_EVERY` steps for the
+learning curves. :mod:`train.bench.run` runs them.
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ if TYPE_CHECKING:
     from train.evaluation.scale_transfer import ScaleTransferSettings
 
 __all__ = [
+    "BIG_BATCH_FILE",
+    "FULL_EVAL_EVERY",
     "FULL_TRAIN_SEEDS",
     "QUICK_TIMESTEPS",
     "QUICK_TRAIN_SEEDS",
@@ -50,6 +57,18 @@ QUICK_TRAIN_SEEDS = 3
 FULL_TRAIN_SEEDS = 5
 """Training seeds per learned policy in the full benchmark."""
 
+BIG_BATCH_FILE = "ppo_big_batch.yml"
+"""The full benchmark's PPO file in ``train/hyperparams`` (10M steps, 256 envs, batch 4096)."""
+
+BIG_BATCH_THREADS = 2
+"""Torch threads of a big-batch PPO run (faster than 1 on an idle 2-core machine)."""
+
+FULL_EVAL_EVERY = 100_000
+"""Env steps between a full-benchmark run's evaluations (100 points on a 10M-step curve)."""
+
+RESIDUAL_BASES = {"ppo_residual": "dac", "ppo_residual_robust": "robust_dac"}
+"""Residual contender -> its base controller (the paper's DAC; the best classical one)."""
+
 
 def every_baseline() -> tuple[str, ...]:
     """Return every scripted controller the suite ships (:func:`baselines.list_policies`)."""
@@ -63,6 +82,8 @@ def learned_jobs(
     seeds: int = QUICK_TRAIN_SEEDS,
     timesteps: int | None = QUICK_TIMESTEPS,
     residual: bool = True,
+    residual_bases: Sequence[str] = ("ppo_residual",),
+    big_batch: bool = False,
 ) -> tuple[TrainJob, ...]:
     """Return the training jobs: each algorithm, and PPO as a residual on the DAC, per seed.
 
@@ -76,7 +97,13 @@ def learned_jobs(
     timesteps : int or None, optional
         Budget per run (None: each hyperparameter file's).
     residual : bool, optional
-        Also ``ppo_residual``: PPO as a residual on the paper's DAC.
+        Also the residual contenders of ``residual_bases``.
+    residual_bases : sequence of str, optional
+        Residual contenders, keys of :data:`RESIDUAL_BASES` (default ``ppo_residual``:
+        PPO as a residual on the paper's DAC; ``ppo_residual_robust`` on ``robust_dac``).
+    big_batch : bool, optional
+        PPO and its residuals on :data:`BIG_BATCH_FILE` with :data:`BIG_BATCH_THREADS`
+        torch threads (default the shipped ``ppo.yml``, 1 thread).
 
     Returns
     -------
@@ -86,13 +113,30 @@ def learned_jobs(
     check_positive_int(seeds, "train_seeds")
     if seeds > TRAINING_SEED_LIMIT:
         raise ParameterError(f"train_seeds must be at most {TRAINING_SEED_LIMIT}, got {seeds}")
-    jobs = [TrainJob(f"{a}_s{s}", a, s, timesteps, group=a) for a in algos for s in range(seeds)]
+    unknown = sorted(set(residual_bases) - set(RESIDUAL_BASES))
+    if unknown:
+        raise ParameterError(
+            f"unknown residual contenders {unknown}; known: {list(RESIDUAL_BASES)}"
+        )
+    file, threads = (_big_batch_file(), BIG_BATCH_THREADS) if big_batch else (None, 1)
+
+    def job(label: str, algo: str, seed: int, base: str | None = None) -> TrainJob:
+        ppo = algo == "ppo"
+        return TrainJob(
+            f"{label}_s{seed}", algo, seed, timesteps, base, group=label,
+            hyperparams_file=file if ppo else None, threads=threads if ppo else 1,
+        )  # fmt: skip
+
+    jobs = [job(a, a, s) for a in algos for s in range(seeds)]
     if residual:
-        jobs += [
-            TrainJob(f"ppo_residual_s{s}", "ppo", s, timesteps, "dac", group="ppo_residual")
-            for s in range(seeds)
-        ]
+        jobs += [job(g, "ppo", s, RESIDUAL_BASES[g]) for g in residual_bases for s in range(seeds)]
     return tuple(jobs)
+
+
+def _big_batch_file() -> str:
+    from train.training.hyperparams import HYPERPARAMS_DIR
+
+    return str(HYPERPARAMS_DIR / BIG_BATCH_FILE)
 
 
 def quick_scale_transfer() -> ScaleTransferSettings:
@@ -120,6 +164,10 @@ class TrainJob:
         Base controller of a residual policy.
     group : str
         Name the report aggregates the label under (the algorithm).
+    hyperparams_file : str or None
+        Hyperparameter file instead of the shipped ``<algo>.yml``.
+    threads : int
+        Torch threads of the run (the full benchmark; the quick one trains on 1).
     """
 
     label: str
@@ -128,6 +176,11 @@ class TrainJob:
     timesteps: int | None
     residual: str | None = None
     group: str = ""
+    hyperparams_file: str | None = None
+    threads: int = 1
+
+    def __post_init__(self) -> None:
+        check_positive_int(self.threads, "threads")
 
 
 @dataclass(frozen=True)
@@ -160,6 +213,8 @@ class BenchConfig:
     scale_transfer : ScaleTransferSettings or None
         The scale transfer of every controller to the full-size twins
         (:mod:`train.evaluation.scale_transfer`); None skips it.
+    eval_freq : int
+        Env steps between a training run's evaluations (its learning curve's points).
     workers : int
         Processes (2: the baselines are evaluated while the policy trains).
     retrain : bool
@@ -191,6 +246,7 @@ class BenchConfig:
     frequency_conditions: tuple[str, ...] = ("nominal",)
     adaptation: bool = True
     scale_transfer: ScaleTransferSettings | None = field(default_factory=quick_scale_transfer)
+    eval_freq: int = 20_000
     workers: int = 2
     retrain: bool = False
     progress: bool = True
@@ -201,6 +257,9 @@ class BenchConfig:
 
     def __post_init__(self) -> None:
         check_positive_int(self.workers, "jobs")
+        freq = self.eval_freq
+        if isinstance(freq, bool) or not isinstance(freq, int) or freq < 0:
+            raise ParameterError(f"eval_freq must be an int >= 0 [env steps], got {freq!r}")
         labels = [j.label for j in self.jobs]
         if len(set(labels)) != len(labels):
             raise ParameterError(f"training labels must be unique, got {labels}")
@@ -237,7 +296,15 @@ def full_config(
     residual: bool = True,
     **changes: Any,
 ) -> BenchConfig:
-    """Return the multi-seed benchmark's configuration.
+    """Return the multi-seed benchmark's configuration: every contender to its plateau.
+
+    PPO and the residuals train on :data:`BIG_BATCH_FILE` (10M steps, where
+    the big-batch PPO's evaluation return flattens; the shipped ``ppo.yml``
+    plateaus within its budget already), the other algorithms on their own
+    files; residuals on the paper's DAC and on ``robust_dac``; an
+    evaluation every :data:`FULL_EVAL_EVERY` steps draws each seed's
+    learning curve. Finished cells are reused (the sweep's store), so an
+    interrupted run resumes where it stopped.
 
     Parameters
     ----------
@@ -248,7 +315,8 @@ def full_config(
     timesteps : int, optional
         Budget per run (default each hyperparameter file's).
     residual : bool, optional
-        Also train PPO as a residual on the DAC (``ppo_residual``).
+        Also train PPO as a residual on the DAC (``ppo_residual``) and on
+        ``robust_dac`` (``ppo_residual_robust``).
     **changes
         Other :class:`BenchConfig` fields.
 
@@ -265,7 +333,10 @@ def full_config(
     algos = list(algos) if algos else [a for a in every if a in ALGOS]
     grid = EvalSettings()
     defaults = {
-        "jobs": learned_jobs(algos, train_seeds, timesteps, residual),
+        "jobs": learned_jobs(
+            algos, train_seeds, timesteps, residual, tuple(RESIDUAL_BASES), big_batch=True
+        ),
+        "eval_freq": FULL_EVAL_EVERY,
         "speeds": grid.speeds,
         "maneuvers": tuple(MANEUVERS),
         "frequency_conditions": ("nominal", "as_built"),

@@ -60,14 +60,10 @@ from irs_gym.validation import ParameterError
 from train.bench.config import BenchConfig, TrainJob, quick_config
 from train.common.cli import status
 from train.common.files import write_json, yaml_safe
-from train.sweep.spec import AlgorithmEntry, SweepSpec
+from train.sweep.spec import AlgorithmEntry, Resources, SweepSpec
 from train.training.runs import is_run_dir, lock_run_folder, read_run_config, run_totals
 
 __all__ = ["run_bench", "spec_from_bench"]
-
-
-LEARNING_CURVE_EVERY = 20_000
-"""Env steps between the evaluations of a training run (its learning curve's points)."""
 
 
 def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
@@ -80,8 +76,9 @@ def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
         seed=job.seed,
         env_kwargs=dict(config.train_env_kwargs),
         residual=job.residual,
+        hyperparams_file=job.hyperparams_file,
         out=str(Path(config.out) / "runs" / job.label),
-        eval_freq=LEARNING_CURVE_EVERY,
+        eval_freq=config.eval_freq,
         progress_bar=progress,
         tensorboard=True,
     )
@@ -90,7 +87,8 @@ def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
 def _check_reusable(run_dir: Path, wanted: Any) -> None:
     found = read_run_config(run_dir)["irs_train"]
     want = yaml_safe(wanted.to_dict())
-    for key in ("algo", "env_id", "timesteps", "seed", "env_kwargs", "residual"):
+    keys = ("algo", "env_id", "timesteps", "seed", "env_kwargs", "residual", "hyperparams_file")
+    for key in keys:
         if yaml_safe(found.get(key)) != want.get(key):
             raise ParameterError(
                 f"{str(run_dir)!r} was trained with {key}={found.get(key)!r}, the benchmark "
@@ -428,9 +426,14 @@ def spec_from_bench(config: Any, condition: str = "randomized") -> SweepSpec:
     seeds: dict[str, list[int]] = {}
     for job in config.jobs:
         group = job.group or job.label
+        resources = Resources(num_cpus=job.threads) if job.threads > 1 else None
         entries.setdefault(
-            group, AlgorithmEntry(group, job.algo, residual=job.residual, timesteps=job.timesteps)
-        )
+            group,
+            AlgorithmEntry(
+                group, job.algo, residual=job.residual, timesteps=job.timesteps,
+                hyperparams_file=job.hyperparams_file, resources=resources,
+            ),
+        )  # fmt: skip
         seeds.setdefault(group, []).append(int(job.seed))
     distinct = {tuple(sorted(s)) for s in seeds.values()}
     if len(distinct) > 1:
@@ -444,4 +447,5 @@ def spec_from_bench(config: Any, condition: str = "randomized") -> SweepSpec:
         training_conditions={condition: dict(config.train_env_kwargs)},
         baselines=tuple(config.baselines),
         evaluation=config.eval_settings(),
+        train={"eval_freq": config.eval_freq},
     )

@@ -5,7 +5,9 @@ With no arguments, the quick benchmark: PPO and PPO as a residual on the DAC,
 20 as-built test cars and 20 held-out (out-of-distribution) cars, with
 bootstrap statistics, the adaptive DAC's identification study, the scale
 transfer to the full-size twins, and the report. ``--full`` runs the same
-protocol with every algorithm and 5 training seeds on the sweep engine. What
+protocol with every algorithm and 5 training seeds on the sweep engine, PPO and
+its residuals (on the DAC and on ``robust_dac``) on the big-batch file to
+their plateau (10M steps each: hours). What
 each step does is described in :mod:`train.bench.run`; the presets are
 :mod:`train.bench.config`.
 """
@@ -55,7 +57,10 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--speeds", nargs="+", metavar="U", help="evaluation speeds [m/s]")
     p.add_argument("--maneuvers", nargs="+", help=f"maneuvers ({' '.join(MANEUVERS)})")
     p.add_argument("--baselines", nargs="+", help="scripted controllers to compare")
-    p.add_argument("--no-residual", action="store_true", help="skip PPO as a residual on the DAC")
+    p.add_argument(
+        "--no-residual", action="store_true",
+        help="skip the residual PPO contenders (on the DAC; --full: also on robust_dac)",
+    )  # fmt: skip
     p.add_argument(
         "--no-scale-transfer", action="store_true", help="skip the full-size twin evaluation"
     )

@@ -56,13 +56,13 @@ def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> N
 
     config = full_config()
     algos = [a for a in ("ppo", "sac", "td3", "a2c", "recurrentppo") if a in ALGOS]
-    expected = {f"{a}_s{s}" for a in algos for s in range(5)} | {
-        f"ppo_residual_s{s}" for s in range(5)
-    }
+    residuals = ("ppo_residual", "ppo_residual_robust")
+    expected = {f"{a}_s{s}" for a in (*algos, *residuals) for s in range(5)}
     assert {j.label for j in config.jobs} == expected
     assert all(j.timesteps is None for j in config.jobs)  # each file's n_timesteps
-    assert {j.group for j in config.jobs} == {*algos, "ppo_residual"}
+    assert {j.group for j in config.jobs} == {*algos, *residuals}
     assert all(j.residual == "dac" for j in config.jobs if j.group == "ppo_residual")
+    assert all(j.residual == "robust_dac" for j in config.jobs if j.group == residuals[1])
     assert config.speeds == DEFAULT_SPEEDS
     assert config.maneuvers == tuple(MANEUVERS)
     assert config.full
@@ -107,6 +107,7 @@ def test_bench_configuration_becomes_a_one_condition_sweep() -> None:
     assert [(a.name, a.algo, a.residual) for a in spec.algorithms] == [
         ("ppo", "ppo", None),
         ("ppo_residual", "ppo", "dac"),
+        ("ppo_residual_robust", "ppo", "robust_dac"),
     ]
     assert spec.seeds == (0, 1)
     assert spec.training_conditions == {"randomized": dict(TRAIN_ENV_KWARGS)}

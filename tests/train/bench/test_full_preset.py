@@ -1,0 +1,98 @@
+"""The full benchmark's preset: every learned contender to its plateau, on >= 3 seeds."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from irs_gym.validation import ParameterError
+from train.bench.config import (
+    BIG_BATCH_FILE,
+    FULL_EVAL_EVERY,
+    BenchConfig,
+    TrainJob,
+    full_config,
+    learned_jobs,
+    quick_config,
+)
+from train.bench.run import _train_config, spec_from_bench
+from train.commands.bench import build_parser, config_from_args
+from train.sweep.cells import expand_cells
+from train.sweep.load import load_spec
+from train.training.hyperparams import load_hyperparams, resolve_hyperparams
+
+
+def test_full_preset_trains_every_contender_on_at_least_three_seeds() -> None:
+    config = full_config()
+    seeds = Counter(j.group for j in config.jobs)
+    assert {"ppo", "ppo_residual", "ppo_residual_robust"} <= set(seeds)
+    assert min(seeds.values()) >= 3
+    for group in seeds:  # the same seeds for every contender (a full grid)
+        assert sorted(j.seed for j in config.jobs if j.group == group) == list(range(seeds[group]))
+
+
+def test_full_preset_trains_ppo_and_its_residuals_to_the_big_batch_plateau() -> None:
+    config = full_config()
+    ppo = [j for j in config.jobs if j.algo == "ppo"]
+    assert ppo
+    for job in ppo:
+        assert job.hyperparams_file is not None
+        assert Path(job.hyperparams_file).name == BIG_BATCH_FILE
+        assert job.threads == 2
+        assert job.timesteps is None  # the file's budget
+        hp = resolve_hyperparams(load_hyperparams("ppo", config.env_id, job.hyperparams_file))
+        assert hp.n_timesteps >= 10_000_000
+        assert hp.n_envs == 256
+        assert hp.algo_kwargs["batch_size"] == 4096
+        # at least 20 points on each seed's learning curve, so that it shows the plateau
+        assert hp.n_timesteps // config.eval_freq >= 20
+    assert config.eval_freq == FULL_EVAL_EVERY
+    assert all(j.hyperparams_file is None for j in config.jobs if j.algo != "ppo")
+
+
+def test_full_preset_becomes_a_sweep_with_its_files_threads_and_evaluations() -> None:
+    config = full_config(train_seeds=3)
+    spec = load_spec(spec_from_bench(config))
+    entries = {a.name: a for a in spec.algorithms}
+    assert entries["ppo_residual_robust"].residual == "robust_dac"
+    assert entries["ppo"].resources is not None
+    assert entries["ppo"].resources.threads == 2
+    assert spec.seeds == (0, 1, 2)
+    cells = [c for c in expand_cells(spec) if c.kind == "train"]
+    assert {c.payload["eval_freq"] for c in cells} == {FULL_EVAL_EVERY}
+    big = [c for c in cells if c.payload["algo"] == "ppo"]
+    assert {Path(c.payload["hyperparams_file"]).name for c in big} == {BIG_BATCH_FILE}
+
+
+def test_cli_full_keeps_three_seeds_or_more() -> None:
+    args = build_parser().parse_args(["--full", "--algos", "ppo", "--train-seeds", "3"])
+    config = config_from_args(args, "irs-bench --full")
+    assert config.full
+    assert Counter(j.group for j in config.jobs) == {
+        "ppo": 3,
+        "ppo_residual": 3,
+        "ppo_residual_robust": 3,
+    }
+
+
+def test_quick_preset_is_unchanged_short_budget() -> None:
+    config = quick_config()
+    assert {j.group for j in config.jobs} == {"ppo", "ppo_residual"}
+    assert all(j.timesteps == 100_000 for j in config.jobs)
+    assert all(j.hyperparams_file is None and j.threads == 1 for j in config.jobs)
+    assert config.eval_freq == 20_000
+    job = config.jobs[0]
+    train = _train_config(config, job, progress=False)
+    assert train.eval_freq == 20_000
+    assert train.hyperparams_file is None
+
+
+def test_bad_preset_values_are_refused() -> None:
+    with pytest.raises(ParameterError, match="residual contenders"):
+        learned_jobs(residual_bases=("ppo_residual_nope",))
+    with pytest.raises(ParameterError, match="eval_freq"):
+        BenchConfig(eval_freq=-1)
+    with pytest.raises(ParameterError, match="threads"):
+        TrainJob("x", "ppo", 0, 100, threads=0)
