@@ -147,7 +147,27 @@ def _intro_blocks(res: _Results, title: str) -> list[Block]:
         + f". Design speed {DESIGN_SPEED} m/s."
     )
     blocks.append(Block("p", intro))
+    budget = _budget_sentence(res.bench, res.meta)
+    if budget:
+        blocks.append(Block("p", budget))
     return blocks
+
+
+def _budget_sentence(bench: dict[str, Any], meta: dict[str, Any]) -> str:
+    # The quick benchmark says its learned rows are a short-budget run; a
+    # full run states its wall time and machine.
+    steps = sorted({int(t["timesteps"]) for t in bench.get("training", []) if t.get("timesteps")})
+    if bench.get("mode") == "quick" and steps:
+        return (
+            f"The learned rows are a short-budget run ({'/'.join(f'{n:,}' for n in steps)} env "
+            "steps per policy, where their learning curves have not flattened): "
+            "`irs-bench --full` trains every learned contender to its plateau on more seeds."
+        )
+    total = bench.get("timings_s", {}).get("total_s")
+    if bench.get("mode") == "sweep" and total:
+        machine = meta.get("versions", {}).get("platform", "an unrecorded machine")
+        return f"Wall time of this invocation: {total / 3600:.2f} h, on {machine}."
+    return ""
 
 
 def _summary_blocks(res: _Results) -> list[Block]:
