@@ -73,7 +73,11 @@ def build_parser() -> ArgumentParser:
         prog="irs-train",
         description="Train a Stable-Baselines3 rear-steer policy on an IRS env.",
     )
-    p.add_argument("--algo", default="ppo", choices=sorted(ALGOS), help="algorithm (default ppo)")
+    p.add_argument(
+        "--algo", default="ppo", choices=[*sorted(ALGOS), "distill"],
+        help="algorithm (default ppo; distill: a student of --teacher, train.training.distill)",
+    )  # fmt: skip
+    p.add_argument("--teacher", metavar="RUN_DIR", help="--algo distill: the teacher run")
     p.add_argument("--env", default="IRS/YawTracking-v0", help="IRS env id (default %(default)s)")
     p.add_argument("--timesteps", type=int, help="env steps (default: the hyperparameter file's)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
@@ -193,8 +197,28 @@ def _main(argv: Sequence[str] | None) -> int:
             torch_threads=args.threads,
         )
         return 0
+    if args.algo == "distill" or args.teacher:
+        _distill(args)
+        return 0
     run_training(config_from_args(args))
     return 0
+
+
+def _distill(args: Any) -> None:
+    # --algo distill --teacher RUN: the teacher-student distillation's own settings.
+    from train.training.distill import DistillConfig, distill
+
+    if args.algo != "distill" or not args.teacher or not args.out:
+        raise ParameterError("distillation takes --algo distill --teacher RUN_DIR --out RUN_DIR")
+    given = {"timesteps": args.timesteps, "n_envs": args.n_envs, "history": args.history}
+    config = DistillConfig(
+        teacher=args.teacher,
+        out=args.out,
+        seed=args.seed,
+        torch_threads=args.threads,
+        **{k: v for k, v in given.items() if v is not None},
+    )
+    distill(config)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

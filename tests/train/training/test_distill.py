@@ -116,3 +116,15 @@ def test_bad_settings_are_refused(teacher: Path, tmp_path: Path) -> None:
     with pytest.raises(ParameterError, match="already holds a run"):
         distill(DistillConfig(teacher=str(teacher), out=str(teacher)))
     assert main(["--teacher", str(teacher), "--out", str(tmp_path / "s"), "--history", "2"]) == 2
+
+
+def test_irs_train_algo_distill_writes_a_student(teacher: Path, tmp_path: Path) -> None:
+    from train.commands.train import main as irs_train
+
+    out = tmp_path / "student"
+    argv = ["--algo", "distill", "--teacher", str(teacher), "--out", str(out)]
+    assert irs_train([*argv, "--timesteps", "1000", "--n-envs", "4", "--history", "16"]) == 0
+    record = read_run_config(out)
+    assert record["env_kwargs"]["history"] == 16
+    assert record["distill"]["n_envs"] == 4
+    assert irs_train(["--algo", "distill", "--out", str(tmp_path / "x")]) == 2  # no teacher
