@@ -19,8 +19,11 @@ A residual must never make its base worse where it was trained, so:
   speed in between (:class:`~train.training.authority.AuthoritySchedule`).
   Gain 0 is the base itself, so the choice can always fall back to it.
 
-The base controller (any :func:`baselines.list_policies` name, built from the
-nominal car like every baseline) runs on the raw observations. Training
+The base controller is selectable: any :func:`baselines.list_policies` name
+(``--residual dac``, the paper's DAC; ``--residual robust_dac``, the
+H-infinity design, the best classical controller on as-built cars: the
+benchmark's ``ppo_residual`` and ``ppo_residual_robust``), built from the
+nominal car like every baseline, and runs on the raw observations. Training
 wraps the SB3 vector env in :class:`ResidualVecEnv` (an SB3
 ``VecEnvWrapper``, so the same code serves the native, subprocess and
 in-process vector envs; it sits under ``VecNormalize``, which normalizes
