@@ -71,7 +71,7 @@ RESIDUAL_BASES = {"ppo_residual": "dac", "ppo_residual_robust": "robust_dac"}
 
 
 def every_baseline() -> tuple[str, ...]:
-    """Return every scripted controller the suite ships (:func:`baselines.list_policies`)."""
+    """Return every scripted controller the suite ships, the ``dac_oracle`` bound included."""
     import baselines
 
     return tuple(baselines.list_policies())

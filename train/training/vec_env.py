@@ -59,28 +59,13 @@ VEC_KINDS: tuple[str, ...] = ("native", "subproc", "dummy")
 """Vector-env kinds of :func:`make_vec_env`."""
 
 
-def _copy(obs: Any) -> Any:
-    # A batch (or one env's) observation as fresh arrays: a dict of them for a Dict space.
-    if isinstance(obs, dict):
-        return {key: np.array(value) for key, value in obs.items()}
-    return np.array(obs)
-
-
-def _row(obs: Any, i: int) -> Any:
-    # Env i's observation out of a batch.
-    if isinstance(obs, dict):
-        return {key: value[i].copy() for key, value in obs.items()}
-    return obs[i].copy()
-
-
 class GymnasiumVecEnv(VecEnv):
     """SB3 ``VecEnv`` view of a Gymnasium ``VectorEnv`` (see the module docs).
 
     Parameters
     ----------
     venv : gymnasium.vector.VectorEnv
-        The vector env (Box actions; Box observations, or a Dict of Boxes, which SB3's
-        ``MultiInputPolicy`` takes as a dict of arrays).
+        The vector env (Box observations and actions).
     info_keys : sequence of str, optional
         ``info`` entries of the vector env to copy into every per-env info
         dict at every step (default none: cheaper).
@@ -121,7 +106,7 @@ class GymnasiumVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [self._per_env_info(info, i) for i in range(self.num_envs)]
-        return _copy(obs)
+        return _obs_map(obs, np.asarray)
 
     def step_async(self, actions: NDArray) -> None:
         """Store the actions for :meth:`step_wait`."""
@@ -133,7 +118,7 @@ class GymnasiumVecEnv(VecEnv):
             raise ParameterError("step_wait called without step_async")
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         self._actions = None
-        obs = _copy(obs)
+        obs = _obs_map(obs, np.array)  # (a copy; a Dict observation key by key)
         terminated = np.asarray(terminated, dtype=bool)
         truncated = np.asarray(truncated, dtype=bool)
         done = terminated | truncated
@@ -143,15 +128,13 @@ class GymnasiumVecEnv(VecEnv):
             mode = self.autoreset_mode
             if mode is AutoresetMode.SAME_STEP:
                 final = info["final_obs"]
-                terminal = {int(i): _copy(final[i]) for i in index}
+                terminal = {int(i): _obs_map(final[i], np.asarray) for i in index}
             else:
-                terminal = {int(i): _row(obs, i) for i in index}
+                terminal = {int(i): _obs_map(obs, lambda v, i=i: v[i].copy()) for i in index}
                 fresh, _ = self.venv.reset(options={"reset_mask": done})
-                if isinstance(obs, dict):
-                    for key, value in obs.items():
-                        value[done] = np.asarray(fresh[key])[done]
-                else:
-                    obs[done] = np.asarray(fresh)[done]
+                for key, value in obs.items() if isinstance(obs, dict) else [(None, obs)]:
+                    new = fresh[key] if key is not None else fresh
+                    value[done] = np.asarray(new)[done]
             for i in index:
                 infos[i]["terminal_observation"] = terminal[int(i)]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
@@ -190,6 +173,13 @@ class GymnasiumVecEnv(VecEnv):
     ) -> list[bool]:
         """Return False for every env: the vector env has no per-env wrappers."""
         return [False for _ in self._get_indices(indices)]
+
+
+def _obs_map(obs: Any, fn: Callable[[Any], Any]) -> Any:
+    # fn on an observation array, or on each entry of a Dict observation.
+    if isinstance(obs, dict):
+        return {key: fn(value) for key, value in obs.items()}
+    return fn(obs)
 
 
 def make_vec_env(
