@@ -7,7 +7,7 @@ ships, on the three plant conditions (``nominal``, ``as_built``,
 ``as_built_ood``: :mod:`train.evaluation.protocol`) with 20 test cars per
 as-built condition; :func:`full_config` the same protocol with every
 algorithm, 5 training seeds, the full grid and the budget where learning
-competes: PPO and its residuals on the big-batch file
+competes: PPO, its residuals and PPO with an asymmetric critic on the big-batch file
 (``train/hyperparams/ppo_big_batch.yml``: 256 native envs, minibatches of
 4096, 10M steps, 2 torch threads), residuals on both the paper's DAC and
 ``robust_dac``, an evaluation every :data:`FULL_EVAL_EVERY` steps for the
@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from train.evaluation.scale_transfer import ScaleTransferSettings
 
 __all__ = [
+    "ASYMMETRIC_FILE",
     "BIG_BATCH_FILE",
     "FULL_EVAL_EVERY",
     "FULL_TRAIN_SEEDS",
@@ -60,6 +61,9 @@ FULL_TRAIN_SEEDS = 5
 BIG_BATCH_FILE = "ppo_big_batch.yml"
 """The full benchmark's PPO file in ``train/hyperparams`` (10M steps, 256 envs, batch 4096)."""
 
+ASYMMETRIC_FILE = "ppo_asymmetric.yml"
+"""The big-batch PPO with an asymmetric critic (its value network sees the true car)."""
+
 BIG_BATCH_THREADS = 2
 """Torch threads of a big-batch PPO run (faster than 1 on an idle 2-core machine)."""
 
@@ -84,6 +88,7 @@ def learned_jobs(
     residual: bool = True,
     residual_bases: Sequence[str] = ("ppo_residual",),
     big_batch: bool = False,
+    asymmetric: bool = False,
 ) -> tuple[TrainJob, ...]:
     """Return the training jobs: each algorithm, and PPO as a residual on the DAC, per seed.
 
@@ -104,6 +109,9 @@ def learned_jobs(
     big_batch : bool, optional
         PPO and its residuals on :data:`BIG_BATCH_FILE` with :data:`BIG_BATCH_THREADS`
         torch threads (default the shipped ``ppo.yml``, 1 thread).
+    asymmetric : bool, optional
+        Also ``ppo_asymmetric``: the big-batch PPO with an asymmetric critic
+        (:data:`ASYMMETRIC_FILE`: the value network sees the true car, the policy does not).
 
     Returns
     -------
@@ -118,9 +126,11 @@ def learned_jobs(
         raise ParameterError(
             f"unknown residual contenders {unknown}; known: {list(RESIDUAL_BASES)}"
         )
-    file, threads = (_big_batch_file(), BIG_BATCH_THREADS) if big_batch else (None, 1)
+    big, threads = (_shipped(BIG_BATCH_FILE), BIG_BATCH_THREADS) if big_batch else (None, 1)
 
-    def job(label: str, algo: str, seed: int, base: str | None = None) -> TrainJob:
+    def job(
+        label: str, algo: str, seed: int, base: str | None = None, file: str | None = big
+    ) -> TrainJob:
         ppo = algo == "ppo"
         return TrainJob(
             f"{label}_s{seed}", algo, seed, timesteps, base, group=label,
@@ -130,13 +140,17 @@ def learned_jobs(
     jobs = [job(a, a, s) for a in algos for s in range(seeds)]
     if residual:
         jobs += [job(g, "ppo", s, RESIDUAL_BASES[g]) for g in residual_bases for s in range(seeds)]
+    if asymmetric:
+        file = _shipped(ASYMMETRIC_FILE)
+        jobs += [job("ppo_asymmetric", "ppo", s, file=file) for s in range(seeds)]
     return tuple(jobs)
 
 
-def _big_batch_file() -> str:
+def _shipped(name: str) -> str:
+    # A hyperparameter file of train/hyperparams, as the path a run records.
     from train.training.hyperparams import HYPERPARAMS_DIR
 
-    return str(HYPERPARAMS_DIR / BIG_BATCH_FILE)
+    return str(HYPERPARAMS_DIR / name)
 
 
 def quick_scale_transfer() -> ScaleTransferSettings:
@@ -298,9 +312,11 @@ def full_config(
 ) -> BenchConfig:
     """Return the multi-seed benchmark's configuration: every contender to its plateau.
 
-    PPO and the residuals train on :data:`BIG_BATCH_FILE` (10M steps, where
-    the big-batch PPO's evaluation return flattens; the shipped ``ppo.yml``
-    plateaus within its budget already), the other algorithms on their own
+    PPO, the residuals and the asymmetric-critic PPO (``ppo_asymmetric``,
+    :data:`ASYMMETRIC_FILE`) train on the big-batch settings (10M steps: the
+    big-batch PPO's evaluation return still rose at 8M on one seed; each
+    seed's learning curve in the report shows whether it flattened; the
+    shipped ``ppo.yml`` plateaus within its budget already), the other algorithms on their own
     files; residuals on the paper's DAC and on ``robust_dac``; an
     evaluation every :data:`FULL_EVAL_EVERY` steps draws each seed's
     learning curve. Finished cells are reused (the sweep's store), so an
@@ -334,7 +350,13 @@ def full_config(
     grid = EvalSettings()
     defaults = {
         "jobs": learned_jobs(
-            algos, train_seeds, timesteps, residual, tuple(RESIDUAL_BASES), big_batch=True
+            algos,
+            train_seeds,
+            timesteps,
+            residual,
+            tuple(RESIDUAL_BASES),
+            big_batch=True,
+            asymmetric="ppo" in algos,
         ),
         "eval_freq": FULL_EVAL_EVERY,
         "speeds": grid.speeds,

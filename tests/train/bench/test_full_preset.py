@@ -9,6 +9,7 @@ import pytest
 
 from irs_gym.validation import ParameterError
 from train.bench.config import (
+    ASYMMETRIC_FILE,
     BIG_BATCH_FILE,
     FULL_EVAL_EVERY,
     BenchConfig,
@@ -27,7 +28,7 @@ from train.training.hyperparams import load_hyperparams, resolve_hyperparams
 def test_full_preset_trains_every_contender_on_at_least_three_seeds() -> None:
     config = full_config()
     seeds = Counter(j.group for j in config.jobs)
-    assert {"ppo", "ppo_residual", "ppo_residual_robust"} <= set(seeds)
+    assert {"ppo", "ppo_residual", "ppo_residual_robust", "ppo_asymmetric"} <= set(seeds)
     assert min(seeds.values()) >= 3
     for group in seeds:  # the same seeds for every contender (a full grid)
         assert sorted(j.seed for j in config.jobs if j.group == group) == list(range(seeds[group]))
@@ -39,7 +40,8 @@ def test_full_preset_trains_ppo_and_its_residuals_to_the_big_batch_plateau() -> 
     assert ppo
     for job in ppo:
         assert job.hyperparams_file is not None
-        assert Path(job.hyperparams_file).name == BIG_BATCH_FILE
+        wanted = ASYMMETRIC_FILE if job.group == "ppo_asymmetric" else BIG_BATCH_FILE
+        assert Path(job.hyperparams_file).name == wanted
         assert job.threads == 2
         assert job.timesteps is None  # the file's budget
         hp = resolve_hyperparams(load_hyperparams("ppo", config.env_id, job.hyperparams_file))
@@ -63,7 +65,8 @@ def test_full_preset_becomes_a_sweep_with_its_files_threads_and_evaluations() ->
     cells = [c for c in expand_cells(spec) if c.kind == "train"]
     assert {c.payload["eval_freq"] for c in cells} == {FULL_EVAL_EVERY}
     big = [c for c in cells if c.payload["algo"] == "ppo"]
-    assert {Path(c.payload["hyperparams_file"]).name for c in big} == {BIG_BATCH_FILE}
+    files = {Path(c.payload["hyperparams_file"]).name for c in big}
+    assert files == {BIG_BATCH_FILE, ASYMMETRIC_FILE}
 
 
 def test_cli_full_keeps_three_seeds_or_more() -> None:
@@ -74,6 +77,7 @@ def test_cli_full_keeps_three_seeds_or_more() -> None:
         "ppo": 3,
         "ppo_residual": 3,
         "ppo_residual_robust": 3,
+        "ppo_asymmetric": 3,
     }
 
 
@@ -87,6 +91,16 @@ def test_quick_preset_is_unchanged_short_budget() -> None:
     train = _train_config(config, job, progress=False)
     assert train.eval_freq == 20_000
     assert train.hyperparams_file is None
+
+
+def test_asymmetric_contender_hides_the_true_car_from_its_policy_only() -> None:
+    config = full_config()
+    job = next(j for j in config.jobs if j.group == "ppo_asymmetric")
+    hp = resolve_hyperparams(load_hyperparams("ppo", config.env_id, job.hyperparams_file))
+    assert hp.policy == "AsymmetricMultiInputPolicy"
+    assert hp.env_kwargs["privileged"] is True
+    assert hp.n_envs == 256
+    assert hp.algo_kwargs["batch_size"] == 4096
 
 
 def test_bad_preset_values_are_refused() -> None:

@@ -56,7 +56,7 @@ def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> N
 
     config = full_config()
     algos = [a for a in ("ppo", "sac", "td3", "a2c", "recurrentppo") if a in ALGOS]
-    residuals = ("ppo_residual", "ppo_residual_robust")
+    residuals = ("ppo_residual", "ppo_residual_robust", "ppo_asymmetric")
     expected = {f"{a}_s{s}" for a in (*algos, *residuals) for s in range(5)}
     assert {j.label for j in config.jobs} == expected
     assert all(j.timesteps is None for j in config.jobs)  # each file's n_timesteps
@@ -108,6 +108,7 @@ def test_bench_configuration_becomes_a_one_condition_sweep() -> None:
         ("ppo", "ppo", None),
         ("ppo_residual", "ppo", "dac"),
         ("ppo_residual_robust", "ppo", "robust_dac"),
+        ("ppo_asymmetric", "ppo", None),
     ]
     assert spec.seeds == (0, 1)
     assert spec.training_conditions == {"randomized": dict(TRAIN_ENV_KWARGS)}
