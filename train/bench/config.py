@@ -308,6 +308,7 @@ def full_config(
     train_seeds: int = FULL_TRAIN_SEEDS,
     timesteps: int | None = None,
     residual: bool = True,
+    asymmetric: bool = True,
     **changes: Any,
 ) -> BenchConfig:
     """Return the multi-seed benchmark's configuration: every contender to its plateau.
@@ -333,6 +334,9 @@ def full_config(
     residual : bool, optional
         Also train PPO as a residual on the DAC (``ppo_residual``) and on
         ``robust_dac`` (``ppo_residual_robust``).
+    asymmetric : bool, optional
+        Also train PPO with an asymmetric critic (``ppo_asymmetric``) when PPO is
+        among ``algos``.
     **changes
         Other :class:`BenchConfig` fields.
 
@@ -356,7 +360,7 @@ def full_config(
             residual,
             tuple(RESIDUAL_BASES),
             big_batch=True,
-            asymmetric="ppo" in algos,
+            asymmetric=asymmetric and "ppo" in algos,
         ),
         "eval_freq": FULL_EVAL_EVERY,
         "speeds": grid.speeds,

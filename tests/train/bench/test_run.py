@@ -78,6 +78,7 @@ def test_full_bench_runs_its_cells_on_the_sweep_and_reports(tmp_path: Path) -> N
         train_seeds=2,
         timesteps=256,
         residual=False,
+        asymmetric=False,
         speeds=(3.0,),
         maneuvers=("sine",),
         seeds=1,
