@@ -109,7 +109,7 @@ class DistillConfig:
     batch_size : int
         Regression minibatch [samples].
     dataset_size : int
-        Pairs kept (the newest) [samples].
+        Pairs kept (the newest) [samples]: about 0.4 GB of float32 at history 64.
     learning_rate : float
         Adam step size of the regression.
     net_arch : tuple of int
@@ -128,7 +128,7 @@ class DistillConfig:
     rollout_steps: int = 250
     epochs: int = 4
     batch_size: int = 4096
-    dataset_size: int = 1_000_000
+    dataset_size: int = 500_000
     learning_rate: float = 1e-3
     net_arch: tuple[int, ...] = (256, 256)
     seed: int = 0
