@@ -37,9 +37,12 @@ together in a fixed order, so two runs of the same command write the same
 tables.
 
 ``--full`` runs the same protocol with every algorithm (PPO, SAC, TD3, A2C,
-RecurrentPPO when sb3-contrib is installed, and the residual), 5 training
-seeds, each hyperparameter file's budget and the full ``irs-eval`` grid on
-the sweep engine (hours on 2 cores).
+RecurrentPPO when sb3-contrib is installed), the residuals on ``dac`` and
+``robust_dac`` and PPO with an asymmetric critic, 5 training seeds, PPO and
+its variants on the big-batch file (10M steps, an evaluation every 100k for
+the learning curves), the other algorithms on their files' budgets, and the
+full ``irs-eval`` grid on the sweep engine (hours on 2 cores; an interrupted
+run resumes from its finished cells).
 
 ``irs-bench`` is :mod:`train.commands.bench`; :func:`~train.bench.config.quick_config`
 and :func:`~train.bench.config.full_config` are the presets, and
