@@ -8,6 +8,14 @@ The import is light: it registers the ids (their entry points are strings)
 and loads nothing else. The subpackages (``irs_gym.envs``,
 ``irs_gym.analysis``, ``irs_gym.dynamics``) and the convenience names below
 (``irs_gym.Plant``, ``irs_gym.pi_groups``, ...) load on first use (PEP 562).
+
+The scripted controllers, the learned runs and the programs are ``irs_gym``
+names too, resolved on first use from irs-gym's own ``baselines`` and ``train``
+packages whatever the working directory holds (:mod:`irs_gym.api`):
+``irs_gym.make_policy``, ``irs_gym.list_policies``, ``irs_gym.policy_options``,
+``irs_gym.register_policy``, ``irs_gym.Policy``, ``irs_gym.load_run`` and
+``irs_gym.irs_train(argv)``, ``irs_gym.irs_eval(argv)``, ... (the console
+programs' ``main``). ``load_run`` and the programs need the ``train`` extra.
 """
 
 from __future__ import annotations
@@ -74,23 +82,49 @@ LAZY_NAMES: dict[str, str] = {
 }
 """Convenience names and the module that defines each, imported on first access."""
 
+API_NAMES: tuple[str, ...] = (
+    "make_policy",
+    "list_policies",
+    "policy_options",
+    "register_policy",
+    "Policy",
+    "PolicyContext",
+    "InfeasibleDesignError",
+    "load_run",
+    "irs_train",
+    "irs_eval",
+    "irs_bench",
+    "irs_scale_transfer",
+    "irs_sweep",
+)
+"""Names of the scripted controllers, learned runs and programs (:data:`irs_gym.api.NAMES`)."""
+
+# __all__ holds the names the base install resolves: ``from irs_gym import *``
+# needs no ``train`` extra (load_run and the programs are left out of it).
 __all__ = [
     "ENV_IDS",
     "BicycleModel",
     "Body",
     "ChainConfig",
     "Chassis",
+    "InfeasibleDesignError",
     "ParameterError",
     "Plant",
+    "Policy",
+    "PolicyContext",
     "SteerActuator",
     "Vehicle",
     "__version__",
     "analysis",
     "envs",
     "get_vehicle",
+    "list_policies",
     "list_vehicles",
+    "make_policy",
     "pi_groups",
     "plant_transfer_function",
+    "policy_options",
+    "register_policy",
     "register_vehicle",
 ]
 
@@ -101,7 +135,7 @@ def __getattr__(name: str) -> Any:
     Parameters
     ----------
     name : str
-        A name of :data:`LAZY_SUBMODULES` or :data:`LAZY_NAMES`.
+        A name of :data:`LAZY_SUBMODULES`, :data:`LAZY_NAMES` or :data:`API_NAMES`.
 
     Returns
     -------
@@ -118,6 +152,8 @@ def __getattr__(name: str) -> Any:
         value: Any = importlib.import_module(f"{__name__}.{name}")
     elif name in LAZY_NAMES:
         value = getattr(importlib.import_module(LAZY_NAMES[name]), name)
+    elif name in API_NAMES:
+        value = importlib.import_module(f"{__name__}.api").resolve(name)
     else:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     globals()[name] = value
@@ -126,4 +162,4 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     """List the module's names, the lazy ones included."""
-    return sorted(set(globals()) | set(LAZY_SUBMODULES) | set(LAZY_NAMES))
+    return sorted(set(globals()) | set(LAZY_SUBMODULES) | set(LAZY_NAMES) | set(API_NAMES))

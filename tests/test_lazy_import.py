@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import irs_gym
+from irs_gym import api
 from irs_gym.analysis import SUBMODULES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,6 +40,57 @@ def test_import_irs_gym_loads_no_submodule_and_still_registers_the_ids():
     loaded, ids = _fresh(code).splitlines()
     assert loaded == "[]"
     assert ids == str(sorted(irs_gym.ENV_IDS))
+
+
+HEAVY = ("baselines", "train", "torch", "stable_baselines3")
+
+
+def test_import_irs_gym_loads_neither_the_controllers_nor_torch_nor_sb3():
+    code = (
+        "import sys, irs_gym\n"
+        f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r}))\n"
+        "print(all(n in dir(irs_gym) for n in irs_gym.API_NAMES))\n"
+    )
+    assert _fresh(code).splitlines() == ["[]", "True"]
+
+
+def test_the_controller_names_load_no_torch_and_load_run_loads_it_on_first_use():
+    code = (
+        "import sys, irs_gym\n"
+        "irs_gym.make_policy, irs_gym.list_policies, irs_gym.Policy\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n"
+        "irs_gym.load_run\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n"
+    )
+    before, after = _fresh(code).splitlines()
+    assert before == "['baselines']"
+    assert after == str(sorted(HEAVY))
+
+
+def test_api_names_are_the_objects_of_baselines_and_train():
+    import baselines
+    from baselines.errors import InfeasibleDesignError
+    from baselines.policy import Policy, policy_options, register_policy
+    from train.commands.evaluate import main as evaluate_main
+    from train.commands.train import main as train_main
+    from train.evaluation.learned import load_run
+
+    assert irs_gym.make_policy is baselines.make_policy
+    assert irs_gym.list_policies is baselines.list_policies
+    assert irs_gym.policy_options is policy_options
+    assert irs_gym.register_policy is register_policy
+    assert irs_gym.Policy is Policy
+    assert irs_gym.InfeasibleDesignError is InfeasibleDesignError
+    assert irs_gym.load_run is load_run
+    assert irs_gym.irs_train is train_main
+    assert irs_gym.irs_eval is evaluate_main
+    assert set(irs_gym.API_NAMES) == set(api.NAMES)
+
+
+def test_all_holds_only_names_the_base_install_resolves():
+    # ``from irs_gym import *`` must not need the train extra (torch, SB3).
+    assert not {n for n in irs_gym.__all__ if n in api.NAMES} - set(api.BASE_NAMES)
+    assert set(api.BASE_NAMES) <= set(irs_gym.__all__)
 
 
 def test_envs_and_analysis_resolve_on_first_attribute_access():
