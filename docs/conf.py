@@ -105,6 +105,9 @@ sphinx_gallery_conf = {
     "capture_repr": (),
 }
 
+# No smart quotes: "--help" in a link text must stay two hyphens, not an en dash.
+smartquotes = False
+
 html_theme = "furo"
 html_title = f"irs-gym {release}"
 html_static_path: list[str] = []

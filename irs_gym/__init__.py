@@ -13,9 +13,10 @@ The scripted controllers, the learned runs and the programs are ``irs_gym``
 names too, resolved on first use from irs-gym's own ``baselines`` and ``train``
 packages whatever the working directory holds (:mod:`irs_gym.api`):
 ``irs_gym.make_policy``, ``irs_gym.list_policies``, ``irs_gym.policy_options``,
-``irs_gym.register_policy``, ``irs_gym.Policy``, ``irs_gym.load_run`` and
+``irs_gym.register_policy``, ``irs_gym.Policy``; ``irs_gym.run_training``,
+``irs_gym.load_run``, ``irs_gym.run_evaluation``, ``irs_gym.build_report``; and
 ``irs_gym.irs_train(argv)``, ``irs_gym.irs_eval(argv)``, ... (the console
-programs' ``main``). ``load_run`` and the programs need the ``train`` extra.
+programs' ``main``). The names of ``train`` need the ``train`` extra.
 """
 
 from __future__ import annotations
@@ -90,7 +91,12 @@ API_NAMES: tuple[str, ...] = (
     "Policy",
     "PolicyContext",
     "InfeasibleDesignError",
+    "TrainConfig",
+    "run_training",
+    "resume_training",
     "load_run",
+    "run_evaluation",
+    "build_report",
     "irs_train",
     "irs_eval",
     "irs_bench",

@@ -42,8 +42,13 @@ NAMES: dict[str, tuple[str, str]] = {
     "Policy": ("baselines.policy", "Policy"),
     "PolicyContext": ("baselines.policy", "PolicyContext"),
     "InfeasibleDesignError": ("baselines.errors", "InfeasibleDesignError"),
-    # learned runs (train; needs the ``train`` extra)
+    # training, learned runs, evaluation, reports (train; needs the ``train`` extra)
+    "TrainConfig": ("train.training.config", "TrainConfig"),
+    "run_training": ("train.training.session", "run_training"),
+    "resume_training": ("train.training.session", "resume_training"),
     "load_run": ("train.evaluation.learned", "load_run"),
+    "run_evaluation": ("train.evaluation.results", "run_evaluation"),
+    "build_report": ("train.report.build", "build_report"),
     # the console programs: ``irs_gym.irs_train(argv)`` is ``irs-train ARGV``
     "irs_train": ("train.commands.train", "main"),
     "irs_eval": ("train.commands.evaluate", "main"),

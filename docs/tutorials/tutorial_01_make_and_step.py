@@ -25,9 +25,11 @@ print(env.observation_space.shape)
 # %%
 # The observation is laid out by an :class:`~irs_gym.observation.ObservationLayout`:
 # every entry by name, with its indices. Scripted controllers read the env only through it.
+# An entry that the env's options leave out (no history, say) has no indices.
 layout = env.unwrapped.observation_layout
 for name, indices in layout.slices.items():
-    print(f"{name:>18}: {indices.start}..{indices.stop - 1}")
+    where = "(off)" if indices.stop <= indices.start else f"{indices.start}..{indices.stop - 1}"
+    print(f"{name:>18}: {where}")
 
 # %%
 # One episode
@@ -59,13 +61,18 @@ fig.tight_layout()
 # %%
 # A frame
 # -------
-# ``render_mode="rgb_array"`` returns the frame each env page shows.
+# ``render_mode="rgb_array"`` returns the frame each env page shows, an RGB image.
 env = gym.make("IRS/YawTracking-v0", driver="sine", render_mode="rgb_array")
 env.reset(seed=0)
 for _ in range(150):
     env.step(np.zeros(1, dtype=np.float32))
 frame = env.render()
 print(frame.shape, frame.dtype)
+
+fig, ax = plt.subplots(figsize=(6.4, 4.8))
+ax.imshow(frame)
+ax.set_axis_off()
+fig.tight_layout(pad=0)
 
 # %%
 # A native vector env

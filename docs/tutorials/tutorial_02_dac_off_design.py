@@ -16,14 +16,13 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
-import baselines
-import irs_gym  # noqa: F401  (registers the ids)
+import irs_gym  # registers the ids; irs_gym.make_policy builds a scripted controller
 
 
 def run(controller: str, speed: float) -> dict[str, np.ndarray]:
     """Drive one 10 s sine episode; return the time series."""
     env = gym.make("IRS/YawTracking-v0", speed=speed, driver="sine")
-    policy = baselines.make_policy(controller, env)
+    policy = irs_gym.make_policy(controller, env)
     obs, info = env.reset(seed=0)
     state, rows = None, []
     terminated = truncated = False
@@ -69,7 +68,7 @@ fig.tight_layout()
 # ``policy.design`` holds the polynomials and the poles of the design
 # (:class:`~baselines.dac_design.DACDesign`).
 env = gym.make("IRS/YawTracking-v0")
-dac = baselines.make_policy("dac", env)
+dac = irs_gym.make_policy("dac", env)
 design = dac.design
 print("observer A0:", np.round(design.a0, 1))
 print("closed-loop poles [1/s]:", np.round(design.closed_loop_poles, 2))

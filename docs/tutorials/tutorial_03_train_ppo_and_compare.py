@@ -5,10 +5,12 @@ Train PPO and compare it with the DAC
 Train a PPO policy for a few thousand steps with ``irs-train``, then score it beside the
 DAC with ``irs-eval`` on the same grid. The budget here is tiny (8,192 env steps, seconds),
 so the policy is far from trained: the point is the workflow. The quick benchmark trains
-200,000 steps (:doc:`../benchmark/index`).
+for many times longer (its budget is in the presets on :doc:`../benchmark/index`, written
+from the code).
 
-Both programs are console scripts; their ``main(argv)`` functions, called here, are what
-the scripts run, so every line below is also a shell command.
+Both programs are console scripts; ``irs_gym.irs_train(argv)`` and ``irs_gym.irs_eval(argv)``,
+called here, are the functions the scripts run, so every call below is also a shell
+command.
 """
 
 # %%
@@ -26,12 +28,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from train.commands.evaluate import main as irs_eval
-from train.commands.train import main as irs_train
+import irs_gym
 
 work = Path(tempfile.mkdtemp(prefix="irs_tutorial_"))
 run = work / "ppo_tutorial"
-status = irs_train(
+status = irs_gym.irs_train(
     [
         "--algo", "ppo", "--timesteps", "8192", "--speed", "2.0", "4.5", "--seed", "0",
         "--eval-maneuver", "none", "--no-progress", "--no-tensorboard", "--out", str(run),
@@ -51,7 +52,7 @@ print(sorted(p.name for p in run.iterdir()))
 # ``LABEL=PATH`` names a run folder; the run is evaluated with its own observation options
 # and its frozen normalization statistics.
 results = work / "eval"
-status = irs_eval(
+status = irs_gym.irs_eval(
     [
         "--policies", "dac", "p", f"ppo={run}", "--speeds", "3.0", "3.5",
         "--maneuvers", "sine", "--conditions", "nominal", "--seeds", "1",
@@ -74,7 +75,8 @@ for row in rows:
     )
 
 # %%
-# With 8,192 steps the policy has barely started to learn; the benchmark's 200,000 steps are
-# what its report compares. The run folder can be resumed (``irs-train --resume``) or
-# evaluated again with other options.
+# With 8,192 steps the policy has barely started to learn; the quick benchmark's budget
+# (the ``timesteps`` of its preset, :doc:`../benchmark/index`) is what its report compares.
+# The run folder can be resumed (``irs-train --resume``) or evaluated again with other
+# options.
 shutil.rmtree(work, ignore_errors=True)

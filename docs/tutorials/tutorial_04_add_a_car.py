@@ -17,7 +17,7 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 
-import baselines
+import irs_gym
 from irs_gym.analysis.similitude_tables import similitude_table, similitude_table_markdown
 from irs_gym.catalogue import get_vehicle, list_vehicles, register_vehicle
 
@@ -58,7 +58,7 @@ def nrmse(error: list[float], reference: list[float]) -> float:
 # Any option that takes a car takes its catalogue name. Here the DAC is designed for the
 # new car (the env's nominal ``vehicle``) and drives it on the paper's sine.
 env = gym.make("IRS/YawTracking-v0", vehicle="irs2_ballast", driver="sine")
-dac = baselines.make_policy("dac", env)
+dac = irs_gym.make_policy("dac", env)
 obs, info = env.reset(seed=0)
 state, err, ref = None, [], []
 terminated = truncated = False
@@ -73,7 +73,7 @@ print(f"DAC on its own car: NRMSE {nrmse(err, ref):.2f} %")
 # The same car as an as-built plant: the controller is designed for ``irs2`` (the nominal
 # ``vehicle``) but the simulated car is the ballasted one (``plant_vehicle``).
 env = gym.make("IRS/YawTracking-v0", vehicle="irs2", plant_vehicle="irs2_ballast", driver="sine")
-dac = baselines.make_policy("dac", env)
+dac = irs_gym.make_policy("dac", env)
 obs, info = env.reset(seed=0)
 state, err, ref = None, [], []
 terminated = truncated = False

@@ -38,6 +38,7 @@ import time
 from pathlib import Path
 
 ray = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
+irs_sweep = shutil.which("irs-sweep") or str(Path(sys.executable).with_name("irs-sweep"))
 
 
 def free_port() -> int:
@@ -80,7 +81,7 @@ try:
         time.sleep(2)
     sweep = subprocess.run(
         [
-            sys.executable, "-m", "train.commands.sweep", "--address", address,
+            irs_sweep, "--address", address,
             "--algos", "--baselines", "dac", "p", "--speeds", "3.0", "--maneuvers", "sine",
             "--eval-conditions", "nominal", "--eval-seeds", "1", "--no-progress",
             "--out", str(work / "sweep"),

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from train.evaluation.protocol import DESIGN_SPEED, get_condition
-from train.report.document import Block
+from train.report.document import Block, details
 from train.report.statistics import Interval, interval, probability_of_improvement
 
 __all__ = ["Runs", "benchmark_blocks", "condition_intervals"]
@@ -128,30 +128,48 @@ def _ci(iv: Interval) -> str:
     return f"{_pct(iv.value)} [{_pct(iv.low)}, {_pct(iv.high)}]"
 
 
-def _lead_table(runs: Runs, iqms: dict, means: dict) -> list[Block]:
+def _run_counts(runs: Runs) -> str:
+    n = {
+        k: sum(len(v) for v in runs.strata(runs.controllers[0], k).values())
+        for k in runs.conditions
+    }
+    return ", ".join(f"{k} {n[k]}" for k in runs.conditions)
+
+
+def _lead_table(runs: Runs, iqms: dict) -> list[Block]:
+    # The one table the report leads with: IQM [95 % CI] per condition (means: below).
     header = ["controller", "kind"] + [f"{k} IQM [95 % CI]" for k in runs.conditions]
-    header += [f"{k} mean" for k in runs.conditions]
     learned = set(runs.learned)
     rows = []
     for c in runs.controllers:
         kind = "learned" if c in learned else "classical"
         row = [f"`{c}`", kind]
         row += [_ci(iqms[(c, k)]) if (c, k) in iqms else "-" for k in runs.conditions]
-        row += [_pct(means[(c, k)].value) if (c, k) in means else "-" for k in runs.conditions]
         rows.append(row)
-    n = {
-        k: sum(len(v) for v in runs.strata(runs.controllers[0], k).values())
-        for k in runs.conditions
-    }
     caption = (
         "Yaw-rate NRMSE [%] per controller and plant condition: the interquartile mean (IQM) "
-        "and the mean over every run (maneuver x speed x car x training seed; runs per "
-        "classical controller: "
-        + ", ".join(f"{k} {n[k]}" for k in runs.conditions)
-        + "), with 95 % stratified-bootstrap intervals (runs resampled within each maneuver "
-        "and speed; scipy.stats.bootstrap, percentile, 2000 resamples). Lower is better."
+        "over every run (maneuver x speed x car x training seed; runs per classical "
+        f"controller: {_run_counts(runs)}), with 95 % stratified-bootstrap intervals (runs "
+        "resampled within each maneuver and speed; scipy.stats.bootstrap, percentile, 2000 "
+        "resamples). Lower is better. The means are in the statistics below."
     )
     return [Block("p", caption), Block("table", (header, rows))]
+
+
+def _mean_table(runs: Runs, means: dict) -> list[Block]:
+    header = ["controller"] + [f"{k} mean [95 % CI]" for k in runs.conditions]
+    rows = [
+        [f"`{c}`"] + [_ci(means[(c, k)]) if (c, k) in means else "-" for k in runs.conditions]
+        for c in runs.controllers
+    ]
+    caption = (
+        "The mean NRMSE [%] over the same runs, with the same stratified-bootstrap intervals "
+        "(the mean weighs the worst runs more than the IQM does)."
+    )
+    return details(
+        "Mean NRMSE per controller and plant condition",
+        [Block("p", caption), Block("table", (header, rows))],
+    )
 
 
 def _seed_table(runs: Runs) -> list[Block]:
@@ -166,11 +184,13 @@ def _seed_table(runs: Runs) -> list[Block]:
                 strata = runs.strata(label, k, labels=True)
                 row.append(_ci(interval(strata)) if strata else "-")
             rows.append(row)
-    return [
-        Block("h3", "Each training seed"),
-        Block("p", "The learned policies run by run (the same test cars)."),
-        Block("table", (header, rows)),
-    ]
+    return details(
+        "Each training seed of the learned policies",
+        [
+            Block("p", "The learned policies run by run (the same test cars), IQM NRMSE [%]."),
+            Block("table", (header, rows)),
+        ],
+    )
 
 
 def _verdict(runs: Runs, iqms: dict) -> list[str]:
@@ -204,27 +224,11 @@ def _verdict(runs: Runs, iqms: dict) -> list[str]:
 
 
 def _poi_table(runs: Runs) -> list[Block]:
+    # One table per learned policy: a row per classical controller, a column per condition.
     classical = [c for c in runs.controllers if c not in set(runs.learned)]
     if not runs.learned or not classical:
         return []
-    header = ["learned", "condition"] + [f"`{c}`" for c in classical]
-    rows = []
-    for c in runs.learned:
-        for k in runs.conditions:
-            mine = runs.tasks(c, k)
-            if not mine:
-                continue
-            row = [f"`{c}`", k]
-            for other in classical:
-                theirs = runs.tasks(other, k)
-                if not theirs:
-                    row.append("-")
-                    continue
-                p = probability_of_improvement(mine, theirs)
-                row.append(f"{p.value:.2f} [{p.low:.2f}, {p.high:.2f}]")
-            rows.append(row)
-    return [
-        Block("h2", "Probability of improvement"),
+    inner = [
         Block(
             "p",
             "P(learned < classical): the probability that a run of the learned policy has a "
@@ -232,9 +236,26 @@ def _poi_table(runs: Runs) -> list[Block]:
             "car) task, averaged over tasks (each task's pairs of training seeds compared), "
             "with a 95 % bootstrap interval over tasks. Above 0.5 favours the learned policy; "
             "an interval that excludes 0.5 resolves the comparison.",
-        ),
-        Block("table", (header, rows)),
+        )
     ]
+    for c in runs.learned:
+        conditions = [k for k in runs.conditions if runs.tasks(c, k)]
+        if not conditions:
+            continue
+        header = ["classical controller", *conditions]
+        rows = []
+        for other in classical:
+            row = [f"`{other}`"]
+            for k in conditions:
+                theirs = runs.tasks(other, k)
+                if not theirs:
+                    row.append("-")
+                    continue
+                p = probability_of_improvement(runs.tasks(c, k), theirs)
+                row.append(f"{p.value:.2f} [{p.low:.2f}, {p.high:.2f}]")
+            rows.append(row)
+        inner += [Block("h3", f"P(`{c}` < classical controller)"), Block("table", (header, rows))]
+    return details("Probability of improvement of each learned policy", inner)
 
 
 def _median_worst(runs: Runs, c: str, k: str, speed: float | None = None) -> tuple[float, float]:
@@ -298,7 +319,11 @@ def _checks(runs: Runs, iqms: dict) -> list[str]:
 
 
 def benchmark_blocks(rows: list[dict[str, Any]], groups: dict[str, str]) -> list[Block]:
-    """Return the report's lead: the statistics table, the verdict, the checks, P(improvement).
+    """Return the report's lead: the IQM table, the verdict, the checks; the rest folded.
+
+    The lead (what the README copies) is one compact table, the verdict and the
+    checks; the means, each training seed and the probability of improvement
+    follow under "The statistics in full", each folded (``<details>``).
 
     Parameters
     ----------
@@ -319,15 +344,18 @@ def benchmark_blocks(rows: list[dict[str, Any]], groups: dict[str, str]) -> list
     iqms = condition_intervals(runs, "iqm")
     means = condition_intervals(runs, "mean")
     blocks = [Block("h2", "Result: controller x plant condition")]
-    blocks += _lead_table(runs, iqms, means)
+    blocks += _lead_table(runs, iqms)
     blocks.append(Block("h3", "Verdict (generated from the numbers above)"))
     blocks += [Block("p", line) for line in _verdict(runs, iqms)]
     checks = _checks(runs, iqms)
     if checks:
         blocks.append(Block("h3", "Protocol checks"))
         blocks += [Block("p", line) for line in checks]
-    blocks += _seed_table(runs)
-    blocks += _poi_table(runs)
+    # Everything else of the statistics, folded.
+    folded = _mean_table(runs, means) + _seed_table(runs) + _poi_table(runs)
+    if folded:
+        blocks.append(Block("h2", "The statistics in full"))
+        blocks += folded
     return blocks
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from train.evaluation.protocol import DESIGN_SPEED
-from train.report.figures import color_map, pyplot
+from train.report.figures import COLUMN_WIDTH, DPI, color_map, panel_grid, pyplot, shared_legend
 from train.report.statistics import performance_profile
 
 __all__ = [
@@ -61,10 +61,8 @@ def figure_profiles(
     colors.update(
         {n: strong[i % len(strong)] for i, n in enumerate(x for x in names if x in learned)}
     )
-    fig, axes = plt.subplots(
-        1, len(conditions), figsize=(4.2 * len(conditions) + 1.6, 3.8), squeeze=False
-    )
-    for ax, condition in zip(axes[0], conditions, strict=True):
+    fig, axes, spare = panel_grid(len(conditions), 3.0)
+    for ax, condition in zip(axes, conditions, strict=True):
         # tau over this condition's scores: from the best run to the worst.
         scores = [
             100 * float(r["nrmse"])
@@ -85,15 +83,15 @@ def figure_profiles(
                     lw=2.2 if name in learned else 1.0, label=name,
                 )  # fmt: skip
         ax.set_xscale("log")
-        ax.set_xlabel("tau: NRMSE [%]")
-        ax.set_title(condition)
+        ax.set_xlabel("tau: NRMSE [%]", fontsize=8)
+        ax.set_ylabel("fraction of runs <= tau", fontsize=8)
+        ax.set_title(condition, fontsize=9)
+        ax.tick_params(labelsize=7)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].set_ylabel("fraction of runs with NRMSE <= tau")
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=7, loc="center right", frameon=False)
+    bottom = shared_legend(fig, axes, spare)
     fig.suptitle("performance profiles (higher and further left is better)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 1.5 / fig.get_figwidth(), 1))
-    fig.savefig(path, dpi=90)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return True
 
@@ -147,8 +145,8 @@ def figure_learning_curves(runs: dict[str, tuple[str, Path]], path: Path) -> boo
         return False
     plt = pyplot()
     names = list(dict.fromkeys(v[0] for v in curves.values()))
-    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 3.4), squeeze=False)
-    for ax, name in zip(axes[0], names, strict=True):
+    fig, axes, _ = panel_grid(len(names), 3.0)
+    for ax, name in zip(axes, names, strict=True):
         for label, (who, steps, nrmse) in curves.items():
             if who == name:
                 ax.plot(steps, 100 * nrmse, marker="o", ms=3, lw=1.2, label=label)
@@ -157,10 +155,11 @@ def figure_learning_curves(runs: dict[str, tuple[str, Path]], path: Path) -> boo
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    axes[0][0].set_ylabel("evaluation NRMSE [%]")
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("evaluation NRMSE [%]")
     fig.suptitle("learning curves (the training's evaluation episodes, sine)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return True
 
@@ -212,8 +211,8 @@ def figure_error_traces(
     spacing = 2.2 * max(peak, 1e-6)
     plt = pyplot()
     fig, axes = plt.subplots(
-        1, len(speeds), figsize=(4.6 * len(speeds) + 1.2, 0.42 * len(labels) + 1.4),
-        sharey=True, squeeze=False,
+        1, len(speeds), figsize=(COLUMN_WIDTH, 0.4 * len(labels) + 1.4), sharey=True,
+        squeeze=False,
     )  # fmt: skip
     offsets = -spacing * np.arange(len(labels))
     for ax, speed in zip(axes[0], speeds, strict=True):
@@ -221,16 +220,17 @@ def figure_error_traces(
             t, err = errors.get((label, speed), (np.zeros(0), np.zeros(0)))
             ax.axhline(offsets[k], color="0.75", lw=0.5)
             ax.plot(t, offsets[k] + err, lw=0.8, color="C0" if k % 2 == 0 else "C3")
-        ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""))
-        ax.set_xlabel("time [s]")
+        ax.set_title(f"{speed:g} m/s" + (" (design)" if speed == DESIGN_SPEED else ""), fontsize=9)
+        ax.set_xlabel("time [s]", fontsize=8)
+        ax.tick_params(labelsize=7)
     axes[0][0].set_yticks(offsets, labels, fontsize=7)
     axes[0][0].set_ylim(offsets[-1] - spacing / 2, spacing / 2)
     fig.suptitle(
-        f"tracking error r - r_ref: {maneuver}, {condition} (first car); "
+        f"tracking error r - r_ref: {maneuver}, {condition} (first car);\n"
         f"one row per controller, row spacing {spacing:.3g} rad/s",
         fontsize=9,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return True

@@ -45,12 +45,16 @@ from train.report.benchmark_figures import (
     figure_learning_curves,
     figure_profiles,
 )
-from train.report.document import Block, to_html, to_markdown
+from train.report.document import Block, details, to_html, to_markdown
 from train.report.figures import figure_bode, figure_frequency, figure_nrmse
 from train.report.scale_transfer import scale_transfer_blocks
 from train.report.tables import aggregate, format_ci, format_number, read_csv
 
 __all__ = ["build_report"]
+
+
+METRIC_COLUMNS = 4
+"""Most metric columns in one table of the report (more are split over several tables)."""
 
 
 def _unique(values: Iterable[Any]) -> list[Any]:
@@ -65,26 +69,35 @@ def _display_policies(policies: Sequence[str], groups: dict[str, str]) -> list[s
     return _unique(groups.get(p, p) for p in policies)
 
 
-def _metric_table(
+def _metric_tables(
     rows: list[dict[str, Any]],
     metrics: Sequence[str],
     policies: Sequence[str],
     conditions: Sequence[str],
     speeds: Sequence[float],
     groups: dict[str, str],
-) -> tuple[list[str], list[list[str]]]:
-    # One row per controller x condition x speed, one column per metric.
+) -> list[Block]:
+    # Per plant condition a table of at most METRIC_COLUMNS metrics (several when there
+    # are more, so that each fits a page's text column): one row per controller x
+    # speed, one column per metric (its name with spaces, so that the header wraps).
     aggs = {m: aggregate(rows, m, ("policy", "condition", "speed"), groups) for m in metrics}
-    table = []
-    for label in policies:
-        for condition in conditions:
-            for u in speeds:
-                key = (label, condition, u)
-                if key in aggs[metrics[0]]:
-                    table.append(
-                        [label, condition, f"{u:g}"] + [format_ci(aggs[m][key]) for m in metrics]
-                    )
-    return ["controller", "condition", "speed", *metrics], table
+    chunks = [metrics[i : i + METRIC_COLUMNS] for i in range(0, len(metrics), METRIC_COLUMNS)]
+    blocks = []
+    for condition in conditions:
+        keys = [
+            (label, condition, u)
+            for label in policies
+            for u in speeds
+            if (label, condition, u) in aggs[metrics[0]]
+        ]
+        if not keys:
+            continue
+        blocks.append(Block("h3", condition))
+        for chunk in chunks:
+            header = ["controller", "speed", *(m.replace("_", " ") for m in chunk)]
+            table = [[k[0], f"{k[2]:g}"] + [format_ci(aggs[m][k]) for m in chunk] for k in keys]
+            blocks.append(Block("table", (header, table)))
+    return blocks
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -151,32 +164,37 @@ def _intro_blocks(res: _Results, title: str) -> list[Block]:
 
 
 def _summary_blocks(res: _Results) -> list[Block]:
+    # Per maneuver a table: controller x plant condition, folded.
     agg = aggregate(res.rows, "nrmse", ("policy", "maneuver", "condition"), res.groups)
-    header = ["controller"] + [f"{m} / {c}" for m in res.maneuvers for c in res.conditions]
-    table = []
-    for label in res.shown:
-        table.append(
+    inner = []
+    for m in res.maneuvers:
+        table = [
             [label]
             + [
                 format_ci(agg[(label, m, c)], percent=True) if (label, m, c) in agg else "-"
-                for m in res.maneuvers
                 for c in res.conditions
             ]
-        )
-    return [
-        Block("h2", "Summary: mean NRMSE over the speed grid [%]"),
-        Block("table", (header, table)),
-    ]
+            for label in res.shown
+        ]
+        inner += [Block("h3", f"`{m}`"), Block("table", (["controller", *res.conditions], table))]
+    summary = "Mean NRMSE over the speed grid [%], per maneuver and plant condition"
+    return [Block("h2", "Summary over the speed grid"), *details(summary, inner)]
 
 
 def _nrmse_tables(res: _Results, sel: list[dict[str, Any]]) -> list[Block]:
     # One table per plant condition: NRMSE [%] per controller x speed.
     agg_speed = aggregate(sel, "nrmse", ("policy", "condition", "speed"), res.groups)
-    blocks = []
+    blocks = [
+        Block(
+            "p",
+            "NRMSE [%] per controller and speed [m/s] (* the design speed), one table per "
+            "plant condition; mean over seeds with its 95 % interval.",
+        )
+    ]
     for condition in res.conditions:
         blocks.append(Block("h3", f"NRMSE [%], {condition}"))
         header = ["controller"] + [
-            f"{u:g}" + (" (design)" if u == DESIGN_SPEED else "") for u in res.speeds
+            f"{u:g}" + ("*" if u == DESIGN_SPEED else "") for u in res.speeds
         ]
         table = []
         for label in res.shown:
@@ -199,32 +217,31 @@ def _maneuver_blocks(res: _Results, maneuver: str) -> list[Block]:
     if desc:
         blocks.append(Block("p", desc + "."))
     sel = [r for r in res.rows if r["maneuver"] == maneuver]
-    blocks += _nrmse_tables(res, sel)
     folder, conditions = res.folder, res.conditions
     name = f"figures/nrmse_{maneuver}.png"
     if figure_nrmse(res.rows, res.shown, maneuver, conditions, res.groups, folder / name):
         blocks.append(Block("figure", (name, f"NRMSE against speed, {maneuver}")))
+    blocks += details(f"NRMSE [%] per speed, `{maneuver}`", _nrmse_tables(res, sel))
     trace_labels = [p for p in res.policies if p in {t["policy"] for t in res.traces}]
+    traces = []
     for condition in conditions:
         name = f"figures/error_{maneuver}_{condition}.png"
         if figure_error_traces(res.traces, trace_labels, maneuver, condition, folder / name):
             caption = f"tracking error r - r_ref against time, {maneuver}, {condition}"
-            blocks.append(Block("figure", (name, caption)))
-    blocks.append(Block("h3", "Other metrics at the trace speeds"))
+            traces.append(Block("figure", (name, caption)))
+    blocks += details(f"Tracking error against time, `{maneuver}`", traces)
     other = ("peak_error", "rear_cmd_rms", "saturation_rear", "rate_limit_rear", "return")
     if any(math.isfinite(r["max_lateral_excursion"]) for r in sel):
         other = (*other, "max_lateral_excursion", "belt_departures")
     trace_speeds = [u for u in res.settings.get("trace_speeds", [DESIGN_SPEED]) if u in res.speeds]
-    table = _metric_table(sel, other, res.shown, conditions, trace_speeds, res.groups)
-    blocks.append(Block("table", table))
-    blocks.append(
-        Block(
-            "p",
-            "peak_error [rad/s], rear_cmd_rms [V], saturation_rear and rate_limit_rear "
-            "[fraction of time], return [-], max_lateral_excursion [m], belt_departures "
-            "[fraction of episodes].",
-        )
+    tables = _metric_tables(sel, other, res.shown, conditions, trace_speeds, res.groups)
+    note = Block(
+        "p",
+        "peak error [rad/s], rear cmd rms [V], saturation rear and rate limit rear "
+        "[fraction of time], return [-], max lateral excursion [m], belt departures "
+        "[fraction of episodes] (the columns of `metrics.csv` of those names).",
     )
+    blocks += details(f"Other metrics at the trace speeds, `{maneuver}`", [note, *tables])
     return blocks
 
 
@@ -321,8 +338,8 @@ def _frequency_blocks(res: _Results) -> list[Block]:
     ]
     cols = [k for k in FREQUENCY_COLUMNS if k in res.freq[0]]
     fspeeds = sorted({r["speed"] for r in res.freq})
-    table = _metric_table(res.freq, cols, res.shown, res.conditions, fspeeds, res.groups)
-    blocks.append(Block("table", table))
+    tables = _metric_tables(res.freq, cols, res.shown, res.conditions, fspeeds, res.groups)
+    blocks += details("The frequency scores, per controller and speed", tables)
     for condition in res.conditions:
         for u in fspeeds:
             name = f"figures/frequency_{condition}_{u:g}.png"
@@ -362,12 +379,15 @@ def _appendix_blocks(res: _Results) -> list[Block]:
             ]
             for t in bench["training"]
         ]
-        blocks.append(Block("table", (header, table)))
+        blocks += details("The training runs", [Block("table", (header, table))])
     if cars:
-        blocks.append(Block("h2", "The as-built cars (factor over the nominal value)"))
+        blocks.append(Block("h2", "The as-built cars"))
         header = list(cars[0])
         table = [[int(c["seed"])] + [format_number(c[k], 4) for k in header[1:]] for c in cars]
-        blocks.append(Block("table", (header, table)))
+        blocks += details(
+            f"{len(cars)} test cars: each parameter's factor over the nominal value",
+            [Block("table", (header, table))],
+        )
     blocks.append(Block("h2", "Settings, seeds and versions"))
     info = {
         "settings": res.settings,
@@ -376,7 +396,9 @@ def _appendix_blocks(res: _Results) -> list[Block]:
     }
     if bench:
         info["bench"] = {k: v for k, v in bench.items() if k not in ("training",)}
-    blocks.append(Block("code", json.dumps(info, indent=2)))
+    blocks += details(
+        "settings, policies, versions (JSON)", [Block("code", json.dumps(info, indent=2))]
+    )
     commit = meta.get("versions", {}).get("git_commit")
     blocks.append(Block("p", f"git commit: `{commit}`"))
     return blocks
@@ -428,7 +450,8 @@ def build_report(
     blocks += _frequency_blocks(res)
     transfer = read_scale_transfer(folder)
     if transfer:
-        blocks += scale_transfer_blocks(transfer)
+        section = scale_transfer_blocks(transfer)
+        blocks += section[:2] + details("The cars and every controller's scores", section[2:])
     blocks += _model_blocks(res, vehicle)
     blocks += _appendix_blocks(res)
     md_path = folder / "report.md"

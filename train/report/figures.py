@@ -6,6 +6,11 @@
 :func:`figure_bode`        the model's Bode plot of both steer paths, with and without
                            actuator dynamics (the paper's figure 11)
 =========================  ==================================================================
+
+Every figure is at most :data:`COLUMN_WIDTH` wide at :data:`DPI` (720 px), the
+width of a documentation page's text column, so that it is shown at its own
+size and its legend stays readable; a figure of several panels lays them out
+two per row (:func:`panel_grid`), the legend in a spare cell or below.
 """
 
 from __future__ import annotations
@@ -20,12 +25,22 @@ from train.evaluation.protocol import DESIGN_SPEED
 from train.report.tables import aggregate
 
 __all__ = [
+    "COLUMN_WIDTH",
+    "DPI",
     "color_map",
     "figure_bode",
     "figure_frequency",
     "figure_nrmse",
+    "panel_grid",
     "pyplot",
+    "shared_legend",
 ]
+
+COLUMN_WIDTH = 7.2
+"""Width of every report figure [in]: 720 px at :data:`DPI`, inside a 736 px text column."""
+
+DPI = 100
+"""Resolution of the report's PNG files [dots per inch]."""
 
 
 def pyplot() -> Any:
@@ -36,6 +51,78 @@ def pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def panel_grid(n: int, panel_height: float, **kwargs: Any) -> tuple[Any, list[Any], Any]:
+    """Return a figure of ``n`` panels, two per row, :data:`COLUMN_WIDTH` wide.
+
+    Parameters
+    ----------
+    n : int
+        Number of panels (one: a single panel across the width).
+    panel_height : float
+        Height of a row of panels [in].
+    **kwargs
+        Passed to ``pyplot.subplots`` (``sharex``, ``sharey``).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : list of Axes
+        The ``n`` panels, row by row.
+    spare : Axes or None
+        The empty cell after an odd number (> 1) of panels, turned off, for the
+        legend; None when there is none.
+    """
+    plt = pyplot()
+    cols = 1 if n == 1 else 2
+    rows = -(-n // cols)
+    fig, grid = plt.subplots(
+        rows, cols, figsize=(COLUMN_WIDTH, panel_height * rows), squeeze=False, **kwargs
+    )
+    cells = [ax for row in grid for ax in row]
+    spare = None
+    for ax in cells[n:]:
+        ax.set_axis_off()
+        spare = ax
+    return fig, cells[:n], spare
+
+
+def shared_legend(fig: Any, axes: list[Any], spare: Any, fontsize: float = 7) -> float:
+    """Draw one legend for all panels: in the spare cell, or below the panels.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : list of Axes
+        The panels; the first one's handles and labels are used.
+    spare : Axes or None
+        The spare cell of :func:`panel_grid`, if any.
+    fontsize : float, optional
+        Legend font size [pt].
+
+    Returns
+    -------
+    float
+        The fraction of the figure's height left free at the bottom for the
+        legend (0 when it sits in the spare cell), for ``tight_layout(rect=...)``.
+    """
+    handles, labels = axes[0].get_legend_handles_labels()
+    if not handles:
+        return 0.0
+    if spare is not None:
+        spare.legend(handles, labels, loc="center", fontsize=fontsize, ncol=2, frameon=False)
+        return 0.0
+    ncol = 4
+    rows = -(-len(labels) // ncol)
+    height = (0.18 * rows + 0.15) / fig.get_figheight()
+    fig.legend(
+        handles, labels, loc="lower center", ncol=ncol, fontsize=fontsize, frameon=False,
+        bbox_to_anchor=(0.5, 0.0),
+    )  # fmt: skip
+    return height
 
 
 def color_map(labels: Sequence[str]) -> dict[str, Any]:
@@ -84,8 +171,8 @@ def figure_nrmse(
         return False
     agg = aggregate(sel, "nrmse", ("policy", "condition", "speed"), groups)
     colors = color_map(policies)
-    fig, axes = plt.subplots(1, len(conditions), figsize=(5.5 * len(conditions), 4), squeeze=False)
-    for ax, condition in zip(axes[0], conditions, strict=True):
+    fig, axes, spare = panel_grid(len(conditions), 3.0)
+    for ax, condition in zip(axes, conditions, strict=True):
         for label in policies:
             pts = sorted((k[2], v) for k, v in agg.items() if k[0] == label and k[1] == condition)
             if not pts:
@@ -104,14 +191,15 @@ def figure_nrmse(
             ax.set_yscale("log")
         else:
             ax.set_ylim(bottom=0)
-        ax.set_xlabel("speed [m/s] (dotted: design speed)")
-        ax.set_ylabel("yaw-rate NRMSE [%]")
-        ax.set_title(condition)
+        ax.set_xlabel("speed [m/s] (dotted: design)", fontsize=8)
+        ax.set_ylabel("yaw-rate NRMSE [%]", fontsize=8)
+        ax.set_title(condition, fontsize=9)
+        ax.tick_params(labelsize=7)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].legend(fontsize=7)
+    bottom = shared_legend(fig, axes, spare)
     fig.suptitle(f"NRMSE against the reference model: {maneuver}", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return True
 
@@ -136,7 +224,7 @@ def figure_bode(vehicle_name: str, speed: float, path: Path) -> None:
     plt = pyplot()
     vehicle = get_vehicle(vehicle_name)
     omega = np.logspace(-1, 2.5, 300)
-    fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
+    fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 5), sharex=True)
     for axle, color in (("front", "C0"), ("rear", "C3")):
         for actuator in (True, False):
             tf = plant_transfer_function(vehicle, speed, axle, actuator=actuator)
@@ -158,7 +246,7 @@ def figure_bode(vehicle_name: str, speed: float, path: Path) -> None:
     for a in (ax_mag, ax_ph):
         a.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
@@ -198,7 +286,7 @@ def figure_frequency(
     if not sel:
         return False
     colors = color_map(policies)
-    fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(6.5, 5), sharex=True)
+    fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH, 5.6), sharex=True)
     ref = sorted((r["frequency_hz"], r) for r in sel if r["policy"] == sel[0]["policy"])
     f = [p[0] for p in ref]
     ax_mag.semilogx(
@@ -218,7 +306,7 @@ def figure_frequency(
     ax_mag.set_ylabel("|r / front command| [dB (rad/s)/V]")
     ax_ph.set_ylabel("phase [deg]")
     ax_ph.set_xlabel("frequency [Hz]")
-    ax_mag.legend(fontsize=7)
+    ax_mag.legend(fontsize=6, ncol=3)
     ax_mag.set_title(f"closed loop measured on the env: {condition}, {speed:g} m/s, first seed")
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
@@ -228,6 +316,6 @@ def figure_frequency(
     for a in (ax_mag, ax_ph):
         a.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return True

@@ -27,7 +27,7 @@ class FrameSetting:
         options = ", ".join(f"{k}={v!r}" for k, v in self.options.items())
         return (
             f'`gymnasium.make("{env_id}", render_mode="rgb_array", {options})`, reset with '
-            f"seed {self.seed}, the rear steered by `baselines.make_policy('{self.policy}', "
+            f"seed {self.seed}, the rear steered by `irs_gym.make_policy('{self.policy}', "
             f"env)`, {self.steps * control_period:g} s simulated; rendered when these docs "
             "were built."
         )

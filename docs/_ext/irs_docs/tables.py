@@ -215,10 +215,22 @@ def _show(value: Any) -> str:
 
 
 def _dataclass_rows(mapping: Mapping[str, Any]) -> str:
+    # Three columns, so that the table fits a page's text column: the entry's first
+    # field (its name), its description, and its other fields as ``field=value``
+    # items (a cell that wraps between items; one column per field did not).
     items = list(mapping.values())
     fields = [f.name for f in dataclasses.fields(items[0])]
-    rows = [[_show(getattr(item, f)) for f in fields] for item in items]
-    return markdown_table(fields, rows)
+    described = "description" in fields
+    others = [f for f in fields[1:] if f != "description"]
+    rows = []
+    for item in items:
+        row = [_show(getattr(item, fields[0]))]
+        if described:
+            row.append(str(item.description))
+        row.append(", ".join(f"{f} {_show(getattr(item, f))}" for f in others))
+        rows.append(row)
+    header = [fields[0], *(["description"] if described else []), "settings"]
+    return markdown_table(header, rows)
 
 
 def module_constants(module_name: str) -> str:
@@ -237,6 +249,8 @@ def module_constants(module_name: str) -> str:
     str
         Markdown.
     """
+    from irs_docs.markdown import to_myst
+
     module = importlib.import_module(module_name)
     docs = _attribute_docs(module)
     blocks: list[str] = []
@@ -244,7 +258,7 @@ def module_constants(module_name: str) -> str:
         value = getattr(module, name)
         if inspect.isclass(value) or inspect.isroutine(value) or inspect.ismodule(value):
             continue
-        doc = docs.get(name, "")
+        doc = to_myst(docs.get(name, ""))  # reST roles -> MyST, not left as raw text
         if (
             isinstance(value, Mapping)
             and value
