@@ -203,7 +203,8 @@ def plot_parameter_error(history: ParameterErrorHistory, path: str | Path) -> Pa
     import matplotlib.pyplot as plt
 
     out = Path(path)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8), sharex=True)
+    # 7.2 in at 100 dpi: 720 px, the width of a docs page's text column (the report's figures).
+    fig, (left, right) = plt.subplots(1, 2, figsize=(7.2, 3.4), sharex=True)
     norm = 100 * history.error_norm
     left.plot(history.time, norm, color="0.7", lw=0.6)
     left.plot(history.time, np.median(norm, axis=1), color="C0", lw=2, label="median")
@@ -213,16 +214,17 @@ def plot_parameter_error(history: ParameterErrorHistory, path: str | Path) -> Pa
     for j, name in enumerate(PARAMETER_NAMES):
         right.plot(history.time, rel[:, j], label=name)
     right.set_ylabel("median |relative error| [%]")
-    right.legend(ncol=3, fontsize=8)
+    right.legend(ncol=3, fontsize=6)
     for ax in (left, right):
         ax.axvline(history.window, color="k", ls="--", lw=0.8)
         ax.set_xlabel("time [s]")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
     fig.suptitle(
-        f"adaptive_dac on {norm.shape[1]} as-built cars (window ends at {history.window:g} s)"
+        f"adaptive_dac on {norm.shape[1]} as-built cars (window ends at {history.window:g} s)",
+        fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     return out

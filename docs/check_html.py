@@ -1,4 +1,4 @@
-"""Check the built documentation: every env page, its tables, its frame; every tutorial ran.
+"""Check the built documentation: env pages, tutorials, markup, figure widths.
 
     python docs/check_html.py docs/_build/html [--screenshots DIR]
 
@@ -6,7 +6,11 @@ For each registered env id the page ``environments/<slug>.html`` must exist and
 hold the action, observation and option tables, with every option the code
 accepts in the option table (and no other), each with a default and a range,
 and a rendered frame: an image whose file is a 640 x 480 PNG. Every tutorial
-of ``docs/tutorials`` must have its page with its output. With
+of ``docs/tutorials`` must have its page with its output. On every page, no
+reST role may be left as text (``:mod:``, ``:func:``, ``:class:`` ... outside
+code listings: a docstring rendered without its roles converted), and no image
+may be wider than the theme's text column (:data:`CONTENT_WIDTH_PX`) unless the
+page sizes it (a ``width`` attribute or style within the column). With
 ``--screenshots DIR`` and a headless Chromium on the machine (Debian:
 ``apt-get install chromium``), it also opens each env page in the browser and
 writes a screenshot there. Exits 1 with one line per problem.
@@ -15,6 +19,7 @@ writes a screenshot there. Exits 1 with one line per problem.
 from __future__ import annotations
 
 import argparse
+import re
 import shutil
 import struct
 import subprocess
@@ -27,6 +32,17 @@ sys.path.insert(0, str(DOCS.parent))
 sys.path.insert(0, str(DOCS / "_ext"))
 
 from irs_docs.envpages import env_class, expected_options, page_slug  # noqa: E402
+
+CONTENT_WIDTH_PX = 736
+"""furo's text column: 46 em at 16 px [px]; a wider image is shrunk, its text unreadable."""
+
+ROLES = ("mod", "func", "class", "meth", "attr", "data", "obj", "exc", "ref", "doc", "term")
+"""The roles whose literal text on a page means a docstring was shown unconverted."""
+
+_ROLE = re.compile(r":(?:py:)?(?:" + "|".join(ROLES) + r"):`?[\w~.<]")
+
+SKIPPED_DIRS = ("_modules", "_sources", "_static", "_images", "_downloads")
+"""Folders of the build whose pages are not prose (highlighted sources, copies)."""
 
 
 class _Page(HTMLParser):
@@ -80,6 +96,82 @@ class _Page(HTMLParser):
             self._cell.append(data)
         if self._code_depth and self._codes:
             self._codes[-1] += data
+
+
+class _Prose(HTMLParser):
+    """A page's text outside code listings, and its images with their attributes."""
+
+    SKIP = ("pre", "script", "style", "textarea")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.text: list[str] = []
+        self.images: list[dict[str, str]] = []
+        self._skip = 0
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        if tag in self.SKIP:
+            self._skip += 1
+        elif tag == "img":
+            self.images.append({k: v or "" for k, v in attrs})
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in self.SKIP and self._skip:
+            self._skip -= 1
+
+    def handle_data(self, data: str) -> None:
+        if not self._skip:
+            self.text.append(data)
+
+
+def _pages(html_dir: Path) -> list[Path]:
+    return sorted(
+        p
+        for p in html_dir.rglob("*.html")
+        if not set(p.relative_to(html_dir).parts[:-1]) & set(SKIPPED_DIRS)
+    )
+
+
+def _styled_width(image: dict[str, str]) -> float | None:
+    # The width the page gives an image [px] (a width relative to the column, % or
+    # vw, counts as 0: sized on purpose); None when it gives none.
+    style = re.search(r"(?:^|;)\s*width\s*:\s*([\d.]+)\s*(px|%|em|rem|vw)?", image.get("style", ""))
+    found = style or re.fullmatch(r"\s*([\d.]+)\s*(px|%)?\s*", image.get("width", ""))
+    if found is None:
+        return None
+    number, unit = float(found.group(1)), found.group(2)
+    if unit in ("%", "vw"):
+        return 0.0
+    return number * 16 if unit in ("em", "rem") else number
+
+
+def check_markup(html_dir: Path) -> list[str]:
+    """Problems of every page: reST roles left as text, images wider than the text column."""
+    problems = []
+    for page in _pages(html_dir):
+        prose = _Prose()
+        prose.feed(page.read_text(errors="replace"))
+        name = page.relative_to(html_dir)
+        text = " ".join("".join(prose.text).split())
+        for match in _ROLE.finditer(text):
+            context = text[max(0, match.start() - 30) : match.end() + 40]
+            problems.append(f"{name}: reST role left as text: ...{context}...")
+        for image in prose.images:
+            src = image.get("src", "")
+            if not src or src.startswith(("data:", "http:", "https:")):
+                continue
+            file = (page.parent / src.split("#")[0].split("?")[0]).resolve()
+            size = _png_size(file) if file.is_file() else None
+            if size is None or size[0] <= CONTENT_WIDTH_PX:
+                continue
+            styled = _styled_width(image)
+            if styled is None or styled > CONTENT_WIDTH_PX:
+                shown = "no width" if styled is None else f"width {styled:g} px"
+                problems.append(
+                    f"{name}: image {src} is {size[0]} px wide ({shown}), wider than the "
+                    f"{CONTENT_WIDTH_PX} px text column: make it at most that wide"
+                )
+    return problems
 
 
 def _png_size(path: Path) -> tuple[int, int] | None:
@@ -185,12 +277,16 @@ def main(argv: list[str] | None = None) -> int:
     env_ids = list(irs_gym.ENV_IDS)
     problems = [p for env_id in env_ids for p in check_env_page(args.html_dir, env_id)]
     problems += check_tutorials(args.html_dir)
+    problems += check_markup(args.html_dir)
     if args.screenshots:
         problems += screenshots(args.html_dir, args.screenshots, env_ids)
     for problem in problems:
         print(f"check_html: {problem}", file=sys.stderr)
     if not problems:
-        print(f"check_html: {len(env_ids)} env pages complete, every tutorial ran")
+        print(
+            f"check_html: {len(env_ids)} env pages complete, every tutorial ran, no raw "
+            "markup, every image within the text column"
+        )
     return 1 if problems else 0
 
 

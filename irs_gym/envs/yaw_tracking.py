@@ -159,7 +159,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     paper's 0.5 Hz sine and on the default random driver (10 episodes):
     zero action -0.38 and -2.0; yaw-rate feedback ``u = 1 V/(rad/s) * (r -
     r_ref)`` -0.04 and -0.71; the scripted DAC of ``baselines`` -0.00 and
-    -0.17 (``tests/envs/test_yaw_tracking.py`` checks zero vs feedback).
+    -0.17 (the project's test suite checks zero vs feedback).
 
     ## Starting state
 

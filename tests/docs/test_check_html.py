@@ -82,3 +82,60 @@ def test_an_option_without_a_default_or_range_is_reported(tmp_path, column):
     cell = "<td>1</td>" if column == "default" else "<td>&gt;= 0</td>"
     page.write_text(page.read_text().replace(cell, "<td></td>", 1))
     assert any(f"no {column}" in p for p in check_html.check_env_page(tmp_path, env_id))
+
+
+def _prose_page(html_dir: Path, body: str, name: str = "page.html") -> None:
+    (html_dir / name).write_text(f"<html><body>{body}</body></html>")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "(:mod:<code>train.training.config</code>)",
+        "see :func:`make_policy`",
+        "a :class:Vehicle here",
+        "the :py:meth:`~irs_gym.envs.YawTrackingEnv.step`",
+    ],
+)
+def test_a_role_left_as_text_is_reported(tmp_path, text):
+    _prose_page(tmp_path, f"<p>The constant {text} is documented.</p>")
+    problems = check_html.check_markup(tmp_path)
+    assert len(problems) == 1
+    assert problems[0].startswith("page.html: reST role left as text")
+
+
+def test_roles_in_code_listings_and_plain_colons_are_not_reported(tmp_path):
+    _prose_page(
+        tmp_path,
+        "<p>ratio 3:1, time 10:30, a dict {'a': 1}, the module's classes: two.</p>"
+        "<pre>Reads :mod:`train.training.config` (a docstring shown as source)</pre>",
+    )
+    # Highlighted sources (viewcode) hold docstrings verbatim: not prose.
+    (tmp_path / "_modules").mkdir()
+    _prose_page(tmp_path / "_modules", "<p>see :mod:`x`</p>", "source.html")
+    assert check_html.check_markup(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    ("width", "attrs", "reported"),
+    [
+        (720, "", False),  # fits the column at its own size
+        (736, "", False),
+        (1278, "", True),  # shrunk into the column: its legend unreadable
+        (1485, 'style="width: 1485px"', True),
+        (1440, 'style="width: 720px"', False),  # a 2x image shown at the column's width
+        (1440, 'width="700"', False),
+        (1440, 'style="width: 100%"', False),
+        (1440, 'style="max-width: 100%"', True),  # max-width shrinks, it does not size
+    ],
+)
+def test_an_image_wider_than_the_text_column_is_reported(tmp_path, width, attrs, reported):
+    images = tmp_path / "_images"
+    images.mkdir()
+    _png(images / "figure.png", width, 10)
+    _prose_page(tmp_path, f'<p><img alt="a figure" src="_images/figure.png" {attrs}></p>')
+    problems = check_html.check_markup(tmp_path)
+    assert bool(problems) is reported, problems
+    if reported:
+        assert f"is {width} px wide" in problems[0]
+        assert f"{check_html.CONTENT_WIDTH_PX} px text column" in problems[0]

@@ -306,7 +306,7 @@ def figure_frequency(
     ax_mag.set_ylabel("|r / front command| [dB (rad/s)/V]")
     ax_ph.set_ylabel("phase [deg]")
     ax_ph.set_xlabel("frequency [Hz]")
-    ax_mag.legend(fontsize=6, ncol=3)
+    ax_mag.legend(fontsize=7, ncol=3)
     ax_mag.set_title(f"closed loop measured on the env: {condition}, {speed:g} m/s, first seed")
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
