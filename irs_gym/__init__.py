@@ -106,7 +106,7 @@ API_NAMES: tuple[str, ...] = (
 """Names of the scripted controllers, learned runs and programs (:data:`irs_gym.api.NAMES`)."""
 
 # __all__ holds the names the base install resolves: ``from irs_gym import *``
-# needs no ``train`` extra (load_run and the programs are left out of it).
+# needs no ``train`` extra (the names that load ``train`` are left out of it).
 __all__ = [
     "ENV_IDS",
     "BicycleModel",
