@@ -69,10 +69,11 @@ def test_lead_table_verdict_and_poi_treat_the_oracle_as_a_bound():
     assert closed
     assert abs(int(closed[0]) - 50) <= 5
     # The probability-of-improvement table compares with the classical controllers only.
-    poi = md[md.index("## Probability of improvement") :]
-    header = next(line for line in poi.splitlines() if line.startswith("| learned"))
-    assert "`robust_dac`" in header
-    assert "`dac_oracle`" not in header
+    # (One folded table per learned policy, a row per classical controller.)
+    poi = md[md.index("Probability of improvement of each learned policy") :]
+    poi = poi[: poi.index("</details>")]
+    assert "| `robust_dac` |" in poi
+    assert "`dac_oracle`" not in poi
 
 
 def test_without_an_oracle_the_verdict_has_no_gap_sentence():
