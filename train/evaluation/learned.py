@@ -406,9 +406,13 @@ def load_run(run_dir: str | Path, model_file: str | None = None, device: str = "
                 f"{str(config_path)!r} a {algo} run"
             )
         if normalizes:
-            normalizer = load_safe_normalizer(
-                run_dir / SAFE_NORMALIZER_FILE, model.observation_space.shape
+            obs_space = model.observation_space
+            shape = (
+                {k: v.shape for k, v in obs_space.spaces.items()}
+                if isinstance(obs_space, spaces.Dict)
+                else obs_space.shape
             )
+            normalizer = load_safe_normalizer(run_dir / SAFE_NORMALIZER_FILE, shape)
     else:
         wanted = [POLICY_META_FILE, POLICY_WEIGHTS_FILE, *([SAFE_NORMALIZER_FILE] * normalizes)]
         missing = ", ".join(name for name in wanted if not (run_dir / name).is_file())

@@ -10,11 +10,20 @@ on load. Every save therefore also writes three files that hold only data
 ``policy.pt``           the policy's weights (a torch state dict, read back with
                         ``torch.load(..., weights_only=True)``)
 ``policy.json``         what rebuilds the policy around them: the algorithm, the
-                        SB3 policy name and its keyword arguments, the
-                        observation and action spaces, the step count
+                        policy name and its keyword arguments, the observation
+                        space (a Box, or a Dict of Boxes: its keys in order and
+                        each Box) and the action space, the step count
 ``vecnormalize.npz``    the ``VecNormalize`` statistics as plain arrays (read with
-                        ``allow_pickle=False``), when the run normalizes
+                        ``allow_pickle=False``), when the run normalizes: for a
+                        Dict observation one mean and variance per key of
+                        ``norm_obs_keys`` (``obs_keys``, ``obs_mean_<i>``...)
 ======================  ==========================================================
+
+The policy name is an SB3 alias of the algorithm (``MlpPolicy``,
+``MultiInputPolicy``...) or one of irs-train's own classes, looked up in the
+allow-list :data:`train.training.algos.POLICIES`
+(``AsymmetricMultiInputPolicy``); ``policy.json`` never names a module to
+import.
 
 :func:`load_safe_model` and :func:`load_safe_normalizer` read them back:
 evaluation (:func:`train.evaluation.learned.load_run`) loads a run from them,
@@ -46,6 +55,7 @@ __all__ = [
     "POLICY_WEIGHTS_FILE",
     "SAFE_FORMAT",
     "SAFE_NORMALIZER_FILE",
+    "SafeDictNormalizer",
     "SafeModel",
     "SafeNormalizer",
     "has_safe_files",
@@ -125,7 +135,7 @@ def _decode(value: Any, where: str) -> Any:
     raise ParameterError(f"{where!r} holds {value!r}, which no policy argument can be")
 
 
-def _encode_space(space: Any) -> dict[str, Any]:
+def _encode_box(space: Any) -> dict[str, Any]:
     from gymnasium import spaces
 
     if type(space) is not spaces.Box:
@@ -139,21 +149,47 @@ def _encode_space(space: Any) -> dict[str, Any]:
     }
 
 
+def _encode_space(space: Any) -> dict[str, Any]:
+    # A Box, or a Dict of Boxes (the privileged=True observation): its keys in order.
+    from gymnasium import spaces
+
+    if type(space) is spaces.Dict:
+        keys = list(space.spaces)
+        if not all(isinstance(k, str) for k in keys):
+            raise _Unencodable(repr(space))
+        return {"type": "Dict", "keys": keys, "spaces": {k: _encode_box(space[k]) for k in keys}}
+    return _encode_box(space)
+
+
+def _decode_box(data: Any, where: str) -> Any:
+    from gymnasium import spaces
+
+    if data["type"] != "Box" or data["dtype"] not in ("float32", "float64"):
+        raise ValueError(f"type {data['type']!r} of dtype {data['dtype']!r}")
+    shape = tuple(int(n) for n in data["shape"])
+    low = np.asarray([_decode(x, where) for x in data["low"]], np.float64).reshape(shape)
+    high = np.asarray([_decode(x, where) for x in data["high"]], np.float64).reshape(shape)
+    return spaces.Box(low.astype(data["dtype"]), high.astype(data["dtype"]), dtype=data["dtype"])
+
+
 def _decode_space(data: Any, where: str, name: str) -> Any:
     from gymnasium import spaces
 
     try:
-        if data["type"] != "Box" or data["dtype"] not in ("float32", "float64"):
-            raise ValueError(f"type {data['type']!r} of dtype {data['dtype']!r}")
-        shape = tuple(int(n) for n in data["shape"])
-        low = np.asarray([_decode(x, where) for x in data["low"]], np.float64).reshape(shape)
-        high = np.asarray([_decode(x, where) for x in data["high"]], np.float64).reshape(shape)
-        return spaces.Box(
-            low.astype(data["dtype"]), high.astype(data["dtype"]), dtype=data["dtype"]
-        )
-    except (KeyError, TypeError, ValueError) as exc:
+        if data["type"] != "Dict":
+            return _decode_box(data, where)
+        keys = [str(k) for k in data["keys"]]
+        if len(set(keys)) != len(keys) or set(keys) != set(data["spaces"]):
+            raise ValueError(f"keys {keys!r} and spaces {sorted(data['spaces'])!r} differ")
+        boxes = {k: _decode_box(data["spaces"][k], where) for k in keys}
+        space = spaces.Dict(boxes)
+        if list(space.spaces) != keys:  # gymnasium sorts a mapping's keys
+            raise ValueError(f"keys {keys!r} out of gymnasium's order {list(space.spaces)!r}")
+        return space
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise ParameterError(
-            f"{where!r} holds no readable {name} (a Box space): {_reason(exc)}"
+            f"{where!r} holds no readable {name} (a Box space, or a Dict of Box spaces): "
+            f"{_reason(exc)}"
         ) from None
 
 
@@ -163,14 +199,25 @@ def _algo_name(model: Any) -> str | None:
     return next((name for name, cls in ALGOS.items() if type(model) is cls), None)
 
 
+def _policy_name(model: Any) -> str | None:
+    # The SB3 alias of the model's policy class, or its name in irs-train's allow-list
+    # (train.training.algos.POLICIES); None for any other class.
+    from train.training.algos import POLICIES, policy_class
+
+    aliases = getattr(model, "policy_aliases", {})
+    alias = next((k for k, v in aliases.items() if v is model.policy_class), None)
+    if alias is None:
+        alias = next((k for k in POLICIES if policy_class(k) is model.policy_class), None)
+    return alias
+
+
 def _policy_meta(model: Any, normalizes: bool) -> dict[str, Any] | None:
     # What policy.json holds, or None when plain data cannot describe the policy.
     import torch
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
     algo = _algo_name(model)
-    aliases = getattr(model, "policy_aliases", {})
-    alias = next((k for k, v in aliases.items() if v is model.policy_class), None)
+    alias = _policy_name(model)
     if algo is None or alias is None:
         return None
     kwargs = dict(model.policy_kwargs)
@@ -198,6 +245,39 @@ def _policy_meta(model: Any, normalizes: bool) -> dict[str, Any] | None:
     return meta
 
 
+def _normalizer_arrays(venv: Any) -> dict[str, Any]:
+    # The npz's arrays. A Dict observation's statistics (one RunningMeanStd per key
+    # of norm_obs_keys) are obs_mean_<i>, obs_var_<i>, obs_count_<i> for the i-th of
+    # obs_keys; a Box's are obs_mean, obs_var, obs_count.
+    ret = venv.ret_rms
+    arrays: dict[str, Any] = {}
+    if isinstance(venv.obs_rms, dict):
+        keys = list(venv.norm_obs_keys or [])
+        arrays["obs_keys"] = np.asarray(keys, dtype=np.str_).reshape(len(keys))
+        for i, key in enumerate(keys):
+            rms = venv.obs_rms[key]
+            arrays[f"obs_mean_{i}"] = np.asarray(rms.mean, np.float64)
+            arrays[f"obs_var_{i}"] = np.asarray(rms.var, np.float64)
+            arrays[f"obs_count_{i}"] = np.float64(rms.count)
+    else:
+        obs = venv.obs_rms
+        arrays["obs_mean"] = np.asarray(obs.mean, np.float64)
+        arrays["obs_var"] = np.asarray(obs.var, np.float64)
+        arrays["obs_count"] = np.float64(obs.count)
+    arrays.update(
+        ret_mean=np.asarray(ret.mean, np.float64),
+        ret_var=np.asarray(ret.var, np.float64),
+        ret_count=np.float64(ret.count),
+        clip_obs=np.float64(venv.clip_obs),
+        clip_reward=np.float64(venv.clip_reward),
+        gamma=np.float64(venv.gamma),
+        epsilon=np.float64(venv.epsilon),
+        norm_obs=np.bool_(venv.norm_obs),
+        norm_reward=np.bool_(venv.norm_reward),
+    )
+    return arrays
+
+
 def write_safe_files(model: Any, venv: Any, run_dir: str | Path) -> bool:
     """Write a run's files that load with no code run: ``policy.pt``, ``policy.json``, the npz.
 
@@ -219,8 +299,10 @@ def write_safe_files(model: Any, venv: Any, run_dir: str | Path) -> bool:
     bool
         Whether they were written: False (and any older ``policy.json``
         removed) for a policy that plain data cannot describe (a custom
-        class in its keyword arguments, a space other than a Box); such a
-        run loads only through SB3's pickles.
+        class in its keyword arguments, a space other than a Box or a Dict
+        of Boxes, a policy class neither SB3's nor one of
+        :data:`train.training.algos.POLICIES`); such a run loads only
+        through SB3's pickles.
     """
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
@@ -234,24 +316,7 @@ def write_safe_files(model: Any, venv: Any, run_dir: str | Path) -> bool:
     state = {k: v.detach().cpu() for k, v in model.policy.state_dict().items()}
     atomic_replace(run_dir / POLICY_WEIGHTS_FILE, lambda tmp: torch.save(state, tmp))
     if normalizes:
-        obs, ret = venv.obs_rms, venv.ret_rms
-        if not hasattr(obs, "mean"):  # a Dict space's statistics: no plain-array form here
-            (run_dir / POLICY_META_FILE).unlink(missing_ok=True)
-            return False
-        arrays = {
-            "obs_mean": np.asarray(obs.mean, np.float64),
-            "obs_var": np.asarray(obs.var, np.float64),
-            "obs_count": np.float64(obs.count),
-            "ret_mean": np.asarray(ret.mean, np.float64),
-            "ret_var": np.asarray(ret.var, np.float64),
-            "ret_count": np.float64(ret.count),
-            "clip_obs": np.float64(venv.clip_obs),
-            "clip_reward": np.float64(venv.clip_reward),
-            "gamma": np.float64(venv.gamma),
-            "epsilon": np.float64(venv.epsilon),
-            "norm_obs": np.bool_(venv.norm_obs),
-            "norm_reward": np.bool_(venv.norm_reward),
-        }
+        arrays = _normalizer_arrays(venv)
 
         def write_npz(tmp: Path) -> None:
             with tmp.open("wb") as handle:
@@ -329,22 +394,83 @@ class SafeNormalizer:
         return np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
 
 
+class SafeDictNormalizer:
+    """Frozen ``VecNormalize`` statistics of a ``Dict`` observation, one set per key.
+
+    ``normalize_obs`` computes what ``VecNormalize.normalize_obs`` does for a
+    dict (each key of ``norm_obs_keys`` normalized, float32; the other keys
+    copied), with the same numpy operations (so the same numbers to the bit).
+
+    Parameters
+    ----------
+    mean, var : dict of str to ndarray
+        Running mean and variance of each entry of each normalized key.
+    clip_obs : float
+        Clip of the normalized observation.
+    epsilon : float
+        Added to the variance.
+    norm_obs : bool
+        Normalize observations (False: ``normalize_obs`` copies).
+    """
+
+    def __init__(
+        self,
+        mean: dict[str, NDArray[np.float64]],
+        var: dict[str, NDArray[np.float64]],
+        clip_obs: float,
+        epsilon: float,
+        norm_obs: bool = True,
+    ) -> None:
+        self.norm_obs_keys = list(mean)
+        self.mean = {k: np.asarray(v, np.float64) for k, v in mean.items()}
+        self.var = {k: np.asarray(var[k], np.float64) for k in mean}
+        self.clip_obs = float(clip_obs)
+        self.epsilon = float(epsilon)
+        self.norm_obs = bool(norm_obs)
+        self.training = False
+
+    @property
+    def shape(self) -> dict[str, tuple[int, ...]]:
+        """Shape of each normalized key's observation."""
+        return {k: tuple(v.shape) for k, v in self.mean.items()}
+
+    def normalize_obs(self, obs: dict[str, NDArray]) -> dict[str, NDArray]:
+        """Return ``obs`` with each normalized key as :meth:`SafeNormalizer.normalize_obs`."""
+        out = {k: np.array(v, copy=True) for k, v in obs.items()}
+        if self.norm_obs:
+            for key in self.norm_obs_keys:
+                scaled = (obs[key] - self.mean[key]) / np.sqrt(self.var[key] + self.epsilon)
+                out[key] = np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
+        return out
+
+
+def _check_statistics(path: Path, what: str, mean: NDArray, var: NDArray) -> None:
+    if mean.shape != var.shape or not (np.all(np.isfinite(mean)) and np.all(var >= 0)):
+        raise ParameterError(
+            f"{str(path)!r} holds no usable normalization statistics{what} (a mean of shape "
+            f"{mean.shape}, a variance of shape {var.shape}, each finite, the variance >= 0)"
+        )
+
+
 def load_safe_normalizer(
-    path: str | Path, observation_shape: tuple[int, ...] | None = None
-) -> SafeNormalizer:
+    path: str | Path,
+    observation_shape: tuple[int, ...] | dict[str, tuple[int, ...]] | None = None,
+) -> SafeNormalizer | SafeDictNormalizer:
     """Read ``vecnormalize.npz`` (no pickle), or say in one line which file is bad and why.
 
     Parameters
     ----------
     path : str or Path
         The ``.npz`` file.
-    observation_shape : tuple of int, optional
-        The observation shape the statistics must have (the policy's).
+    observation_shape : tuple of int, or dict of str to tuple of int, optional
+        The observation shape the statistics must have (the policy's): a
+        ``Dict`` observation's as key -> shape (each normalized key must be
+        one of them, with its shape).
 
     Returns
     -------
-    SafeNormalizer
-        The statistics.
+    SafeNormalizer or SafeDictNormalizer
+        The statistics (per key for a ``Dict`` observation's).
 
     Raises
     ------
@@ -355,10 +481,17 @@ def load_safe_normalizer(
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"{str(path)!r} does not exist")
+    keys: list[str] | None = None
     try:
         with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
-            mean = np.asarray(data["obs_mean"], np.float64)
-            var = np.asarray(data["obs_var"], np.float64)
+            if "obs_keys" in data.files:
+                keys = [str(k) for k in np.asarray(data["obs_keys"]).reshape(-1)]
+                numbered = list(enumerate(keys))
+                means = {k: np.asarray(data[f"obs_mean_{i}"], np.float64) for i, k in numbered}
+                vars_ = {k: np.asarray(data[f"obs_var_{i}"], np.float64) for i, k in numbered}
+            else:
+                mean = np.asarray(data["obs_mean"], np.float64)
+                var = np.asarray(data["obs_var"], np.float64)
             clip_obs = float(data["clip_obs"])
             epsilon = float(data["epsilon"])
             norm_obs = bool(data["norm_obs"])
@@ -367,17 +500,32 @@ def load_safe_normalizer(
             f"{str(path)!r} holds no readable normalization statistics (truncated or corrupt: "
             f"{_reason(exc)})"
         ) from None
-    if mean.shape != var.shape or not (np.all(np.isfinite(mean)) and np.all(var >= 0)):
-        raise ParameterError(
-            f"{str(path)!r} holds no usable normalization statistics (a mean of shape "
-            f"{mean.shape}, a variance of shape {var.shape}, each finite, the variance >= 0)"
+    if keys is None:
+        _check_statistics(path, "", mean, var)
+        if observation_shape is not None and mean.shape != tuple(observation_shape):
+            raise ParameterError(
+                f"{str(path)!r} holds statistics of observations of shape {mean.shape}, the policy "
+                f"reads {observation_shape}: it belongs to another run"
+            )
+        return SafeNormalizer(mean, var, clip_obs, epsilon, norm_obs)
+    if len(set(keys)) != len(keys):
+        raise ParameterError(f"{str(path)!r} names an observation key twice: {keys}")
+    for key in keys:
+        _check_statistics(path, f" of {key!r}", means[key], vars_[key])
+    if observation_shape is not None:
+        wanted = (
+            {str(k): tuple(v) for k, v in observation_shape.items()}
+            if isinstance(observation_shape, dict)
+            else None
         )
-    if observation_shape is not None and mean.shape != tuple(observation_shape):
-        raise ParameterError(
-            f"{str(path)!r} holds statistics of observations of shape {mean.shape}, the policy "
-            f"reads {tuple(observation_shape)}: it belongs to another run"
-        )
-    return SafeNormalizer(mean, var, clip_obs, epsilon, norm_obs)
+        got = {k: means[k].shape for k in keys}
+        if wanted is None or any(k not in wanted or wanted[k] != got[k] for k in keys):
+            raise ParameterError(
+                f"{str(path)!r} holds statistics of observations {got}, the policy reads "
+                f"{wanted if wanted is not None else tuple(observation_shape)}: it belongs to "
+                "another run"
+            )
+    return SafeDictNormalizer(means, vars_, clip_obs, epsilon, norm_obs)
 
 
 class SafeModel:
@@ -489,7 +637,8 @@ def load_safe_model(
     """
     import torch
 
-    from train.training.algos import algo_class
+    from train.training.algos import POLICIES, algo_class
+    from train.training.algos import policy_class as resolve_policy
 
     run_dir = Path(run_dir)
     meta_path = run_dir / POLICY_META_FILE
@@ -498,11 +647,14 @@ def load_safe_model(
     meta = _read_meta(meta_path)
     where = str(meta_path)
     cls = algo_class(meta["algo"])
-    policy_class = getattr(cls, "policy_aliases", {}).get(meta["policy"])
+    aliases = getattr(cls, "policy_aliases", {})
+    policy_class = aliases.get(meta["policy"])
+    if policy_class is None and meta["policy"] in POLICIES:  # irs-train's own, allow-listed
+        policy_class = resolve_policy(meta["policy"])
     if policy_class is None:
         raise ParameterError(
             f"{where!r}: {meta['algo']} has no policy {meta['policy']!r}; "
-            f"it has {sorted(getattr(cls, 'policy_aliases', {}))}"
+            f"it has {sorted([*aliases, *POLICIES])}"
         )
     try:
         kwargs = _decode(meta["policy_kwargs"], where)
@@ -518,7 +670,7 @@ def load_safe_model(
         with torch.random.fork_rng(devices=[]):  # the initial weights are replaced anyway
             policy = policy_class(obs_space, action_space, lambda _: 0.0, **kwargs)
         policy = policy.to(device)
-    except (TypeError, ValueError, AssertionError) as exc:
+    except (TypeError, ValueError, AssertionError) as exc:  # ParameterError is a ValueError
         raise ParameterError(
             f"{where!r} does not describe a {policy_class.__name__}: {_reason(exc)}"
         ) from None
