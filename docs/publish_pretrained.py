@@ -9,12 +9,14 @@ It copies each trained run of the output folder (``runs/<label>/``: ``ppo_s0``,
 ``ppo_residual_s1``...) into ``irs_gym/pretrained/<label>/``, keeping only the
 files that load with no code run (:mod:`train.training.loading`):
 
-- ``config.yaml`` (the run's configuration), ``policy.json`` and
-  ``policy.pt`` (the policy and its weights), ``vecnormalize.npz`` (the
-  observation statistics), ``residual_authority.json`` (a residual run's
-  gain) and ``versions.json``;
-- ``metrics.csv``: the run's rows of the benchmark's ``metrics.csv``, so that
-  ``irs-eval --policies pretrained:<label>`` can be checked against them.
+- ``config.yaml`` (the run's configuration, written by
+  :func:`portable_config`: no absolute path of the machine that trained it),
+  ``policy.json`` and ``policy.pt`` (the policy and its weights),
+  ``vecnormalize.npz`` (the observation statistics),
+  ``residual_authority.json`` (a residual run's gain) and ``versions.json``;
+- ``metrics.csv``: the run's rows of the benchmark's ``metrics.csv`` (their
+  ``source``, the run folder's path, given as ``pretrained:<label>``), so
+  that ``irs-eval --policies pretrained:<label>`` can be checked against them.
 
 It writes ``irs_gym/pretrained/index.json`` (name -> algorithm, seed,
 residual base, steps, the benchmark's command and commit), removes the runs
@@ -32,6 +34,7 @@ import json
 import re
 import shutil
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +43,11 @@ if str(ROOT) not in sys.path:  # run as a script from anywhere: import this chec
     sys.path.insert(0, str(ROOT))
 
 from irs_gym.validation import ParameterError  # noqa: E402
-from train.evaluation.learned import PRETRAINED_DIR, PRETRAINED_INDEX  # noqa: E402
+from train.evaluation.learned import (  # noqa: E402
+    PRETRAINED_DIR,
+    PRETRAINED_INDEX,
+    PRETRAINED_PREFIX,
+)
 from train.training.authority import AUTHORITY_FILE  # noqa: E402
 from train.training.policy_files import (  # noqa: E402
     POLICY_META_FILE,
@@ -48,9 +55,15 @@ from train.training.policy_files import (  # noqa: E402
     SAFE_NORMALIZER_FILE,
     has_safe_files,
 )
-from train.training.runs import CONFIG_FILE, VERSIONS_FILE, read_run_config, run_totals  # noqa: E402
+from train.training.runs import (  # noqa: E402
+    CONFIG_FILE,
+    VERSIONS_FILE,
+    read_run_config,
+    run_totals,
+    write_run_config,
+)
 
-__all__ = ["DOCS_METRICS", "SHIPPED_FILES", "publish_pretrained"]
+__all__ = ["DOCS_METRICS", "SHIPPED_FILES", "portable_config", "publish_pretrained"]
 
 SHIPPED_FILES: tuple[str, ...] = (
     CONFIG_FILE, POLICY_META_FILE, POLICY_WEIGHTS_FILE, SAFE_NORMALIZER_FILE, AUTHORITY_FILE,
@@ -62,6 +75,48 @@ DOCS_METRICS = ROOT / "docs" / "benchmark" / "latest" / "metrics.csv"
 """Where the benchmark's ``metrics.csv`` is published beside its report."""
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+def _portable_path(value: str, run: Path) -> str | None:
+    # An absolute path as the shipped run holds it: inside the run folder, relative to
+    # it ("." for the folder); inside this checkout, relative to its root; else None.
+    path = Path(value).resolve()
+    for base in (run.resolve(), ROOT):
+        if path == base or base in path.parents:
+            return path.relative_to(base).as_posix()
+    return None
+
+
+def portable_config(config: Any, run: str | Path) -> Any:
+    """Return a run's ``config.yaml`` with no absolute path of the machine that trained it.
+
+    Every string that is an absolute path (``resolved.run_dir``,
+    ``irs_train.out``, ``irs_train.hyperparams_file``...) becomes relative:
+    to the run folder when inside it (the folder itself is ``"."``), to the
+    repository root when inside this checkout (``train/hyperparams/ppo.yml``);
+    any other is dropped (None). :func:`train.evaluation.learned.load_run`
+    reads none of them.
+
+    Parameters
+    ----------
+    config : object
+        The configuration (:func:`~train.training.runs.read_run_config`), or a
+        part of it.
+    run : str or Path
+        The run folder it belongs to.
+
+    Returns
+    -------
+    object
+        A copy, its absolute paths replaced.
+    """
+    if isinstance(config, Mapping):
+        return {k: portable_config(v, run) for k, v in config.items()}
+    if isinstance(config, list | tuple):
+        return [portable_config(v, run) for v in config]
+    if isinstance(config, str) and Path(config).is_absolute():
+        return _portable_path(config, Path(run))
+    return config
 
 
 def _metric_rows(metrics: Path, label: str) -> tuple[list[str], list[dict[str, str]]]:
@@ -145,11 +200,16 @@ def publish_pretrained(
         target.mkdir()
         files = [name for name in SHIPPED_FILES if (run / name).is_file()]
         for name in files:
-            shutil.copy2(run / name, target / name)
+            if name != CONFIG_FILE:
+                shutil.copy2(run / name, target / name)
+        write_run_config(target, portable_config(config, run))
         with (target / "metrics.csv").open("w", newline="") as handle:
             writer = csv.DictWriter(handle, fieldnames=columns)
             writer.writeheader()
-            writer.writerows(rows)
+            writer.writerows(
+                {**row, "source": f"{PRETRAINED_PREFIX}{label}"} if "source" in row else row
+                for row in rows
+            )
         timesteps, wall_s = run_totals(config)
         train = config["irs_train"]
         entries[label] = {
