@@ -7,7 +7,7 @@ Run from the repository root after ``irs-bench`` (and after
 
 It copies each trained run of the output folder (``runs/<label>/``: ``ppo_s0``,
 ``ppo_residual_s1``...) into ``irs_gym/pretrained/<label>/``, keeping only the
-files that load with no code run (:mod:`train.training.loading`):
+files that load with no code run (:mod:`train.training.policy_files`):
 
 - ``config.yaml`` (the run's configuration, written by
   :func:`portable_config`: no absolute path of the machine that trained it),

@@ -3,8 +3,17 @@
 A run folder (``runs/<env>__<algo>__<seed>__<time>/`` by default) holds:
 
 ==========================  ==============================================================
-``model.zip``               the trained SB3 model (final, saved when a session ends)
-``vecnormalize.pkl``        the ``VecNormalize`` statistics (when the run normalizes)
+``model.zip``               the trained SB3 model (final, saved when a session ends): a
+                            zip of cloudpickled entries, read by ``irs-train --resume``
+``vecnormalize.pkl``        the ``VecNormalize`` statistics (when the run normalizes): a
+                            pickle, read by ``--resume``
+``policy.pt``               the final policy's weights alone (a torch state dict, read with
+                            ``weights_only=True``), written beside ``model.zip``
+``policy.json``             what rebuilds the policy around them (algorithm, policy name
+                            and kwargs, observation and action spaces, a Box or a Dict of
+                            Boxes; plain JSON)
+``vecnormalize.npz``        the statistics as plain arrays, per key for a Dict observation
+                            (when the run normalizes)
 ``replay_buffer.pkl``       the replay buffer of an off-policy run (SAC, TD3), for ``--resume``
 ``config.yaml``             the resolved configuration: every ``irs-train`` argument, the
                             hyperparameters, the env kwargs given and every env option after
@@ -21,6 +30,16 @@ A run folder (``runs/<env>__<algo>__<seed>__<time>/`` by default) holds:
 ``tensorboard/``            the same scalars as TensorBoard events
 ``.lock``                   the lock of the process writing the folder (:func:`lock_run_folder`)
 ==========================  ==============================================================
+
+Which loader reads which: evaluation (:func:`train.evaluation.learned.load_run`,
+``irs-eval``, the shipped ``pretrained:`` runs) reads ``policy.json``,
+``policy.pt``, ``vecnormalize.npz`` and ``config.yaml``, none of them a
+pickle (:mod:`train.training.policy_files`); it falls back to ``model.zip``
+and ``vecnormalize.pkl``, after a one-line warning that the folder must be
+trusted, only for a folder without them (an older irs-gym's, or a policy
+that plain data cannot describe). ``irs-train --resume`` reads SB3's files
+(the optimizer, the schedules, ``replay_buffer.pkl``) through
+:mod:`train.training.loading`, after the same warning.
 
 Sessions are append-only. Session ``k`` (0 for the first, 1, 2... for each
 ``--resume``) writes its own log files (:func:`session_files`):
