@@ -14,14 +14,19 @@ files that load with no code run (:mod:`train.training.policy_files`):
   ``policy.json`` and ``policy.pt`` (the policy and its weights),
   ``vecnormalize.npz`` (the observation statistics),
   ``residual_authority.json`` (a residual run's gain) and ``versions.json``;
-- ``metrics.csv``: the run's rows of the benchmark's ``metrics.csv`` (their
-  ``source``, the run folder's path, given as ``pretrained:<label>``), so
-  that ``irs-eval --policies pretrained:<label>`` can be checked against them.
+- ``metrics.csv``: the run's rows of the benchmark's ``metrics.csv`` (those
+  labelled ``<label>``, or whose ``source`` is ``runs/<label>``: ``--full``
+  labels the rows of ``runs/ppo-randomized-s0`` ``ppo/randomized/s0``),
+  their ``policy`` given as ``<label>`` and their ``source`` (the run
+  folder's path) as ``pretrained:<label>``, so that
+  ``irs-eval --policies pretrained:<label>`` can be checked against them.
 
 It writes ``irs_gym/pretrained/index.json`` (name -> algorithm, seed,
-residual base, steps, the benchmark's command and commit), removes the runs
-an earlier publication shipped, and copies the benchmark's ``metrics.csv``
-into ``docs/benchmark/latest/``. SB3's pickles (``model.zip``,
+residual base, the benchmark's label of its rows, steps, the benchmark's
+command and commit), removes the runs an earlier publication shipped, and
+copies the benchmark's ``metrics.csv`` into ``docs/benchmark/latest/``
+(the command's absolute paths given as :func:`portable_config` gives them,
+its output folder by name). SB3's pickles (``model.zip``,
 ``vecnormalize.pkl``) are never shipped. A run is then loaded by name:
 ``irs_gym.load_run("pretrained:ppo_s0")``.
 """
@@ -32,6 +37,7 @@ import argparse
 import csv
 import json
 import re
+import shlex
 import shutil
 import sys
 from collections.abc import Mapping
@@ -77,52 +83,82 @@ DOCS_METRICS = ROOT / "docs" / "benchmark" / "latest" / "metrics.csv"
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
-def _portable_path(value: str, run: Path) -> str | None:
-    # An absolute path as the shipped run holds it: inside the run folder, relative to
-    # it ("." for the folder); inside this checkout, relative to its root; else None.
+def _portable_path(value: str, folders: tuple[Path, ...]) -> str | None:
+    # An absolute path as the shipped run holds it: inside one of the run's folders,
+    # relative to it ("." for the folder); inside this checkout, relative to its root;
+    # else None.
     path = Path(value).resolve()
-    for base in (run.resolve(), ROOT):
+    for base in (*(f.resolve() for f in folders), ROOT):
         if path == base or base in path.parents:
             return path.relative_to(base).as_posix()
     return None
 
 
-def portable_config(config: Any, run: str | Path) -> Any:
+def _portable(value: Any, folders: tuple[Path, ...]) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _portable(v, folders) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_portable(v, folders) for v in value]
+    if isinstance(value, str) and Path(value).is_absolute():
+        return _portable_path(value, folders)
+    return value
+
+
+def portable_config(config: dict[str, Any], run: str | Path) -> dict[str, Any]:
     """Return a run's ``config.yaml`` with no absolute path of the machine that trained it.
 
     Every string that is an absolute path (``resolved.run_dir``,
     ``irs_train.out``, ``irs_train.hyperparams_file``...) becomes relative:
-    to the run folder when inside it (the folder itself is ``"."``), to the
-    repository root when inside this checkout (``train/hyperparams/ppo.yml``);
-    any other is dropped (None). :func:`train.evaluation.learned.load_run`
-    reads none of them.
+    to the run folder when inside it, or inside the folder it was trained in
+    (``resolved.run_dir``, wherever the output folder has moved since; the
+    folder itself is ``"."``), to the repository root when inside this
+    checkout (``train/hyperparams/ppo.yml``); any other is dropped (None).
+    :func:`train.evaluation.learned.load_run` reads none of them.
 
     Parameters
     ----------
-    config : object
-        The configuration (:func:`~train.training.runs.read_run_config`), or a
-        part of it.
+    config : dict
+        The configuration (:func:`~train.training.runs.read_run_config`).
     run : str or Path
         The run folder it belongs to.
 
     Returns
     -------
-    object
+    dict
         A copy, its absolute paths replaced.
     """
-    if isinstance(config, Mapping):
-        return {k: portable_config(v, run) for k, v in config.items()}
-    if isinstance(config, list | tuple):
-        return [portable_config(v, run) for v in config]
-    if isinstance(config, str) and Path(config).is_absolute():
-        return _portable_path(config, Path(run))
-    return config
+    folders = [Path(run)]
+    trained_in = (config.get("resolved") or {}).get("run_dir")
+    if isinstance(trained_in, str) and Path(trained_in).is_absolute():
+        folders.append(Path(trained_in))
+    return _portable(config, tuple(folders))
+
+
+def _portable_command(command: Any, bench_out: Path) -> Any:
+    # The benchmark's command line with no absolute path: its output folder by name,
+    # a path inside this checkout relative to its root, any other by name.
+    if not isinstance(command, str):
+        return command
+    words = []
+    for word in shlex.split(command):
+        if Path(word).is_absolute():
+            word = _portable_path(word, (bench_out,)) or Path(word).name
+            word = bench_out.name if word == "." else word
+        words.append(word)
+    return shlex.join(words)
 
 
 def _metric_rows(metrics: Path, label: str) -> tuple[list[str], list[dict[str, str]]]:
+    # The run's rows: those of policy `label` (irs-bench's quick mode), or those whose
+    # source is the run folder runs/<label> (--full labels its rows ppo/randomized/s0
+    # and names the folder ppo-randomized-s0), wherever the output folder now lies.
     with metrics.open(newline="") as handle:
         reader = csv.DictReader(handle)
-        rows = [row for row in reader if row["policy"] == label]
+        rows = [
+            row
+            for row in reader
+            if row["policy"] == label or Path(row.get("source") or "").parts[-2:] == ("runs", label)
+        ]
         return list(reader.fieldnames or []), rows
 
 
@@ -174,6 +210,7 @@ def publish_pretrained(
         )
     bench, tables = bench_out / "bench.json", bench_out / "metrics.json"
     command = json.loads(bench.read_text()).get("command") if bench.is_file() else None
+    command = _portable_command(command, bench_out)
     built = json.loads(tables.read_text()).get("versions") if tables.is_file() else None
     prepared: dict[str, tuple[Path, dict[str, Any], list[str], list[dict[str, str]]]] = {}
     for label in chosen:
@@ -206,10 +243,10 @@ def publish_pretrained(
         with (target / "metrics.csv").open("w", newline="") as handle:
             writer = csv.DictWriter(handle, fieldnames=columns)
             writer.writeheader()
-            writer.writerows(
-                {**row, "source": f"{PRETRAINED_PREFIX}{label}"} if "source" in row else row
-                for row in rows
-            )
+            shipped = {"policy": label}
+            if "source" in columns:
+                shipped["source"] = f"{PRETRAINED_PREFIX}{label}"
+            writer.writerows({**row, **shipped} for row in rows)
         timesteps, wall_s = run_totals(config)
         train = config["irs_train"]
         entries[label] = {
@@ -217,6 +254,7 @@ def publish_pretrained(
             "seed": train.get("seed"),
             "env_id": config.get("env_id"),
             "residual": config.get("residual"),
+            "bench_label": rows[0]["policy"],
             "timesteps": timesteps,
             "train_wall_s": wall_s,
             "files": [*files, "metrics.csv"],

@@ -111,6 +111,8 @@ def test_a_shipped_run_gives_its_published_metrics_row_to_the_digit(
     docs = ROOT / "docs" / "benchmark" / "latest" / "metrics.csv"
     if (ROOT / "docs").is_dir():  # a checkout: the published table beside the report
         sources.append(docs)
-    for path in sources:
-        published = [r for r in metric_rows(path, name) if cell(r) in {cell(g) for g in got}]
+    label = learned.pretrained_index()["runs"].get(name, {}).get("bench_label", name)
+    for path in sources:  # the docs table labels the rows as the benchmark did
+        rows = metric_rows(path, name if path != docs else label)
+        published = [{**r, "policy": name} for r in rows if cell(r) in {cell(g) for g in got}]
         assert published == got, path

@@ -241,3 +241,38 @@ def test_a_published_asymmetric_run_has_no_absolute_path_and_loads_without_its_s
 
 def read_yaml(path: Path) -> dict:
     return yaml.safe_load(path.read_text())
+
+
+def test_publishing_a_full_benchmark_finds_its_rows_by_source_and_ships_no_absolute_path(
+    asymmetric_run: Path, tmp_path: Path
+) -> None:
+    # irs-bench --full names the folder runs/ppo_asymmetric-randomized-s0 and labels its
+    # rows ppo_asymmetric/randomized/s0, their source the folder's path on its machine.
+    bench = tmp_path / "bench"
+    name = "ppo_asymmetric-randomized-s0"
+    shutil.copytree(asymmetric_run, bench / "runs" / name)
+    trained_at = "/home/bench/out"
+    (bench / "metrics.csv").write_text(
+        "policy,kind,source,nrmse\n"
+        f"ppo_asymmetric/randomized/s0,learned,{trained_at}/runs/{name},0.25\n"
+        "dac,baseline,dac,0.5\n"
+    )
+    command = f"irs-bench --full --out {trained_at} --hyperparams-file {ROOT}/train/x.yml"
+    (bench / "bench.json").write_text(json.dumps({"command": command}))
+    index = publish_pretrained.publish_pretrained(bench, tmp_path / "pkg", docs_metrics=None)
+    assert index["runs"][name]["bench_label"] == "ppo_asymmetric/randomized/s0"
+    assert index["source"]["command"] == (
+        "irs-bench --full --out out --hyperparams-file train/x.yml"
+    )
+    with (tmp_path / "pkg" / name / "metrics.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert rows == [
+        {"policy": name, "kind": "learned", "source": f"pretrained:{name}", "nrmse": "0.25"}
+    ]
+    for path in (tmp_path / "pkg").rglob("*"):
+        if path.is_file():
+            data = path.read_bytes()
+            assert str(asymmetric_run.parent).encode() not in data, path
+            assert trained_at.encode() not in data, path
+    config = read_yaml(tmp_path / "pkg" / name / "config.yaml")
+    assert config["resolved"]["run_dir"] == "."  # the folder it was trained in, moved since
