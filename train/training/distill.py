@@ -59,6 +59,7 @@ from train.evaluation.protocol import TRAINING_SEED_LIMIT
 from train.training.env_options import env_kwargs_from_mapping
 from train.training.envs import check_env_id, make_env, make_native_vector_env
 from train.training.loading import load_model, load_normalizer
+from train.training.policy_files import write_safe_files
 from train.training.runs import (
     CONFIG_FILE,
     MODEL_FILE,
@@ -502,6 +503,7 @@ def _write_run(
     normalizer.training = False
     student.save(str(out / MODEL_FILE))
     normalizer.save(str(out / VECNORMALIZE_FILE))
+    write_safe_files(student, normalizer, out)  # what evaluation loads with no unpickling
     with (out / PROGRESS_FILE).open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(history[0]))
         writer.writeheader()

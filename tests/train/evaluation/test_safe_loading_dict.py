@@ -276,3 +276,45 @@ def test_publishing_a_full_benchmark_finds_its_rows_by_source_and_ships_no_absol
             assert trained_at.encode() not in data, path
     config = read_yaml(tmp_path / "pkg" / name / "config.yaml")
     assert config["resolved"]["run_dir"] == "."  # the folder it was trained in, moved since
+
+
+def test_a_distilled_student_of_a_teacher_run_loads_from_safe_files_to_the_bit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from train.training.config import TrainConfig
+    from train.training.distill import DistillConfig, distill
+    from train.training.hyperparams import HYPERPARAMS_DIR
+    from train.training.session import run_training
+
+    teacher = Path(
+        run_training(
+            TrainConfig(
+                timesteps=128,
+                n_envs=2,
+                env_kwargs=TINY_ENV,
+                hyperparams=TINY_PPO,
+                hyperparams_file=str(HYPERPARAMS_DIR / "ppo_teacher.yml"),
+                eval_freq=0,
+                checkpoint_freq=0,
+                out=str(tmp_path / "teacher"),
+                progress_bar=False,
+                tensorboard=False,
+            )
+        )
+    )
+    assert json.loads((teacher / POLICY_META_FILE).read_text())["policy"] == "MultiInputPolicy"
+    config = DistillConfig(teacher=str(teacher), out=str(tmp_path / "student"), timesteps=64,
+                           history=8, n_envs=2, rollout_steps=16, epochs=1, batch_size=16,
+                           net_arch=(8,))  # fmt: skip
+    student = Path(distill(config))
+    capsys.readouterr()
+    for run_dir in (teacher, student):
+        run = load_run(run_dir)
+        assert capsys.readouterr().err == "", run_dir  # no trust warning
+        assert type(run.model).__name__ == "SafeModel"
+        full = load_model(algo_class("ppo"), run_dir / "model.zip")
+        stats = load_normalizer(run_dir / "vecnormalize.pkl")
+        obs = (np.random.default_rng(5).normal(size=(8, run.layout.size)) * 3).astype(np.float32)
+        a, _ = LearnedPolicy(run.model, run.normalizer).predict(obs)
+        b, _ = LearnedPolicy(full, stats).predict(obs)
+        np.testing.assert_array_equal(a, b)
