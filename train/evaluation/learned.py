@@ -17,9 +17,10 @@ Loading runs no code from the folder: the policy is rebuilt from
 ``policy.json`` and its weights (``policy.pt``, read with
 ``torch.load(..., weights_only=True)``), the statistics come from
 ``vecnormalize.npz`` and the options from ``config.yaml``
-(:mod:`train.training.policy_files`). A folder written before those files existed
-is loaded with SB3's pickles, after a one-line warning that it must be
-trusted.
+(:mod:`train.training.policy_files`), a run of a ``Dict`` observation
+(``privileged=True``: the asymmetric critic, a teacher) included, its
+statistics per key. A folder written before those files existed is loaded
+with SB3's pickles, after a one-line warning that it must be trusted.
 
 The benchmark's published runs ship with the package (:data:`PRETRAINED_DIR`,
 only those plain-data files): ``load_run("pretrained:ppo_s0")`` loads one
