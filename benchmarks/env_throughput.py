@@ -5,13 +5,13 @@ Measured as users run it: this script sets no thread variables (no
 with the machine otherwise idle and once with a second process keeping another
 core busy (a pure-Python loop, as a training process or a test run would).
 
-- Single env: steps per second of ``IRS/YawTracking-v0`` and
-  ``IRS/Treadmill-v0`` against ``Pendulum-v1``, all through ``gymnasium.make``
+- Single env: steps per second of ``IRS/YawTracking-v1`` and
+  ``IRS/Treadmill-v1`` against ``Pendulum-v1``, all through ``gymnasium.make``
   (the same ``TimeLimit``/``OrderEnforcing``/``PassiveEnvChecker`` wrappers),
   one fixed in-range action, resetting at episode end. Goals: a YawTracking
   step costs at most 1.0x a Pendulum step (floor 1.5x), a Treadmill step at
   most 2x (floor 4x).
-- Vector env: env-steps per second of ``gymnasium.make_vec("IRS/YawTracking-v0",
+- Vector env: env-steps per second of ``gymnasium.make_vec("IRS/YawTracking-v1",
   num_envs=N, vectorization_mode="vector_entry_point")`` against Gymnasium's
   ``CartPoleVectorEnv`` at N = 1, 64, 1024, 4096 (both autoreset, default
   random driver). Goal at 1024: at least 1.0x CartPole's rate (floor 0.5x),
@@ -143,11 +143,11 @@ def single_rows(steps: int, repeats: int) -> list[tuple[str, float, float]]:
 def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, float, float, float]]:
     """(N, IRS s/step, IRS s/step between resets, CartPole s/step) for the vector envs."""
     rows = []
-    episode = gym.spec("IRS/YawTracking-v0").max_episode_steps  # (its autoreset step after)
+    episode = gym.spec("IRS/YawTracking-v1").max_episode_steps  # (its autoreset step after)
     for n in VECTOR_SIZES:
         k = max(episode + 1, min(steps, env_steps // n))
         irs = gym.make_vec(
-            "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point"
+            "IRS/YawTracking-v1", num_envs=n, vectorization_mode="vector_entry_point"
         )
         cart = CartPoleVectorEnv(num_envs=n)
         a_irs = np.full((n, 1), 0.1, np.float32)
@@ -185,7 +185,7 @@ _FIRST_STEP = textwrap.dedent(
     compiles = Compiles()
     event.register("numba:compile", compiles)
     start = time.perf_counter()
-    env = gym.make("IRS/YawTracking-v0")
+    env = gym.make("IRS/YawTracking-v1")
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
     took = time.perf_counter() - start
@@ -238,7 +238,7 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     print("  floor 1.5x; Treadmill <= 2x, floor 4x)")
     print(f"Vector env, env-steps/s (best of {args.repeats})")
     print(
-        f"  {'N':>5s} {'IRS/YawTracking-v0':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}"
+        f"  {'N':>5s} {'IRS/YawTracking-v1':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}"
         f"   {'IRS between resets':>18s} {'ratio':>6s}"
     )
     for n, t_irs, t_between, t_cart in vectors:

@@ -1,7 +1,7 @@
 """irs-gym: the Illinois Roadway Simulator as a Gymnasium suite.
 
-Import ``irs_gym`` to register the environments (``IRS/YawTracking-v0``,
-``IRS/BicycleYaw-v0``, ``IRS/Treadmill-v0``) and to reach the vehicle
+Import ``irs_gym`` to register the environments (``IRS/YawTracking-v1``,
+``IRS/BicycleYaw-v1``, ``IRS/Treadmill-v1``) and to reach the vehicle
 catalogue, the plant models and the analysis tools.
 
 The import is light: it registers the ids (their entry points are strings)
@@ -20,31 +20,53 @@ from gymnasium.envs.registration import registry as _registry
 
 __version__ = "0.1.0"
 
-ENV_IDS: tuple[str, ...] = ("IRS/YawTracking-v0", "IRS/BicycleYaw-v0", "IRS/Treadmill-v0")
+ENV_IDS: tuple[str, ...] = ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1")
 """The registered environment ids."""
+
+REMOVED_IDS: tuple[str, ...] = ("IRS/YawTracking-v0", "IRS/BicycleYaw-v0", "IRS/Treadmill-v0")
+"""Ids that are registered only to say what replaced them (making one raises)."""
+
+
+def _removed(env_id: str) -> Any:
+    # An entry point that raises Gymnasium's DeprecatedEnv, naming the new id and why.
+    def make(*args: Any, **kwargs: Any) -> Any:
+        from gymnasium.error import DeprecatedEnv
+
+        new = env_id.replace("-v0", "-v1")
+        raise DeprecatedEnv(
+            f"{env_id} was removed: use {new}, the same task with the same options. In v1 the "
+            "driver commands, target paths and sensor noise come from a counter-based random "
+            "stream inside the compiled step, so a seed gives different episodes than in v0."
+        )
+
+    return make
+
 
 # Gymnasium registration, the one place it happens. ``max_episode_steps`` is
 # the default episode, 10 s at the 10 ms control period; the envs also
 # truncate themselves at their ``episode_length``.
 for _id, _entry, _vector in (
     (
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         "irs_gym.envs.yaw_tracking:YawTrackingEnv",
         "irs_gym.envs.vector:YawTrackingVectorEnv",
     ),
     (
-        "IRS/BicycleYaw-v0",
+        "IRS/BicycleYaw-v1",
         "irs_gym.envs.yaw_tracking:BicycleYawEnv",
         "irs_gym.envs.vector:BicycleYawVectorEnv",
     ),
     (
-        "IRS/Treadmill-v0",
+        "IRS/Treadmill-v1",
         "irs_gym.envs.treadmill:TreadmillEnv",
         "irs_gym.envs.treadmill:TreadmillVectorEnv",
     ),
 ):
     if _id not in _registry:  # re-imports (e.g. importlib.reload) must not warn
         _register(id=_id, entry_point=_entry, vector_entry_point=_vector, max_episode_steps=1000)
+for _id in REMOVED_IDS:
+    if _id not in _registry:
+        _register(id=_id, entry_point=_removed(_id), vector_entry_point=_removed(_id))
 
 LAZY_SUBMODULES: tuple[str, ...] = (
     "analysis",

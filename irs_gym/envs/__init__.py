@@ -3,12 +3,12 @@
 ======================  ==============================  =============================
 id                      single env (entry point)        native vector env
 ======================  ==============================  =============================
-``IRS/YawTracking-v0``  :class:`YawTrackingEnv`         :class:`YawTrackingVectorEnv`
-``IRS/BicycleYaw-v0``   :class:`BicycleYawEnv`          :class:`BicycleYawVectorEnv`
-``IRS/Treadmill-v0``    :class:`TreadmillEnv`           :class:`TreadmillVectorEnv`
+``IRS/YawTracking-v1``  :class:`YawTrackingEnv`         :class:`YawTrackingVectorEnv`
+``IRS/BicycleYaw-v1``   :class:`BicycleYawEnv`          :class:`BicycleYawVectorEnv`
+``IRS/Treadmill-v1``    :class:`TreadmillEnv`           :class:`TreadmillVectorEnv`
 ======================  ==============================  =============================
 
-``import irs_gym`` registers the ids; ``gymnasium.make("irs_gym:IRS/YawTracking-v0")``
+``import irs_gym`` registers the ids; ``gymnasium.make("irs_gym:IRS/YawTracking-v1")``
 works without it. Every env runs on :class:`~irs_gym.envs.core.YawTrackingCore`:
 the single env is a core of one env, the vector env a core of N; the
 treadmill env's core composes the treadmill stages.

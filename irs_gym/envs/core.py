@@ -22,13 +22,17 @@ the info); the stages then run in that order, and
 :func:`~irs_gym.envs.kernel.finish` calls it). The single env is a core of one
 env, the native vector env a core of N: the same code.
 
-Randomness: each env has its own :class:`numpy.random.Generator` (the single
-env's ``np_random``; the vector env's per-env generators). At every reset an
-env draws four child seeds from it, in a fixed order, for its speed, its
-as-built car, its driver and its sensor noise, so changing one option (e.g.
-adding noise) does not change the others' draws for the same seed. The envs
-that reset together (a vector env's autoreset) then compute their episodes'
-signals together (:meth:`irs_gym.envs.signals.EpisodeSignals.reset`).
+Randomness: counter-based (:mod:`irs_gym.envs.signals`). Each env has a
+64-bit key and an episode number. The key is drawn once from the env's
+generator (the single env's ``np_random``, the vector env's per-env
+generators) at the first reset after that generator was set, that is after
+``reset(seed=...)``, and the episode number starts at 0 there; every later
+reset of the env adds 1. The episode's speed, as-built car, driver maneuver,
+target path and sensor noise are then functions of ``(key, episode, step)``,
+each from its own stream, so changing one option (e.g. adding noise) does not
+change the others' draws for the same seed, and a vector env of N equals N
+single envs to the bit. A reset draws nothing else and precomputes nothing:
+the compiled period evaluates the step's signals.
 """
 
 from __future__ import annotations
@@ -43,10 +47,9 @@ from numpy.typing import NDArray
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
-from irs_gym.envs import kernel
+from irs_gym.envs import kernel, signals
 from irs_gym.envs.config import YawTrackingConfig
-from irs_gym.envs.drivers import OpenLoopDriver
-from irs_gym.envs.signals import EpisodeSignals, OpenLoopSource
+from irs_gym.envs.signals import Streams
 from irs_gym.envs.stages import Stages, build_stages
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
@@ -57,8 +60,8 @@ __all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "y
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
 
-_SEED_BOUND = 2**62
-"""Child seeds are drawn from ``[0, 2**62)``."""
+_KEY_BOUND = 2**63
+"""Keys are drawn from ``[0, 2**63)``."""
 
 _PAIRS = {
     "saturated": ("front_saturated", "rear_saturated"),
@@ -167,13 +170,16 @@ class YawTrackingCore:
     stages : Stages
         The world, sensor, driver and rules the configuration asks for.
     rngs : list of numpy.random.Generator
-        One generator per env, set by the env classes before :meth:`reset`.
+        One generator per env, set by the env classes before :meth:`reset`
+        (a generator not seen before gives the env a new key, drawn from it,
+        and restarts its episode count).
     steps : ndarray of int, shape (n_envs,)
         Control steps taken in each episode.
     nominal_speed : ndarray, shape (n_envs,)
         Each episode's speed at t = 0 [m/s].
-    signals : EpisodeSignals
-        The episodes' precomputed signals.
+    streams : Streams
+        The envs' random-stream keys and episode numbers, the driver's
+        program and its per-env parameters (:mod:`irs_gym.envs.signals`).
     """
 
     def __init__(
@@ -237,11 +243,10 @@ class YawTrackingCore:
             for j, name in enumerate(self.info_names)
             if name not in self._pair_names
         )
-        self.stages.bind(self.info_columns, kernel.SIGNAL_CHANNELS)
+        self.stages.bind(self.info_columns)
         self._staged = self.stages.active
-        channels = kernel.SIGNAL_CHANNELS + self.stages.signal_channels
-        self.signals = EpisodeSignals(n, self.horizon, channels)
-        self._signal_bound = 0  # upper bound of steps - signals.start over the envs
+        self.streams = self._streams(n)
+        self._keyed: list[np.random.Generator | None] = [None] * n
         rw = config.reward
         slices = self.layout.slices
         histories = tuple(
@@ -266,7 +271,6 @@ class YawTrackingCore:
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
         self._action = np.zeros(1)
-        self._driver_draws = config.driver.randomized
         self._commands = np.zeros((n, 2))
         self._set_speeds(np.full(n, speed0), None)
         self.keep_traces = int(keep_traces)
@@ -274,6 +278,37 @@ class YawTrackingCore:
             # yaw_rate, yaw_rate_ref, front_cmd, rear_cmd; newest last.
             self.traces = np.full((n, 4, self.keep_traces), np.nan)
         self.observation_bounds = self._bounds()
+
+    def _streams(self, n: int) -> Streams:
+        # The driver's program (a stage's driver: none) and the world's path.
+        if self.stages.driver is not None:
+            program = signals.DriverProgram(np.array([signals.FIXED, signals.STEP, 0.0, 0.0]), 3)
+        else:
+            program = signals.driver_program(self.config.driver)
+        self._table_driver = program.driver
+        params = np.zeros((n, program.width))
+        if int(program.spec[0]) == signals.FIXED:
+            params[:] = program.spec[1:]
+        else:
+            params[:, 0] = signals.TABLE
+        table = np.zeros((1, 1))
+        if program.driver is not None:
+            steps = self.horizon + 2  # the episode, its reset and the autoreset step
+            if program.driver.randomized:
+                table = np.zeros((n, steps))
+            else:
+                table = signals.table_commands(program.driver, None, steps, self.dt)[None, :]
+        world = self.stages.world
+        path = signals.path_program(world.path) if world is not None else np.zeros(7)
+        return Streams(
+            keys=np.zeros(n, np.uint64),
+            episodes=np.zeros(n, np.int64),
+            spec=program.spec,
+            params=params,
+            cursor=np.zeros((n, signals.CURSOR_COLUMNS)),
+            path=path,
+            table=table,
+        )
 
     # ------------------------------------------------------------ properties
     @property
@@ -343,58 +378,63 @@ class YawTrackingCore:
         Parameters
         ----------
         envs : sequence of int
-            Env indices; each must have its generator in ``rngs``.
+            Env indices, distinct; each must have its generator in ``rngs``.
         """
         envs = [int(i) for i in envs]
         if not envs:
             return
         cfg = self.config
-        chain = cfg.chain
-        mask = np.zeros(self.n_envs, bool)
-        mask[envs] = True
-        speeds = self.speed.copy()
-        vehicles: dict[int, Vehicle] = {}
-        channels = self.signals.values.shape[2]
-        sources = []
+        st = self.streams
+        keys, episodes = st.keys, st.episodes
         for i in envs:
             rng = self.rngs[i]
             if rng is None:
                 raise ParameterError(f"env {i} has no random generator; reset it with a seed")
-            # (Four child seeds always; a generator only where something draws.)
-            seeds = rng.integers(0, _SEED_BOUND, size=4).tolist()
-            if isinstance(cfg.speed, tuple):
-                speeds[i] = np.random.default_rng(seeds[0]).uniform(*cfg.speed)
-            else:
-                speeds[i] = cfg.speed
-            if cfg.randomize.active:
-                vehicles[i] = cfg.randomize.sample(
-                    cfg.plant_vehicle, np.random.default_rng(seeds[1]), chain.plant_step
+            if rng is self._keyed[i]:
+                episodes[i] += 1
+            else:  # a new generator (a seeded reset): a new key, episode 0
+                keys[i] = rng.integers(0, _KEY_BOUND)
+                episodes[i] = 0
+                self._keyed[i] = rng
+        rows = np.array(envs, np.int64)
+        mask = np.zeros(self.n_envs, bool)
+        mask[rows] = True
+        speeds = self.speed.copy()
+        if isinstance(cfg.speed, tuple):
+            u = np.empty((rows.size, 1))
+            signals.uniforms(keys, episodes, rows, signals.STREAM_SPEED, 0, u)
+            low, high = cfg.speed
+            speeds[rows] = low + (high - low) * u[:, 0]
+        else:
+            speeds[rows] = cfg.speed
+        if self.stages.world is not None:
+            speeds[rows] = self.stages.world.start_speed(speeds[rows])
+        if cfg.randomize.active:
+            step = cfg.chain.plant_step
+            vehicles = [
+                cfg.randomize.sample(
+                    cfg.plant_vehicle, signals.UniformStream(keys, episodes, i), step
                 )
-            driver_rng = np.random.default_rng(seeds[2]) if self._driver_draws else None
-            noise = np.random.default_rng(seeds[3]) if self.noise_std > 0 else None
-            source, speeds[i] = self.stages.episode_source(
-                i, float(speeds[i]), driver_rng, noise, channels
-            )
-            if source is None:
-                driver = cfg.driver.episode(driver_rng)
-                assert isinstance(driver, OpenLoopDriver)
-                source = OpenLoopSource(driver, self.dt, noise, channels)
-            sources.append(source)
-        self.signals.reset(envs, sources)
-        self.nominal_speed[mask] = speeds[mask]
-        if vehicles:
-            self.plant.set_vehicles(list(vehicles), list(vehicles.values()))
+                for i in envs
+            ]
+            self.plant.set_vehicles(envs, vehicles)
+        signals.start_episodes(rows, st)
+        if self._table_driver is not None and self._table_driver.randomized:
+            for i in envs:
+                seed = int(signals.bits(keys[i], episodes[i], signals.STREAM_TABLE, 0))
+                st.table[i] = signals.table_commands(
+                    self._table_driver, np.random.default_rng(seed), st.table.shape[1], self.dt
+                )
+        self.nominal_speed[rows] = speeds[rows]
         self.plant.reset(mask)
         self.reference.reset(mask)
-        self.env[mask] = 0.0
-        self.obs[mask] = 0.0
-        self.info[:, mask] = 0.0
-        self.steps[mask] = 0
+        self.env[rows] = 0.0
+        self.obs[rows] = 0.0
+        self.info[:, rows] = 0.0
+        self.steps[rows] = 0
         self._set_speeds(speeds, mask)
-        self._signal_bound = int((self.steps - self.signals.start).max())
         if self.keep_traces:
-            self.traces[mask] = np.nan
-        rows = np.flatnonzero(mask).astype(np.int64)
+            self.traces[rows] = np.nan
         self.stages.reset(self, mask)
         self._observe(rows, histories=False)
         info = self.info
@@ -432,13 +472,6 @@ class YawTrackingCore:
             self.env[envs, kernel.INV_SCALE] = 1.0 / scale
 
     # ------------------------------------------------------------- step
-    def _refill_signals(self) -> None:
-        # The next step reads each env's signals at steps + 1.
-        self._signal_bound += 1
-        if self._signal_bound >= self.signals.block:
-            self.signals.refill(self.steps)
-            self._signal_bound = int((self.steps + 1 - self.signals.start).max())
-
     def step(self, actions: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
         """Advance every env by one control period.
 
@@ -482,7 +515,6 @@ class YawTrackingCore:
         # One control period: commands, the plant's period, the rest; then the
         # stages and the observation. Returns the terminated flags (None: no
         # stage can terminate).
-        self._refill_signals()
         plant, ref = self.plant.arrays, self.reference.arrays
         kernel.begin(actions, self.env, self._commands, plant.state, self.options.floats)
         self.plant.advance(self._commands)
@@ -490,7 +522,7 @@ class YawTrackingCore:
         kernel.finish(
             self._all, self.env, self.steps, self.obs, self.info, self.reward, plant.state,
             plant.history, plant.flags, plant.readouts, ref.state, ref.history, ref.table,
-            ref.rows, self.signals.values, self.signals.start, self.options.ints,
+            ref.rows, self.streams, self.options.ints,
             self.options.floats, not staged,
         )  # fmt: skip
         terminated = None
@@ -507,9 +539,8 @@ class YawTrackingCore:
         self.stages.sense_and_drive(self, rows, reset=not histories)
         kernel.observe(
             rows, self.env, self.steps, self.obs, self.info, self.plant.arrays.state,
-            self.plant.arrays.history, self.signals.values, self.signals.start,
-            self.options.ints, self.options.floats, self.stages.sensor is not None,
-            self.stages.driver is not None, histories,
+            self.plant.arrays.history, self.streams, self.options.ints, self.options.floats,
+            self.stages.sensor is not None, self.stages.driver is not None, histories,
         )  # fmt: skip
         self.stages.write_observation(self, rows)
 

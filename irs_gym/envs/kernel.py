@@ -32,11 +32,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import reference
+from irs_gym.envs.signals import STREAM_NOISE, Streams, front_at, normal
 
 __all__ = [
     "ENV_COLUMNS",
     "INFO_BASE",
-    "SIGNAL_CHANNELS",
     "KernelOptions",
     "begin",
     "finish",
@@ -104,10 +104,6 @@ INFO_BASE: tuple[str, ...] = (
 ) = range(9)  # fmt: skip
 # options_f.
 _REAR_SCALE, _NOISE_STD, _W_TRACK, _W_EFFORT, _W_RATE, _DT, _FRONT_LIMIT, _N_OPTIONS_F = range(8)
-# Signal channels: the open-loop driver's front command (before saturation), unit noise.
-SIGNAL_FRONT, SIGNAL_NOISE = 0, 1
-SIGNAL_CHANNELS = 2
-"""Signal channels of every env (a world stage's follow)."""
 
 
 @dataclass(frozen=True)
@@ -221,8 +217,7 @@ def finish(
     r_history: NDArray,
     r_table: NDArray,
     r_rows: NDArray,
-    signals: NDArray,
-    signal_start: NDArray,
+    streams: Streams,
     oi: NDArray,
     of: NDArray,
     observe_now: bool,
@@ -248,8 +243,8 @@ def finish(
         The plant's arrays after its period (:class:`irs_gym.dynamics.plant.PlantArrays`).
     r_state, r_history, r_table, r_rows : ndarray
         The reference model's arrays (:class:`irs_gym.dynamics.reference.ReferenceArrays`).
-    signals, signal_start : ndarray
-        The episode signals (:class:`irs_gym.envs.signals.EpisodeSignals`).
+    streams : Streams
+        The episodes' random streams and driver (:mod:`irs_gym.envs.signals`).
     oi, of : ndarray
         :class:`KernelOptions` ``ints`` and ``floats``.
     observe_now : bool
@@ -294,8 +289,8 @@ def finish(
     if observe_now:
         no_stage = not observe_now  # (a bool variable: the one compiled observe serves both)
         observe(
-            envs, env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of,
-            no_stage, no_stage, observe_now,
+            envs, env, steps, obs, info, p_state, p_history, streams, oi, of, no_stage,
+            no_stage, observe_now,
         )  # fmt: skip
 
 
@@ -308,8 +303,7 @@ def observe(
     info: NDArray,
     p_state: NDArray,
     p_history: NDArray,
-    signals: NDArray,
-    signal_start: NDArray,
+    streams: Streams,
     oi: NDArray,
     of: NDArray,
     sensor_stage: bool,
@@ -322,25 +316,26 @@ def observe(
     ----------
     envs : ndarray of int64
         Env indices.
-    env, steps, obs, info, p_state, p_history, signals, signal_start, oi, of
+    env, steps, obs, info, p_state, p_history, streams, oi, of
         As in :func:`finish`.
     sensor_stage : bool
         The measured yaw rate before noise is ``env[:, MEASURED_BASE]`` (a
         sensor stage wrote it), not the true yaw rate.
     driver_stage : bool
         The coming front command is ``env[:, FRONT_RAW]`` (a driver stage
-        wrote it), not the open-loop driver's signal (either is saturated here).
+        wrote it), not the open-loop driver's command (either is saturated here).
     histories : bool
         Move the observation histories on (False at reset, where they are zero).
     """
-    noise_std, limit = of[_NOISE_STD], of[_FRONT_LIMIT]
+    noise_std, limit, dt = of[_NOISE_STD], of[_FRONT_LIMIT], of[_DT]
+    keys, episodes = streams.keys, streams.episodes
     for i in range(envs.shape[0]):
         e = envs[i]
-        k = steps[e] - signal_start[e]
+        k = steps[e]
         measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
         if noise_std > 0.0:
-            measured = measured + noise_std * signals[k, e, SIGNAL_NOISE]
-        raw = env[e, FRONT_RAW] if driver_stage else signals[k, e, SIGNAL_FRONT]
+            measured = measured + noise_std * normal(keys[e], episodes[e], STREAM_NOISE, k)
+        raw = env[e, FRONT_RAW] if driver_stage else front_at(streams, e, k, k * dt)
         front = min(max(raw, -limit), limit)
         env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
         if histories:

@@ -27,6 +27,7 @@ from matplotlib.patches import Polygon, Rectangle
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import sensor_arm
+from irs_gym.envs.signals import path_samples
 
 if TYPE_CHECKING:
     from irs_gym.envs.core import YawTrackingCore
@@ -207,14 +208,12 @@ class Renderer:
             ax.plot([xs, xs], [-belt.half_width, belt.half_width], color="#bdbdbd", lw=0.8)
         pose = tm.pose[i]
         # Target path: behind and ahead of the car, placed where the belt carries it.
-        plan = core.signals
-        k = int(core.steps[i] - plan.start[i])
+        k = int(core.steps[i])
         reach = round(_PATH_SECONDS / core.dt)
-        cols = np.arange(max(0, k - reach), min(plan.block, k + reach + 1))
-        if cols.size:
-            xs = pose[0] + (cols - k) * core.dt * float(core.speed[i])
-            target = plan.values[cols, i, tm.signal_offset]
-            ax.plot(xs, target, color="#dd8452", lw=2, label="target path")
+        cols = np.arange(max(0, k - reach), k + reach + 1)
+        xs = pose[0] + (cols - k) * core.dt * float(core.speed[i])
+        target = path_samples(core.streams, i, cols * core.dt)[:, 0]
+        ax.plot(xs, target, color="#dd8452", lw=2, label="target path")
         # Sensor arm from its base to the car.
         arm = core.config.sensor.arm or sensor_arm.SensorArmParams()
         q = sensor_arm.inverse_kinematics(arm, pose[None, :], strict=False)[0]

@@ -1,195 +1,593 @@
-"""Per-episode signals of the envs, precomputed in blocks and read by control step.
+"""Episode signals from a counter-based random stream, evaluated inside the compiled period.
 
-A driver's command, a treadmill target path and the unit sensor noise are
-functions of the episode's control step, drawn at reset. :class:`EpisodeSignals`
-holds them for ``n_envs`` episodes as an array ``values[step - start, env,
-channel]``: at reset each env computes its first block, and an env that runs
-past its block computes the next one (only episodes longer than a block do).
-The compiled step reads ``values`` by index; steps are the leading axis, so
-the envs of one step, read together, lie together in memory.
+A driver's front command, a treadmill target path and the sensor noise are
+functions of ``(key, episode, step)``: nothing is drawn or precomputed at a
+reset but a few numbers per env, and the compiled step evaluates the signals
+of the step it is at.
 
-The envs reset together (a vector env's autoreset resets every env whose
-episode ended in the same step), so a reset computes the first blocks of all
-of them at once: sources of one class evaluate together
-(:meth:`SignalSource.batch`), and the blocks are written in one pass over
-``values`` rather than one strided pass per env.
+The stream
+----------
+:func:`bits` hashes ``(key, episode, stream, index)`` to 64 random bits with
+SplitMix64's finalizer (Steele, Lea and Flood, "Fast splittable pseudorandom
+number generators", OOPSLA 2014) applied three times; :func:`uniform` maps
+them to ``[0, 1)`` and :func:`normal` pairs two uniforms in Box-Muller's
+transform. ``key`` is the env's (drawn once from its generator, see
+:class:`~irs_gym.envs.core.YawTrackingCore`), ``episode`` counts the env's
+resets since, ``stream`` names what is drawn (the ``STREAM_*`` constants:
+each quantity has its own, so adding noise does not change a driver's
+draws) and ``index`` is the step, or the number of the drawn parameter.
+
+Drivers
+-------
+:func:`driver_program` turns a :class:`~irs_gym.envs.driver_base.Driver` into
+a float row (its *spec*): a fixed driver's row is its parameters, a
+randomized driver's (``"multisine"``, ``"random"``) its ranges, drawn into a
+per-env parameter row at each reset by :func:`start_episodes`.
+:func:`front_at` evaluates a parameter row at a time. The random step
+sequence and the treadmill's random lane path draw their segments from the
+stream as the episode reaches them (a cursor per env), so they have no
+length limit and cost nothing at reset. A driver class the compiled code
+does not know (a user's) is evaluated by its own
+:meth:`~irs_gym.envs.driver_base.OpenLoopDriver.command` into a table: once
+for a fixed driver, at each reset for a randomized one (its generator then
+seeded from the stream).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.envs import kernel
-from irs_gym.envs.driver_base import OpenLoopDriver
+from irs_gym.envs.driver_base import Driver, OpenLoopDriver
 
-__all__ = ["MAX_BLOCK", "EpisodeSignals", "OpenLoopSource", "SignalSource"]
+__all__ = [
+    "STREAM_CAR",
+    "STREAM_NOISE",
+    "STREAM_SPEED",
+    "DriverProgram",
+    "Streams",
+    "UniformStream",
+    "bits",
+    "driver_program",
+    "front_at",
+    "normal",
+    "path_at",
+    "path_program",
+    "path_samples",
+    "start_episodes",
+    "uniform",
+    "uniforms",
+]
 
-MAX_BLOCK = 2048
-"""Most control steps of a block (longer episodes refill)."""
+# ------------------------------------------------------------------ the stream
 
-_CHUNK = 32
-"""Sources evaluated together at most: a batch's arrays stay in the cache (32
-open-loop drivers at 1000 steps: 0.25 MB per array; 32 measured faster than 16
-or 64)."""
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S56, _S11 = (np.uint64(s) for s in (30, 27, 31, 56, 11))
+_UNIT = 2.0**-53
 
-
-class SignalSource:
-    """An episode's signals: ``source(start, count) -> (count, channels)``.
-
-    Blocks are requested in order, at control steps ``start .. start + count
-    - 1``. Subclasses implement ``__call__``; :meth:`batch` writes the
-    blocks of many sources of one class at once (the default calls each).
-    """
-
-    def __call__(self, start: int, count: int) -> NDArray[np.float64]:
-        """Return the signals at control steps ``start .. start + count - 1``, (count, channels)."""
-        raise NotImplementedError
-
-    @classmethod
-    def batch(cls, sources: Sequence[Any], start: int, count: int, out: NDArray) -> None:
-        """Write the blocks of several sources of this class into ``out``.
-
-        Parameters
-        ----------
-        sources : sequence of SignalSource
-            Sources of this class.
-        start, count : int
-            The block's first control step and length.
-        out : ndarray, shape (count, len(sources), channels)
-            Written in full: ``out[:, j]`` is ``sources[j](start, count)``, to the bit.
-        """
-        for j, source in enumerate(sources):
-            out[:, j] = source(start, count)
-
-
-class OpenLoopSource(SignalSource):
-    """An open-loop episode's signals: the driver's front command and the unit noise.
-
-    (The command is saturated where it is read, as a driver stage's is.)
-
-    Parameters
-    ----------
-    driver : OpenLoopDriver
-        The episode's (fixed) driver.
-    dt : float
-        Control period [s].
-    noise : numpy.random.Generator or None
-        The episode's unit sensor noise (blocks continue the generator).
-    channels : int
-        Signal channels of the core.
-    """
-
-    def __init__(
-        self, driver: OpenLoopDriver, dt: float, noise: np.random.Generator | None, channels: int
-    ) -> None:
-        self.driver, self.dt, self.noise, self.channels = driver, dt, noise, channels
-
-    def __call__(self, start: int, count: int) -> NDArray[np.float64]:  # noqa: D102
-        out = np.empty((count, 1, self.channels))
-        self.batch([self], start, count, out)
-        return out[:, 0]
-
-    @classmethod
-    def batch(cls, sources: Sequence[Any], start: int, count: int, out: NDArray) -> None:
-        """Write the blocks of several open-loop sources, the drivers of one class together."""
-        groups: dict[tuple[type, float], list[int]] = {}
-        for j, source in enumerate(sources):
-            groups.setdefault((type(source.driver), source.dt), []).append(j)
-        for (driver_class, dt), group in groups.items():
-            t = np.arange(start, start + count) * dt
-            commands = driver_class.commands([sources[j].driver for j in group], t)
-            if len(group) == len(sources):
-                out[:, :, kernel.SIGNAL_FRONT] = commands
-            else:
-                out[:, group, kernel.SIGNAL_FRONT] = commands
-        noisy = [j for j, source in enumerate(sources) if source.noise is not None]
-        if len(noisy) < len(sources):
-            out[:, :, kernel.SIGNAL_NOISE] = 0.0
-        for j in noisy:
-            out[:, j, kernel.SIGNAL_NOISE] = sources[j].noise.standard_normal(count)
-        if out.shape[2] > kernel.SIGNAL_CHANNELS:
-            out[:, :, kernel.SIGNAL_CHANNELS :] = 0.0
+# Streams: one per drawn quantity.
+STREAM_NOISE = 1  # unit sensor noise, index: control step
+STREAM_SPEED = 2  # the episode's speed, index 0
+STREAM_CAR = 3  # the as-built car's draws, index: draw number
+STREAM_DRIVER = 4  # a randomized driver's parameters, index: draw number
+STREAM_LEVEL = 5  # random step sequence: level of segment j
+STREAM_HOLD = 6  # random step sequence: duration of segment j
+STREAM_PATH_GAP = 7  # random lane path: time from change i to change i + 1
+STREAM_PATH_LEVEL = 8  # random lane path: target of change i
+STREAM_PATH_TIME = 9  # random lane path: duration of change i
+STREAM_TABLE = 10  # a user's randomized driver: the seed of its generator
 
 
-class EpisodeSignals:
-    """Blocks of the episodes' precomputed signals.
+@numba.njit(cache=True)
+def _mix(x: np.uint64) -> np.uint64:
+    # SplitMix64: the golden-ratio increment and the finalizer.
+    z = x + _GOLDEN
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@numba.njit(cache=True)
+def bits(key: np.uint64, episode: int, stream: int, index: int) -> np.uint64:
+    """Return 64 random bits of ``(key, episode, stream, index)`` (compiled).
 
     Parameters
     ----------
-    n_envs : int
-        Number of envs.
-    horizon : int
-        Control steps per episode; a block covers ``horizon + 2`` steps (the
-        episode, its reset observation and the vector env's autoreset step),
-        at most :data:`MAX_BLOCK`.
-    channels : int
-        Signals per step.
+    key : numpy.uint64
+        The env's key.
+    episode : int
+        The env's episode number (>= 0).
+    stream : int
+        What is drawn (``0 .. 255``).
+    index : int
+        The step or draw number (``0 .. 2**56 - 1``).
+
+    Returns
+    -------
+    numpy.uint64
+    """
+    x = _mix(key ^ _mix(np.uint64(episode)))
+    return _mix(x ^ (np.uint64(stream) << _S56) ^ np.uint64(index))
+
+
+@numba.njit(cache=True)
+def uniform(key: np.uint64, episode: int, stream: int, index: int) -> float:
+    """Return a uniform draw in ``[0, 1)`` of ``(key, episode, stream, index)`` (53 bits)."""
+    return float(bits(key, episode, stream, index) >> _S11) * _UNIT
+
+
+@numba.njit(cache=True)
+def normal(key: np.uint64, episode: int, stream: int, index: int) -> float:
+    """Return a standard normal draw of ``(key, episode, stream, index)`` (Box-Muller)."""
+    u1 = uniform(key, episode, stream, 2 * index)
+    u2 = uniform(key, episode, stream, 2 * index + 1)
+    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@numba.njit(cache=True)
+def uniforms(
+    keys: NDArray, episodes: NDArray, rows: NDArray, stream: int, first: int, out: NDArray
+) -> None:
+    """Write ``uniform(keys[e], episodes[e], stream, first + j)`` into ``out[i, j]``; e = rows[i].
+
+    Parameters
+    ----------
+    keys, episodes : ndarray, shape (n_envs,)
+        The envs' keys (uint64) and episode numbers (int64).
+    rows : ndarray of int64, shape (m,)
+        The envs to draw for.
+    stream, first : int
+        The stream and the first draw number.
+    out : ndarray, shape (m, count)
+        Written.
+    """
+    for i in range(rows.shape[0]):
+        e = rows[i]
+        for j in range(out.shape[1]):
+            out[i, j] = uniform(keys[e], episodes[e], stream, first + j)
+
+
+class UniformStream:
+    """A generator-like view of one env's stream: ``uniform(low, high, size)`` only.
+
+    Counter-based: the ``n``-th value drawn is ``uniform(key, episode, stream,
+    n)``. It serves :meth:`irs_gym.envs.randomization.Randomization.sample`
+    (which draws uniforms) without a numpy generator per episode.
+
+    Parameters
+    ----------
+    keys, episodes : ndarray, shape (n_envs,)
+        The envs' keys and episode numbers.
+    env : int
+        The env.
+    stream : int
+        The stream (default :data:`STREAM_CAR`).
+    """
+
+    def __init__(self, keys: NDArray, episodes: NDArray, env: int, stream: int = STREAM_CAR):
+        self._keys, self._episodes = keys, episodes
+        self._row = np.array([env], np.int64)
+        self._stream, self._drawn = stream, 0
+
+    def uniform(self, low: float = 0.0, high: float = 1.0, size: int | None = None) -> Any:
+        """Draw ``low + (high - low) * u``: a float, or an array of ``size``."""
+        count = 1 if size is None else int(size)
+        out = np.empty((1, count))
+        uniforms(self._keys, self._episodes, self._row, self._stream, self._drawn, out)
+        self._drawn += count
+        values = low + (high - low) * out[0]
+        return float(values[0]) if size is None else values
+
+
+# ------------------------------------------------------------------ drivers
+
+# Parameter rows: row[0] the kind, then its fields.
+SINE, STEP, CHIRP, LANE_CHANGE, SUM_OF_SINES, STEP_SEQUENCE, RANDOM_STEPS, TABLE = range(8)
+# Specs: spec[0] how the per-env row is made at reset, then the row or the ranges.
+FIXED, DRAW_MULTISINE, DRAW_RANDOM, DRAW_TABLE = range(4)
+# Cursor columns: the driver's segment and its end, the path's changes and the next one's time.
+CURSOR_SEGMENT, CURSOR_END, CURSOR_CHANGES, CURSOR_NEXT = range(4)
+CURSOR_COLUMNS = 4
+_RANDOM_KINDS = ("multisine", "steps", "sine", "chirp")
+_TWO_PI = 2.0 * math.pi
+
+
+class Streams(NamedTuple):
+    """The per-env random-stream state and the driver's and path's programs (a record).
 
     Attributes
     ----------
-    values : ndarray, shape (block, n_envs, channels)
-        The current block of each env.
-    start : ndarray of int64, shape (n_envs,)
-        The control step of each env's first row in ``values``.
+    keys : ndarray of uint64, shape (n_envs,)
+        Each env's key.
+    episodes : ndarray of int64, shape (n_envs,)
+        Each env's episode number.
+    spec : ndarray, shape (width,)
+        The driver's program (:func:`driver_program`).
+    params : ndarray, shape (n_envs, width)
+        Each env's parameter row of the episode.
+    cursor : ndarray, shape (n_envs, CURSOR_COLUMNS)
+        Where each env's segmented signals are.
+    path : ndarray, shape (7,)
+        The treadmill path's program (:func:`path_program`; zeros without one).
+    table : ndarray, shape (rows, steps)
+        A user driver's commands by control step (one row shared, or one per
+        env); shape (1, 1) when unused.
     """
 
-    def __init__(self, n_envs: int, horizon: int, channels: int) -> None:
-        self.block = min(horizon + 2, MAX_BLOCK)
-        self.values = np.zeros((self.block, n_envs, channels))
-        self.start = np.zeros(n_envs, np.int64)
-        self._sources: list[Any] = [None] * n_envs
+    keys: NDArray[np.uint64]
+    episodes: NDArray[np.int64]
+    spec: NDArray[np.float64]
+    params: NDArray[np.float64]
+    cursor: NDArray[np.float64]
+    path: NDArray[np.float64]
+    table: NDArray[np.float64]
 
-    def reset(self, envs: Sequence[int], sources: Sequence[Any]) -> None:
-        """Start the listed envs' episodes with the signals of ``sources`` (first blocks computed).
 
-        Parameters
-        ----------
-        envs : sequence of int
-            Env indices, distinct.
-        sources : sequence of SignalSource
-            One per env (any ``(start, count) -> (count, channels)`` callable;
-            :class:`SignalSource` subclasses evaluate a class at a time).
-        """
-        groups: dict[type, list[int]] = {}
-        for j, (i, source) in enumerate(zip(envs, sources, strict=True)):
-            self._sources[i] = source
-            self.start[i] = 0
-            groups.setdefault(type(source), []).append(j)
-        for source_class, rows in groups.items():
-            batch = source_class.batch if issubclass(source_class, SignalSource) else None
-            for first in range(0, len(rows), _CHUNK):
-                chunk = [envs[j] for j in rows[first : first + _CHUNK]]
-                members = [sources[j] for j in rows[first : first + _CHUNK]]
-                a, b = chunk[0], chunk[-1] + 1
-                consecutive = b - a == len(chunk) and chunk == list(range(a, b))
-                # (Consecutive envs, as an autoreset of every env gives: in place.)
-                if consecutive:
-                    out = self.values[:, a:b]
-                else:
-                    out = np.empty((self.block, len(chunk), self.values.shape[2]))
-                (batch or SignalSource.batch)(members, 0, self.block, out)
-                if not consecutive:
-                    self.values[:, chunk] = out
+@dataclass(frozen=True)
+class DriverProgram:
+    """A driver compiled to a spec row (:func:`driver_program`).
 
-    def refill(self, steps: NDArray[np.int64]) -> None:
-        """Compute the next block of every env whose step ``steps[i] + 1`` lies past its block.
+    Attributes
+    ----------
+    spec : ndarray
+        ``spec[0]`` is ``FIXED`` (the rest is the parameter row),
+        ``DRAW_MULTISINE``, ``DRAW_RANDOM`` (ranges) or ``DRAW_TABLE``.
+    width : int
+        Width of a parameter row.
+    driver : Driver or None
+        The driver evaluated into a table (a class the compiled code does not know).
+    """
 
-        Parameters
-        ----------
-        steps : ndarray of int64, shape (n_envs,)
-            Each env's current control step.
-        """
-        for i in np.flatnonzero(steps + 1 - self.start >= self.block).tolist():
-            source = self._sources[i]
-            if source is None:
-                raise RuntimeError(f"env {i} has no episode signals (reset it first)")
-            self.start[i] = steps[i]
-            self.values[:, i] = source(int(steps[i]), self.block)
+    spec: NDArray[np.float64]
+    width: int
+    driver: Driver | None = None
 
-    def needs_refill(self, steps: NDArray[np.int64]) -> bool:
-        """Whether some env's next step lies past its block."""
-        return bool(np.any(steps + 1 - self.start >= self.block))
+
+def _row(*values: float) -> list[float]:
+    return [float(v) for v in values]
+
+
+def driver_program(driver: Driver) -> DriverProgram:
+    """Compile a driver to its spec (see the module docs).
+
+    Parameters
+    ----------
+    driver : Driver
+        An open-loop driver (the drivers of :mod:`irs_gym.envs.drivers`, or
+        any :class:`~irs_gym.envs.driver_base.Driver`: tabulated).
+
+    Returns
+    -------
+    DriverProgram
+    """
+    from irs_gym.envs import drivers as d
+
+    cls = type(driver)
+    row: list[float] | None = None
+    if cls is d.SineDriver:
+        row = _row(SINE, driver.amplitude, driver.frequency, driver.phase, driver.start)
+    elif cls is d.StepDriver:
+        row = _row(STEP, driver.amplitude, driver.start)
+    elif cls is d.ChirpDriver:
+        row = _row(
+            CHIRP, driver.amplitude, driver.start_frequency, driver.end_frequency,
+            driver.duration, driver.start,
+        )  # fmt: skip
+    elif cls is d.LaneChangeDriver:
+        row = _row(
+            LANE_CHANGE, driver.amplitude, driver.duration, driver.start, driver.double,
+            driver.hold,
+        )  # fmt: skip
+    elif cls is d.SumOfSinesDriver:
+        row = _row(SUM_OF_SINES, len(driver.amplitudes), *driver.amplitudes)
+        row += _row(*driver.frequencies, *driver.phases)
+    elif cls is d.StepSequenceDriver:
+        row = _row(STEP_SEQUENCE, len(driver.times), *driver.times, *driver.levels)
+    if row is not None:
+        spec = np.array([FIXED, *row])
+        return DriverProgram(spec, spec.size - 1)
+    if cls is d.MultisineDriver:
+        n = driver.n_sines
+        spec = np.array(_row(DRAW_MULTISINE, n, *driver.amplitude, *driver.frequency))
+        return DriverProgram(spec, max(2 + 3 * n, 8))
+    if cls is d.RandomDriver:
+        kinds = [_RANDOM_KINDS.index(k) for k in driver.kinds]
+        ranges = (*driver.amplitude, *driver.frequency, *driver.hold, *driver.sweep)
+        spec = np.array(_row(DRAW_RANDOM, *ranges, len(kinds), *kinds))
+        return DriverProgram(spec, 2 + 3 * 4)
+    return DriverProgram(np.array([float(DRAW_TABLE)]), 1, driver)
+
+
+@numba.njit(cache=True)
+def _log_uniform(u: float, low: float, high: float) -> float:
+    return math.exp(math.log(low) + (math.log(high) - math.log(low)) * u)
+
+
+@numba.njit(cache=True)
+def _draw_sum_of_sines(
+    key: np.uint64,
+    ep: int,
+    n: int,
+    a_lo: float,
+    a_hi: float,
+    f_lo: float,
+    f_hi: float,
+    row: NDArray,
+) -> None:
+    # A random sum of sines: total amplitude uniform, Dirichlet(1) weights,
+    # log-uniform frequencies, uniform phases.
+    total = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
+    weight_sum = 0.0
+    for i in range(n):
+        w = -math.log(1.0 - uniform(key, ep, STREAM_DRIVER, 2 + i))
+        row[2 + i] = w
+        weight_sum += w
+    row[0], row[1] = SUM_OF_SINES, n
+    for i in range(n):
+        row[2 + i] = total * row[2 + i] / weight_sum
+        row[2 + n + i] = _log_uniform(uniform(key, ep, STREAM_DRIVER, 2 + n + i), f_lo, f_hi)
+        row[2 + 2 * n + i] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 2 + 2 * n + i)
+
+
+@numba.njit(cache=True)
+def _draw_driver(key: np.uint64, ep: int, spec: NDArray, row: NDArray) -> None:
+    # One env's parameter row of the episode from the spec (draw 0 picks a kind).
+    how = int(spec[0])
+    if how == DRAW_MULTISINE:
+        _draw_sum_of_sines(key, ep, int(spec[1]), spec[2], spec[3], spec[4], spec[5], row)
+        return
+    a_lo, a_hi, f_lo, f_hi = spec[1], spec[2], spec[3], spec[4]
+    n_kinds = int(spec[9])
+    pick = min(int(uniform(key, ep, STREAM_DRIVER, 0) * n_kinds), n_kinds - 1)
+    kind = int(spec[10 + pick])
+    if kind == 0:
+        _draw_sum_of_sines(key, ep, 4, a_lo, a_hi, f_lo, f_hi, row)
+    elif kind == 1:
+        row[0], row[1], row[2], row[3] = RANDOM_STEPS, spec[5], spec[6], a_hi
+    elif kind == 2:
+        row[0] = SINE
+        row[1] = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
+        row[2] = _log_uniform(uniform(key, ep, STREAM_DRIVER, 2), f_lo, f_hi)
+        row[3] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 3)
+        row[4] = 0.0
+    else:
+        row[0] = CHIRP
+        row[1] = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
+        row[2] = f_lo
+        row[3] = max(_log_uniform(uniform(key, ep, STREAM_DRIVER, 2), f_lo, f_hi), f_lo)
+        row[4] = spec[7] + (spec[8] - spec[7]) * uniform(key, ep, STREAM_DRIVER, 3)
+        row[5] = 0.0
+
+
+@numba.njit(cache=True)
+def start_episodes(rows: NDArray, streams: Streams) -> None:
+    """Start the listed envs' signals: draw a randomized driver's parameters, reset the cursors.
+
+    Parameters
+    ----------
+    rows : ndarray of int64
+        The envs that reset (their ``episodes`` already set).
+    streams : Streams
+        The record; ``params`` and ``cursor`` of ``rows`` are written.
+    """
+    spec, path = streams.spec, streams.path
+    drawn = int(spec[0]) == DRAW_MULTISINE or int(spec[0]) == DRAW_RANDOM
+    for i in range(rows.shape[0]):
+        e = rows[i]
+        if drawn:
+            _draw_driver(streams.keys[e], streams.episodes[e], spec, streams.params[e])
+        c = streams.cursor[e]
+        c[CURSOR_SEGMENT] = -1.0
+        c[CURSOR_END] = 0.0
+        c[CURSOR_CHANGES] = 0.0
+        c[CURSOR_NEXT] = path[1]
+
+
+@numba.njit(cache=True)
+def front_at(streams: Streams, e: int, step: int, t: float) -> float:
+    """Return env ``e``'s driver command at control step ``step``, time ``t = step dt`` [V].
+
+    The open-loop driver's command before the command limit. Steps of an
+    episode are evaluated in order (the step sequences' cursors move on).
+    """
+    p = streams.params[e]
+    kind = int(p[0])
+    if kind == SINE:
+        tau = t - p[4]
+        return p[1] * math.sin(_TWO_PI * p[2] * tau + p[3]) if tau >= 0.0 else 0.0
+    if kind == STEP:
+        return p[1] if t >= p[2] else 0.0
+    if kind == CHIRP:
+        d = p[4]
+        tau = t - p[5]
+        if tau < 0.0:
+            return 0.0
+        inside = min(tau, d)
+        cycles = p[2] * inside + 0.5 * (p[3] - p[2]) / d * inside * inside
+        cycles = cycles + p[3] * max(tau - d, 0.0)
+        return p[1] * math.sin(_TWO_PI * cycles)
+    if kind == LANE_CHANGE:
+        d = p[2]
+        tau = t - p[3]
+        out = p[1] * math.sin(_TWO_PI * tau / d) if 0.0 <= tau < d else 0.0
+        if p[4] != 0.0:
+            tau2 = tau - d - p[5]
+            if 0.0 <= tau2 < d:
+                out = out - p[1] * math.sin(_TWO_PI * tau2 / d)
+        return out
+    if kind == SUM_OF_SINES:
+        n = int(p[1])
+        out = 0.0
+        for i in range(n):
+            out += p[2 + i] * math.sin(_TWO_PI * p[2 + n + i] * t + p[2 + 2 * n + i])
+        return out
+    c = streams.cursor[e]
+    if kind == STEP_SEQUENCE:
+        n = int(p[1])
+        j = max(int(c[CURSOR_SEGMENT]), 0)
+        while j < n and p[2 + j] <= t:
+            j += 1
+        c[CURSOR_SEGMENT] = j
+        return p[2 + n + j - 1] if j > 0 else 0.0
+    if kind == RANDOM_STEPS:
+        key, ep = streams.keys[e], streams.episodes[e]
+        j, end = int(c[CURSOR_SEGMENT]), c[CURSOR_END]
+        while t >= end:
+            j += 1
+            end += p[1] + (p[2] - p[1]) * uniform(key, ep, STREAM_HOLD, j)
+        c[CURSOR_SEGMENT], c[CURSOR_END] = j, end
+        return p[3] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
+    table = streams.table
+    row = e if table.shape[0] > 1 else 0
+    return table[row, min(step, table.shape[1] - 1)]
+
+
+# ------------------------------------------------------------------ paths
+
+
+def path_program(path: Any) -> NDArray[np.float64]:
+    """Compile a treadmill target path to its row.
+
+    ``[random, first change time, gap low, gap high, duration low, duration
+    high, offset]``: :class:`~irs_gym.envs.lateral_driver.LaneChangePath`
+    fixed, :class:`~irs_gym.envs.lateral_driver.RandomLanePath` drawn.
+
+    Parameters
+    ----------
+    path : LaneChangePath or RandomLanePath
+        The path.
+
+    Returns
+    -------
+    ndarray, shape (7,)
+    """
+    from irs_gym.envs.lateral_driver import LaneChangePath, RandomLanePath
+
+    if isinstance(path, LaneChangePath):
+        p = path
+        return np.array(
+            [0.0, p.start, p.interval, p.interval, p.transition, p.transition, p.offset]
+        )
+    if isinstance(path, RandomLanePath):
+        p = path
+        return np.array([1.0, 1.0, *p.interval, *p.transition, p.max_offset])
+    from irs_gym.validation import ParameterError
+
+    raise ParameterError(f"path must be a LaneChangePath or a RandomLanePath, got {path!r}")
+
+
+@numba.njit(cache=True)
+def _path_level(path: NDArray, key: np.uint64, ep: int, i: int) -> float:
+    if i < 0:
+        return 0.0
+    if path[0] == 0.0:
+        return path[6] if i % 2 == 0 else -path[6]
+    return path[6] * (2.0 * uniform(key, ep, STREAM_PATH_LEVEL, i) - 1.0)
+
+
+@numba.njit(cache=True)
+def _path_gap(path: NDArray, key: np.uint64, ep: int, i: int) -> float:
+    return path[2] + (path[3] - path[2]) * uniform(key, ep, STREAM_PATH_GAP, i)
+
+
+@numba.njit(cache=True)
+def _path_time(path: NDArray, key: np.uint64, ep: int, i: int) -> float:
+    if path[0] == 0.0:
+        return path[4]
+    return path[4] + (path[5] - path[4]) * uniform(key, ep, STREAM_PATH_TIME, i)
+
+
+@numba.njit(cache=True)
+def path_at(streams: Streams, e: int, t: float) -> tuple[float, float, float]:
+    """Return env ``e``'s target lateral position [m], rate [m/s] and acceleration [m/s^2].
+
+    Raised-cosine changes between the path's levels (the
+    :class:`~irs_gym.envs.lateral_driver.Path` laws); change ``i`` starts at
+    ``t_i`` (a fixed path: ``start + i interval``; a random one: 1 s plus the
+    drawn gaps) and lasts ``d_i``. Times of an episode are evaluated in order.
+    """
+    path = streams.path
+    key, ep = streams.keys[e], streams.episodes[e]
+    c = streams.cursor[e]
+    fixed = path[0] == 0.0
+    m, t_next = int(c[CURSOR_CHANGES]), c[CURSOR_NEXT]
+    while t > t_next:  # change m has started
+        m += 1
+        t_next = path[1] + m * path[2] if fixed else t_next + _path_gap(path, key, ep, m - 1)
+    c[CURSOR_CHANGES], c[CURSOR_NEXT] = m, t_next
+    y = _path_level(path, key, ep, m - 1)
+    rate = accel = 0.0
+    i = m - 1
+    if i >= 0:
+        t_i = path[1] + i * path[2] if fixed else t_next - _path_gap(path, key, ep, i)
+    while i >= 0 and t - t_i < path[5]:
+        d = _path_time(path, key, ep, i)
+        s = (t - t_i) / d
+        if s < 1.0:
+            step = _path_level(path, key, ep, i) - _path_level(path, key, ep, i - 1)
+            w = math.pi / d
+            y += step * (0.5 * (1.0 - math.cos(math.pi * s)) - 1.0)
+            rate += step * 0.5 * w * math.sin(math.pi * s)
+            accel += step * 0.5 * w * w * math.cos(math.pi * s)
+        i -= 1
+        if i >= 0:
+            t_i = path[1] + i * path[2] if fixed else t_i - _path_gap(path, key, ep, i)
+    return y, rate, accel
+
+
+def table_commands(driver: Driver, rng: np.random.Generator | None, steps: int, dt: float) -> Any:
+    """Evaluate a user driver's episode by control step: ``command(k dt)``, ``k < steps``.
+
+    Parameters
+    ----------
+    driver : Driver
+        The driver (randomized ones draw their episode from ``rng``).
+    rng : numpy.random.Generator or None
+        The episode's generator.
+    steps : int
+        Control steps.
+    dt : float
+        Control period [s].
+
+    Returns
+    -------
+    ndarray, shape (steps,)
+    """
+    episode = driver.episode(rng) if driver.randomized else driver
+    if not isinstance(episode, OpenLoopDriver):
+        from irs_gym.validation import ParameterError
+
+        raise ParameterError(f"driver {driver!r} is not open loop; it cannot drive this env")
+    return np.asarray(episode.command(np.arange(steps) * dt), dtype=float)
+
+
+def path_samples(streams: Streams, e: int, times: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return env ``e``'s target path at increasing ``times`` (position, rate, acceleration).
+
+    For plots: evaluated on a fresh cursor from the episode start, so the env's
+    own cursor is untouched.
+
+    Parameters
+    ----------
+    streams : Streams
+        The record.
+    e : int
+        The env.
+    times : ndarray, shape (m,)
+        Times since the episode start [s], increasing.
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        Target [m], rate [m/s], acceleration [m/s^2].
+    """
+    local = streams._replace(cursor=np.zeros((e + 1, CURSOR_COLUMNS)))
+    local.cursor[e, CURSOR_NEXT] = streams.path[1]
+    return np.array([path_at(local, e, float(t)) for t in np.asarray(times, float)]).reshape(-1, 3)

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.plant import Plant
-from irs_gym.envs.signals import EpisodeSignals
+from irs_gym.envs.signals import Streams
 from irs_gym.observation import ObservationLayout
 
 __all__ = ["CoreView", "Stage"]
@@ -33,8 +33,8 @@ class CoreView(Protocol):
         The simulated cars.
     layout : ObservationLayout
         The observation layout.
-    signals : EpisodeSignals
-        The episodes' precomputed signals.
+    streams : Streams
+        The episodes' random streams and driver program.
     env, obs, info, reward, steps : ndarray
         The core's per-env floats (:mod:`irs_gym.envs.kernel` columns),
         observations, info columns, rewards and step counts.
@@ -44,7 +44,7 @@ class CoreView(Protocol):
     max_steps: int
     plant: Plant
     layout: ObservationLayout
-    signals: EpisodeSignals
+    streams: Streams
     env: NDArray[np.float64]
     obs: NDArray[np.float64]
     info: NDArray[np.float64]

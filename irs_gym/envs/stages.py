@@ -12,7 +12,7 @@ world      :class:`.TreadmillWorld` (belt, servo, pose,   no belt: the car's pos
 sensor     :class:`ArmSensor` (the three-link arm's       the yaw rate is measured
            measured pose, yaw rate from its heading)      directly
 driver     :class:`.LateralDriver` (front command from    the open-loop driver's command,
-           the pose)                                      precomputed per episode
+           the pose)                                      evaluated in the compiled step
 rules      :class:`SideslipRule` (spin-out termination)   no termination
 =========  =============================================  ===================================
 
@@ -34,7 +34,6 @@ from numpy.typing import NDArray
 from irs_gym.dynamics import sensor_arm
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
-from irs_gym.envs.signals import SignalSource
 from irs_gym.envs.stage import CoreView, Stage
 from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
 
@@ -185,55 +184,14 @@ class Stages:
         """The stages' boolean info entries."""
         return tuple(name for s in self.all for name in s.info_bools)
 
-    @property
-    def signal_channels(self) -> int:
-        """Per-episode signal channels the world needs (its target path)."""
-        return self.world.signal_channels if self.world is not None else 0
-
-    def bind(self, columns: dict[str, int], signal_offset: int) -> None:
-        """Give every stage its info columns, and the world its first signal channel."""
+    def bind(self, columns: dict[str, int]) -> None:
+        """Give every stage its info columns."""
         for stage in self.all:
             stage.bind(columns)
-        if self.world is not None:
-            self.world.signal_offset = signal_offset
 
     def observation_bounds(self) -> dict[str, tuple[NDArray, NDArray]]:
         """Bounds of the observation entries the stages add (the world's)."""
         return self.world.observation_bounds() if self.world is not None else {}
-
-    def episode_source(
-        self,
-        i: int,
-        speed: float,
-        driver_rng: np.random.Generator,
-        noise: np.random.Generator | None,
-        channels: int,
-    ) -> tuple[SignalSource | None, float]:
-        """Return the world's episode signals for env ``i`` (None without a world), its speed.
-
-        Parameters
-        ----------
-        i : int
-            Env index.
-        speed : float
-            The episode's drawn speed [m/s].
-        driver_rng : numpy.random.Generator
-            The episode's driver generator.
-        noise : numpy.random.Generator or None
-            The episode's sensor-noise generator.
-        channels : int
-            Signal channels of the core.
-
-        Returns
-        -------
-        source : callable or None
-            The episode's signal source, or None (the open-loop driver's).
-        speed : float
-            The episode's speed at t = 0 [m/s] (the world's speed profile may set it).
-        """
-        if self.world is None:
-            return None, speed
-        return self.world.episode_source(i, speed, driver_rng, noise, channels)
 
     def reset(self, core: CoreView, mask: NDArray[np.bool_]) -> None:
         """Put every stage's envs in ``mask`` at their episode start."""

@@ -1,4 +1,4 @@
-"""``IRS/Treadmill-v0``: the yaw-tracking task on the treadmill, by composition.
+"""``IRS/Treadmill-v1``: the yaw-tracking task on the treadmill, by composition.
 
 :class:`TreadmillEnv` is the yaw-tracking env whose core composes the
 treadmill's stages (:mod:`irs_gym.envs.treadmill_stage`): the belt and its
@@ -92,7 +92,7 @@ def _params(cls: type, value: Any, name: str) -> Any:
 
 
 class TreadmillEnv(YawTrackingEnv):
-    r"""The yaw-tracking task on the IRS treadmill (``IRS/Treadmill-v0``).
+    r"""The yaw-tracking task on the IRS treadmill (``IRS/Treadmill-v1``).
 
     ## Description
 
@@ -108,16 +108,16 @@ class TreadmillEnv(YawTrackingEnv):
 
     The env is composed, not wrapped: its core runs the treadmill's world
     and driver stages (:mod:`irs_gym.envs.treadmill_stage`) around the same
-    compiled control period as ``IRS/YawTracking-v0``.
+    compiled control period as ``IRS/YawTracking-v1``.
 
     ## Action space
 
-    As ``IRS/YawTracking-v0``: ``Box(-1, 1, (1,), float32)``, the normalized
+    As ``IRS/YawTracking-v1``: ``Box(-1, 1, (1,), float32)``, the normalized
     rear command.
 
     ## Observation space
 
-    ``IRS/YawTracking-v0``'s entries, then (``ObservationLayout(treadmill=True)``):
+    ``IRS/YawTracking-v1``'s entries, then (``ObservationLayout(treadmill=True)``):
 
     | index | name | meaning | unit | range |
     |---|---|---|---|---|
@@ -133,18 +133,18 @@ class TreadmillEnv(YawTrackingEnv):
 
     ## Reward
 
-    ``IRS/YawTracking-v0``'s reward plus ``reward_off_belt = -off_belt_penalty *
+    ``IRS/YawTracking-v1``'s reward plus ``reward_off_belt = -off_belt_penalty *
     (steps left in the episode)`` on the step the car leaves the belt
     (default penalty 10 per step left, so leaving never pays).
 
     ## Episode end
 
     Termination when any corner of the car's footprint leaves the belt.
-    Truncation as ``IRS/YawTracking-v0`` (``episode_length``).
+    Truncation as ``IRS/YawTracking-v1`` (``episode_length``).
 
     ## Info
 
-    ``IRS/YawTracking-v0``'s entries plus ``belt_speed`` [m/s], ``belt_x``,
+    ``IRS/YawTracking-v1``'s entries plus ``belt_speed`` [m/s], ``belt_x``,
     ``belt_y`` [m], ``belt_heading`` [rad] (true pose), ``lateral_target``
     [m], ``edge_margin`` [m] (distance of the worst corner to the nearest
     edge, negative once off), ``off_belt`` (bool), ``reward_off_belt``.
@@ -167,8 +167,8 @@ class TreadmillEnv(YawTrackingEnv):
     | | | | servo gains |
     | ``off_belt_penalty`` | 10 | >= 0 [-] | penalty per step left when the car leaves the belt |
 
-    ``IRS/Treadmill-v0`` takes these and every option of
-    ``IRS/YawTracking-v0`` (whose ``driver`` it replaces). Speeds must stay
+    ``IRS/Treadmill-v1`` takes these and every option of
+    ``IRS/YawTracking-v1`` (whose ``driver`` it replaces). Speeds must stay
     within the belt's 6.7 m/s top speed.
 
     ## Rendering
@@ -179,6 +179,10 @@ class TreadmillEnv(YawTrackingEnv):
 
     ## Version history
 
+    * v1: the driver commands, target paths and the sensor noise come from a counter-based
+      random stream inside the compiled step (no per-episode precomputation): the same
+      seed gives different episodes than v0; the task, options and spaces are unchanged;
+      ``-v0`` raises.
     * v0: initial release.
 
     Parameters
@@ -188,11 +192,11 @@ class TreadmillEnv(YawTrackingEnv):
     config : YawTrackingConfig, optional
         A ready treadmill configuration (:func:`treadmill_config`) instead of the options.
     **options
-        The options of ``IRS/YawTracking-v0`` (but ``driver``) and the
+        The options of ``IRS/YawTracking-v1`` (but ``driver``) and the
         treadmill options above.
     """
 
-    ENV_NAME: ClassVar[str] = "IRS/Treadmill-v0"
+    ENV_NAME: ClassVar[str] = "IRS/Treadmill-v1"
     TREADMILL: ClassVar[bool] = True
 
     @classmethod
@@ -212,7 +216,7 @@ class TreadmillEnv(YawTrackingEnv):
 
 
 class TreadmillVectorEnv(YawTrackingVectorEnv):
-    """Native vector env of ``IRS/Treadmill-v0`` (see :class:`TreadmillEnv`).
+    """Native vector env of ``IRS/Treadmill-v1`` (see :class:`TreadmillEnv`).
 
     Parameters
     ----------
@@ -227,7 +231,7 @@ class TreadmillVectorEnv(YawTrackingVectorEnv):
     autoreset_mode : AutoresetMode or str, optional
         See :class:`~irs_gym.envs.vector.YawTrackingVectorEnv`.
     **options
-        The options of ``IRS/Treadmill-v0``.
+        The options of ``IRS/Treadmill-v1``.
     """
 
     SINGLE_ENV: ClassVar[type[YawTrackingEnv]] = TreadmillEnv

@@ -30,7 +30,7 @@ from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
 from irs_gym.envs.lateral_driver import lateral_command
-from irs_gym.envs.signals import SignalSource
+from irs_gym.envs.signals import Streams, path_at
 from irs_gym.envs.speed_profiles import speed_table
 from irs_gym.envs.stage import CoreView, Stage
 from irs_gym.envs.treadmill_config import lateral_accel_gain
@@ -129,9 +129,8 @@ def _drive(
     rows: NDArray,
     env: NDArray,
     steps: NDArray,
-    signals: NDArray,
-    signal_start: NDArray,
-    first: int,
+    streams: Streams,
+    dt: float,
     seen: NDArray,
     gain: NDArray,
     gain_speed: NDArray,
@@ -149,13 +148,11 @@ def _drive(
         if gain_speed[i] != speed:
             stale += 1
             continue
-        k = steps[i] - signal_start[i]
-        y_t = signals[k, i, first]
+        y_t, rate, accel = path_at(streams, i, steps[i] * dt)
         target[i] = y_t
         env[i, kernel.FRONT_RAW] = lateral_command(
-            y_t, signals[k, i, first + 1], signals[k, i, first + 2], seen[i, 1], seen[i, 2],
-            speed, gain[i], natural_frequency, damping,
-        )  # fmt: skip
+            y_t, rate, accel, seen[i, 1], seen[i, 2], speed, gain[i], natural_frequency, damping
+        )
     return stale
 
 
@@ -195,7 +192,6 @@ class TreadmillWorld(Stage):
         "reward_off_belt",
     )
     info_bools = ("off_belt",)
-    signal_channels = 3  # target position [m], rate [m/s], acceleration [m/s^2]
 
     def __init__(self, config: YawTrackingConfig, n_envs: int) -> None:
         treadmill = config.treadmill
@@ -203,6 +199,12 @@ class TreadmillWorld(Stage):
         assert isinstance(config.driver, LateralPositionDriver)
         self.config = treadmill
         self.path = config.driver.path
+        half_width = treadmill.belt.half_width
+        if self.path.max_offset > half_width:
+            raise ParameterError(
+                f"the target path reaches {self.path.max_offset:g} m, beyond the belt's half "
+                f"width {half_width:g} m"
+            )
         body = config.plant_vehicle.body
         belt = treadmill.belt
         self.footprint = np.array(
@@ -220,8 +222,6 @@ class TreadmillWorld(Stage):
         self.margin = np.zeros(n_envs)
         self.off = np.zeros(n_envs, bool)
         self.target = np.zeros(n_envs)
-        self.episode_speed = np.zeros(n_envs)
-        self.signal_offset = kernel.SIGNAL_CHANNELS
         self._info_rows: NDArray[np.int64] | None = None
         self._obs_columns = (0, 0)
         self._speeds = speed_table(treadmill.speed_profile, self.dt, self.horizon)
@@ -244,59 +244,12 @@ class TreadmillWorld(Stage):
         }
 
     # ------------------------------------------------------------- reset
-    def episode_source(
-        self,
-        i: int,
-        speed: float,
-        driver_rng: np.random.Generator,
-        noise: np.random.Generator | None,
-        channels: int,
-    ) -> tuple[SignalSource, float]:
-        """Draw env ``i``'s target path; return its signal source and speed at t = 0.
-
-        Parameters
-        ----------
-        i : int
-            Env index.
-        speed : float
-            The episode's drawn speed [m/s] (used without a speed profile).
-        driver_rng : numpy.random.Generator
-            Draws the path.
-        noise : numpy.random.Generator or None
-            The episode's sensor noise.
-        channels : int
-            Signal channels of the core.
-
-        Returns
-        -------
-        source : callable
-            The episode's signals (the path at the world's channels, the noise).
-        speed : float
-            Speed at t = 0 [m/s].
-        """
-        path = self.path.episode(driver_rng)
-        half_width = self.config.belt.half_width
-        if path.max_offset > half_width:
-            raise ParameterError(
-                f"the target path reaches {path.max_offset:g} m, beyond the belt's half width "
-                f"{half_width:g} m"
-            )
+    def start_speed(self, speeds: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return the episodes' speeds at t = 0 [m/s]: the speed profile's, else ``speeds``."""
         profile = self.config.speed_profile
-        if profile is not None:
-            speed = float(profile.at(np.zeros(1))[0])
-        self.episode_speed[i] = speed
-        first, dt = self.signal_offset, self.dt
-
-        def source(start: int, count: int) -> NDArray[np.float64]:
-            out = np.zeros((count, channels))
-            out[:, first : first + 3] = np.stack(
-                path.position(np.arange(start, start + count) * dt), 1
-            )
-            if noise is not None:
-                out[:, kernel.SIGNAL_NOISE] = noise.standard_normal(count)
-            return out
-
-        return source, speed
+        if profile is None:
+            return speeds
+        return np.full(speeds.shape, float(profile.at(np.zeros(1))[0]))
 
     def reset(self, core: CoreView, mask: NDArray[np.bool_]) -> None:
         """Put the envs in ``mask`` at the set point on a belt running at their speed."""
@@ -375,11 +328,10 @@ class LateralDriver(Stage):
 
     def command(self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]) -> None:
         """Write the coming period's front command (before saturation) of the listed envs."""
-        drv, signals = self.driver, core.signals
+        drv = self.driver
         args = (
-            rows, core.env, core.steps, signals.values, signals.start, self.world.signal_offset,
-            pose, self._gain, self._gain_speed, drv.natural_frequency, drv.damping,
-            self.world.target,
+            rows, core.env, core.steps, core.streams, self.world.dt, pose, self._gain,
+            self._gain_speed, drv.natural_frequency, drv.damping, self.world.target,
         )  # fmt: skip
         if _drive(*args):
             self._update_gains(core, rows)

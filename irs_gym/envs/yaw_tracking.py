@@ -1,4 +1,4 @@
-"""``IRS/YawTracking-v0`` and ``IRS/BicycleYaw-v0``: rear-steer yaw-rate tracking.
+"""``IRS/YawTracking-v1`` and ``IRS/BicycleYaw-v1``: rear-steer yaw-rate tracking.
 
 The single env is a batch of one of :class:`~irs_gym.envs.core.YawTrackingCore`,
 the same code the native vector env runs with N envs.
@@ -87,7 +87,7 @@ def check_action(action: Any, n_envs: int) -> NDArray[np.float64]:
 
 
 class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
-    r"""Rear-steer yaw-rate tracking on the full IRS steer chain (``IRS/YawTracking-v0``).
+    r"""Rear-steer yaw-rate tracking on the full IRS steer chain (``IRS/YawTracking-v1``).
 
     ## Description
 
@@ -155,20 +155,21 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     Defaults ``error_scale = 0.05``, ``w_u = 0.01``, ``w_du = 0.1``: an
     error of 5 % of the full-command yaw rate costs 1 per step. The terms
     are in ``info`` (``reward_tracking``, ``reward_effort``,
-    ``reward_rate``, each <= 0). Mean reward per step at 3 m/s, on the
-    paper's 0.5 Hz sine and on the default random driver (10 episodes):
-    zero action -0.38 and -2.0; yaw-rate feedback ``u = 1 V/(rad/s) * (r -
-    r_ref)`` -0.04 and -0.71; the scripted DAC of ``baselines`` -0.00 and
-    -0.17 (``tests/envs/test_yaw_tracking.py`` checks zero vs feedback).
+    ``reward_rate``, each <= 0). Yaw-rate feedback earns more than a zero
+    action (``tests/envs/test_yaw_tracking.py`` checks it).
 
     ## Starting state
 
     At rest: zero lateral velocity, yaw rate, heading, lateral position,
     steer angles and rates, an empty delay line, the reference at rest.
-    Per episode the env draws from ``np_random``, each from its own child
-    seed: the speed (when ``speed`` is a range), the as-built car
-    (``randomize``), the driver's maneuver (randomized drivers) and the
-    sensor noise.
+    Randomness is counter-based: ``reset(seed=s)`` draws the env's 64-bit
+    key from ``np_random`` and sets its episode number to 0, every later
+    ``reset()`` adds 1, and the speed (when ``speed`` is a range), the
+    as-built car (``randomize``), the driver's maneuver (randomized drivers)
+    and the sensor noise of each step are functions of (key, episode, step),
+    each from its own stream (:mod:`irs_gym.envs.signals`). So the same seed
+    gives the same episodes, and a vector env seeded ``s`` equals single envs
+    seeded ``s, s + 1, ...``.
 
     ## Episode end
 
@@ -259,6 +260,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Version history
 
+    * v1: the driver commands and the sensor noise come from a counter-based
+      random stream inside the compiled step (no per-episode precomputation): the same
+      seed gives different episodes than v0; the task, options and spaces are unchanged;
+      ``-v0`` raises.
     * v0: initial release.
     """
 
@@ -266,7 +271,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         "render_modes": ["human", "rgb_array"],
         "render_fps": RENDER_FPS,
     }
-    ENV_NAME: ClassVar[str] = "IRS/YawTracking-v0"
+    ENV_NAME: ClassVar[str] = "IRS/YawTracking-v1"
     DEFAULTS: ClassVar[dict[str, Any]] = {}
     TREADMILL: ClassVar[bool] = False
 
@@ -322,7 +327,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         ----------
         config : YawTrackingConfig or None
             A ready configuration (then ``options`` must be empty); on the
-            treadmill exactly when the env is ``IRS/Treadmill-v0``.
+            treadmill exactly when the env is ``IRS/Treadmill-v1``.
         options : dict
             The keyword options.
 
@@ -343,7 +348,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if (config.treadmill is not None) != cls.TREADMILL:
             where = "needs a treadmill configuration" if cls.TREADMILL else "takes no treadmill"
             raise ParameterError(
-                f"{cls.ENV_NAME} {where} (IRS/Treadmill-v0 is the treadmill env); "
+                f"{cls.ENV_NAME} {where} (IRS/Treadmill-v1 is the treadmill env); "
                 f"got config.treadmill={config.treadmill!r}"
             )
         return config
@@ -421,7 +426,7 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
 
 class BicycleYawEnv(YawTrackingEnv):
-    r"""The same task on the bare bicycle model (``IRS/BicycleYaw-v0``).
+    r"""The same task on the bare bicycle model (``IRS/BicycleYaw-v1``).
 
     Identical to :class:`YawTrackingEnv` (see it for the action, observation,
     reward, info and options) except for the chain default
@@ -436,8 +441,12 @@ class BicycleYawEnv(YawTrackingEnv):
 
     ## Version history
 
+    * v1: the driver commands and the sensor noise come from a counter-based
+      random stream inside the compiled step (no per-episode precomputation): the same
+      seed gives different episodes than v0; the task, options and spaces are unchanged;
+      ``-v0`` raises.
     * v0: initial release.
     """
 
-    ENV_NAME: ClassVar[str] = "IRS/BicycleYaw-v0"
+    ENV_NAME: ClassVar[str] = "IRS/BicycleYaw-v1"
     DEFAULTS: ClassVar[dict[str, Any]] = {"chain": "ideal"}

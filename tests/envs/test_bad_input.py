@@ -24,7 +24,7 @@ from irs_gym.validation import ParameterError
 )
 def test_out_of_range_options_are_refused_naming_the_option_and_its_range(option, value, message):
     with pytest.raises(ParameterError, match=message):
-        gym.make("IRS/YawTracking-v0", **{option: value})
+        gym.make("IRS/YawTracking-v1", **{option: value})
 
 
 def test_the_option_bounds_are_the_documented_ones():
@@ -33,14 +33,14 @@ def test_the_option_bounds_are_the_documented_ones():
     assert "(0, 86400]" in doc and "[0, 1000]" in doc and "(0, 100]" in doc  # noqa: PT018
 
 
-def test_a_long_episode_does_not_allocate_its_whole_signal_table():
-    env = gym.make("IRS/YawTracking-v0", episode_length=3600.0, max_episode_steps=360_000)
-    signals = env.unwrapped.core.signals
-    assert signals.values.nbytes <= 2048 * 3 * 8  # one block, not 360k steps
+def test_a_long_episode_allocates_no_signal_table():
+    env = gym.make("IRS/YawTracking-v1", episode_length=3600.0, max_episode_steps=360_000)
+    streams = env.unwrapped.core.streams
+    assert sum(a.nbytes for a in streams) <= 1024  # a few numbers per env, not 360k steps
     env.reset(seed=0)
-    for _ in range(2100):  # past the first block: the next one is computed
-        env.step(np.zeros(1, np.float32))
-    assert signals.start[0] > 0
+    for _ in range(2100):  # past what an old block held: the stream has no end
+        obs, *_ = env.step(np.zeros(1, np.float32))
+    assert np.isfinite(obs).all()
 
 
 @pytest.mark.parametrize(
@@ -56,14 +56,14 @@ def test_a_long_episode_does_not_allocate_its_whole_signal_table():
     ],
 )
 def test_bad_actions_are_refused_with_a_clear_error(action, message):
-    env = gym.make("IRS/YawTracking-v0").unwrapped
+    env = gym.make("IRS/YawTracking-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ParameterError, match=message):
         env.step(action)
 
 
 def test_a_vector_env_refuses_a_step_before_reset_like_the_single_env():
-    vec = gym.make_vec("IRS/YawTracking-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    vec = gym.make_vec("IRS/YawTracking-v1", num_envs=3, vectorization_mode="vector_entry_point")
     with pytest.raises(gym.error.ResetNeeded, match=r"never reset"):
         vec.step(np.zeros((3, 1), np.float32))
     vec.reset(seed=0, options={"reset_mask": np.array([True, False, True])})
@@ -71,6 +71,6 @@ def test_a_vector_env_refuses_a_step_before_reset_like_the_single_env():
         vec.step(np.zeros((3, 1), np.float32))
     vec.reset(seed=0)
     vec.step(np.zeros((3, 1), np.float32))
-    single = gym.make("IRS/YawTracking-v0")
+    single = gym.make("IRS/YawTracking-v1")
     with pytest.raises(gym.error.ResetNeeded):
         single.step(np.zeros(1, np.float32))

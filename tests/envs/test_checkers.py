@@ -40,7 +40,7 @@ def test_sb3_checker_passes(env_id, options):
 
 @pytest.mark.filterwarnings(f"ignore:{HEADLESS_HUMAN}:UserWarning")
 def test_both_checkers_pass_on_the_treadmill_env_with_a_speed_ramp():
-    env = gym.make("IRS/Treadmill-v0", speed_profile="ramp")
+    env = gym.make("IRS/Treadmill-v1", speed_profile="ramp")
     gymnasium_check_env(env.unwrapped)
     sb3_check_env(env, warn=True)
     sb3_check_env(irs_gym.envs.TreadmillEnv(speed_profile="ramp"), warn=True)

@@ -68,7 +68,7 @@ def test_a_drawn_delay_is_whole_plant_steps_between_its_bounds():
 
 def test_envs_with_drawn_delays_run_each_car_at_its_own_delay():
     vec = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=6,
         vectorization_mode="vector_entry_point",
         randomize={"delay": (1.0, 25 / 15)},
@@ -105,7 +105,7 @@ def test_bad_ranges_are_refused_naming_the_field(value, message):
 
 
 def test_the_presets_are_reachable_by_name_through_the_env_option():
-    env = gym.make("IRS/YawTracking-v0", randomize="as_built_ood")
+    env = gym.make("IRS/YawTracking-v1", randomize="as_built_ood")
     assert env.unwrapped.config.randomize == AS_BUILT_OOD
     assert env.unwrapped.core.plant.history == 3  # 25 ms of delay fit
     assert Randomization.parse("as_built") == AS_BUILT

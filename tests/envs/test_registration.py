@@ -19,9 +19,9 @@ from irs_gym.envs import (
 )
 
 EXPECTED = {
-    "IRS/YawTracking-v0": (YawTrackingEnv, YawTrackingVectorEnv),
-    "IRS/BicycleYaw-v0": (BicycleYawEnv, BicycleYawVectorEnv),
-    "IRS/Treadmill-v0": (TreadmillEnv, TreadmillVectorEnv),
+    "IRS/YawTracking-v1": (YawTrackingEnv, YawTrackingVectorEnv),
+    "IRS/BicycleYaw-v1": (BicycleYawEnv, BicycleYawVectorEnv),
+    "IRS/Treadmill-v1": (TreadmillEnv, TreadmillVectorEnv),
 }
 
 
@@ -43,7 +43,7 @@ def test_ids_resolve_in_a_fresh_interpreter_without_importing_irs_gym():
     code = (
         "import gymnasium as gym\n"
         "for i in ('YawTracking', 'BicycleYaw', 'Treadmill'):\n"
-        "    env = gym.make(f'irs_gym:IRS/{i}-v0')\n"
+        "    env = gym.make(f'irs_gym:IRS/{i}-v1')\n"
         "    env.reset(seed=0)\n"
         "print('ok')\n"
     )
@@ -56,4 +56,21 @@ def test_reimporting_does_not_register_twice():
     import importlib
 
     importlib.reload(irs_gym)  # would warn (an error under pytest) if registered again
-    assert tuple(k for k in gym.registry if k.startswith("IRS/")) == irs_gym.ENV_IDS
+    ids = tuple(k for k in gym.registry if k.startswith("IRS/"))
+    assert ids == irs_gym.ENV_IDS + irs_gym.REMOVED_IDS
+
+
+@pytest.mark.parametrize("env_id", irs_gym.REMOVED_IDS)
+def test_v0_ids_raise_naming_v1_and_why(env_id):
+    new = env_id.replace("-v0", "-v1")
+    # (Gymnasium warns that a newer version exists; the entry point says why.)
+    with (
+        pytest.warns(DeprecationWarning, match="out of date"),
+        pytest.raises(gym.error.DeprecatedEnv, match=f"use {new}.*random stream"),
+    ):
+        gym.make(env_id)
+    with (
+        pytest.warns(DeprecationWarning, match="out of date"),
+        pytest.raises(gym.error.DeprecatedEnv, match=f"use {new}"),
+    ):
+        gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")

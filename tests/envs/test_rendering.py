@@ -27,7 +27,7 @@ def test_rgb_array_render_returns_a_uint8_frame_of_the_documented_shape(env_id):
 
 
 def test_treadmill_frame_shows_the_belt_and_the_car():
-    env = gym.make("IRS/Treadmill-v0", render_mode="rgb_array")
+    env = gym.make("IRS/Treadmill-v1", render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()
     grey = np.all(frame == [217, 217, 217], axis=-1)  # the belt's face colour
@@ -38,7 +38,7 @@ def test_treadmill_frame_shows_the_belt_and_the_car():
 
 def test_vector_env_renders_one_frame_per_env():
     vec = gym.make_vec(
-        "IRS/Treadmill-v0",
+        "IRS/Treadmill-v1",
         num_envs=2,
         vectorization_mode="vector_entry_point",
         render_mode="rgb_array",
@@ -51,7 +51,7 @@ def test_vector_env_renders_one_frame_per_env():
 
 
 def test_no_traces_are_kept_without_a_render_mode():
-    env = gym.make("IRS/YawTracking-v0")
+    env = gym.make("IRS/YawTracking-v1")
     assert env.unwrapped.core.keep_traces == 0
     assert not hasattr(env.unwrapped.core, "traces")
 
@@ -67,7 +67,7 @@ def test_render_without_mode_warns_and_returns_none():
     matplotlib.get_backend().lower() not in {"agg"}, reason="a display is available"
 )
 def test_human_mode_headless_warns_once_and_keeps_running():
-    env = gym.make("IRS/YawTracking-v0", render_mode="human")
+    env = gym.make("IRS/YawTracking-v1", render_mode="human")
     with pytest.warns(UserWarning, match="interactive matplotlib backend"):
         env.reset(seed=0)
     for _ in range(3):

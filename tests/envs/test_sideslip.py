@@ -42,7 +42,7 @@ def _run(env: gym.Env, seed: int = 0, steps: int = 1000):
 
 
 def test_without_a_limit_the_sliding_car_runs_the_whole_episode():
-    rewards, infos, terminated, truncated = _run(gym.make("IRS/YawTracking-v0", **SLIDING))
+    rewards, infos, terminated, truncated = _run(gym.make("IRS/YawTracking-v1", **SLIDING))
     assert truncated
     assert not terminated
     assert len(rewards) == 1000
@@ -54,7 +54,7 @@ def test_without_a_limit_the_sliding_car_runs_the_whole_episode():
 
 def test_the_episode_terminates_on_the_step_the_sideslip_passes_the_limit():
     limit = 0.35
-    env = gym.make("IRS/YawTracking-v0", sideslip_limit=limit, **SLIDING)
+    env = gym.make("IRS/YawTracking-v1", sideslip_limit=limit, **SLIDING)
     rewards, infos, terminated, truncated = _run(env)
     assert terminated
     assert not truncated
@@ -71,26 +71,26 @@ def test_the_episode_terminates_on_the_step_the_sideslip_passes_the_limit():
     rest = last["reward_tracking"] + last["reward_effort"] + last["reward_rate"]
     assert rewards[-1] == pytest.approx(rest + last["reward_spin"], rel=1e-12)
     # Up to the spin the episode is the one without a limit, to the bit.
-    free, free_infos, _, _ = _run(gym.make("IRS/YawTracking-v0", **SLIDING))
+    free, free_infos, _, _ = _run(gym.make("IRS/YawTracking-v1", **SLIDING))
     np.testing.assert_array_equal(rewards[:-1], free[: len(rewards) - 1])
     assert [i["yaw_rate"] for i in infos] == [i["yaw_rate"] for i in free_infos[: len(infos)]]
 
 
 def test_spinning_out_costs_ten_per_step_left():
     # A policy that tracks at a cost below the penalty per step (here the
-    # car at 3 m/s with linear tires, which never spins) loses by spinning
-    # out: the penalty of the steps left exceeds their rewards.
-    rewards, _, _, _ = _run(gym.make("IRS/YawTracking-v0"))
+    # paper's sine at 3 m/s with linear tires, which never spin) loses by
+    # spinning out: the penalty of the steps left exceeds their rewards.
+    rewards, _, _, _ = _run(gym.make("IRS/YawTracking-v1", driver="sine"))
     assert rewards.min() > -10.0
-    spun, infos, _, _ = _run(gym.make("IRS/YawTracking-v0", sideslip_limit=0.35, **SLIDING))
+    spun, infos, _, _ = _run(gym.make("IRS/YawTracking-v1", sideslip_limit=0.35, **SLIDING))
     left = 1000 - len(spun)
     assert infos[-1]["reward_spin"] < rewards[len(spun) :].sum()
     assert infos[-1]["reward_spin"] == -10.0 * left
 
 
 def test_a_limit_the_car_never_reaches_changes_nothing():
-    limited, infos, terminated, _ = _run(gym.make("IRS/YawTracking-v0", sideslip_limit=0.5))
-    free, free_infos, _, _ = _run(gym.make("IRS/YawTracking-v0"))
+    limited, infos, terminated, _ = _run(gym.make("IRS/YawTracking-v1", sideslip_limit=0.5))
+    free, free_infos, _, _ = _run(gym.make("IRS/YawTracking-v1"))
     assert not terminated
     np.testing.assert_array_equal(limited, free)
     for a, b in zip(infos, free_infos, strict=True):
@@ -102,10 +102,10 @@ def test_a_limit_the_car_never_reaches_changes_nothing():
 def test_vector_env_spins_out_as_the_single_envs_do():
     n, options = 3, {"sideslip_limit": 0.35, **SLIDING}
     venv = gym.make_vec(
-        "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point", **options
+        "IRS/YawTracking-v1", num_envs=n, vectorization_mode="vector_entry_point", **options
     )
     venv.reset(seed=[0, 1, 2])
-    single = [_run(gym.make("IRS/YawTracking-v0", **options), seed=s) for s in range(n)]
+    single = [_run(gym.make("IRS/YawTracking-v1", **options), seed=s) for s in range(n)]
     ends = [len(s[0]) for s in single]
     for k in range(max(ends)):
         _, reward, terminated, _, info = venv.step(np.zeros((n, 1), np.float32))
@@ -116,7 +116,7 @@ def test_vector_env_spins_out_as_the_single_envs_do():
                 assert info["sideslip"][i] == single[i][1][k + 1]["sideslip"]
 
 
-@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v0", "IRS/BicycleYaw-v0", "IRS/Treadmill-v0"])
+@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"])
 def test_env_checker_passes_with_a_limit(env_id):
     check_env(gym.make(env_id, sideslip_limit=0.3).unwrapped, skip_render_check=True)
 
@@ -124,10 +124,10 @@ def test_env_checker_passes_with_a_limit(env_id):
 @pytest.mark.parametrize("value", [0.0, -0.1, 2.0, math.nan, math.inf, "big"])
 def test_bad_limits_raise_naming_the_option(value):
     with pytest.raises(ValueError, match="sideslip_limit"):
-        gym.make("IRS/YawTracking-v0", sideslip_limit=value)
+        gym.make("IRS/YawTracking-v1", sideslip_limit=value)
 
 
 @pytest.mark.parametrize("value", [-1.0, math.nan])
 def test_bad_penalties_raise_naming_the_option(value):
     with pytest.raises(ValueError, match="sideslip_penalty"):
-        gym.make("IRS/YawTracking-v0", sideslip_limit=0.3, sideslip_penalty=value)
+        gym.make("IRS/YawTracking-v1", sideslip_limit=0.3, sideslip_penalty=value)

@@ -23,7 +23,7 @@ from irs_gym.vehicles import GRAVITY
 
 def _episode(n_steps: int, rear: np.ndarray | None = None, **options):
     # Info rows of one episode with the given rear actions (default 0).
-    env = gym.make("IRS/YawTracking-v0", **options)
+    env = gym.make("IRS/YawTracking-v1", **options)
     _, info = env.reset(seed=1)
     rows = []
     for k in range(n_steps):
@@ -42,7 +42,7 @@ def _column(rows, name):
 # ------------------------------------------------------------------ options
 def test_tire_options_reach_the_chain_and_the_chassis():
     env = gym.make(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         tire_model="pacejka",
         tire_shape=1.6,
         friction_coefficient=0.4,
@@ -62,14 +62,14 @@ def test_tire_options_reach_the_chain_and_the_chassis():
 
 
 def test_defaults_keep_the_linear_tire_and_the_catalogue_friction():
-    config = gym.make("IRS/YawTracking-v0").unwrapped.config
+    config = gym.make("IRS/YawTracking-v1").unwrapped.config
     assert config.chain.tire_model == "linear"
     assert config.plant_vehicle.chassis.friction_coefficient == 1.0
 
 
 def test_friction_override_applies_to_a_separate_as_built_car():
     config = gym.make(
-        "IRS/YawTracking-v0", plant_vehicle="irs3", friction_coefficient=0.7
+        "IRS/YawTracking-v1", plant_vehicle="irs3", friction_coefficient=0.7
     ).unwrapped.config
     assert config.plant_vehicle.name == "irs3"
     assert config.plant_vehicle.chassis.friction_coefficient == 0.7
@@ -87,7 +87,7 @@ def test_friction_override_applies_to_a_separate_as_built_car():
 )
 def test_bad_tire_options_raise_naming_the_option(options, match):
     with pytest.raises(ValueError, match=match):
-        gym.make("IRS/YawTracking-v0", **options)
+        gym.make("IRS/YawTracking-v1", **options)
 
 
 # --------------------------------------------------------------- behaviour
@@ -175,7 +175,7 @@ def test_nonlinear_tire_vector_env_equals_single_envs():
         batch.append(obs)
     venv.close()
     for i in range(3):
-        env = gym.make("IRS/YawTracking-v0", **options)
+        env = gym.make("IRS/YawTracking-v1", **options)
         single = [env.reset(seed=7 + i)[0]]
         for a in actions:
             single.append(env.step(a[i])[0])
@@ -186,5 +186,5 @@ def test_nonlinear_tire_vector_env_equals_single_envs():
 
 def test_tire_options_work_with_an_explicit_chain_config():
     chain = ChainConfig(rate_limit=False)
-    config = gym.make("IRS/YawTracking-v0", chain=chain, tire_model="brush").unwrapped.config
+    config = gym.make("IRS/YawTracking-v1", chain=chain, tire_model="brush").unwrapped.config
     assert config.chain == ChainConfig(rate_limit=False, tire_model="brush")

@@ -40,7 +40,7 @@ def test_ppo_trains_in_subprocesses_that_find_the_ids_on_their_own():
     # The child processes (forkserver/spawn) import nothing from this test:
     # the "irs_gym:" prefix makes gymnasium import irs_gym, which registers.
     vec = make_vec_env(
-        "irs_gym:IRS/YawTracking-v0",
+        "irs_gym:IRS/YawTracking-v1",
         n_envs=2,
         vec_env_cls=SubprocVecEnv,
         vec_env_kwargs={"start_method": "spawn"},

@@ -1,10 +1,10 @@
-"""The envs reproduce the trajectories recorded before the compiled control period.
+"""The envs reproduce the recorded trajectories (the ``-v1`` streams).
 
-``tests/fixtures/trajectories.npz`` holds eight closed-loop runs recorded on
-the lifted-map core (see ``tests/fixtures/trajectory_cases.py``). The compiled
-core computes each plant step instead of lifting the period, a different
-floating-point order, so the runs agree to 1e-9 of each signal's range, not
-to the bit.
+``tests/fixtures/trajectories.npz`` holds eight closed-loop runs (see
+``tests/fixtures/trajectory_cases.py``): it pins the random streams (driver
+commands, target paths, sensor noise, speeds, as-built cars) and the
+dynamics. The runs agree to 1e-9 of each signal's range (room for a
+compiler's floating-point order, not for a changed stream).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def recorded():
 
 
 @pytest.mark.parametrize("name", sorted(cases.CASES))
-def test_trajectories_match_the_recorded_lifted_map_core(name, recorded):
+def test_trajectories_match_the_recorded_ones(name, recorded):
     env_id, options, n_envs = cases.CASES[name]
     now = cases.run_case(env_id, options, n_envs)
     assert set(now) == {key.split("/", 1)[1] for key in recorded if key.startswith(name + "/")}

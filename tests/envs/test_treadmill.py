@@ -1,4 +1,4 @@
-"""IRS/Treadmill-v0: belt underneath, speed profiles, lateral driver."""
+"""IRS/Treadmill-v1: belt underneath, speed profiles, lateral driver."""
 
 from __future__ import annotations
 
@@ -45,17 +45,17 @@ def test_treadmill_env_adds_belt_pose_and_target_to_the_observation():
 
 
 def test_treadmill_id_is_the_yaw_tracking_env_composed_with_the_treadmill_stages():
-    env = gym.make("IRS/Treadmill-v0")
+    env = gym.make("IRS/Treadmill-v1")
     assert isinstance(env.unwrapped, TreadmillEnv)
     assert isinstance(env.unwrapped, YawTrackingEnv)
     stages = env.unwrapped.core.stages
     assert stages.world is not None and stages.driver is not None  # noqa: PT018
-    plain = gym.make("IRS/YawTracking-v0").unwrapped.core.stages
+    plain = gym.make("IRS/YawTracking-v1").unwrapped.core.stages
     assert not plain.active
 
 
 def test_lateral_driver_follows_the_lane_changes_and_the_belt_holds_the_car():
-    env = gym.make("IRS/Treadmill-v0", driver_options={"path": "lane_change"})
+    env = gym.make("IRS/Treadmill-v1", driver_options={"path": "lane_change"})
     out = run(env, 1000)
     assert not any(term for _, term, _, _ in out)
     info = [i for _, _, _, i in out]
@@ -74,7 +74,7 @@ def test_lateral_driver_follows_the_lane_changes_and_the_belt_holds_the_car():
 
 def test_speed_follows_the_profile_and_the_reference_follows_the_speed():
     profile = SpeedSteps(times=(0.0, 1.0), speeds=(3.0, 3.6))
-    env = gym.make("IRS/Treadmill-v0", speed_profile=profile, episode_length=2.0)
+    env = gym.make("IRS/Treadmill-v1", speed_profile=profile, episode_length=2.0)
     out = run(env, 200)
     info = [i for _, _, _, i in out]
     speeds = np.array([i["speed"] for i in info])
@@ -104,7 +104,7 @@ def test_leaving_the_belt_terminates_with_the_off_belt_penalty():
     # A path that stays on the belt but a driver too slow to stop a strong
     # rear steer: the car drifts off sideways.
     env = gym.make(
-        "IRS/Treadmill-v0",
+        "IRS/Treadmill-v1",
         driver_options={"path": LaneChangePath(offset=0.0), "natural_frequency": 0.05},
         off_belt_penalty=2.0,
     )
@@ -129,7 +129,7 @@ def test_leaving_the_belt_terminates_with_the_off_belt_penalty():
 
 
 def test_sensor_arm_pose_is_what_the_driver_and_the_observation_see():
-    env = gym.make("IRS/Treadmill-v0", sensor_arm=1024, driver_options={"path": "lane_change"})
+    env = gym.make("IRS/Treadmill-v1", sensor_arm=1024, driver_options={"path": "lane_change"})
     layout = env.unwrapped.observation_layout
     env.reset(seed=0)
     for _ in range(200):
@@ -148,7 +148,7 @@ def test_treadmill_env_passes_its_options_and_rejects_bad_ones():
     assert cfg.belt.length == 3.0
     with pytest.raises(ValueError, match="already on the treadmill"):
         treadmill_config(env.config)
-    with pytest.raises(ValueError, match="IRS/Treadmill-v0 option"):
+    with pytest.raises(ValueError, match="IRS/Treadmill-v1 option"):
         TreadmillEnv(sped_profile=3.0)
     with pytest.raises(ValueError, match="needs a treadmill configuration"):
         TreadmillEnv(config=YawTrackingEnv().config)
@@ -159,17 +159,17 @@ def test_treadmill_env_passes_its_options_and_rejects_bad_ones():
     with pytest.raises(ValueError, match="'lateral' or a LateralPositionDriver"):
         TreadmillEnv(driver="sine")
     with pytest.raises(ValueError, match="speed_profile must be"):
-        gym.make("IRS/Treadmill-v0", speed_profile="zigzag")
-    with pytest.raises(ValueError, match="IRS/Treadmill-v0 option"):
-        gym.make("IRS/Treadmill-v0", sped=3.0)
+        gym.make("IRS/Treadmill-v1", speed_profile="zigzag")
+    with pytest.raises(ValueError, match="IRS/Treadmill-v1 option"):
+        gym.make("IRS/Treadmill-v1", sped=3.0)
     with pytest.raises(ValueError, match="beyond the belt's half width"):
-        gym.make("IRS/Treadmill-v0", driver_options={"path": LaneChangePath(offset=0.9)}).reset(
+        gym.make("IRS/Treadmill-v1", driver_options={"path": LaneChangePath(offset=0.9)}).reset(
             seed=0
         )
 
 
 def test_treadmill_episodes_repeat_to_the_bit():
-    a = run(gym.make("IRS/Treadmill-v0", speed_profile="ramp", yaw_rate_noise=0.01), 120, 0.2)
-    b = run(gym.make("IRS/Treadmill-v0", speed_profile="ramp", yaw_rate_noise=0.01), 120, 0.2)
+    a = run(gym.make("IRS/Treadmill-v1", speed_profile="ramp", yaw_rate_noise=0.01), 120, 0.2)
+    b = run(gym.make("IRS/Treadmill-v1", speed_profile="ramp", yaw_rate_noise=0.01), 120, 0.2)
     assert [x[0] for x in a] == [x[0] for x in b]
     assert [x[3]["belt_y"] for x in a] == [x[3]["belt_y"] for x in b]

@@ -8,13 +8,14 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import irs_gym
+from irs_gym.envs.drivers import StepSequenceDriver, SumOfSinesDriver
 
 N = 4
 
 CASES = [
-    ("IRS/YawTracking-v0", {"episode_length": 0.3}),
+    ("IRS/YawTracking-v1", {"episode_length": 0.3}),
     (
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         {
             "episode_length": 0.25,
             "speed": (2.5, 3.5),
@@ -24,10 +25,34 @@ CASES = [
             "history": 3,
         },
     ),
-    ("IRS/BicycleYaw-v0", {"episode_length": 0.2, "driver": "multisine"}),
-    ("IRS/Treadmill-v0", {"episode_length": 0.3, "speed_profile": "ramp"}),
+    ("IRS/BicycleYaw-v1", {"episode_length": 0.2, "driver": "multisine"}),
+    ("IRS/YawTracking-v1", {"episode_length": 0.2, "driver": "sine", "yaw_rate_noise": 0.02}),
+    ("IRS/YawTracking-v1", {"episode_length": 0.2, "driver": "step"}),
+    ("IRS/YawTracking-v1", {"episode_length": 0.2, "driver": "chirp"}),
+    ("IRS/YawTracking-v1", {"episode_length": 0.2, "driver": "lane_change"}),
     (
-        "IRS/Treadmill-v0",
+        "IRS/YawTracking-v1",
+        {"episode_length": 0.2, "driver": "random", "driver_options": {"kinds": "steps"}},
+    ),
+    (
+        "IRS/YawTracking-v1",
+        {
+            "episode_length": 0.2,
+            "driver": SumOfSinesDriver((0.2, 0.5), (0.7, 2.0), (0.0, 1.0)),
+            "sideslip_limit": 0.2,
+        },
+    ),
+    (
+        "IRS/YawTracking-v1",
+        {"episode_length": 0.2, "driver": StepSequenceDriver((0.05, 0.1), (0.5, -0.5))},
+    ),
+    ("IRS/Treadmill-v1", {"episode_length": 0.3, "speed_profile": "ramp"}),
+    (
+        "IRS/Treadmill-v1",
+        {"episode_length": 0.3, "driver_options": {"path": "lane_change"}, "yaw_rate_noise": 0.02},
+    ),
+    (
+        "IRS/Treadmill-v1",
         {"episode_length": 0.3, "sensor_arm": True, "speed_profile": "steps"},
     ),
 ]
@@ -69,9 +94,9 @@ def test_vector_env_equals_single_envs_to_the_bit_with_autoreset(env_id, options
 
 def test_vector_env_spaces_layout_and_properties():
     vec = gym.make_vec(
-        "IRS/YawTracking-v0", num_envs=3, vectorization_mode="vector_entry_point", speed=(2.0, 4.0)
+        "IRS/YawTracking-v1", num_envs=3, vectorization_mode="vector_entry_point", speed=(2.0, 4.0)
     )
-    single = gym.make("IRS/YawTracking-v0", speed=(2.0, 4.0))
+    single = gym.make("IRS/YawTracking-v1", speed=(2.0, 4.0))
     assert vec.single_observation_space == single.observation_space
     assert vec.observation_space.shape == (3, 7)
     assert vec.action_space.shape == (3, 1)
@@ -84,7 +109,7 @@ def test_vector_env_spaces_layout_and_properties():
 
 
 def test_vector_info_holds_per_env_arrays_and_masks():
-    vec = gym.make_vec("IRS/Treadmill-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    vec = gym.make_vec("IRS/Treadmill-v1", num_envs=3, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
     _, _, _, _, info = vec.step(np.zeros((3, 1), np.float32))
     for key in (
@@ -109,7 +134,7 @@ def test_vector_info_holds_per_env_arrays_and_masks():
 
 def test_actions_of_autoresetting_envs_are_ignored_others_must_be_finite():
     vec = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=2,
         vectorization_mode="vector_entry_point",
         episode_length=0.02,
@@ -130,7 +155,7 @@ def test_vector_env_warns_when_max_episode_steps_cuts_the_episode_short():
 
 
 def test_vector_env_rejects_bad_options_and_seeds():
-    with pytest.raises(ValueError, match="unknown IRS/YawTracking-v0 option"):
+    with pytest.raises(ValueError, match="unknown IRS/YawTracking-v1 option"):
         irs_gym.envs.YawTrackingVectorEnv(num_envs=2, sped=3.0)
     with pytest.raises(ValueError, match="num_envs must be"):
         irs_gym.envs.YawTrackingVectorEnv(num_envs=0)
@@ -140,7 +165,7 @@ def test_vector_env_rejects_bad_options_and_seeds():
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
-@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v0", "IRS/Treadmill-v0"])
+@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v1", "IRS/Treadmill-v1"])
 def test_other_autoreset_modes_equal_sync_vector_env_to_the_bit(env_id, mode):
     options = {"episode_length": 0.1, "yaw_rate_noise": 0.01}
     vec = gym.make_vec(

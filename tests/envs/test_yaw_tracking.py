@@ -1,4 +1,4 @@
-"""IRS/YawTracking-v0 and IRS/BicycleYaw-v0: actions, observations, reward, options."""
+"""IRS/YawTracking-v1 and IRS/BicycleYaw-v1: actions, observations, reward, options."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def rollout(env: gym.Env, actions, seed: int = 0):
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_nan_or_infinite_action_raises_value_error_naming_the_action(bad):
-    env = gym.make("IRS/YawTracking-v0")
+    env = gym.make("IRS/YawTracking-v1")
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([bad], np.float32))
@@ -71,7 +71,7 @@ def test_action_is_the_rear_command_over_its_command_limit():
 
 @pytest.mark.parametrize(
     ("env_id", "chain"),
-    [("IRS/YawTracking-v0", ChainConfig()), ("IRS/BicycleYaw-v0", ChainConfig.ideal())],
+    [("IRS/YawTracking-v1", ChainConfig()), ("IRS/BicycleYaw-v1", ChainConfig.ideal())],
 )
 def test_zero_rear_command_reproduces_the_open_loop_plant(env_id, chain):
     # The env with rear command 0 equals a Plant driven by the same front
@@ -164,7 +164,7 @@ def test_yaw_feedback_earns_much_more_than_doing_nothing():
     # The scale makes a reasonable controller earn near 0 per step and the
     # zero action clearly less (paper's 0.5 Hz sine).
     def episode(gain: float) -> float:
-        env = gym.make("IRS/YawTracking-v0", driver="sine")
+        env = gym.make("IRS/YawTracking-v1", driver="sine")
         layout = env.unwrapped.observation_layout
         obs, _ = env.reset(seed=0)
         total, done = 0.0, False
@@ -187,31 +187,37 @@ def test_yaw_feedback_earns_much_more_than_doing_nothing():
 def test_seeded_runs_repeat_to_the_bit_and_seeds_differ():
     kw = {"speed": (2.5, 3.5), "randomize": 0.1, "yaw_rate_noise": 0.02, "sensor_arm": True}
     actions = np.random.default_rng(1).uniform(-1, 1, 150)
-    a, b = (rollout(gym.make("IRS/YawTracking-v0", **kw), actions, seed=7) for _ in range(2))
-    c = rollout(gym.make("IRS/YawTracking-v0", **kw), actions, seed=8)
+    a, b = (rollout(gym.make("IRS/YawTracking-v1", **kw), actions, seed=7) for _ in range(2))
+    c = rollout(gym.make("IRS/YawTracking-v1", **kw), actions, seed=8)
     np.testing.assert_array_equal(np.array(a["obs"]), np.array(b["obs"]))
     assert a["reward"] == b["reward"]
     assert not np.array_equal(np.array(a["obs"]), np.array(c["obs"]))
 
 
-def test_reset_without_seed_continues_the_generator():
+def _front_commands(env: YawTrackingEnv, seed: int | None, steps: int = 50) -> np.ndarray:
+    # The observed front commands of an episode under a zero action.
+    obs, _ = env.reset(seed=seed)
+    out = [obs[3]]
+    for _ in range(steps):
+        obs, *_ = env.step(np.zeros(1, np.float32))
+        out.append(obs[3])
+    return np.array(out)
+
+
+def test_reset_without_seed_starts_the_next_episode_of_the_stream():
     env = YawTrackingEnv()
-    env.reset(seed=3)
-    first = env.core.signals.values[0, :50, 0].copy()
-    env.reset()
-    second = env.core.signals.values[0, :50, 0].copy()
+    first = _front_commands(env, 3)
+    assert env.core.streams.episodes[0] == 0
+    second = _front_commands(env, None)
+    assert env.core.streams.episodes[0] == 1
     assert not np.array_equal(first, second)
-    env.reset(seed=3)
-    np.testing.assert_array_equal(env.core.signals.values[0, :50, 0], first)
+    np.testing.assert_array_equal(_front_commands(env, 3), first)
+    np.testing.assert_array_equal(_front_commands(env, None), second)
 
 
 def test_noise_does_not_change_the_drawn_maneuver():
     quiet, noisy = YawTrackingEnv(), YawTrackingEnv(yaw_rate_noise=0.05)
-    quiet.reset(seed=11)
-    noisy.reset(seed=11)
-    np.testing.assert_array_equal(
-        quiet.core.signals.values[0, :, 0], noisy.core.signals.values[0, :, 0]
-    )
+    np.testing.assert_array_equal(_front_commands(quiet, 11), _front_commands(noisy, 11))
 
 
 # ---------------------------------------------------------------- options
@@ -283,7 +289,7 @@ def test_history_option_extends_the_observation():
     ("steps", "period", "length"), [(300, 0.01, 3.0), (100, 0.02, 2.0), (50, 0.005, 0.25)]
 )
 def test_episode_length_and_control_period_give_the_right_truncation(steps, period, length):
-    env = gym.make("IRS/YawTracking-v0", control_period=period, episode_length=length)
+    env = gym.make("IRS/YawTracking-v1", control_period=period, episode_length=length)
     env.reset(seed=0)
     for k in range(1, steps + 1):
         _, _, terminated, truncated, info = env.step(ZERO)
@@ -293,7 +299,7 @@ def test_episode_length_and_control_period_give_the_right_truncation(steps, peri
 
 
 def test_longer_episodes_run_to_episode_length_with_max_episode_steps():
-    env = gym.make("IRS/YawTracking-v0", episode_length=12.0, max_episode_steps=1200)
+    env = gym.make("IRS/YawTracking-v1", episode_length=12.0, max_episode_steps=1200)
     env.reset(seed=0)
     truncated, k = False, 0
     while not truncated:
@@ -315,7 +321,7 @@ def test_chain_options_switch_rate_limit_and_saturation_off():
 
 
 def test_bicycle_env_has_ideal_steer_no_delay_and_an_ideal_steer_reference():
-    env = gym.make("IRS/BicycleYaw-v0")
+    env = gym.make("IRS/BicycleYaw-v1")
     cfg = env.unwrapped.config
     assert cfg.chain == ChainConfig.ideal()
     assert cfg.reference.actuator is False
@@ -327,7 +333,7 @@ def test_bicycle_env_has_ideal_steer_no_delay_and_an_ideal_steer_reference():
 
 
 def test_config_exposes_what_the_baselines_need():
-    env = gym.make("IRS/YawTracking-v0", speed=3.5, control_period=0.02)
+    env = gym.make("IRS/YawTracking-v1", speed=3.5, control_period=0.02)
     cfg = env.unwrapped.config
     assert cfg.vehicle.name == "irs2"
     assert cfg.speed == 3.5
@@ -341,7 +347,7 @@ def test_config_exposes_what_the_baselines_need():
 @pytest.mark.parametrize(
     ("options", "match"),
     [
-        ({"drivr": "sine"}, r"unknown IRS/YawTracking-v0 option \['drivr'\]; known:"),
+        ({"drivr": "sine"}, r"unknown IRS/YawTracking-v1 option \['drivr'\]; known:"),
         ({"vehicle": "irs1"}, "no rear steer"),
         ({"vehicle": "nope"}, "unknown vehicle 'nope'"),
         ({"vehicle": "f1tenth"}, "no steer actuator"),
