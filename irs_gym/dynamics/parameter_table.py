@@ -13,13 +13,14 @@ Built rows are also kept in a process-wide cache, so a repeated
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["ParameterTable", "RowBuilder"]
+__all__ = ["BatchedModel", "ParameterTable", "RowBuilder"]
 
 RowBuilder = Callable[[Sequence[tuple[Vehicle, float]]], NDArray[np.float64]]
 """Builds the rows of many (vehicle, speed) pairs at once, shape (len(pairs), columns)."""
@@ -122,3 +123,65 @@ def _cached_rows(
         for k, row in zip(missing, built, strict=True):
             _CACHE[k] = row
     return np.array([_CACHE[k] for k in keys])
+
+
+class BatchedModel:
+    """The skeleton the batched simulators share: per-env vehicles and speeds, rows, arrays.
+
+    :class:`~irs_gym.dynamics.plant.Plant` and
+    :class:`~irs_gym.dynamics.reference.ReferenceModel` are both a batch of
+    ``n_envs`` envs, each with a vehicle and a speed, whose parameter rows a
+    :class:`ParameterTable` holds, and whose storage is one record of arrays
+    (a named tuple with a ``table`` field) that their compiled period takes.
+    This class keeps the three consistent: :meth:`set_speeds` and
+    :meth:`_load` give the changed envs their rows and put a grown table into
+    the record. Subclasses set ``n_envs``, ``_vehicles``, ``_speeds``
+    (``nan`` at first), ``_table`` and ``arrays``.
+
+    Attributes
+    ----------
+    arrays : NamedTuple of ndarray
+        The model's storage as its compiled period takes it (updated in
+        place; a new record when the table grows: read it again after
+        :meth:`set_speeds` or a change of vehicles).
+    """
+
+    n_envs: int
+    arrays: Any
+    _vehicles: list[Vehicle]
+    _speeds: NDArray[np.float64]
+    _table: ParameterTable
+
+    def _new_speeds(self, speeds: NDArray[np.float64]) -> NDArray[np.float64]:
+        # The speeds the rows are built at (a subclass checks them or overrides them).
+        return speeds
+
+    def set_speeds(self, speeds: ArrayLike, mask: ArrayLike | None = None) -> None:
+        """Set the forward speed of every env, or of the envs in ``mask`` [m/s].
+
+        Parameters
+        ----------
+        speeds : float or array_like, shape (n_envs,)
+            New speeds [m/s]. Envs whose speed is unchanged keep their rows.
+        mask : array_like of bool, shape (n_envs,), optional
+            Only these envs change.
+        """
+        new = self._new_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (self.n_envs,)))
+        changed = new != self._speeds
+        if mask is not None:
+            changed &= np.asarray(mask, bool)
+        if changed.any():
+            self._speeds[changed] = new[changed]
+            self._load(np.flatnonzero(changed).tolist())
+
+    def _rows_moved(self) -> None:
+        # Called after rows were assigned (a subclass forgets what it cached of them).
+        return
+
+    def _load(self, indices: list[int]) -> None:
+        # Parameter rows of the listed envs from their vehicle and speed.
+        pairs = [(self._vehicles[i], float(self._speeds[i])) for i in indices]
+        self._table.assign(indices, pairs)
+        self._rows_moved()
+        if self._table.rows is not self.arrays.table:
+            self.arrays = self.arrays._replace(table=self._table.rows)

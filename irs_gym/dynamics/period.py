@@ -43,8 +43,7 @@ envs side by side, one per SIMD lane (the loop over the lanes is the
 innermost, over a workspace laid out lane by lane, which the compiler turns
 into vector instructions); each lane does exactly the scalar arithmetic of
 its env, in the same order, so a batch of N still equals N single runs to the
-bit. At 1024 envs the period took 182 us per call one env at a time and 91 us
-eight at a time (on the 2-core development machine, the other core busy).
+bit (``benchmarks/plant_throughput.py`` measures what the lanes gain).
 
 State and parameters
 --------------------
@@ -64,6 +63,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -73,51 +73,107 @@ from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import clamp_servo
 from irs_gym.dynamics.chain import ChainConfig, chain_matrices
 from irs_gym.dynamics.discretize import zoh
+from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, blocks
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
     "LANES",
+    "LANE_WORK",
     "N_STATES",
+    "PLANT_ROW",
     "TABLE_COLUMNS",
-    "TIRE_LAW_CODES",
     "WORK_SIZE",
+    "PlantArrays",
     "advance_linear",
     "begin_periods",
     "chain_parameter_rows",
     "delay_source",
 ]
 
-N_STATES = 8
+N_STATES = len(PLANT_STATE)
 """Length of an env's chain state ``[v, r, psi, y, delta_f, delta_f', delta_r, delta_r']``."""
 
-# Columns of a parameter row (see chain_parameter_rows).
-PHI = 0  # 64: one plant step's state map, phi[a, b] at PHI + 8 a + b
-GAMMA = 64  # 16: input map, gamma[a, c] at GAMMA + 2 a + c
-RATE_LIMIT = 80  # 2: front, rear [rad/s] (inf: none)
-COMMAND_LIMIT = 82  # 2: front, rear [V]
-ACCEL_STATE = 84  # 8: a_y = ACCEL_STATE . x + ACCEL_INPUT . u
-ACCEL_INPUT = 92  # 2
-GAIN = 94  # 2: steer gains [rad/V]
-CHASSIS = 96  # 9: tires.CHASSIS_PARAMETERS (m, Iz, a, b, Cf, Cr, F_max_f, F_max_r, U)
-SERVO = 105  # 6: angle'' = k_angle angle + k_rate angle' + k_cmd cmd, front then rear
-TABLE_COLUMNS = 111
+PLANT_ROW = blocks(
+    "PlantRow",
+    (
+        ("phi", 64),  # one plant step's state map, phi[a, b] at phi + 8 a + b
+        ("gamma", 16),  # input map, gamma[a, c] at gamma + 2 a + c
+        ("rate_limit", 2),  # front, rear [rad/s] (inf: none)
+        ("command_limit", 2),  # front, rear [V]
+        ("accel_state", 8),  # a_y = accel_state . x + accel_input . u
+        ("accel_input", 2),
+        ("gain", 2),  # steer gains [rad/V]
+        ("chassis", 9),  # tires.CHASSIS_PARAMETERS (m, Iz, a, b, Cf, Cr, F_max_f, F_max_r, U)
+        ("servo", 6),  # angle'' = k_angle angle + k_rate angle' + k_cmd cmd, front then rear
+    ),
+)
+"""The blocks of a plant parameter row (see :func:`chain_parameter_rows`)."""
+PHI, GAMMA, RATE_LIMIT, COMMAND_LIMIT = (
+    PLANT_ROW.phi,
+    PLANT_ROW.gamma,
+    PLANT_ROW.rate_limit,
+    PLANT_ROW.command_limit,
+)
+ACCEL_STATE, ACCEL_INPUT, GAIN = PLANT_ROW.accel_state, PLANT_ROW.accel_input, PLANT_ROW.gain
+CHASSIS, SERVO = PLANT_ROW.chassis, PLANT_ROW.servo
+TABLE_COLUMNS = PLANT_ROW.end
 """Columns of a parameter row."""
-
-TIRE_LAW_CODES: dict[str, int] = {"linear": 0, "brush": 1, "pacejka": 2}
-"""The kernel's code of each tire law (``ChainConfig.tire_model``)."""
 
 LANES = 8
 """Envs :func:`advance_linear` advances side by side (two AVX2 registers of float64)."""
 
-# Rows of advance_linear's workspace, LANES values each.
-_X = 0  # 8: the lanes' states
-_XN = 8  # 8: their states after the plant step
-_P = 16  # the parameter row's columns 0 .. RATE_LIMIT + 1: the maps, the rate limits
-_N_PARAMETERS = RATE_LIMIT + 2
-_INPUTS = _P + _N_PARAMETERS  # 5: commands up to the switch (front, rear), after, the switch
-_HITS = _INPUTS + 5  # 2: plant steps rate-limited, front and rear
-WORK_SIZE = (_HITS + 2) * LANES
+_N_PARAMETERS = RATE_LIMIT + 2  # a lane copies the maps and the rate limits of its row
+LANE_WORK = blocks(
+    "LaneWork",
+    (
+        ("state", N_STATES),  # the lanes' states
+        ("next_state", N_STATES),  # their states after the plant step
+        ("parameters", _N_PARAMETERS),  # the row's columns 0 .. rate_limit + 1
+        ("inputs", 5),  # commands up to the switch (front, rear), after it, the switch step
+        ("hits", 2),  # plant steps rate-limited, front and rear
+    ),
+)
+"""Rows of :func:`advance_linear`'s workspace, :data:`LANES` values each."""
+_X, _XN, _P = LANE_WORK.state, LANE_WORK.next_state, LANE_WORK.parameters
+_INPUTS, _HITS = LANE_WORK.inputs, LANE_WORK.hits
+WORK_SIZE = LANE_WORK.end * LANES
 """Length of :func:`advance_linear`'s float workspace."""
+
+
+class PlantArrays(NamedTuple):
+    """The plant's storage, as the compiled periods take it (one record, updated in place).
+
+    The envs read the state, delay line, flags and readouts in their own
+    compiled step after :meth:`~irs_gym.dynamics.plant.Plant.advance`.
+    ``table`` is replaced when it grows, so read
+    :attr:`~irs_gym.dynamics.plant.Plant.arrays` again after ``set_speeds``
+    or ``set_vehicles``.
+
+    Attributes
+    ----------
+    state : ndarray, shape (n_envs, 8)
+        Chain states (columns :data:`~irs_gym.dynamics.layout.PLANT_STATE`).
+    history : ndarray, shape (n_envs, history + 1, 2)
+        Saturated commands, newest first [V].
+    table : ndarray, shape (m, TABLE_COLUMNS)
+        Parameter rows (blocks :data:`PLANT_ROW`).
+    rows : ndarray of int64, shape (n_envs,)
+        Each env's row of ``table``.
+    delays : ndarray of int64, shape (n_envs,)
+        Each env's delay [plant steps].
+    flags : ndarray, shape (n_envs, 4)
+        The last period's flags (:data:`~irs_gym.dynamics.layout.PLANT_FLAGS`).
+    readouts : ndarray, shape (n_envs, 3)
+        The last period's readouts (:data:`~irs_gym.dynamics.layout.PLANT_READOUTS`).
+    """
+
+    state: NDArray[np.float64]
+    history: NDArray[np.float64]
+    table: NDArray[np.float64]
+    rows: NDArray[np.int64]
+    delays: NDArray[np.int64]
+    flags: NDArray[np.float64]
+    readouts: NDArray[np.float64]
 
 
 # ------------------------------------------------------------------ pieces
@@ -183,8 +239,8 @@ def begin_periods(
             sr = min(max(rear, -lr), lr)
         else:
             sf, sr = front, rear
-        flags[e, 0] = 1.0 if sf != front else 0.0
-        flags[e, 1] = 1.0 if sr != rear else 0.0
+        flags[e, PLANT_FLAGS.front_saturated] = 1.0 if sf != front else 0.0
+        flags[e, PLANT_FLAGS.rear_saturated] = 1.0 if sr != rear else 0.0
         for i in range(n_hist - 1, 0, -1):
             history[e, i, 0] = history[e, i - 1, 0]
             history[e, i, 1] = history[e, i - 1, 1]
@@ -247,18 +303,12 @@ def _lanes_step(work: NDArray, j: float, plant_step: float, rate_limit: bool) ->
 
 @numba.njit(cache=True)
 def advance_linear(
-    state: NDArray,
-    history: NDArray,
+    plant: PlantArrays,
     commands: NDArray,
-    table: NDArray,
-    rows: NDArray,
-    delays: NDArray,
     substeps: int,
     plant_step: float,
     saturate: bool,
     rate_limit: bool,
-    flags: NDArray,
-    readouts: NDArray,
     work: NDArray,
     lane_rows: NDArray,
 ) -> None:
@@ -271,19 +321,14 @@ def advance_linear(
 
     Parameters
     ----------
-    state : ndarray, shape (n_envs, 8)
-        Chain states, advanced in place.
-    history : ndarray, shape (n_envs, H + 1, 2)
-        Saturated commands, newest first; shifted by one and the period's
-        commands written into slot 0 [V].
+    plant : PlantArrays
+        The plant's arrays: ``state`` advanced in place, ``history`` shifted
+        by one and the period's saturated commands written into slot 0 [V],
+        ``flags`` and ``readouts`` written (:data:`PLANT_FLAGS`,
+        :data:`PLANT_READOUTS`); ``table``, ``rows`` and ``delays`` read
+        (each env's ``ceil(delay / substeps) <= H``).
     commands : ndarray, shape (n_envs, 2)
         Front and rear commands [V], before saturation.
-    table : ndarray, shape (m, TABLE_COLUMNS)
-        Parameter rows.
-    rows : ndarray of int64, shape (n_envs,)
-        Each env's row of ``table``.
-    delays : ndarray of int64, shape (n_envs,)
-        Each env's delay [plant steps]; ``ceil(delay / substeps) <= H``.
     substeps : int
         Plant steps per period.
     plant_step : float
@@ -291,12 +336,6 @@ def advance_linear(
     saturate, rate_limit : bool
         Whether the chain saturates commands and rate-limits the servos
         (rate-limit only with servo dynamics).
-    flags : ndarray, shape (n_envs, 4)
-        Out: front/rear saturated (1.0 or 0.0), front/rear fraction of plant
-        steps rate-limited.
-    readouts : ndarray, shape (n_envs, 3)
-        Out: lateral acceleration at the period's end [m/s^2], the commands
-        of its last plant step (front, rear) [V].
     work : ndarray, shape (WORK_SIZE,)
         The lanes' workspace, kept between calls with ``lane_rows``.
     lane_rows : ndarray of int64, shape (2 LANES,)
@@ -305,6 +344,8 @@ def advance_linear(
         all to -1 and 0 whenever ``table`` or ``rows`` change, or ``work``
         is new (the kernel keeps them up to date otherwise).
     """
+    state, history, table, rows = plant.state, plant.history, plant.table, plant.rows
+    delays, flags, readouts = plant.delays, plant.flags, plant.readouts
     begin_periods(history, commands, table, rows, saturate, flags)
     n = state.shape[0]
     last_delay = -1
@@ -360,11 +401,11 @@ def advance_linear(
                 x = work[(_X + k) * LANES + lane]
                 state[e, k] = x
                 accel += table[ri, ACCEL_STATE + k] * x
-            flags[e, 2] = work[_HITS * LANES + lane] / substeps
-            flags[e, 3] = work[(_HITS + 1) * LANES + lane] / substeps
-            readouts[e, 0] = accel
-            readouts[e, 1] = u0
-            readouts[e, 2] = u1
+            flags[e, PLANT_FLAGS.front_rate_limited] = work[_HITS * LANES + lane] / substeps
+            flags[e, PLANT_FLAGS.rear_rate_limited] = work[(_HITS + 1) * LANES + lane] / substeps
+            readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
+            readouts[e, PLANT_READOUTS.front_input] = u0
+            readouts[e, PLANT_READOUTS.rear_input] = u1
 
 
 # ------------------------------------------------------------- parameters

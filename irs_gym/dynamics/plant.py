@@ -20,7 +20,6 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,14 +28,20 @@ from irs_gym.dynamics import period, tire_period
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.discretize import history_length
-from irs_gym.dynamics.parameter_table import ParameterTable
+from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE
+from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
+from irs_gym.dynamics.period import PlantArrays
+from irs_gym.dynamics.tires import TIRE_LAW
 from irs_gym.validation import ParameterError, check_positive_int
 from irs_gym.vehicles import Vehicle
 
 __all__ = ["Plant", "PlantArrays", "PlantStepFlags"]
 
-_ANGLES = slice(4, 8, 2)  # front, rear steer angle
-_RATES = slice(5, 8, 2)  # front, rear steer rate
+_ANGLES = [PLANT_STATE.front_angle, PLANT_STATE.rear_angle]
+_RATES = [PLANT_STATE.front_rate, PLANT_STATE.rear_rate]
+_SATURATED = [PLANT_FLAGS.front_saturated, PLANT_FLAGS.rear_saturated]
+_RATE_LIMITED = [PLANT_FLAGS.front_rate_limited, PLANT_FLAGS.rear_rate_limited]
+_INPUTS = [PLANT_READOUTS.front_input, PLANT_READOUTS.rear_input]
 
 
 @dataclass(frozen=True)
@@ -56,42 +61,7 @@ class PlantStepFlags:
     rate_limited: NDArray[np.float64]
 
 
-class PlantArrays(NamedTuple):
-    """The arrays the compiled period works on: the plant's own storage, updated in place.
-
-    The envs read the state, delay line, flags and readouts in their own
-    compiled step after :meth:`Plant.advance`. ``table`` is replaced when it grows, so read
-    :attr:`Plant.arrays` again after :meth:`Plant.set_speeds` or
-    :meth:`Plant.set_vehicles`.
-
-    Attributes
-    ----------
-    state : ndarray, shape (n_envs, 8)
-        Chain states (see :class:`Plant`).
-    history : ndarray, shape (n_envs, history + 1, 2)
-        Saturated commands, newest first [V].
-    table : ndarray, shape (m, period.TABLE_COLUMNS)
-        Parameter rows.
-    rows : ndarray of int64, shape (n_envs,)
-        Each env's row of ``table``.
-    delays : ndarray of int64, shape (n_envs,)
-        Each env's delay [plant steps].
-    flags : ndarray, shape (n_envs, 4)
-        The last period's saturation and rate-limit flags.
-    readouts : ndarray, shape (n_envs, 3)
-        The last period's lateral acceleration and last plant step's commands.
-    """
-
-    state: NDArray[np.float64]
-    history: NDArray[np.float64]
-    table: NDArray[np.float64]
-    rows: NDArray[np.int64]
-    delays: NDArray[np.int64]
-    flags: NDArray[np.float64]
-    readouts: NDArray[np.float64]
-
-
-class Plant:
+class Plant(BatchedModel):
     """Batched simulator of the IRS chassis and steer actuator chain.
 
     Parameters
@@ -155,7 +125,7 @@ class Plant:
         self.max_delay_steps = self._delay_steps(longest, "max_delay")
         self.history = history_length(self.max_delay_steps, self.substeps)
         self.n_states = period.N_STATES if self.config.actuator_dynamics else 4
-        self._law = period.TIRE_LAW_CODES[self.config.tire_model]
+        self._law = getattr(TIRE_LAW, self.config.tire_model)
         self._clamp = self.config.rate_limit and self.config.actuator_dynamics
         self._table = ParameterTable(
             n,
@@ -167,7 +137,7 @@ class Plant:
         self._speeds = np.full(n, np.nan)
         self._work = np.zeros(period.WORK_SIZE)  # the linear period's lanes
         self._lane_rows = np.zeros(2 * period.LANES, np.int64)  # (set by _load)
-        self._arrays = PlantArrays(
+        self.arrays = PlantArrays(
             state=np.zeros((n, period.N_STATES)),
             history=np.zeros((n, self.history + 1, 2)),
             table=self._table.rows,
@@ -188,34 +158,29 @@ class Plant:
 
     # ---------------------------------------------------------------- arrays
     @property
-    def arrays(self) -> PlantArrays:
-        """The plant's storage as the compiled period takes it (see :class:`PlantArrays`)."""
-        return self._arrays
-
-    @property
     def state(self) -> NDArray[np.float64]:
         """Chain state of each env, shape (n_envs, n_states) (a copy; see the class docs)."""
-        return self._arrays.state[:, : self.n_states].copy()
+        return self.arrays.state[:, : self.n_states].copy()
 
     @state.setter
     def state(self, value: ArrayLike) -> None:
         new = np.broadcast_to(np.asarray(value, dtype=float), (self.n_envs, self.n_states))
         if not np.isfinite(new).all():
             raise ParameterError("state must be finite")
-        self._arrays.state[:, : self.n_states] = new
+        self.arrays.state[:, : self.n_states] = new
         if not self.config.actuator_dynamics:
             # Ideal steer: the steer angles follow the last commands.
-            self._arrays.state[:, 4:] = 0.0
-            self._arrays.state[:, _ANGLES] = self.last_input * self._gains()
+            self.arrays.state[:, PLANT_STATE.front_angle :] = 0.0
+            self.arrays.state[:, _ANGLES] = self.last_input * self._gains()
 
     @property
     def command_history(self) -> NDArray[np.float64]:
         """Saturated commands still inside the delay, shape (n_envs, history, 2) [V]."""
-        return self._arrays.history[:, : self.history].copy()
+        return self.arrays.history[:, : self.history].copy()
 
     @command_history.setter
     def command_history(self, value: ArrayLike) -> None:
-        self._arrays.history[:, : self.history] = np.broadcast_to(
+        self.arrays.history[:, : self.history] = np.broadcast_to(
             np.asarray(value, dtype=float), (self.n_envs, self.history, 2)
         )
 
@@ -233,7 +198,7 @@ class Plant:
     @property
     def delay_steps(self) -> int:
         """The delay [plant steps] when every env has the same one (see :attr:`delays`)."""
-        delays = set(self._arrays.delays.tolist())
+        delays = set(self.arrays.delays.tolist())
         if len(delays) > 1:
             raise ParameterError(
                 f"the envs of this Plant have different delays {sorted(delays)}: read .delays"
@@ -243,7 +208,7 @@ class Plant:
     @property
     def delays(self) -> NDArray[np.int64]:
         """Each env's delay [plant steps] (a copy)."""
-        return self._arrays.delays.copy()
+        return self.arrays.delays.copy()
 
     @property
     def control_period(self) -> float:
@@ -292,7 +257,7 @@ class Plant:
             delays.append(steps)
         for i, vehicle, steps in zip(indices, vehicles, delays, strict=True):
             self._vehicles[i] = vehicle
-            self._arrays.delays[i] = steps
+            self.arrays.delays[i] = steps
         self._load(indices)
 
     def _index(self, i: int) -> int:
@@ -300,41 +265,18 @@ class Plant:
             raise ParameterError(f"env index must be an int in [0, {self.n_envs}), got {i!r}")
         return int(i)
 
-    def set_speeds(self, speeds: ArrayLike, mask: ArrayLike | None = None) -> None:
-        """Set the forward speed of every env, or of the envs in ``mask``.
+    def _new_speeds(self, speeds: NDArray[np.float64]) -> NDArray[np.float64]:
+        if not np.all(np.isfinite(speeds) & (speeds > 0)):
+            raise ParameterError(f"speed must be a finite number > 0 [m/s], got {speeds}")
+        return speeds
 
-        Parameters
-        ----------
-        speeds : float or array_like, shape (n_envs,)
-            New speeds [m/s], > 0. Envs whose speed is unchanged keep their rows.
-        mask : array_like of bool, shape (n_envs,), optional
-            Only these envs change.
-        """
-        new = np.broadcast_to(np.asarray(speeds, dtype=float), (self.n_envs,))
-        if not np.all(np.isfinite(new) & (new > 0)):
-            raise ParameterError(f"speed must be a finite number > 0 [m/s], got {new}")
-        changed = new != self._speeds
-        if mask is not None:
-            changed &= np.asarray(mask, bool)
-        if changed.any():
-            self._speeds[changed] = new[changed]
-            self._load(np.flatnonzero(changed).tolist())
-
-    def _load(self, indices: list[int]) -> None:
-        # Parameter rows of the listed envs from their vehicle and speed (the
-        # lanes of the linear period forget the rows they hold: rows move).
-        pairs = [(self._vehicles[i], float(self._speeds[i])) for i in indices]
-        self._table.assign(indices, pairs)
+    def _rows_moved(self) -> None:
+        # The lanes of the linear period forget the rows they hold: rows move.
         self._lane_rows[: period.LANES] = -1
         self._lane_rows[period.LANES :] = 0
-        if self._table.rows is not self._arrays.table:
-            a = self._arrays
-            self._arrays = PlantArrays(
-                a.state, a.history, self._table.rows, a.rows, a.delays, a.flags, a.readouts
-            )
 
     def _gains(self) -> NDArray[np.float64]:
-        table, rows = self._arrays.table, self._arrays.rows
+        table, rows = self.arrays.table, self.arrays.rows
         return table[rows, period.GAIN : period.GAIN + 2]
 
     def reset(self, mask: ArrayLike | None = None) -> None:
@@ -346,9 +288,9 @@ class Plant:
             Which envs to reset.
         """
         sel = slice(None) if mask is None else np.asarray(mask, bool)
-        for array in (self._arrays.state, self._arrays.history, self._arrays.readouts):
+        for array in (self.arrays.state, self.arrays.history, self.arrays.readouts):
             array[sel] = 0.0
-        self._arrays.flags[sel] = 0.0
+        self.arrays.flags[sel] = 0.0
 
     # ------------------------------------------------------------------- step
     def step(self, commands: ArrayLike) -> PlantStepFlags:
@@ -374,8 +316,10 @@ class Plant:
         if not np.isfinite(cmd).all():
             raise ParameterError(f"commands must be finite [V], got {cmd.tolist()}")
         self.advance(cmd)
-        a = self._arrays
-        return PlantStepFlags(saturated=a.flags[:, :2] != 0.0, rate_limited=a.flags[:, 2:].copy())
+        a = self.arrays
+        return PlantStepFlags(
+            saturated=a.flags[:, _SATURATED] != 0.0, rate_limited=a.flags[:, _RATE_LIMITED]
+        )
 
     def advance(self, commands: NDArray[np.float64]) -> None:
         """Advance every env by one control period from checked commands (no copies, no flags).
@@ -389,46 +333,44 @@ class Plant:
         commands : ndarray of float64, shape (n_envs, 2), C-contiguous
             Finite front and rear commands [V].
         """
-        a = self._arrays
+        a = self.arrays
         c = self.config
-        if self._law == 0:
+        if self._law == TIRE_LAW.linear:
             period.advance_linear(
-                a.state, a.history, commands, a.table, a.rows, a.delays, self.substeps,
-                c.plant_step, c.saturation, self._clamp, a.flags, a.readouts, self._work,
+                a, commands, self.substeps, c.plant_step, c.saturation, self._clamp, self._work,
                 self._lane_rows,
             )  # fmt: skip
         else:
             tire_period.advance_tires(
-                a.state, a.history, commands, a.table, a.rows, a.delays, self.substeps,
-                c.plant_step, c.saturation, self._clamp, c.actuator_dynamics, self._law,
-                c.tire_shape, a.flags, a.readouts,
+                a, commands, self.substeps, c.plant_step, c.saturation, self._clamp,
+                c.actuator_dynamics, self._law, c.tire_shape,
             )  # fmt: skip
 
     # --------------------------------------------------------------- readouts
     @property
     def last_input(self) -> NDArray[np.float64]:
         """Commands applied in the last plant step of the last period [V], shape (n_envs, 2)."""
-        return self._arrays.readouts[:, 1:3].copy()
+        return self.arrays.readouts[:, _INPUTS]
 
     @property
     def lateral_velocity(self) -> NDArray[np.float64]:
         """Lateral velocity v in the body frame [m/s], shape (n_envs,)."""
-        return self._arrays.state[:, 0].copy()
+        return self.arrays.state[:, PLANT_STATE.lateral_velocity].copy()
 
     @property
     def yaw_rate(self) -> NDArray[np.float64]:
         """Yaw rate r [rad/s], positive to the left, shape (n_envs,)."""
-        return self._arrays.state[:, 1].copy()
+        return self.arrays.state[:, PLANT_STATE.yaw_rate].copy()
 
     @property
     def yaw_angle(self) -> NDArray[np.float64]:
         """Yaw angle psi [rad], shape (n_envs,)."""
-        return self._arrays.state[:, 2].copy()
+        return self.arrays.state[:, PLANT_STATE.yaw_angle].copy()
 
     @property
     def lateral_position(self) -> NDArray[np.float64]:
         """Lateral position y in the road frame [m], shape (n_envs,)."""
-        return self._arrays.state[:, 3].copy()
+        return self.arrays.state[:, PLANT_STATE.lateral_position].copy()
 
     @property
     def steer_angles(self) -> NDArray[np.float64]:
@@ -436,7 +378,7 @@ class Plant:
 
         With ideal steer, ``gain * command`` of the last plant step.
         """
-        return self._arrays.state[:, _ANGLES].copy()
+        return self.arrays.state[:, _ANGLES].copy()
 
     @property
     def steer_rates(self) -> NDArray[np.float64]:
@@ -444,12 +386,12 @@ class Plant:
 
         Zero with ideal (instantaneous) steer, whose rate is not defined.
         """
-        return self._arrays.state[:, _RATES].copy()
+        return self.arrays.state[:, _RATES].copy()
 
     @property
     def lateral_acceleration(self) -> NDArray[np.float64]:
         """Lateral acceleration ``a_y = v' + U r`` at the end of the last period [m/s^2]."""
-        return self._arrays.readouts[:, 0].copy()
+        return self.arrays.readouts[:, PLANT_READOUTS.lateral_acceleration].copy()
 
 
 def _check_vehicle(vehicle: object) -> None:

@@ -38,7 +38,8 @@ from irs_gym.dynamics.actuator import (
 )
 from irs_gym.dynamics.bicycle import BicycleModel, yaw_rate_polynomials
 from irs_gym.dynamics.discretize import history_length, lift
-from irs_gym.dynamics.parameter_table import ParameterTable
+from irs_gym.dynamics.layout import blocks
+from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
 from irs_gym.validation import ParameterError, check_in_range, check_positive, check_positive_int
 from irs_gym.vehicles import Vehicle
 
@@ -46,9 +47,11 @@ if TYPE_CHECKING:
     import control
 
 __all__ = [
+    "REFERENCE_ROW",
     "ReferenceArrays",
     "ReferenceConfig",
     "ReferenceModel",
+    "advance",
     "advance_env",
     "reference_columns",
     "reference_matrices",
@@ -202,9 +205,16 @@ def reference_transfer_function(
 
 
 # Columns of a parameter row: the period's state map, output row, input maps.
-PHI = 0  # 16: phi_P[a, b] at PHI + 4 a + b
-OUTPUT = 16  # 4: r_ref = OUTPUT . x
-GAMMA = 20  # 4 (H + 1): gamma_i[a], the map of the command of i periods ago, at GAMMA + 4 i + a
+REFERENCE_ROW = blocks(
+    "ReferenceRow",
+    (
+        ("phi", 16),  # the period map phi_P[a, b] at phi + 4 a + b
+        ("output", 4),  # r_ref = output . x
+        ("gamma", 4),  # gamma_i[a], the map of the command of i periods ago, at gamma + 4 i + a
+    ),
+)
+"""Blocks of a reference parameter row (``gamma`` repeats once per command in the delay)."""
+PHI, OUTPUT, GAMMA = REFERENCE_ROW.phi, REFERENCE_ROW.output, REFERENCE_ROW.gamma
 
 
 def reference_columns(history: int) -> int:
@@ -347,22 +357,8 @@ def output(state: NDArray, e: int, table: NDArray, ri: int) -> float:
     )
 
 
-@numba.njit(cache=True)
-def _advance(
-    state: NDArray, history: NDArray, fronts: NDArray, table: NDArray, rows: NDArray, out: NDArray
-) -> None:
-    for e in range(state.shape[0]):
-        out[e] = advance_env(e, state, history, fronts[e], table, rows[e])
-
-
-@numba.njit(cache=True)
-def _outputs(state: NDArray, table: NDArray, rows: NDArray, out: NDArray) -> None:
-    for e in range(state.shape[0]):
-        out[e] = output(state, e, table, rows[e])
-
-
 class ReferenceArrays(NamedTuple):
-    """The arrays of :func:`advance_env`, for code that calls it in a larger kernel.
+    """The reference model's storage, as its compiled period :func:`advance` takes it.
 
     Attributes
     ----------
@@ -375,15 +371,41 @@ class ReferenceArrays(NamedTuple):
         :attr:`ReferenceModel.arrays` again after :meth:`ReferenceModel.set_speeds`).
     rows : ndarray of int64, shape (n_envs,)
         Each env's row of ``table``.
+    output : ndarray, shape (n_envs,)
+        The reference yaw rate at the last period's end [rad/s].
     """
 
     state: NDArray[np.float64]
     history: NDArray[np.float64]
     table: NDArray[np.float64]
     rows: NDArray[np.int64]
+    output: NDArray[np.float64]
 
 
-class ReferenceModel:
+@numba.njit(cache=True)
+def advance(ref: ReferenceArrays, fronts: NDArray) -> None:
+    """Advance every env's reference model by one control period (compiled).
+
+    Parameters
+    ----------
+    ref : ReferenceArrays
+        The model's arrays: ``state`` and ``history`` advanced in place,
+        ``output`` set to the reference yaw rate at the period's end [rad/s].
+    fronts : ndarray, shape (n_envs,)
+        The period's (saturated) front commands [V] (any stride).
+    """
+    state, history, table, rows, out = ref.state, ref.history, ref.table, ref.rows, ref.output
+    for e in range(state.shape[0]):
+        out[e] = advance_env(e, state, history, fronts[e], table, rows[e])
+
+
+@numba.njit(cache=True)
+def _outputs(state: NDArray, table: NDArray, rows: NDArray, out: NDArray) -> None:
+    for e in range(state.shape[0]):
+        out[e] = output(state, e, table, rows[e])
+
+
+class ReferenceModel(BatchedModel):
     """Batched simulation of the reference model from the driver's front command.
 
     Parameters
@@ -457,37 +479,33 @@ class ReferenceModel:
             ),
             key=("reference", self.config, self.plant_step, self.substeps, self.delay_steps),
         )
-        self._arrays = ReferenceArrays(
+        self.arrays = ReferenceArrays(
             state=np.zeros((n, 4)),
             history=np.zeros((n, self.history + 1)),
             table=self._table.rows,
             rows=self._table.env_rows,
+            output=np.zeros(n),
         )
         self._speeds = np.full(n, np.nan)
         self.set_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (n,)))
 
     @property
-    def arrays(self) -> ReferenceArrays:
-        """The model's storage as :func:`advance_env` takes it (see :class:`ReferenceArrays`)."""
-        return self._arrays
-
-    @property
     def state(self) -> NDArray[np.float64]:
         """Reference states of each env, shape (n_envs, 4) (a copy; see the class docs)."""
-        return self._arrays.state.copy()
+        return self.arrays.state.copy()
 
     @state.setter
     def state(self, value: ArrayLike) -> None:
-        self._arrays.state[:] = np.broadcast_to(np.asarray(value, dtype=float), (self.n_envs, 4))
+        self.arrays.state[:] = np.broadcast_to(np.asarray(value, dtype=float), (self.n_envs, 4))
 
     @property
     def command_history(self) -> NDArray[np.float64]:
         """Front commands still inside the delay, shape (n_envs, history) [V]."""
-        return self._arrays.history[:, : self.history].copy()
+        return self.arrays.history[:, : self.history].copy()
 
     @command_history.setter
     def command_history(self, value: ArrayLike) -> None:
-        self._arrays.history[:, : self.history] = np.broadcast_to(
+        self.arrays.history[:, : self.history] = np.broadcast_to(
             np.asarray(value, dtype=float), (self.n_envs, self.history)
         )
 
@@ -511,32 +529,11 @@ class ReferenceModel:
         self._vehicles[index] = vehicle
         self._load([index])
 
-    def set_speeds(self, speeds: ArrayLike, mask: ArrayLike | None = None) -> None:
-        """Set the current speed of every env (or of those in ``mask``) [m/s].
-
-        Parameters
-        ----------
-        speeds : float or array_like, shape (n_envs,)
-            Speeds [m/s].
-        mask : array_like of bool, optional
-            Only these envs change.
-        """
-        new = np.broadcast_to(np.asarray(speeds, dtype=float), (self.n_envs,))
+    def _new_speeds(self, speeds: NDArray[np.float64]) -> NDArray[np.float64]:
+        # A frozen reference keeps its speed.
         if self.config.speed is not None:
-            new = np.full(self.n_envs, self.config.speed)
-        changed = new != self._speeds
-        if mask is not None:
-            changed &= np.asarray(mask, bool)
-        if changed.any():
-            self._speeds[changed] = new[changed]
-            self._load(np.flatnonzero(changed).tolist())
-
-    def _load(self, indices: list[int]) -> None:
-        pairs = [(self._vehicles[i], float(self._speeds[i])) for i in indices]
-        self._table.assign(indices, pairs)
-        if self._table.rows is not self._arrays.table:
-            a = self._arrays
-            self._arrays = ReferenceArrays(a.state, a.history, self._table.rows, a.rows)
+            return np.full(self.n_envs, self.config.speed)
+        return speeds
 
     def reset(self, mask: ArrayLike | None = None) -> None:
         """Zero the state and delay line of the envs in ``mask`` (default all).
@@ -547,8 +544,9 @@ class ReferenceModel:
             Which envs to reset.
         """
         sel = slice(None) if mask is None else np.asarray(mask, bool)
-        self._arrays.state[sel] = 0.0
-        self._arrays.history[sel] = 0.0
+        self.arrays.state[sel] = 0.0
+        self.arrays.history[sel] = 0.0
+        self.arrays.output[sel] = 0.0
 
     def step(self, front_command: ArrayLike) -> NDArray[np.float64]:
         """Advance one control period and return the reference yaw rate [rad/s].
@@ -568,15 +566,27 @@ class ReferenceModel:
         )
         if not np.isfinite(fronts).all():
             raise ParameterError(f"front_command must be finite [V], got {fronts.tolist()}")
-        a = self._arrays
-        out = np.empty(self.n_envs)
-        _advance(a.state, a.history, fronts, a.table, a.rows, out)
-        return out
+        self.advance(fronts)
+        return self.arrays.output.copy()
+
+    def advance(self, fronts: NDArray[np.float64]) -> None:
+        """Advance every env by one period from checked front commands (:meth:`step` unchecked).
+
+        The reference yaw rates are in ``arrays.output`` afterwards, as the
+        plant's flags are in its ``arrays`` after
+        :meth:`~irs_gym.dynamics.plant.Plant.advance`.
+
+        Parameters
+        ----------
+        fronts : ndarray of float64, shape (n_envs,)
+            Finite, saturated front commands [V] (any stride).
+        """
+        advance(self.arrays, fronts)
 
     @property
     def yaw_rate(self) -> NDArray[np.float64]:
         """Current reference yaw rate [rad/s], shape (n_envs,)."""
-        a = self._arrays
+        a = self.arrays
         out = np.empty(self.n_envs)
         _outputs(a.state, a.table, a.rows, out)
         return out

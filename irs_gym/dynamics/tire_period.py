@@ -17,12 +17,14 @@ from numpy.typing import NDArray
 
 from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import clamp_servo
+from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS
 from irs_gym.dynamics.period import (
     CHASSIS,
     GAIN,
     N_STATES,
     RATE_LIMIT,
     SERVO,
+    PlantArrays,
     begin_periods,
     delay_source,
 )
@@ -97,12 +99,8 @@ def _rk4_step(
 
 @numba.njit(cache=True)
 def advance_tires(
-    state: NDArray,
-    history: NDArray,
+    plant: PlantArrays,
     commands: NDArray,
-    table: NDArray,
-    rows: NDArray,
-    delays: NDArray,
     substeps: int,
     plant_step: float,
     saturate: bool,
@@ -110,26 +108,24 @@ def advance_tires(
     servo: bool,
     law: int,
     shape: float,
-    flags: NDArray,
-    readouts: NDArray,
 ) -> None:
     """Advance every env of the saturating-tire chain by one control period.
 
     Parameters
     ----------
-    state, history, commands, table, rows, delays, substeps, plant_step
+    plant, commands, substeps, plant_step
         As in :func:`irs_gym.dynamics.period.advance_linear`.
     saturate, rate_limit : bool
         Whether the chain saturates commands and rate-limits the servos.
     servo : bool
         Whether the chain has servo dynamics (else ideal steer, ``gain * cmd``).
     law : int
-        Tire law (:data:`irs_gym.dynamics.period.TIRE_LAW_CODES`, 1 or 2).
+        Tire law (:data:`irs_gym.dynamics.tires.TIRE_LAW`: ``brush`` or ``pacejka``).
     shape : float
         Pacejka shape factor.
-    flags, readouts
-        As in :func:`irs_gym.dynamics.period.advance_linear`.
     """
+    state, history, table, rows = plant.state, plant.history, plant.table, plant.rows
+    delays, flags, readouts = plant.delays, plant.flags, plant.readouts
     begin_periods(history, commands, table, rows, saturate, flags)
     work = np.empty((5, N_STATES))
     for e in range(state.shape[0]):
@@ -149,12 +145,12 @@ def advance_tires(
                 hits_f += hit
                 x[6], x[7], hit = clamp_servo(angle_r, x[6], x[7], rr, plant_step)
                 hits_r += hit
-        flags[e, 2] = hits_f / substeps
-        flags[e, 3] = hits_r / substeps
-        readouts[e, 1] = u0
-        readouts[e, 2] = u1
+        flags[e, PLANT_FLAGS.front_rate_limited] = hits_f / substeps
+        flags[e, PLANT_FLAGS.rear_rate_limited] = hits_r / substeps
+        readouts[e, PLANT_READOUTS.front_input] = u0
+        readouts[e, PLANT_READOUTS.rear_input] = u1
         c = CHASSIS
-        readouts[e, 0] = tires.lateral_acceleration_scalar(
+        readouts[e, PLANT_READOUTS.lateral_acceleration] = tires.lateral_acceleration_scalar(
             x[0], x[1], x[4], x[6],
             row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
             row[c + 6], row[c + 7], row[c + 8], law, shape,

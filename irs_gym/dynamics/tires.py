@@ -47,12 +47,14 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irs_gym.dynamics.layout import columns
 from irs_gym.validation import ParameterError, check_choice, check_in_range
 from irs_gym.vehicles import GRAVITY, Chassis, Vehicle, chassis_of
 
 __all__ = [
     "CHASSIS_PARAMETERS",
     "DEFAULT_SHAPE",
+    "TIRE_LAW",
     "TIRE_MODELS",
     "TireModel",
     "axle_forces",
@@ -70,6 +72,8 @@ __all__ = [
 
 TireModel = Literal["linear", "brush", "pacejka"]
 TIRE_MODELS: tuple[str, ...] = ("linear", "brush", "pacejka")
+TIRE_LAW = columns("TireLaw", TIRE_MODELS)
+"""The compiled kernels' code of each tire law (``TIRE_LAW.brush`` is 1): the one table."""
 """The tire laws :func:`lateral_force` knows (codes 0, 1, 2 in the compiled functions)."""
 
 _HALF_PI = 0.5 * math.pi
@@ -117,9 +121,9 @@ def _pacejka_scalar(alpha: float, stiffness: float, peak: float, shape: float, e
 
 @numba.njit(cache=True)
 def _force_scalar(alpha: float, stiffness: float, peak: float, law: int, shape: float) -> float:
-    if law == 0:
+    if law == TIRE_LAW.linear:
         return stiffness * alpha
-    if law == 1:
+    if law == TIRE_LAW.brush:
         return _brush_scalar(alpha, stiffness, peak)
     return _pacejka_scalar(alpha, stiffness, peak, shape, 0.0)
 
@@ -362,7 +366,7 @@ def chassis_rates(
     mass, inertia, a, b, cf, cr, peak_f, peak_r, speed : float
         The columns of :func:`chassis_parameter_row`.
     law : int
-        Tire law: 0 linear, 1 brush, 2 Pacejka (index in :data:`TIRE_MODELS`).
+        Tire law: its code in :data:`TIRE_LAW`.
     shape : float
         Pacejka shape factor.
 
@@ -447,7 +451,7 @@ def _apply(
     if x.shape[1] < (3 if what == 2 else 2):
         raise ParameterError(f"chassis_state must have shape (n, 4), got {x.shape}")
     out = np.empty((n, columns))
-    _rows(x, delta, p, TIRE_MODELS.index(model), shape, what, out)
+    _rows(x, delta, p, getattr(TIRE_LAW, model), shape, what, out)
     return out
 
 

@@ -14,13 +14,14 @@ job (:mod:`irs_gym.envs.stages`):
   one the driver's open-loop command is precomputed per episode);
 - **rules** that end an episode (the sideslip limit).
 
-One control period is three compiled calls: :func:`irs_gym.envs.kernel.begin`
-(the commands), :meth:`~irs_gym.dynamics.plant.Plant.advance` (the plant's period)
-and :func:`irs_gym.envs.kernel.finish` (the reference's period, the reward and
-the info); the stages then run in that order, and
-:func:`irs_gym.envs.kernel.observe` forms the observation (without stages
-:func:`~irs_gym.envs.kernel.finish` calls it). The single env is a core of one
-env, the native vector env a core of N: the same code.
+One control period is :func:`irs_gym.envs.kernel.begin` (the commands),
+:meth:`~irs_gym.dynamics.plant.Plant.advance` (the plant's period),
+:meth:`~irs_gym.dynamics.reference.ReferenceModel.advance` (the reference's,
+advanced the same way) and :func:`irs_gym.envs.kernel.finish` (the reward
+and the info); the stages then run in that order, and
+:func:`irs_gym.envs.kernel.observe` forms the observation, with stages or
+without (``docs/architecture.md`` walks through one step). The single env is
+a core of one env, the native vector env a core of N: the same code.
 
 Randomness: counter-based (:mod:`irs_gym.envs.signals`). Each env has a
 64-bit key and an episode number. The key is drawn once from the env's
@@ -55,7 +56,7 @@ from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
+__all__ = ["YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
 
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
@@ -67,25 +68,6 @@ _PAIRS = {
     "saturated": ("front_saturated", "rear_saturated"),
     "rate_limited": ("front_rate_limited", "rear_rate_limited"),
 }
-_BASE_FLOATS = tuple(name for name in kernel.INFO_BASE if name != "action_clipped")
-_BASE_FLOATS = _BASE_FLOATS[: _BASE_FLOATS.index("front_saturated")]
-
-INFO_FIELDS: dict[str, tuple[str, ...]] = {
-    "base": (*_BASE_FLOATS, "action_clipped", *_PAIRS),
-    "treadmill": (
-        "belt_speed",
-        "belt_x",
-        "belt_y",
-        "belt_heading",
-        "lateral_target",
-        "edge_margin",
-        "reward_off_belt",
-        "off_belt",
-    ),
-    "sideslip": ("sideslip", "reward_spin", "spun"),
-}
-"""Names of the ``info`` entries (the ``"treadmill"`` ones only on the treadmill, the
-``"sideslip"`` ones only with a ``sideslip_limit``)."""
 
 
 @functools.lru_cache(maxsize=4096)
@@ -228,11 +210,12 @@ class YawTrackingCore:
         self.front_limit = front.command_limit if chain.saturation else math.inf
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.noise_std = config.sensor.yaw_rate_noise
-        self.info_names = kernel.INFO_BASE + self.stages.info_names
+        self.info_names = kernel.INFO._fields + self.stages.info_names
         self.info_columns = {name: i for i, name in enumerate(self.info_names)}
         self._pair_names = tuple(name for pair in _PAIRS.values() for name in pair)
         self._pair_columns = tuple(self.info_columns[name] for name in self._pair_names)
         self._bool_info = ("action_clipped", *self.stages.info_bools)
+        self._stage_flags = (self.stages.sensor is not None, self.stages.driver is not None)
         self._float_info = tuple(
             name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
         )
@@ -253,25 +236,26 @@ class YawTrackingCore:
             (slices[name].start, slices[name].stop - slices[name].start)
             for name in ("rear_cmd_history", "front_cmd_history", "yaw_rate_history")
         )
+        (r0, nr), (f0, nf), (y0, ny) = histories
         self.options = kernel.KernelOptions.build(
-            config.substeps,
-            self.reference.delay_steps,
-            histories,  # type: ignore[arg-type]
-            self.rear_scale,
-            self.noise_std,
-            (-1.0 / rw.error_scale**2, -rw.effort_weight, -rw.rate_weight),
-            self.dt,
-            self.front_limit,
-        )
-        self.env = np.zeros((n, kernel.ENV_COLUMNS))
+            rear_history=r0, n_rear=nr, front_history=f0, n_front=nf, yaw_history=y0, n_yaw=ny,
+            rear_scale=self.rear_scale, noise_std=self.noise_std,
+            w_track=-1.0 / rw.error_scale**2, w_effort=-rw.effort_weight,
+            w_rate=-rw.rate_weight, dt=self.dt, front_limit=self.front_limit,
+        )  # fmt: skip
+        self.scalars = np.zeros((n, len(kernel.SCALARS)))
         self.steps = np.zeros(n, np.int64)
         self.obs = np.zeros((n, self.layout.size))
         self.info = entry_major(len(self.info_names), n)  # one row per entry
         self.reward = np.zeros(n)
+        self._commands = np.zeros((n, 2))
+        self._fronts = self._commands[:, 0]
+        self.arrays = kernel.EnvArrays(
+            self.scalars, self.steps, self.obs, self.info, self.reward, self._commands
+        )
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
         self._action = np.zeros(1)
-        self._commands = np.zeros((n, 2))
         self._set_speeds(np.full(n, speed0), None)
         self.keep_traces = int(keep_traces)
         if self.keep_traces:
@@ -314,17 +298,17 @@ class YawTrackingCore:
     @property
     def speed(self) -> NDArray[np.float64]:
         """Forward speed of the coming control period [m/s], shape (n_envs,) (a view)."""
-        return self.env[:, kernel.SPEED]
+        return self.scalars[:, kernel.SCALARS.speed]
 
     @property
     def scale(self) -> NDArray[np.float64]:
         """``yaw_rate_scale`` at the coming period's reference speed [rad/s] (a view)."""
-        return self.env[:, kernel.SCALE]
+        return self.scalars[:, kernel.SCALARS.scale]
 
     @property
     def front(self) -> NDArray[np.float64]:
         """Saturated front command of the coming period [V], shape (n_envs,) (a view)."""
-        return self.env[:, kernel.FRONT]
+        return self.scalars[:, kernel.SCALARS.front]
 
     @property
     def yaw_rate_measured(self) -> NDArray[np.float64]:
@@ -334,8 +318,8 @@ class YawTrackingCore:
     @property
     def period_start(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray]:
         """Lateral velocity [m/s], yaw angle [rad] and speed [m/s] at the last period's start."""
-        e = self.env
-        return e[:, kernel.V_START], e[:, kernel.PSI_START], e[:, kernel.PERIOD_SPEED]
+        s, col = self.scalars, kernel.SCALARS
+        return s[:, col.v_start], s[:, col.psi_start], s[:, col.period_speed]
 
     # ----------------------------------------------------------- bounds
     def _bounds(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
@@ -428,7 +412,7 @@ class YawTrackingCore:
         self.nominal_speed[rows] = speeds[rows]
         self.plant.reset(mask)
         self.reference.reset(mask)
-        self.env[rows] = 0.0
+        self.scalars[rows] = 0.0
         self.obs[rows] = 0.0
         self.info[:, rows] = 0.0
         self.steps[rows] = 0
@@ -467,9 +451,10 @@ class YawTrackingCore:
             scale = np.array([yaw_rate_scale(cfg.vehicle, u, cfg.reference) for u in new.tolist()])[
                 which
             ]
-            self.env[envs, kernel.SPEED] = speeds[envs]
-            self.env[envs, kernel.SCALE] = scale
-            self.env[envs, kernel.INV_SCALE] = 1.0 / scale
+            col = kernel.SCALARS
+            self.scalars[envs, col.speed] = speeds[envs]
+            self.scalars[envs, col.scale] = scale
+            self.scalars[envs, col.inv_scale] = 1.0 / scale
 
     # ------------------------------------------------------------- step
     def step(self, actions: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
@@ -512,37 +497,34 @@ class YawTrackingCore:
         return float(self.reward[0]), done, int(self.steps[0]) >= self.max_steps
 
     def _period(self, actions: NDArray[np.float64]) -> NDArray[np.bool_] | None:
-        # One control period: commands, the plant's period, the rest; then the
-        # stages and the observation. Returns the terminated flags (None: no
-        # stage can terminate).
-        plant, ref = self.plant.arrays, self.reference.arrays
-        kernel.begin(actions, self.env, self._commands, plant.state, self.options.floats)
+        # One control period: commands, the plant's and the reference's
+        # periods, reward and info; then the stages and the observation.
+        # Returns the terminated flags (None: no stage can terminate).
+        plant = self.plant.arrays
+        kernel.begin(actions, self.arrays, plant, self.options)
         self.plant.advance(self._commands)
-        staged = self._staged
-        kernel.finish(
-            self._all, self.env, self.steps, self.obs, self.info, self.reward, plant.state,
-            plant.history, plant.flags, plant.readouts, ref.state, ref.history, ref.table,
-            ref.rows, self.streams, self.options.ints,
-            self.options.floats, not staged,
-        )  # fmt: skip
+        self.reference.advance(self._fronts)
+        kernel.finish(self.arrays, self.plant.arrays, self.reference.arrays, self.options)
         terminated = None
-        if staged:
+        if self._staged:
             terminated = np.zeros(self.n_envs, bool)
             self.stages.after_period(self, terminated)
-            self._observe(self._all, histories=True)
+        self._observe(self._all, histories=True)
         if self.keep_traces:
             self._record_traces()
         return terminated
 
     def _observe(self, rows: NDArray[np.int64], histories: bool) -> None:
-        # The stages' measurement and driver command, then the observation.
-        self.stages.sense_and_drive(self, rows, reset=not histories)
+        # The one place the observation is made: the stages' measurement and
+        # driver command, the compiled observation, the stages' entries.
+        if self._staged:
+            self.stages.sense_and_drive(self, rows, reset=not histories)
         kernel.observe(
-            rows, self.env, self.steps, self.obs, self.info, self.plant.arrays.state,
-            self.plant.arrays.history, self.streams, self.options.ints, self.options.floats,
-            self.stages.sensor is not None, self.stages.driver is not None, histories,
+            rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
+            self.options, self._stage_flags, histories,
         )  # fmt: skip
-        self.stages.write_observation(self, rows)
+        if self._staged:
+            self.stages.write_observation(self, rows)
 
     def _record_traces(self) -> None:
         tr = self.traces
@@ -579,9 +561,9 @@ class YawTrackingCore:
     def info_single(self, i: int = 0) -> dict[str, object]:
         """Return the info of env ``i``: Python scalars, 2-element arrays for the pairs."""
         values = self.info[:, i].tolist()
-        out: dict[str, object] = {
-            name: values[j] != 0.0 if flag else values[j] for name, j, flag in self._single_items
-        }
+        out: dict[str, object] = {}
+        for name, j, flag in self._single_items:  # (a loop: no comprehension frame per step)
+            out[name] = values[j] != 0.0 if flag else values[j]
         c = self._pair_columns
         out["saturated"] = np.array([values[c[0]] != 0.0, values[c[1]] != 0.0])
         out["rate_limited"] = np.array([values[c[2]], values[c[3]]])

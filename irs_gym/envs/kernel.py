@@ -1,357 +1,367 @@
-"""The compiled steps of the yaw-tracking envs, around the plant's period.
+"""The compiled steps of the yaw-tracking envs, around the plant's and the reference's periods.
 
-A control period of :class:`~irs_gym.envs.core.YawTrackingCore` is three
+A control period of :class:`~irs_gym.envs.core.YawTrackingCore` is four
 compiled calls: :func:`begin` turns the actions into the period's commands,
-the plant runs the period (:meth:`irs_gym.dynamics.Plant.advance`), and
-:func:`finish` runs the reference model
-(:func:`irs_gym.dynamics.reference.advance_env`) and writes the reward terms
-and the info of the period. :func:`observe` then forms the next observation:
-the measured yaw rate (the true one, or a sensor stage's estimate, plus the
-episode's noise), the coming period's front command (the open-loop driver's
-signal, or a driver stage's command, saturated at the front limit), the
-scaled error and the histories; envs without stages observe inside
-:func:`finish`.
+the plant runs its period (:meth:`irs_gym.dynamics.Plant.advance`), the
+reference model its own (:meth:`irs_gym.dynamics.reference.ReferenceModel.advance`),
+and :func:`finish` writes the reward terms and the info of the period. After
+the stages (if any), :func:`observe` forms the next observation: the
+measured yaw rate (the true one, or a sensor stage's estimate, plus the
+episode's noise), the coming period's front command (the open-loop driver's,
+evaluated from the episode's stream, or a driver stage's, saturated at the
+front limit), the scaled error and the histories.
 
-Columns of the per-env float array ``env`` are the constants below; the
-``layout`` array gives the observation's history offsets and the
-``options`` arrays the scalars (:class:`KernelOptions` builds them).
+Records, not positional arrays: the kernels take the env's arrays as one
+:class:`EnvArrays`, the plant's as its
+:class:`~irs_gym.dynamics.period.PlantArrays`, the reference's as its
+:class:`~irs_gym.dynamics.reference.ReferenceArrays`, the random streams as
+:class:`~irs_gym.envs.signals.Streams` and the settings as
+:class:`KernelOptions`. Their columns have names: :data:`SCALARS` (the
+per-env floats), :data:`INFO` (the info entries every env writes),
+:data:`OPTION_INTS` and :data:`OPTION_FLOATS`, and the plant's layouts of
+:mod:`irs_gym.dynamics.layout`.
 
 Each kernel's per-env work is written out in its own loop: a compiled helper
-called per env with array arguments (inlined by numba or not) leaves
-reference-count updates of those arrays in the loop, atomic calls that cost
-more than the env's arithmetic (at 1024 envs ``observe`` took 80 us with
-its per-env helper, 18 us without).
+called per env with array arguments leaves reference-count updates of those
+arrays in the loop, atomic operations that cost more than the env's
+arithmetic.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics import reference
+from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, columns
+from irs_gym.dynamics.period import PlantArrays
+from irs_gym.dynamics.reference import ReferenceArrays
 from irs_gym.envs.signals import STREAM_NOISE, Streams, front_at, normal
 
 __all__ = [
-    "ENV_COLUMNS",
-    "INFO_BASE",
+    "INFO",
+    "OPTION_FLOATS",
+    "OPTION_INTS",
+    "SCALARS",
+    "EnvArrays",
     "KernelOptions",
     "begin",
     "finish",
     "observe",
 ]
 
-# Per-env float columns.
-U_PREV = 0  # the last clipped action [-]
-CLIPPED = 1  # clipped actions this episode
-SCALE = 2  # yaw_rate_scale of the coming period [rad/s]
-INV_SCALE = 3  # its inverse
-SPEED = 4  # forward speed of the coming period [m/s]
-FRONT = 5  # saturated front command of the coming period [V]
-FRONT_SATURATED = 6  # 1.0 where that command was saturated
-MEASURED_BASE = 7  # a sensor stage's yaw-rate estimate before noise [rad/s]
-FRONT_RAW = 8  # a driver stage's front command before saturation [V]
-REF_YAW = 9  # reference yaw rate at the period's end [rad/s]
-PERIOD_SCALE = 10  # yaw_rate_scale of the period just simulated [rad/s]
-PERIOD_SPEED = 11  # forward speed of the period just simulated [m/s]
-V_START = 12  # lateral velocity at the period's start [m/s]
-PSI_START = 13  # yaw angle at the period's start [rad]
-ACTION = 14  # the period's clipped action [-]
-ACTION_CLIPPED = 15  # 1.0 where the action was clipped
-ENV_COLUMNS = 16
-"""Columns of the per-env float array."""
-
-INFO_BASE: tuple[str, ...] = (
-    "time",
-    "lateral_velocity",
-    "yaw_rate",
-    "yaw_angle",
-    "lateral_position",
-    "front_angle",
-    "rear_angle",
-    "lateral_acceleration",
-    "yaw_rate_measured",
-    "yaw_rate_ref",
-    "yaw_rate_scale",
-    "tracking_error",
-    "front_cmd",
-    "rear_cmd",
-    "speed",
-    "action_clipped_fraction",
-    "reward_tracking",
-    "reward_effort",
-    "reward_rate",
-    "action_clipped",
-    "front_saturated",
-    "rear_saturated",
-    "front_rate_limited",
-    "rear_rate_limited",
+SCALARS = columns(
+    "EnvScalars",
+    (
+        "u_prev",  # the last clipped action [-]
+        "clipped",  # clipped actions this episode
+        "scale",  # yaw_rate_scale of the coming period [rad/s]
+        "inv_scale",  # its inverse
+        "speed",  # forward speed of the coming period [m/s]
+        "front",  # saturated front command of the coming period [V]
+        "front_saturated",  # 1.0 where that command was saturated
+        "measured_base",  # a sensor stage's yaw-rate estimate before noise [rad/s]
+        "front_raw",  # a driver stage's front command before saturation [V]
+        "period_scale",  # yaw_rate_scale of the period just simulated [rad/s]
+        "period_speed",  # forward speed of the period just simulated [m/s]
+        "v_start",  # lateral velocity at the period's start [m/s]
+        "psi_start",  # yaw angle at the period's start [rad]
+        "action",  # the period's clipped action [-]
+        "action_clipped",  # 1.0 where the action was clipped
+    ),
 )
-"""The info columns every env writes, in order (stages append theirs)."""
+"""Columns of the per-env float array :attr:`EnvArrays.scalars`."""
 
-(
-    _TIME, _V, _R, _PSI, _Y, _FRONT_ANGLE, _REAR_ANGLE, _ACCEL, _MEASURED, _REF, _SCALE,
-    _ERROR, _FRONT_CMD, _REAR_CMD, _SPEED, _FRACTION, _R_TRACK, _R_EFFORT, _R_RATE, _CLIPPED,
-    _SAT_F, _SAT_R, _RL_F, _RL_R,
-) = range(len(INFO_BASE))  # fmt: skip
+INFO = columns(
+    "InfoColumns",
+    (
+        "time",
+        "lateral_velocity",
+        "yaw_rate",
+        "yaw_angle",
+        "lateral_position",
+        "front_angle",
+        "rear_angle",
+        "lateral_acceleration",
+        "yaw_rate_measured",
+        "yaw_rate_ref",
+        "yaw_rate_scale",
+        "tracking_error",
+        "front_cmd",
+        "rear_cmd",
+        "speed",
+        "action_clipped_fraction",
+        "reward_tracking",
+        "reward_effort",
+        "reward_rate",
+        "action_clipped",
+        "front_saturated",
+        "rear_saturated",
+        "front_rate_limited",
+        "rear_rate_limited",
+    ),
+)
+"""The info rows every env writes, in order (the stages' follow)."""
 
-# options_i: plant steps per period, reference delay, observation offsets.
-(
-    _SUBSTEPS, _REF_DELAY, _REAR_HIST, _N_REAR, _FRONT_HIST, _N_FRONT, _YAW_HIST, _N_YAW,
-    _N_OPTIONS_I,
-) = range(9)  # fmt: skip
-# options_f.
-_REAR_SCALE, _NOISE_STD, _W_TRACK, _W_EFFORT, _W_RATE, _DT, _FRONT_LIMIT, _N_OPTIONS_F = range(8)
+INFO_BOOLS: tuple[str, ...] = ("action_clipped", "front_saturated", "rear_saturated")
+"""The :data:`INFO` entries that are flags."""
+
+OPTION_INTS = columns(
+    "OptionInts",
+    (
+        "rear_history",  # first observation column of rear_cmd_history
+        "n_rear",  # its length
+        "front_history",
+        "n_front",
+        "yaw_history",
+        "n_yaw",
+    ),
+)
+"""Columns of :attr:`KernelOptions.ints` (the three histories: start, length each)."""
+
+OPTION_FLOATS = columns(
+    "OptionFloats",
+    (
+        "rear_scale",  # rear command per unit action [V]
+        "noise_std",  # yaw-rate noise standard deviation [rad/s]
+        "w_track",  # the negated reward weights of e^2, u^2, du^2
+        "w_effort",
+        "w_rate",
+        "dt",  # control period [s]
+        "front_limit",  # front command limit of a driver stage's command [V]
+    ),
+)
+"""Columns of :attr:`KernelOptions.floats`."""
 
 
-@dataclass(frozen=True)
-class KernelOptions:
-    """The scalar settings of the kernels (:func:`begin`, :func:`finish`, :func:`observe`).
+class EnvArrays(NamedTuple):
+    """The env core's per-env arrays (a record the kernels take).
+
+    Attributes
+    ----------
+    scalars : ndarray, shape (n_envs, len(SCALARS))
+        Per-env floats (:data:`SCALARS`).
+    steps : ndarray of int64, shape (n_envs,)
+        Control steps taken.
+    obs : ndarray, shape (n_envs, size)
+        Observations.
+    info : ndarray, shape (entries, n_envs)
+        Info entries, one row each (:data:`INFO` first, then the stages').
+    reward : ndarray, shape (n_envs,)
+        The last period's rewards.
+    commands : ndarray, shape (n_envs, 2)
+        The period's front and rear commands [V].
+    """
+
+    scalars: NDArray[np.float64]
+    steps: NDArray[np.int64]
+    obs: NDArray[np.float64]
+    info: NDArray[np.float64]
+    reward: NDArray[np.float64]
+    commands: NDArray[np.float64]
+
+
+class KernelOptions(NamedTuple):
+    """The scalar settings of the kernels (a record; :meth:`build` packs them).
 
     Attributes
     ----------
     ints : ndarray of int64
-        Plant options, the reference delay, the observation's history offsets.
+        :data:`OPTION_INTS`.
     floats : ndarray of float64
-        Plant step, tire shape, rear scale, noise, reward weights, period,
-        front limit.
+        :data:`OPTION_FLOATS`.
     """
 
     ints: NDArray[np.int64]
     floats: NDArray[np.float64]
 
     @classmethod
-    def build(
-        cls,
-        substeps: int,
-        reference_delay: int,
-        histories: tuple[tuple[int, int], tuple[int, int], tuple[int, int]],
-        rear_scale: float,
-        noise_std: float,
-        weights: tuple[float, float, float],
-        control_period: float,
-        front_limit: float,
-    ) -> KernelOptions:
-        """Pack the settings.
+    def build(cls, **values: float) -> KernelOptions:
+        """Pack the settings, each named as its column of the two option layouts.
 
         Parameters
         ----------
-        substeps : int
-            Plant steps per period.
-        reference_delay : int
-            The reference model's delay [plant steps].
-        histories : tuple of 3 (start, length)
-            Offsets of ``rear_cmd_history``, ``front_cmd_history`` and
-            ``yaw_rate_history`` in the observation.
-        rear_scale : float
-            Rear command per unit action [V].
-        noise_std : float
-            Yaw-rate noise standard deviation [rad/s].
-        weights : tuple of 3 float
-            Negated reward weights of ``e^2``, ``u^2`` and ``du^2``.
-        control_period : float
-            [s].
-        front_limit : float
-            Front command limit of a driver stage's command [V] (``inf``: none).
+        **values : float
+            Every column's value (histories: observation columns; see the
+            layouts' comments for units).
 
         Returns
         -------
         KernelOptions
         """
-        ints = np.zeros(_N_OPTIONS_I, np.int64)
-        (r0, nr), (f0, nf), (y0, ny) = histories
-        ints[:] = (substeps, reference_delay, r0, nr, f0, nf, y0, ny)
-        floats = np.zeros(_N_OPTIONS_F)
-        floats[[_REAR_SCALE, _NOISE_STD, _DT, _FRONT_LIMIT]] = (
-            rear_scale, noise_std, control_period, front_limit,
-        )  # fmt: skip
-        floats[[_W_TRACK, _W_EFFORT, _W_RATE]] = weights
+        missing = set(OPTION_INTS._fields + OPTION_FLOATS._fields) ^ set(values)
+        if missing:
+            raise TypeError(f"KernelOptions.build needs exactly the columns; got {sorted(missing)}")
+        ints = np.array([values[name] for name in OPTION_INTS._fields], np.int64)
+        floats = np.array([values[name] for name in OPTION_FLOATS._fields], float)
         ints.flags.writeable = floats.flags.writeable = False
         return cls(ints=ints, floats=floats)
 
 
 @numba.njit(cache=True)
-def begin(actions: NDArray, env: NDArray, commands: NDArray, p_state: NDArray, of: NDArray) -> None:
+def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelOptions) -> None:
     """Turn every env's action into the period's commands (front from the last observation).
 
     Parameters
     ----------
     actions : ndarray, shape (n_envs,)
         Normalized rear commands, finite; clipped to [-1, 1].
-    env : ndarray, shape (n_envs, ENV_COLUMNS)
-        Per-env floats: ``ACTION``, ``ACTION_CLIPPED``, ``V_START`` and
-        ``PSI_START`` are written.
-    commands : ndarray, shape (n_envs, 2)
-        Out: front and rear commands [V].
-    p_state : ndarray, shape (n_envs, 8)
-        The plant's state at the period's start.
-    of : ndarray
-        :class:`KernelOptions` ``floats``.
+    env : EnvArrays
+        ``action``, ``action_clipped``, ``v_start`` and ``psi_start`` of
+        ``scalars`` and the ``commands`` are written.
+    plant : PlantArrays
+        The plant at the period's start.
+    options : KernelOptions
+        The settings.
     """
+    s, commands, state = env.scalars, env.commands, plant.state
+    rear_scale = options.floats[OPTION_FLOATS.rear_scale]
     for e in range(actions.shape[0]):
         action = actions[e]
         u = min(max(action, -1.0), 1.0)
-        env[e, ACTION] = u
-        env[e, ACTION_CLIPPED] = 1.0 if u != action else 0.0
-        env[e, V_START] = p_state[e, 0]
-        env[e, PSI_START] = p_state[e, 2]
-        commands[e, 0] = env[e, FRONT]
-        commands[e, 1] = u * of[_REAR_SCALE]
+        s[e, SCALARS.action] = u
+        s[e, SCALARS.action_clipped] = 1.0 if u != action else 0.0
+        s[e, SCALARS.v_start] = state[e, PLANT_STATE.lateral_velocity]
+        s[e, SCALARS.psi_start] = state[e, PLANT_STATE.yaw_angle]
+        commands[e, 0] = s[e, SCALARS.front]
+        commands[e, 1] = u * rear_scale
 
 
 @numba.njit(cache=True)
 def finish(
-    envs: NDArray,
-    env: NDArray,
-    steps: NDArray,
-    obs: NDArray,
-    info: NDArray,
-    reward: NDArray,
-    p_state: NDArray,
-    p_history: NDArray,
-    p_flags: NDArray,
-    p_readouts: NDArray,
-    r_state: NDArray,
-    r_history: NDArray,
-    r_table: NDArray,
-    r_rows: NDArray,
-    streams: Streams,
-    oi: NDArray,
-    of: NDArray,
-    observe_now: bool,
+    env: EnvArrays, plant: PlantArrays, ref: ReferenceArrays, options: KernelOptions
 ) -> None:
-    """Finish every env's period after the plant's; with ``observe_now`` also observe.
-
-    Per env: the reference model's period
-    (:func:`irs_gym.dynamics.reference.advance_env`), the reward terms, the
-    step count and the info entries of :data:`INFO_BASE`.
+    """Write every env's reward terms, step count and :data:`INFO` after the periods.
 
     Parameters
     ----------
-    envs : ndarray of int64, shape (n_envs,)
-        ``0 .. n_envs - 1``: the envs :func:`observe` forms the observation of.
-    env : ndarray, shape (n_envs, ENV_COLUMNS)
-        Per-env floats (module constants).
-    steps : ndarray of int64, shape (n_envs,)
-        Control steps taken; incremented.
-    obs, info, reward : ndarray
-        Observations (n_envs, size), info entries (>= len(INFO_BASE), n_envs),
-        rewards (n_envs,); written.
-    p_state, p_history, p_flags, p_readouts : ndarray
-        The plant's arrays after its period (:class:`irs_gym.dynamics.plant.PlantArrays`).
-    r_state, r_history, r_table, r_rows : ndarray
-        The reference model's arrays (:class:`irs_gym.dynamics.reference.ReferenceArrays`).
-    streams : Streams
-        The episodes' random streams and driver (:mod:`irs_gym.envs.signals`).
-    oi, of : ndarray
-        :class:`KernelOptions` ``ints`` and ``floats``.
-    observe_now : bool
-        Form the next observation too, with :func:`observe` (no stage runs in between).
+    env : EnvArrays
+        The env's arrays; ``reward``, ``steps``, ``info`` and ``scalars`` written.
+    plant : PlantArrays
+        The plant after its period.
+    ref : ReferenceArrays
+        The reference after its period (``output``: the reference yaw rates).
+    options : KernelOptions
+        The settings.
     """
-    w_track, w_effort, w_rate, dt = of[_W_TRACK], of[_W_EFFORT], of[_W_RATE], of[_DT]
-    for e in range(env.shape[0]):
-        r_ref = reference.advance_env(e, r_state, r_history, env[e, FRONT], r_table, r_rows[e])
-        env[e, REF_YAW] = r_ref
-        u = env[e, ACTION]
-        error = (p_state[e, 1] - r_ref) * env[e, INV_SCALE]
-        du = u - env[e, U_PREV]
+    of = options.floats
+    w_track, w_effort = of[OPTION_FLOATS.w_track], of[OPTION_FLOATS.w_effort]
+    w_rate, dt = of[OPTION_FLOATS.w_rate], of[OPTION_FLOATS.dt]
+    s, info, steps, reward = env.scalars, env.info, env.steps, env.reward
+    state, flags, readouts, history = plant.state, plant.flags, plant.readouts, plant.history
+    for e in range(s.shape[0]):
+        r_ref = ref.output[e]
+        u = s[e, SCALARS.action]
+        error = (state[e, PLANT_STATE.yaw_rate] - r_ref) * s[e, SCALARS.inv_scale]
+        du = u - s[e, SCALARS.u_prev]
         track = error * error * w_track
         effort = u * u * w_effort
         rate = du * du * w_rate
         reward[e] = track + effort + rate
         k = steps[e] + 1
         steps[e] = k
-        clipped = env[e, ACTION_CLIPPED]
-        count = env[e, CLIPPED] + clipped
-        env[e, CLIPPED] = count
-        env[e, U_PREV] = u
-        env[e, PERIOD_SCALE] = env[e, SCALE]
-        env[e, PERIOD_SPEED] = env[e, SPEED]
-        info[_TIME, e] = k * dt
-        info[_V, e], info[_R, e] = p_state[e, 0], p_state[e, 1]
-        info[_PSI, e], info[_Y, e] = p_state[e, 2], p_state[e, 3]
-        info[_FRONT_ANGLE, e], info[_REAR_ANGLE, e] = p_state[e, 4], p_state[e, 6]
-        info[_ACCEL, e] = p_readouts[e, 0]
-        info[_REF, e] = r_ref
-        info[_SCALE, e] = env[e, SCALE]
-        info[_ERROR, e] = error
-        info[_FRONT_CMD, e] = p_history[e, 0, 0]
-        info[_REAR_CMD, e] = p_history[e, 0, 1]
-        info[_SPEED, e] = env[e, SPEED]
-        info[_FRACTION, e] = count / k
-        info[_R_TRACK, e], info[_R_EFFORT, e], info[_R_RATE, e] = track, effort, rate
-        info[_CLIPPED, e] = clipped
-        info[_SAT_F, e] = env[e, FRONT_SATURATED]
-        info[_SAT_R, e] = p_flags[e, 1]
-        info[_RL_F, e], info[_RL_R, e] = p_flags[e, 2], p_flags[e, 3]
-    if observe_now:
-        no_stage = not observe_now  # (a bool variable: the one compiled observe serves both)
-        observe(
-            envs, env, steps, obs, info, p_state, p_history, streams, oi, of, no_stage,
-            no_stage, observe_now,
-        )  # fmt: skip
+        clipped = s[e, SCALARS.action_clipped]
+        count = s[e, SCALARS.clipped] + clipped
+        s[e, SCALARS.clipped] = count
+        s[e, SCALARS.u_prev] = u
+        s[e, SCALARS.period_scale] = s[e, SCALARS.scale]
+        s[e, SCALARS.period_speed] = s[e, SCALARS.speed]
+        info[INFO.time, e] = k * dt
+        info[INFO.lateral_velocity, e] = state[e, PLANT_STATE.lateral_velocity]
+        info[INFO.yaw_rate, e] = state[e, PLANT_STATE.yaw_rate]
+        info[INFO.yaw_angle, e] = state[e, PLANT_STATE.yaw_angle]
+        info[INFO.lateral_position, e] = state[e, PLANT_STATE.lateral_position]
+        info[INFO.front_angle, e] = state[e, PLANT_STATE.front_angle]
+        info[INFO.rear_angle, e] = state[e, PLANT_STATE.rear_angle]
+        info[INFO.lateral_acceleration, e] = readouts[e, PLANT_READOUTS.lateral_acceleration]
+        info[INFO.yaw_rate_ref, e] = r_ref
+        info[INFO.yaw_rate_scale, e] = s[e, SCALARS.scale]
+        info[INFO.tracking_error, e] = error
+        info[INFO.front_cmd, e] = history[e, 0, 0]
+        info[INFO.rear_cmd, e] = history[e, 0, 1]
+        info[INFO.speed, e] = s[e, SCALARS.speed]
+        info[INFO.action_clipped_fraction, e] = count / k
+        info[INFO.reward_tracking, e] = track
+        info[INFO.reward_effort, e] = effort
+        info[INFO.reward_rate, e] = rate
+        info[INFO.action_clipped, e] = clipped
+        info[INFO.front_saturated, e] = s[e, SCALARS.front_saturated]
+        info[INFO.rear_saturated, e] = flags[e, PLANT_FLAGS.rear_saturated]
+        info[INFO.front_rate_limited, e] = flags[e, PLANT_FLAGS.front_rate_limited]
+        info[INFO.rear_rate_limited, e] = flags[e, PLANT_FLAGS.rear_rate_limited]
 
 
 @numba.njit(cache=True)
 def observe(
-    envs: NDArray,
-    env: NDArray,
-    steps: NDArray,
-    obs: NDArray,
-    info: NDArray,
-    p_state: NDArray,
-    p_history: NDArray,
+    rows: NDArray,
+    env: EnvArrays,
+    plant: PlantArrays,
+    ref: ReferenceArrays,
     streams: Streams,
-    oi: NDArray,
-    of: NDArray,
-    sensor_stage: bool,
-    driver_stage: bool,
+    options: KernelOptions,
+    stages: tuple[bool, bool],
     histories: bool,
 ) -> None:
-    """Form the observation of the listed envs (after a period, or at reset).
+    """Form the observation of the listed envs (after a period, or at reset): the one place.
 
     Parameters
     ----------
-    envs : ndarray of int64
+    rows : ndarray of int64
         Env indices.
-    env, steps, obs, info, p_state, p_history, streams, oi, of
-        As in :func:`finish`.
-    sensor_stage : bool
-        The measured yaw rate before noise is ``env[:, MEASURED_BASE]`` (a
-        sensor stage wrote it), not the true yaw rate.
-    driver_stage : bool
-        The coming front command is ``env[:, FRONT_RAW]`` (a driver stage
-        wrote it), not the open-loop driver's command (either is saturated here).
+    env : EnvArrays
+        The env's arrays (``obs``, ``scalars`` and the ``yaw_rate_measured``
+        info written).
+    plant : PlantArrays
+        The plant (true yaw rate, the last commands).
+    ref : ReferenceArrays
+        The reference (``output``).
+    streams : Streams
+        The episodes' streams (noise, the open-loop driver's command).
+    options : KernelOptions
+        The settings.
+    stages : (bool, bool)
+        A sensor stage wrote the measured yaw rate before noise into
+        ``measured_base`` (else the true yaw rate is measured); a driver
+        stage wrote the coming front command into ``front_raw`` (else the
+        open-loop driver's is evaluated; either is saturated here).
     histories : bool
         Move the observation histories on (False at reset, where they are zero).
     """
-    noise_std, limit, dt = of[_NOISE_STD], of[_FRONT_LIMIT], of[_DT]
+    oi, of = options.ints, options.floats
+    noise_std, limit = of[OPTION_FLOATS.noise_std], of[OPTION_FLOATS.front_limit]
+    dt = of[OPTION_FLOATS.dt]
+    sensor_stage, driver_stage = stages
+    s, obs, steps = env.scalars, env.obs, env.steps
     keys, episodes = streams.keys, streams.episodes
-    for i in range(envs.shape[0]):
-        e = envs[i]
+    for i in range(rows.shape[0]):
+        e = rows[i]
         k = steps[e]
-        measured = env[e, MEASURED_BASE] if sensor_stage else p_state[e, 1]
+        if sensor_stage:
+            measured = s[e, SCALARS.measured_base]
+        else:
+            measured = plant.state[e, PLANT_STATE.yaw_rate]
         if noise_std > 0.0:
             measured = measured + noise_std * normal(keys[e], episodes[e], STREAM_NOISE, k)
-        raw = env[e, FRONT_RAW] if driver_stage else front_at(streams, e, k, k * dt)
+        raw = s[e, SCALARS.front_raw] if driver_stage else front_at(streams, e, k, k * dt)
         front = min(max(raw, -limit), limit)
-        env[e, FRONT_SATURATED] = 1.0 if front != raw else 0.0
+        s[e, SCALARS.front_saturated] = 1.0 if front != raw else 0.0
         if histories:
             # rear command, front command, yaw rate: each moves one step on, newest first.
             for h in range(3):
-                start, length = oi[_REAR_HIST + 2 * h], oi[_N_REAR + 2 * h]
+                start = oi[OPTION_INTS.rear_history + 2 * h]
+                length = oi[OPTION_INTS.n_rear + 2 * h]
                 if length > 0:
-                    newest = obs[e, 0] if h == 2 else p_history[e, 0, 1 - h]
+                    newest = obs[e, 0] if h == 2 else plant.history[e, 0, 1 - h]
                     for q in range(start + length - 1, start, -1):
                         obs[e, q] = obs[e, q - 1]
                     obs[e, start] = newest
-        r_ref = env[e, REF_YAW]
+        r_ref = ref.output[e]
         obs[e, 0] = measured
         obs[e, 1] = r_ref
-        obs[e, 2] = (r_ref - measured) * env[e, INV_SCALE]
+        obs[e, 2] = (r_ref - measured) * s[e, SCALARS.inv_scale]
         obs[e, 3] = front
-        obs[e, 4] = env[e, SPEED]
-        env[e, FRONT] = front
-        info[_MEASURED, e] = measured
+        obs[e, 4] = s[e, SCALARS.speed]
+        s[e, SCALARS.front] = front
+        env.info[INFO.yaw_rate_measured, e] = measured

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.plant import Plant
+from irs_gym.envs.kernel import EnvArrays
 from irs_gym.envs.signals import Streams
 from irs_gym.observation import ObservationLayout
 
@@ -35,9 +36,11 @@ class CoreView(Protocol):
         The observation layout.
     streams : Streams
         The episodes' random streams and driver program.
-    env, obs, info, reward, steps : ndarray
-        The core's per-env floats (:mod:`irs_gym.envs.kernel` columns),
-        observations, info columns, rewards and step counts.
+    arrays : EnvArrays
+        The record of the five arrays below, as the kernels take it.
+    scalars, obs, info, reward, steps : ndarray
+        The core's per-env floats (:data:`irs_gym.envs.kernel.SCALARS`),
+        observations, info rows, rewards and step counts.
     """
 
     n_envs: int
@@ -45,7 +48,8 @@ class CoreView(Protocol):
     plant: Plant
     layout: ObservationLayout
     streams: Streams
-    env: NDArray[np.float64]
+    arrays: EnvArrays
+    scalars: NDArray[np.float64]
     obs: NDArray[np.float64]
     info: NDArray[np.float64]
     reward: NDArray[np.float64]

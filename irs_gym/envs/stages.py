@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import sensor_arm
+from irs_gym.dynamics.layout import PLANT_STATE
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.stage import CoreView, Stage
@@ -93,7 +94,7 @@ class ArmSensor(Stage):
         state = core.plant.arrays.state
         if pose is None:
             pose = np.zeros((core.n_envs, 3))
-            pose[:, 2] = state[:, 2]
+            pose[:, 2] = state[:, PLANT_STATE.yaw_angle]
         measured = sensor_arm.measured_pose(self.arm, pose)
         heading = measured[:, 2]
         if not reset:
@@ -106,7 +107,7 @@ class ArmSensor(Stage):
                 heading=np.where(mask, heading, old.heading), rate=np.where(mask, 0.0, old.rate)
             )
         self.measured_pose[rows] = measured[rows]
-        core.env[rows, kernel.MEASURED_BASE] = self.estimate.rate[rows]
+        core.scalars[rows, kernel.SCALARS.measured_base] = self.estimate.rate[rows]
 
 
 class SideslipRule(Stage):
@@ -133,7 +134,7 @@ class SideslipRule(Stage):
     def after_period(self, core: CoreView, terminated: NDArray[np.bool_]) -> None:
         """Check every env; add the penalty to the reward; mark spun-out envs terminated."""
         _, _, speed = core.period_start
-        sideslip = np.arctan2(core.plant.arrays.state[:, 0], speed)
+        sideslip = np.arctan2(core.plant.arrays.state[:, PLANT_STATE.lateral_velocity], speed)
         spun = np.abs(sideslip) > self.limit
         left = np.maximum(core.max_steps - core.steps, 0)
         penalty = np.where(spun, -self.penalty * left, 0.0)

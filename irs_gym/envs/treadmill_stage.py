@@ -11,14 +11,15 @@ Both are stages of :class:`~irs_gym.envs.core.YawTrackingCore`
 (:mod:`irs_gym.envs.stages`). Their work per step is compiled: the world's
 period (belt, pose, footprint margin, off-belt end and penalty) is one call,
 the driver's command (:func:`irs_gym.envs.lateral_driver.lateral_command`,
-the driver's one law) another, and the world's observation and info entries
-a third (the single treadmill env took 123 us per step with them in numpy
-on length-1 arrays, 23 us with them compiled, on the development machine).
+the driver's one law, on the path of :func:`irs_gym.envs.signals.path_at`)
+another, and the world's observation and info entries a third; they take
+the world's arrays as one record, :class:`BeltArrays`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -26,9 +27,10 @@ from numpy.typing import NDArray
 
 from irs_gym.dynamics import treadmill as belt_model
 from irs_gym.dynamics.footprint import footprint_margin
-from irs_gym.envs import kernel
+from irs_gym.dynamics.layout import PLANT_STATE, columns
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
+from irs_gym.envs.kernel import SCALARS, EnvArrays
 from irs_gym.envs.lateral_driver import lateral_command
 from irs_gym.envs.signals import Streams, path_at
 from irs_gym.envs.speed_profiles import speed_table
@@ -39,96 +41,129 @@ from irs_gym.validation import ParameterError
 __all__ = ["LateralDriver", "TreadmillWorld"]
 
 
+BELT = columns(
+    "BeltRows",
+    ("position", "belt_speed", "integral", "speed_command", "drive_acceleration"),
+)
+"""Rows of :attr:`TreadmillWorld.belt` (the fields of
+:class:`~irs_gym.dynamics.treadmill.TreadmillState`)."""
+
+POSE = columns("PoseColumns", ("x", "y", "heading"))
+"""Columns of a pose on the belt [m, m, rad]."""
+
+FOOTPRINT = columns(
+    "Footprint", ("half_length", "half_width", "belt_half_length", "belt_half_width")
+)
+"""Entries of :attr:`TreadmillWorld.footprint` [m]."""
+
+
+class BeltArrays(NamedTuple):
+    """The treadmill world's per-env arrays and constants (a record the kernels take).
+
+    Attributes
+    ----------
+    belt : ndarray, shape (len(BELT), n_envs)
+        The belts' state (:data:`BELT`).
+    pose, servo_pose : ndarray, shape (n_envs, 3)
+        The car's true pose and the pose the servo reads (:data:`POSE`).
+    margin : ndarray, shape (n_envs,)
+        Footprint margin [m].
+    off : ndarray of bool, shape (n_envs,)
+        Where a corner left the belt in the last period.
+    target : ndarray, shape (n_envs,)
+        The driver's target lateral position [m].
+    constants : ndarray
+        The belt model's constants (:func:`~irs_gym.dynamics.treadmill.belt_constants_of`).
+    footprint : ndarray, shape (4,)
+        :data:`FOOTPRINT`.
+    """
+
+    belt: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    servo_pose: NDArray[np.float64]
+    margin: NDArray[np.float64]
+    off: NDArray[np.bool_]
+    target: NDArray[np.float64]
+    constants: NDArray[np.float64]
+    footprint: NDArray[np.float64]
+
+
 @numba.njit(cache=True)
 def _advance_world(
-    env: NDArray,
-    steps: NDArray,
+    env: EnvArrays,
     plant_state: NDArray,
-    belt: NDArray,
-    servo_pose: NDArray,
-    measure_position: bool,
-    feedforward: bool,
-    plant_step: float,
-    substeps: int,
-    constants: NDArray,
-    footprint: NDArray,
-    horizon: int,
-    off_belt_penalty: float,
-    pose: NDArray,
-    margin: NDArray,
-    off: NDArray,
+    world: BeltArrays,
     terminated: NDArray,
-    reward: NDArray,
-    info: NDArray,
-    penalty_row: int,
+    options: tuple[bool, bool, float, int, int, float, int],
 ) -> None:
     # Every env's belt over the period (from the car's speed, heading and
     # lateral velocity at the period's start), its true pose, its footprint
-    # margin, the off-belt end and its penalty.
-    half_l, half_w, belt_l, belt_w = footprint[0], footprint[1], footprint[2], footprint[3]
+    # margin, the off-belt end and its penalty. options: measure_position,
+    # feedforward, plant_step, substeps, horizon, off_belt_penalty, penalty_row.
+    measure_position, feedforward, plant_step, substeps, horizon, off_penalty, row = options
+    f = world.footprint
+    half_l, half_w = f[FOOTPRINT.half_length], f[FOOTPRINT.half_width]
+    belt_l, belt_w = f[FOOTPRINT.belt_half_length], f[FOOTPRINT.belt_half_width]
+    belt, pose, s = world.belt, world.pose, env.scalars
     for i in range(belt.shape[1]):
-        v0, psi0 = env[i, kernel.V_START], env[i, kernel.PSI_START]
-        speed = env[i, kernel.PERIOD_SPEED]
+        v0, psi0 = s[i, SCALARS.v_start], s[i, SCALARS.psi_start]
+        speed = s[i, SCALARS.period_speed]
         travel = (speed * math.cos(psi0) - v0 * math.sin(psi0)) * plant_step
         ff = speed if feedforward else 0.0
-        measured = servo_pose[i, 0] if measure_position else math.nan
+        measured = world.servo_pose[i, POSE.x] if measure_position else math.nan
         x, v, acc, v_ref, drive = belt_model.advance_belt(
-            belt[0, i], belt[1, i], belt[2, i], ff, travel, measured, substeps, constants
-        )
-        belt[0, i], belt[1, i], belt[2, i], belt[3, i], belt[4, i] = x, v, acc, v_ref, drive
-        y, psi = plant_state[i, 3], plant_state[i, 2]
-        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, psi
+            belt[BELT.position, i], belt[BELT.belt_speed, i], belt[BELT.integral, i], ff,
+            travel, measured, substeps, world.constants,
+        )  # fmt: skip
+        belt[BELT.position, i], belt[BELT.belt_speed, i], belt[BELT.integral, i] = x, v, acc
+        belt[BELT.speed_command, i], belt[BELT.drive_acceleration, i] = v_ref, drive
+        y, psi = plant_state[i, PLANT_STATE.lateral_position], plant_state[i, PLANT_STATE.yaw_angle]
+        pose[i, POSE.x], pose[i, POSE.y], pose[i, POSE.heading] = x, y, psi
         m = footprint_margin(x, y, psi, half_l, half_w, belt_l, belt_w)
-        margin[i] = m
-        left = max(horizon - steps[i], 0)
+        world.margin[i] = m
+        left = max(horizon - env.steps[i], 0)
         penalty = 0.0
         if m < 0.0:
-            off[i] = terminated[i] = True
-            penalty = -off_belt_penalty * left
+            world.off[i] = terminated[i] = True
+            penalty = -off_penalty * left
         else:
-            off[i] = False
-        info[penalty_row, i] = penalty
-        reward[i] = reward[i] + penalty
+            world.off[i] = False
+        env.info[row, i] = penalty
+        env.reward[i] = env.reward[i] + penalty
 
 
 @numba.njit(cache=True)
 def _observe_world(
     rows: NDArray,
     seen: NDArray,
-    pose: NDArray,
-    belt: NDArray,
-    target: NDArray,
-    margin: NDArray,
-    off: NDArray,
-    servo_pose: NDArray,
-    obs: NDArray,
-    pose_column: int,
-    target_column: int,
-    info: NDArray,
+    world: BeltArrays,
+    env: EnvArrays,
+    columns: tuple[int, int],
     info_rows: NDArray,
 ) -> None:
     # The listed envs' belt_pose (the pose seen: measured or true) and
-    # lateral_target, and the world's info entries (in _INFO order).
+    # lateral_target, and the world's info entries (in _observe_world's order).
+    pose_column, target_column = columns
+    obs, info = env.obs, env.info
     for j in range(rows.shape[0]):
         i = rows[j]
         for k in range(3):
             obs[i, pose_column + k] = seen[i, k]
-            servo_pose[i, k] = seen[i, k]
-        obs[i, target_column] = target[i]
-        info[info_rows[0], i] = belt[1, i]
-        info[info_rows[1], i] = pose[i, 0]
-        info[info_rows[2], i] = pose[i, 1]
-        info[info_rows[3], i] = pose[i, 2]
-        info[info_rows[4], i] = target[i]
-        info[info_rows[5], i] = margin[i]
-        info[info_rows[6], i] = 1.0 if off[i] else 0.0
+            world.servo_pose[i, k] = seen[i, k]
+        obs[i, target_column] = world.target[i]
+        info[info_rows[0], i] = world.belt[BELT.belt_speed, i]
+        info[info_rows[1], i] = world.pose[i, POSE.x]
+        info[info_rows[2], i] = world.pose[i, POSE.y]
+        info[info_rows[3], i] = world.pose[i, POSE.heading]
+        info[info_rows[4], i] = world.target[i]
+        info[info_rows[5], i] = world.margin[i]
+        info[info_rows[6], i] = 1.0 if world.off[i] else 0.0
 
 
 @numba.njit(cache=True)
 def _drive(
     rows: NDArray,
-    env: NDArray,
-    steps: NDArray,
+    env: EnvArrays,
     streams: Streams,
     dt: float,
     seen: NDArray,
@@ -144,15 +179,16 @@ def _drive(
     stale = 0
     for j in range(rows.shape[0]):
         i = rows[j]
-        speed = env[i, kernel.SPEED]
+        speed = env.scalars[i, SCALARS.speed]
         if gain_speed[i] != speed:
             stale += 1
             continue
-        y_t, rate, accel = path_at(streams, i, steps[i] * dt)
+        y_t, rate, accel = path_at(streams, i, env.steps[i] * dt)
         target[i] = y_t
-        env[i, kernel.FRONT_RAW] = lateral_command(
-            y_t, rate, accel, seen[i, 1], seen[i, 2], speed, gain[i], natural_frequency, damping
-        )
+        env.scalars[i, SCALARS.front_raw] = lateral_command(
+            y_t, rate, accel, seen[i, POSE.y], seen[i, POSE.heading], speed, gain[i],
+            natural_frequency, damping,
+        )  # fmt: skip
     return stale
 
 
@@ -216,12 +252,16 @@ class TreadmillWorld(Stage):
         self.horizon = config.max_episode_steps
         self.measure_position = config.sensor.arm is not None
         self.constants = belt_model.belt_constants_of(belt, treadmill.servo)
-        self.belt = np.zeros((5, n_envs))
+        self.belt = np.zeros((len(BELT), n_envs))
         self.pose = np.zeros((n_envs, 3))
         self.servo_pose = np.zeros((n_envs, 3))  # the pose the servo reads (measured)
         self.margin = np.zeros(n_envs)
         self.off = np.zeros(n_envs, bool)
         self.target = np.zeros(n_envs)
+        self.arrays = BeltArrays(
+            self.belt, self.pose, self.servo_pose, self.margin, self.off, self.target,
+            self.constants, self.footprint,
+        )  # fmt: skip
         self._info_rows: NDArray[np.int64] | None = None
         self._obs_columns = (0, 0)
         self._speeds = speed_table(treadmill.speed_profile, self.dt, self.horizon)
@@ -271,13 +311,11 @@ class TreadmillWorld(Stage):
     def after_period(self, core: CoreView, terminated: NDArray[np.bool_]) -> None:
         """Advance the belts; place the cars; end off-belt episodes; set the coming speeds."""
         cfg = self.config
-        _advance_world(
-            core.env, core.steps, core.plant.arrays.state, self.belt, self.servo_pose,
+        options = (
             self.measure_position, cfg.servo.feedforward, cfg.belt.plant_step, self.substeps,
-            self.constants, self.footprint, self.horizon, cfg.off_belt_penalty, self.pose,
-            self.margin, self.off, terminated, core.reward, core.info,
-            self.columns["reward_off_belt"],
+            self.horizon, cfg.off_belt_penalty, self.columns["reward_off_belt"],
         )  # fmt: skip
+        _advance_world(core.arrays, core.plant.arrays.state, self.arrays, terminated, options)
         if cfg.speed_profile is not None:
             core.set_speeds(self.speed_at(core.steps))
 
@@ -299,10 +337,7 @@ class TreadmillWorld(Stage):
             names = ("belt_speed", "belt_x", "belt_y", "belt_heading", "lateral_target")
             names += ("edge_margin", "off_belt")
             self._info_rows = np.array([self.columns[name] for name in names], np.int64)
-        _observe_world(
-            rows, pose, self.pose, self.belt, self.target, self.margin, self.off,
-            self.servo_pose, core.obs, *self._obs_columns, core.info, self._info_rows,
-        )  # fmt: skip
+        _observe_world(rows, pose, self.arrays, core.arrays, self._obs_columns, self._info_rows)
 
 
 class LateralDriver(Stage):
@@ -330,7 +365,7 @@ class LateralDriver(Stage):
         """Write the coming period's front command (before saturation) of the listed envs."""
         drv = self.driver
         args = (
-            rows, core.env, core.steps, core.streams, self.world.dt, pose, self._gain,
+            rows, core.arrays, core.streams, self.world.dt, pose, self._gain,
             self._gain_speed, drv.natural_frequency, drv.damping, self.world.target,
         )  # fmt: skip
         if _drive(*args):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from irs_gym.envs.core import INFO_FIELDS
+from irs_gym.envs.stages import SideslipRule
 
 SLIDING = {
     "tire_model": "brush",
@@ -25,6 +25,9 @@ SLIDING = {
     "driver_options": {"amplitude": 1.0, "frequency": 0.3},
 }
 """A maneuver that slides the IRS car past 1 rad of sideslip (about 70 deg)."""
+
+SIDESLIP_INFO = SideslipRule.info_floats + SideslipRule.info_bools
+"""The info entries of the sideslip rule."""
 
 
 def _run(env: gym.Env, seed: int = 0, steps: int = 1000):
@@ -46,7 +49,7 @@ def test_without_a_limit_the_sliding_car_runs_the_whole_episode():
     assert truncated
     assert not terminated
     assert len(rewards) == 1000
-    assert not set(INFO_FIELDS["sideslip"]) & set(infos[-1])
+    assert not set(SIDESLIP_INFO) & set(infos[-1])
     # It did slide: the limit below is crossed.
     sideslip = [abs(math.atan2(i["lateral_velocity"], i["speed"])) for i in infos]
     assert max(sideslip) > 0.35
@@ -94,7 +97,7 @@ def test_a_limit_the_car_never_reaches_changes_nothing():
     assert not terminated
     np.testing.assert_array_equal(limited, free)
     for a, b in zip(infos, free_infos, strict=True):
-        assert {k: v for k, v in a.items() if k not in INFO_FIELDS["sideslip"]}.keys() == b.keys()
+        assert {k: v for k, v in a.items() if k not in SIDESLIP_INFO}.keys() == b.keys()
         assert a["yaw_rate"] == b["yaw_rate"]
         assert not a["spun"]
 
