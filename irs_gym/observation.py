@@ -32,6 +32,7 @@ gain times the front command limit [rad/s] (see the env docs).
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -40,7 +41,12 @@ from numpy.typing import NDArray
 
 from irs_gym.validation import ParameterError
 
-__all__ = ["ObservationLayout"]
+__all__ = ["SIGNALS", "ObservationLayout"]
+
+SIGNALS = namedtuple(
+    "ObservationSignals", ("yaw_rate", "yaw_rate_ref", "tracking_error", "front_cmd", "speed")
+)(*range(5))
+"""The first entries of every observation, one element each, and their columns."""
 
 
 @dataclass(frozen=True)
@@ -70,12 +76,8 @@ class ObservationLayout:
     @cached_property
     def lengths(self) -> dict[str, int]:
         """Entry name -> number of elements, in order."""
-        out = {
-            "yaw_rate": 1,
-            "yaw_rate_ref": 1,
-            "tracking_error": 1,
-            "front_cmd": 1,
-            "speed": 1,
+        out = dict.fromkeys(SIGNALS._fields, 1)
+        out |= {
             "rear_cmd_history": max(self.delay_history, self.history),
             "front_cmd_history": self.history,
             "yaw_rate_history": self.history,

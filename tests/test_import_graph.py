@@ -13,8 +13,9 @@ its submodules would be a circle. A circle is a set of modules each reachable
 from the others; the test prints its members and one cycle through them.
 
 The layer order is ``irs_gym.dynamics`` -> ``irs_gym.envs`` ->
-``irs_gym.analysis`` -> ``baselines`` -> ``train``: the analysis layer is above
-the envs, so nothing in the dynamics or the envs may import it.
+``irs_gym.analysis`` -> ``baselines`` -> ``train`` (:data:`LAYERS`): a module
+imports only its own layer and those below (the package root's modules, such
+as ``irs_gym.vehicles`` and ``irs_gym.observation``, are below them all).
 """
 
 from __future__ import annotations
@@ -189,6 +190,26 @@ def test_the_analysis_layer_imports_neither_baselines_nor_train():
         if in_package(target, "baselines") or in_package(target, "train")
     )
     assert not upward, "imports of the layers above:\n" + "\n".join(upward)
+
+
+LAYERS = ("irs_gym.dynamics", "irs_gym.envs", "irs_gym.analysis", "baselines", "train")
+"""The layers, lowest first (``docs/architecture.md`` shows them)."""
+
+
+def _layer(module: str) -> int | None:
+    return next((i for i, layer in enumerate(LAYERS) if in_package(module, layer)), None)
+
+
+def test_every_layer_imports_only_layers_at_or_below_it():
+    graph = import_graph(module_files())
+    upward = sorted(
+        f"{module} -> {target}"
+        for module, targets in graph.items()
+        if _layer(module) is not None
+        for target in targets
+        if _layer(target) is not None and _layer(target) > _layer(module)
+    )
+    assert not upward, "imports of a layer above:\n" + "\n".join(upward)
 
 
 # --------------------------------------------------- the graph builder on known trees

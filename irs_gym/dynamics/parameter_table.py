@@ -134,7 +134,7 @@ class BatchedModel:
     :class:`ParameterTable` holds, and whose storage is one record of arrays
     (a named tuple with a ``table`` field) that their compiled period takes.
     This class keeps the three consistent: :meth:`set_speeds` and
-    :meth:`_load` give the changed envs their rows and put a grown table into
+    ``_load`` give the changed envs their rows and put a grown table into
     the record. Subclasses set ``n_envs``, ``_vehicles``, ``_speeds``
     (``nan`` at first), ``_table`` and ``arrays``.
 

@@ -146,7 +146,7 @@ class PlantArrays(NamedTuple):
     The envs read the state, delay line, flags and readouts in their own
     compiled step after :meth:`~irs_gym.dynamics.plant.Plant.advance`.
     ``table`` is replaced when it grows, so read
-    :attr:`~irs_gym.dynamics.plant.Plant.arrays` again after ``set_speeds``
+    ``Plant.arrays`` again after ``set_speeds``
     or ``set_vehicles``.
 
     Attributes
@@ -324,8 +324,8 @@ def advance_linear(
     plant : PlantArrays
         The plant's arrays: ``state`` advanced in place, ``history`` shifted
         by one and the period's saturated commands written into slot 0 [V],
-        ``flags`` and ``readouts`` written (:data:`PLANT_FLAGS`,
-        :data:`PLANT_READOUTS`); ``table``, ``rows`` and ``delays`` read
+        ``flags`` and ``readouts`` written (:data:`~irs_gym.dynamics.layout.PLANT_FLAGS`,
+        :data:`~irs_gym.dynamics.layout.PLANT_READOUTS`); ``table``, ``rows`` and ``delays`` read
         (each env's ``ceil(delay / substeps) <= H``).
     commands : ndarray, shape (n_envs, 2)
         Front and rear commands [V], before saturation.

@@ -7,7 +7,8 @@ per env [V]; the plant holds them for ``substeps`` plant steps of
 ``config.plant_step``. The period itself is the compiled kernel of
 :mod:`irs_gym.dynamics.period` (see there for the order of the signal path
 and why it is written as a compiled loop); the envs run the same kernel,
-through :meth:`Plant.advance`, and read its arrays (:attr:`Plant.arrays`).
+through :meth:`Plant.advance`, and read its arrays (``Plant.arrays``, a
+:class:`~irs_gym.dynamics.period.PlantArrays`).
 
 Each (vehicle, speed) pair's parameter row (the exact one-plant-step ZOH
 maps and the limits) is computed once, many pairs in one stacked matrix
@@ -89,6 +90,9 @@ class Plant(BatchedModel):
     command_history : ndarray, shape (n_envs, history, 2)
         The saturated commands of the last ``history`` control steps, most
         recent first: those still inside the delay [V]. A copy; assignable.
+    arrays : PlantArrays
+        The plant's storage as the compiled period takes it, updated in place
+        (a new record when the parameter table grows).
 
     Examples
     --------

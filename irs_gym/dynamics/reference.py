@@ -368,7 +368,7 @@ class ReferenceArrays(NamedTuple):
         Front commands, newest first [V].
     table : ndarray, shape (m, reference_columns(history))
         Parameter rows (replaced when the table grows: read
-        :attr:`ReferenceModel.arrays` again after :meth:`ReferenceModel.set_speeds`).
+        ``ReferenceModel.arrays`` again after ``set_speeds``).
     rows : ndarray of int64, shape (n_envs,)
         Each env's row of ``table``.
     output : ndarray, shape (n_envs,)

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import clamp_servo
 from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS
+from irs_gym.dynamics.layout import PLANT_STATE as _S
 from irs_gym.dynamics.period import (
     CHASSIS,
     GAIN,
@@ -47,24 +48,26 @@ def _derivative(
     # tires.chassis_rates at the servo angles (or gain * cmd with ideal steer),
     # and the servos' linear rows.
     if servo:
-        steer_f, steer_r = x[4], x[6]
+        steer_f, steer_r = x[_S.front_angle], x[_S.rear_angle]
     else:
         steer_f, steer_r = row[GAIN] * u0, row[GAIN + 1] * u1
     c = CHASSIS
     dv, dr, dpsi, dy = tires.chassis_rates(
-        x[0], x[1], x[2], steer_f, steer_r,
+        x[_S.lateral_velocity], x[_S.yaw_rate], x[_S.yaw_angle], steer_f, steer_r,
         row[c], row[c + 1], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
         row[c + 6], row[c + 7], row[c + 8], law, shape,
     )  # fmt: skip
-    out[0], out[1], out[2], out[3] = dv, dr, dpsi, dy
+    out[_S.lateral_velocity], out[_S.yaw_rate] = dv, dr
+    out[_S.yaw_angle], out[_S.lateral_position] = dpsi, dy
+    fa, fr, ra, rr = _S.front_angle, _S.front_rate, _S.rear_angle, _S.rear_rate
     if servo:
         s = SERVO
-        out[4] = x[5]
-        out[5] = row[s] * x[4] + row[s + 1] * x[5] + row[s + 2] * u0
-        out[6] = x[7]
-        out[7] = row[s + 3] * x[6] + row[s + 4] * x[7] + row[s + 5] * u1
+        out[fa] = x[fr]
+        out[fr] = row[s] * x[fa] + row[s + 1] * x[fr] + row[s + 2] * u0
+        out[ra] = x[rr]
+        out[rr] = row[s + 3] * x[ra] + row[s + 4] * x[rr] + row[s + 5] * u1
     else:
-        out[4] = out[5] = out[6] = out[7] = 0.0
+        out[fa] = out[fr] = out[ra] = out[rr] = 0.0
 
 
 @numba.njit(cache=True)
@@ -94,7 +97,8 @@ def _rk4_step(
     for i in range(N_STATES):
         x[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     if not servo:
-        x[4], x[5], x[6], x[7] = row[GAIN] * u0, 0.0, row[GAIN + 1] * u1, 0.0
+        x[_S.front_angle], x[_S.front_rate] = row[GAIN] * u0, 0.0
+        x[_S.rear_angle], x[_S.rear_rate] = row[GAIN + 1] * u1, 0.0
 
 
 @numba.njit(cache=True)
@@ -138,12 +142,13 @@ def advance_tires(
         for j in range(substeps):
             src = delay_source(delay, substeps, j)
             u0, u1 = history[e, src, 0], history[e, src, 1]
-            angle_f, angle_r = x[4], x[6]
+            fa, fr, ra, rra = _S.front_angle, _S.front_rate, _S.rear_angle, _S.rear_rate
+            angle_f, angle_r = x[fa], x[ra]
             _rk4_step(x, u0, u1, plant_step, row, servo, law, shape, work)
             if rate_limit and servo:
-                x[4], x[5], hit = clamp_servo(angle_f, x[4], x[5], rf, plant_step)
+                x[fa], x[fr], hit = clamp_servo(angle_f, x[fa], x[fr], rf, plant_step)
                 hits_f += hit
-                x[6], x[7], hit = clamp_servo(angle_r, x[6], x[7], rr, plant_step)
+                x[ra], x[rra], hit = clamp_servo(angle_r, x[ra], x[rra], rr, plant_step)
                 hits_r += hit
         flags[e, PLANT_FLAGS.front_rate_limited] = hits_f / substeps
         flags[e, PLANT_FLAGS.rear_rate_limited] = hits_r / substeps
@@ -151,7 +156,7 @@ def advance_tires(
         readouts[e, PLANT_READOUTS.rear_input] = u1
         c = CHASSIS
         readouts[e, PLANT_READOUTS.lateral_acceleration] = tires.lateral_acceleration_scalar(
-            x[0], x[1], x[4], x[6],
+            x[_S.lateral_velocity], x[_S.yaw_rate], x[_S.front_angle], x[_S.rear_angle],
             row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
             row[c + 6], row[c + 7], row[c + 8], law, shape,
         )  # fmt: skip

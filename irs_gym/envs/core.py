@@ -52,7 +52,7 @@ from irs_gym.envs import kernel, signals
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.signals import Streams
 from irs_gym.envs.stages import Stages, build_stages
-from irs_gym.observation import ObservationLayout
+from irs_gym.observation import SIGNALS, ObservationLayout
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Vehicle
 
@@ -313,7 +313,7 @@ class YawTrackingCore:
     @property
     def yaw_rate_measured(self) -> NDArray[np.float64]:
         """Current measured yaw rate [rad/s], shape (n_envs,) (a view)."""
-        return self.obs[:, 0]
+        return self.obs[:, SIGNALS.yaw_rate]
 
     @property
     def period_start(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray]:

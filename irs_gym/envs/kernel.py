@@ -39,6 +39,7 @@ from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, co
 from irs_gym.dynamics.period import PlantArrays
 from irs_gym.dynamics.reference import ReferenceArrays
 from irs_gym.envs.signals import STREAM_NOISE, Streams, front_at, normal
+from irs_gym.observation import SIGNALS
 
 __all__ = [
     "INFO",
@@ -72,7 +73,7 @@ SCALARS = columns(
         "action_clipped",  # 1.0 where the action was clipped
     ),
 )
-"""Columns of the per-env float array :attr:`EnvArrays.scalars`."""
+"""Columns of the per-env float array ``EnvArrays.scalars``."""
 
 INFO = columns(
     "InfoColumns",
@@ -119,7 +120,7 @@ OPTION_INTS = columns(
         "n_yaw",
     ),
 )
-"""Columns of :attr:`KernelOptions.ints` (the three histories: start, length each)."""
+"""Columns of ``KernelOptions.ints`` (the three histories: start, length each)."""
 
 OPTION_FLOATS = columns(
     "OptionFloats",
@@ -133,7 +134,7 @@ OPTION_FLOATS = columns(
         "front_limit",  # front command limit of a driver stage's command [V]
     ),
 )
-"""Columns of :attr:`KernelOptions.floats`."""
+"""Columns of ``KernelOptions.floats``."""
 
 
 class EnvArrays(NamedTuple):
@@ -353,15 +354,15 @@ def observe(
                 start = oi[OPTION_INTS.rear_history + 2 * h]
                 length = oi[OPTION_INTS.n_rear + 2 * h]
                 if length > 0:
-                    newest = obs[e, 0] if h == 2 else plant.history[e, 0, 1 - h]
+                    newest = obs[e, SIGNALS.yaw_rate] if h == 2 else plant.history[e, 0, 1 - h]
                     for q in range(start + length - 1, start, -1):
                         obs[e, q] = obs[e, q - 1]
                     obs[e, start] = newest
         r_ref = ref.output[e]
-        obs[e, 0] = measured
-        obs[e, 1] = r_ref
-        obs[e, 2] = (r_ref - measured) * s[e, SCALARS.inv_scale]
-        obs[e, 3] = front
-        obs[e, 4] = s[e, SCALARS.speed]
+        obs[e, SIGNALS.yaw_rate] = measured
+        obs[e, SIGNALS.yaw_rate_ref] = r_ref
+        obs[e, SIGNALS.tracking_error] = (r_ref - measured) * s[e, SCALARS.inv_scale]
+        obs[e, SIGNALS.front_cmd] = front
+        obs[e, SIGNALS.speed] = s[e, SCALARS.speed]
         s[e, SCALARS.front] = front
         env.info[INFO.yaw_rate_measured, e] = measured

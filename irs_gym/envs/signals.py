@@ -168,7 +168,7 @@ class UniformStream:
     env : int
         The env.
     stream : int
-        The stream (default :data:`STREAM_CAR`).
+        The stream (default ``STREAM_CAR``).
     """
 
     def __init__(self, keys: NDArray, episodes: NDArray, env: int, stream: int = STREAM_CAR):

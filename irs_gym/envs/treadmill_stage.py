@@ -38,14 +38,14 @@ from irs_gym.envs.stage import CoreView, Stage
 from irs_gym.envs.treadmill_config import lateral_accel_gain
 from irs_gym.validation import ParameterError
 
-__all__ = ["LateralDriver", "TreadmillWorld"]
+__all__ = ["BELT", "FOOTPRINT", "POSE", "BeltArrays", "LateralDriver", "TreadmillWorld"]
 
 
 BELT = columns(
     "BeltRows",
     ("position", "belt_speed", "integral", "speed_command", "drive_acceleration"),
 )
-"""Rows of :attr:`TreadmillWorld.belt` (the fields of
+"""Rows of ``TreadmillWorld.belt`` (the fields of
 :class:`~irs_gym.dynamics.treadmill.TreadmillState`)."""
 
 POSE = columns("PoseColumns", ("x", "y", "heading"))
@@ -54,7 +54,7 @@ POSE = columns("PoseColumns", ("x", "y", "heading"))
 FOOTPRINT = columns(
     "Footprint", ("half_length", "half_width", "belt_half_length", "belt_half_width")
 )
-"""Entries of :attr:`TreadmillWorld.footprint` [m]."""
+"""Entries of ``TreadmillWorld.footprint`` [m]."""
 
 
 class BeltArrays(NamedTuple):
