@@ -9,20 +9,22 @@ core busy (a pure-Python loop, as a training process or a test run would).
   ``IRS/Treadmill-v1`` against ``Pendulum-v1``, all through ``gymnasium.make``
   (the same ``TimeLimit``/``OrderEnforcing``/``PassiveEnvChecker`` wrappers),
   one fixed in-range action, resetting at episode end. Goals: a YawTracking
-  step costs at most 1.0x a Pendulum step (floor 1.5x), a Treadmill step at
-  most 2x (floor 4x).
+  step costs at most 1.0x a Pendulum step (floor 1.2x), a Treadmill step at
+  most 2x (floor 2.5x).
 - Vector env: env-steps per second of ``gymnasium.make_vec("IRS/YawTracking-v1",
   num_envs=N, vectorization_mode="vector_entry_point")`` against Gymnasium's
   ``CartPoleVectorEnv`` at N = 1, 64, 1024, 4096 (both autoreset, default
-  random driver). Goal at 1024: at least 1.0x CartPole's rate (floor 0.5x),
-  although each IRS step runs ten 1 ms plant steps and the reference model.
+  random driver). Goal at 1024 and at 4096: at least 1.0x CartPole's rate
+  (floor 0.6x), although each IRS step runs ten 1 ms plant steps and the
+  reference model.
   Every timing spans at least one whole episode (1000 steps), so each env's
-  autoreset (its new driver, speed and signals) is in it once per episode, as
+  autoreset (its new key draws: driver, speed, car) is in it once per episode, as
   in training; the rate between resets (the timing without its slowest step:
   at N >= 1024 its one autoreset of every env) is printed beside it.
 - Start-up: seconds from ``import irs_gym`` done to the first step done in a
   new process, with numba's cache empty (cold: the kernels compile) and
-  filled (cached). Goals: <= 3 s cold, <= 0.3 s cached. ``--compile-times``
+  filled (cached). Goals: <= 3 s cold (floor 4 s), <= 0.3 s cached (floor
+  0.5 s). ``--compile-times``
   also lists the cold run's compile time of each kernel.
 
 Each timing alternates the pair and keeps the best of ``--repeats`` runs, so
@@ -235,7 +237,7 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     for env_id, t_irs, t_pend in singles:
         print(f"  {env_id:24s} {1 / t_irs:10.0f} {1 / t_pend:12.0f} {t_irs / t_pend:10.2f}x")
     print("  (cost ratio = IRS step time / Pendulum step time; goals: YawTracking <= 1.0x,")
-    print("  floor 1.5x; Treadmill <= 2x, floor 4x)")
+    print("  floor 1.2x; Treadmill <= 2x, floor 2.5x)")
     print(f"Vector env, env-steps/s (best of {args.repeats})")
     print(
         f"  {'N':>5s} {'IRS/YawTracking-v1':>19s} {'CartPoleVectorEnv':>18s} {'ratio':>7s}"
@@ -247,10 +249,10 @@ def report(busy: bool, args: argparse.Namespace) -> None:
             f"   {n / t_between:18.0f} {t_cart / t_between:6.2f}"
         )
     print("  (ratio = IRS env-steps/s / CartPole env-steps/s over whole episodes, the autoresets")
-    print("  in them; goal at N = 1024: >= 1.0, floor 0.5. Between resets: without the IRS")
-    print("  timing's slowest step, its one autoreset of every env)")
+    print("  in them; goal at N = 1024 and 4096: >= 1.0, floor 0.6. Between resets: without the")
+    print("  IRS timing's slowest step, its one autoreset of every env)")
     print(f"First step after import in a new process: {cold:.2f} s cold, {cached:.2f} s cached")
-    print("  (goals: <= 3 s cold, <= 0.3 s cached)")
+    print("  (goals: <= 3 s cold, floor 4 s; <= 0.3 s cached, floor 0.5 s)")
     if args.compile_times:
         print("  cold run, compile time of each kernel (nested compiles in their caller's):")
         for name, seconds in compiles:

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from irs_gym.dynamics import period, tire_period
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.chain import ChainConfig
+from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.discretize import history_length
 from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE
 from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
@@ -151,6 +152,18 @@ class Plant(BatchedModel):
             readouts=np.zeros((n, 3)),
         )
         self.set_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (n,)))
+        c = self.config
+        if self._law == TIRE_LAW.linear:
+            self._period = bind(
+                period.advance_linear, self.arrays, np.zeros((n, 2)), self.substeps,
+                c.plant_step, c.saturation, self._clamp, self._work, self._lane_rows,
+            )  # fmt: skip
+        else:
+            self._period = bind(
+                tire_period.advance_tires, self.arrays, np.zeros((n, 2)), self.substeps,
+                c.plant_step, c.saturation, self._clamp, c.actuator_dynamics, self._law,
+                c.tire_shape,
+            )  # fmt: skip
 
     def _delay_steps(self, delay: float, name: str) -> int:
         if not self.config.delay:
@@ -337,16 +350,15 @@ class Plant(BatchedModel):
         commands : ndarray of float64, shape (n_envs, 2), C-contiguous
             Finite front and rear commands [V].
         """
-        a = self.arrays
         c = self.config
         if self._law == TIRE_LAW.linear:
-            period.advance_linear(
-                a, commands, self.substeps, c.plant_step, c.saturation, self._clamp, self._work,
-                self._lane_rows,
+            self._period(
+                self.arrays, commands, self.substeps, c.plant_step, c.saturation, self._clamp,
+                self._work, self._lane_rows,
             )  # fmt: skip
         else:
-            tire_period.advance_tires(
-                a, commands, self.substeps, c.plant_step, c.saturation, self._clamp,
+            self._period(
+                self.arrays, commands, self.substeps, c.plant_step, c.saturation, self._clamp,
                 c.actuator_dynamics, self._law, c.tire_shape,
             )  # fmt: skip
 

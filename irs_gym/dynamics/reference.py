@@ -37,6 +37,7 @@ from irs_gym.dynamics.actuator import (
     servo_transfer_function,
 )
 from irs_gym.dynamics.bicycle import BicycleModel, yaw_rate_polynomials
+from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.discretize import history_length, lift
 from irs_gym.dynamics.layout import blocks
 from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
@@ -488,6 +489,7 @@ class ReferenceModel(BatchedModel):
         )
         self._speeds = np.full(n, np.nan)
         self.set_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (n,)))
+        self._period = bind(advance, self.arrays, np.zeros(n))
 
     @property
     def state(self) -> NDArray[np.float64]:
@@ -581,7 +583,7 @@ class ReferenceModel(BatchedModel):
         fronts : ndarray of float64, shape (n_envs,)
             Finite, saturated front commands [V] (any stride).
         """
-        advance(self.arrays, fronts)
+        self._period(self.arrays, fronts)
 
     @property
     def yaw_rate(self) -> NDArray[np.float64]:

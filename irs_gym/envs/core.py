@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.bicycle import BicycleModel
+from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
 from irs_gym.envs import kernel, signals
@@ -249,10 +250,11 @@ class YawTrackingCore:
         self.info = entry_major(len(self.info_names), n)  # one row per entry
         self.reward = np.zeros(n)
         self._commands = np.zeros((n, 2))
-        self._fronts = self._commands[:, 0]
+        self._fronts = np.zeros(n)
         self.arrays = kernel.EnvArrays(
-            self.scalars, self.steps, self.obs, self.info, self.reward, self._commands
-        )
+            self.scalars, self.steps, self.obs, self.info, self.reward, self._commands,
+            self._fronts,
+        )  # fmt: skip
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
         self._action = np.zeros(1)
@@ -262,6 +264,14 @@ class YawTrackingCore:
             # yaw_rate, yaw_rate_ref, front_cmd, rear_cmd; newest last.
             self.traces = np.full((n, 4, self.keep_traces), np.nan)
         self.observation_bounds = self._bounds()
+        # The kernels, compiled once for this core's argument types (dynamics.compiled).
+        plant, ref, opt = self.plant.arrays, self.reference.arrays, self.options
+        self._begin = bind(kernel.begin, np.zeros(n), self.arrays, plant, opt)
+        self._finish = bind(kernel.finish, self.arrays, plant, ref, opt)
+        self._observe_kernel = bind(
+            kernel.observe, self._all, self.arrays, plant, ref, self.streams, opt,
+            self._stage_flags, True,
+        )  # fmt: skip
 
     def _streams(self, n: int) -> Streams:
         # The driver's program (a stage's driver: none) and the world's path.
@@ -472,7 +482,9 @@ class YawTrackingCore:
         terminated : ndarray of bool, shape (n_envs,)
         truncated : ndarray of bool, shape (n_envs,)
         """
-        terminated = self._period(np.ascontiguousarray(actions, dtype=np.float64))
+        terminated = self._period(
+            np.ascontiguousarray(actions, dtype=np.float64).reshape(self.n_envs)
+        )
         if terminated is None:
             terminated = np.zeros(self.n_envs, bool)
         return self.reward.copy(), terminated, self.steps >= self.max_steps
@@ -500,11 +512,10 @@ class YawTrackingCore:
         # One control period: commands, the plant's and the reference's
         # periods, reward and info; then the stages and the observation.
         # Returns the terminated flags (None: no stage can terminate).
-        plant = self.plant.arrays
-        kernel.begin(actions, self.arrays, plant, self.options)
+        self._begin(actions, self.arrays, self.plant.arrays, self.options)
         self.plant.advance(self._commands)
         self.reference.advance(self._fronts)
-        kernel.finish(self.arrays, self.plant.arrays, self.reference.arrays, self.options)
+        self._finish(self.arrays, self.plant.arrays, self.reference.arrays, self.options)
         terminated = None
         if self._staged:
             terminated = np.zeros(self.n_envs, bool)
@@ -519,7 +530,7 @@ class YawTrackingCore:
         # driver command, the compiled observation, the stages' entries.
         if self._staged:
             self.stages.sense_and_drive(self, rows, reset=not histories)
-        kernel.observe(
+        self._observe_kernel(
             rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
             self.options, self._stage_flags, histories,
         )  # fmt: skip

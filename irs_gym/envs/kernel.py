@@ -154,6 +154,8 @@ class EnvArrays(NamedTuple):
         The last period's rewards.
     commands : ndarray, shape (n_envs, 2)
         The period's front and rear commands [V].
+    fronts : ndarray, shape (n_envs,)
+        The period's front commands again, contiguous (the reference model's input) [V].
     """
 
     scalars: NDArray[np.float64]
@@ -162,6 +164,7 @@ class EnvArrays(NamedTuple):
     info: NDArray[np.float64]
     reward: NDArray[np.float64]
     commands: NDArray[np.float64]
+    fronts: NDArray[np.float64]
 
 
 class KernelOptions(NamedTuple):
@@ -211,13 +214,13 @@ def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelO
         Normalized rear commands, finite; clipped to [-1, 1].
     env : EnvArrays
         ``action``, ``action_clipped``, ``v_start`` and ``psi_start`` of
-        ``scalars`` and the ``commands`` are written.
+        ``scalars``, the ``commands`` and the ``fronts`` are written.
     plant : PlantArrays
         The plant at the period's start.
     options : KernelOptions
         The settings.
     """
-    s, commands, state = env.scalars, env.commands, plant.state
+    s, commands, fronts, state = env.scalars, env.commands, env.fronts, plant.state
     rear_scale = options.floats[OPTION_FLOATS.rear_scale]
     for e in range(actions.shape[0]):
         action = actions[e]
@@ -226,7 +229,8 @@ def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelO
         s[e, SCALARS.action_clipped] = 1.0 if u != action else 0.0
         s[e, SCALARS.v_start] = state[e, PLANT_STATE.lateral_velocity]
         s[e, SCALARS.psi_start] = state[e, PLANT_STATE.yaw_angle]
-        commands[e, 0] = s[e, SCALARS.front]
+        front = s[e, SCALARS.front]
+        commands[e, 0] = fronts[e] = front
         commands[e, 1] = u * rear_scale
 
 

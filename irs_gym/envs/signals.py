@@ -383,11 +383,11 @@ def start_episodes(rows: NDArray, streams: Streams) -> None:
         e = rows[i]
         if drawn:
             _draw_driver(streams.keys[e], streams.episodes[e], spec, streams.params[e])
-        c = streams.cursor[e]
-        c[CURSOR_SEGMENT] = -1.0
-        c[CURSOR_END] = 0.0
-        c[CURSOR_CHANGES] = 0.0
-        c[CURSOR_NEXT] = path[1]
+        c = streams.cursor
+        c[e, CURSOR_SEGMENT] = -1.0
+        c[e, CURSOR_END] = 0.0
+        c[e, CURSOR_CHANGES] = 0.0
+        c[e, CURSOR_NEXT] = path[1]
 
 
 @numba.njit(cache=True)
@@ -397,53 +397,54 @@ def front_at(streams: Streams, e: int, step: int, t: float) -> float:
     The open-loop driver's command before the command limit. Steps of an
     episode are evaluated in order (the step sequences' cursors move on).
     """
-    p = streams.params[e]
-    kind = int(p[0])
+    # (2-D indexing throughout: a row view per call would cost a reference count.)
+    p = streams.params
+    kind = int(p[e, 0])
     if kind == SINE:
-        tau = t - p[4]
-        return p[1] * math.sin(_TWO_PI * p[2] * tau + p[3]) if tau >= 0.0 else 0.0
+        tau = t - p[e, 4]
+        return p[e, 1] * math.sin(_TWO_PI * p[e, 2] * tau + p[e, 3]) if tau >= 0.0 else 0.0
     if kind == STEP:
-        return p[1] if t >= p[2] else 0.0
+        return p[e, 1] if t >= p[e, 2] else 0.0
     if kind == CHIRP:
-        d = p[4]
-        tau = t - p[5]
+        d = p[e, 4]
+        tau = t - p[e, 5]
         if tau < 0.0:
             return 0.0
         inside = min(tau, d)
-        cycles = p[2] * inside + 0.5 * (p[3] - p[2]) / d * inside * inside
-        cycles = cycles + p[3] * max(tau - d, 0.0)
-        return p[1] * math.sin(_TWO_PI * cycles)
+        cycles = p[e, 2] * inside + 0.5 * (p[e, 3] - p[e, 2]) / d * inside * inside
+        cycles = cycles + p[e, 3] * max(tau - d, 0.0)
+        return p[e, 1] * math.sin(_TWO_PI * cycles)
     if kind == LANE_CHANGE:
-        d = p[2]
-        tau = t - p[3]
-        out = p[1] * math.sin(_TWO_PI * tau / d) if 0.0 <= tau < d else 0.0
-        if p[4] != 0.0:
-            tau2 = tau - d - p[5]
+        d = p[e, 2]
+        tau = t - p[e, 3]
+        out = p[e, 1] * math.sin(_TWO_PI * tau / d) if 0.0 <= tau < d else 0.0
+        if p[e, 4] != 0.0:
+            tau2 = tau - d - p[e, 5]
             if 0.0 <= tau2 < d:
-                out = out - p[1] * math.sin(_TWO_PI * tau2 / d)
+                out = out - p[e, 1] * math.sin(_TWO_PI * tau2 / d)
         return out
     if kind == SUM_OF_SINES:
-        n = int(p[1])
+        n = int(p[e, 1])
         out = 0.0
         for i in range(n):
-            out += p[2 + i] * math.sin(_TWO_PI * p[2 + n + i] * t + p[2 + 2 * n + i])
+            out += p[e, 2 + i] * math.sin(_TWO_PI * p[e, 2 + n + i] * t + p[e, 2 + 2 * n + i])
         return out
-    c = streams.cursor[e]
+    c = streams.cursor
     if kind == STEP_SEQUENCE:
-        n = int(p[1])
-        j = max(int(c[CURSOR_SEGMENT]), 0)
-        while j < n and p[2 + j] <= t:
+        n = int(p[e, 1])
+        j = max(int(c[e, CURSOR_SEGMENT]), 0)
+        while j < n and p[e, 2 + j] <= t:
             j += 1
-        c[CURSOR_SEGMENT] = j
-        return p[2 + n + j - 1] if j > 0 else 0.0
+        c[e, CURSOR_SEGMENT] = j
+        return p[e, 2 + n + j - 1] if j > 0 else 0.0
     if kind == RANDOM_STEPS:
         key, ep = streams.keys[e], streams.episodes[e]
-        j, end = int(c[CURSOR_SEGMENT]), c[CURSOR_END]
+        j, end = int(c[e, CURSOR_SEGMENT]), c[e, CURSOR_END]
         while t >= end:
             j += 1
-            end += p[1] + (p[2] - p[1]) * uniform(key, ep, STREAM_HOLD, j)
-        c[CURSOR_SEGMENT], c[CURSOR_END] = j, end
-        return p[3] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
+            end += p[e, 1] + (p[e, 2] - p[e, 1]) * uniform(key, ep, STREAM_HOLD, j)
+        c[e, CURSOR_SEGMENT], c[e, CURSOR_END] = j, end
+        return p[e, 3] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
     table = streams.table
     row = e if table.shape[0] > 1 else 0
     return table[row, min(step, table.shape[1] - 1)]
@@ -515,13 +516,13 @@ def path_at(streams: Streams, e: int, t: float) -> tuple[float, float, float]:
     """
     path = streams.path
     key, ep = streams.keys[e], streams.episodes[e]
-    c = streams.cursor[e]
+    c = streams.cursor
     fixed = path[0] == 0.0
-    m, t_next = int(c[CURSOR_CHANGES]), c[CURSOR_NEXT]
+    m, t_next = int(c[e, CURSOR_CHANGES]), c[e, CURSOR_NEXT]
     while t > t_next:  # change m has started
         m += 1
         t_next = path[1] + m * path[2] if fixed else t_next + _path_gap(path, key, ep, m - 1)
-    c[CURSOR_CHANGES], c[CURSOR_NEXT] = m, t_next
+    c[e, CURSOR_CHANGES], c[e, CURSOR_NEXT] = m, t_next
     y = _path_level(path, key, ep, m - 1)
     rate = accel = 0.0
     i = m - 1

@@ -19,13 +19,14 @@ the world's arrays as one record, :class:`BeltArrays`.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import treadmill as belt_model
+from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.footprint import footprint_margin
 from irs_gym.dynamics.layout import PLANT_STATE, columns
 from irs_gym.envs.config import YawTrackingConfig
@@ -263,6 +264,8 @@ class TreadmillWorld(Stage):
             self.constants, self.footprint,
         )  # fmt: skip
         self._info_rows: NDArray[np.int64] | None = None
+        self._advance: Any = None  # the compiled kernels, bound at first use
+        self._observe: Any = None
         self._obs_columns = (0, 0)
         self._speeds = speed_table(treadmill.speed_profile, self.dt, self.horizon)
 
@@ -315,7 +318,10 @@ class TreadmillWorld(Stage):
             self.measure_position, cfg.servo.feedforward, cfg.belt.plant_step, self.substeps,
             self.horizon, cfg.off_belt_penalty, self.columns["reward_off_belt"],
         )  # fmt: skip
-        _advance_world(core.arrays, core.plant.arrays.state, self.arrays, terminated, options)
+        args = (core.arrays, core.plant.arrays.state, self.arrays, terminated, options)
+        if self._advance is None:
+            self._advance = bind(_advance_world, *args)
+        self._advance(*args)
         if cfg.speed_profile is not None:
             core.set_speeds(self.speed_at(core.steps))
 
@@ -337,7 +343,10 @@ class TreadmillWorld(Stage):
             names = ("belt_speed", "belt_x", "belt_y", "belt_heading", "lateral_target")
             names += ("edge_margin", "off_belt")
             self._info_rows = np.array([self.columns[name] for name in names], np.int64)
-        _observe_world(rows, pose, self.arrays, core.arrays, self._obs_columns, self._info_rows)
+        args = (rows, pose, self.arrays, core.arrays, self._obs_columns, self._info_rows)
+        if self._observe is None:
+            self._observe = bind(_observe_world, *args)
+        self._observe(*args)
 
 
 class LateralDriver(Stage):
@@ -360,6 +369,7 @@ class LateralDriver(Stage):
         self.world = world
         self._gain = np.zeros(n_envs)
         self._gain_speed = np.full(n_envs, np.nan)
+        self._drive: Any = None  # the compiled kernel, bound at first use
 
     def command(self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]) -> None:
         """Write the coming period's front command (before saturation) of the listed envs."""
@@ -368,9 +378,11 @@ class LateralDriver(Stage):
             rows, core.arrays, core.streams, self.world.dt, pose, self._gain,
             self._gain_speed, drv.natural_frequency, drv.damping, self.world.target,
         )  # fmt: skip
-        if _drive(*args):
+        if self._drive is None:
+            self._drive = bind(_drive, *args)
+        if self._drive(*args):
             self._update_gains(core, rows)
-            _drive(*args)
+            self._drive(*args)
 
     def _update_gains(self, core: CoreView, rows: NDArray[np.int64]) -> None:
         # The accel gain of each listed env's speed (once per distinct speed: the

@@ -1,0 +1,51 @@
+"""Compiled kernels bound once per signature (irs_gym.dynamics.compiled)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numba
+import numpy as np
+
+from irs_gym.dynamics.compiled import bind
+
+
+@numba.njit(cache=False)
+def _scaled_sum(values, factor):
+    return values.sum() * factor
+
+
+def test_bind_returns_the_compiled_function_of_the_argument_types():
+    call = bind(_scaled_sum, np.zeros(3), 2.0)
+    assert call(np.arange(4.0), 3.0) == 18.0
+    assert len(_scaled_sum.signatures) == 1
+    assert bind(_scaled_sum, np.ones(5), 1.0) is not None  # (the same signature: no compile)
+    assert len(_scaled_sum.signatures) == 1
+
+
+_ONE_SIGNATURE = """
+import gymnasium as gym, numpy as np, irs_gym
+from irs_gym.dynamics import period, reference
+from irs_gym.envs import kernel, signals
+for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(1, np.float32))
+    vec = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
+    vec.reset(seed=0)
+    for _ in range(3):
+        vec.step(np.zeros((3, 1), np.float32))
+kernels = (kernel.begin, kernel.finish, kernel.observe, period.advance_linear,
+           reference.advance, signals.start_episodes)
+print([len(k.signatures) for k in kernels])
+"""
+
+
+def test_every_env_kernel_compiles_once_for_all_envs_and_batch_sizes():
+    out = subprocess.run(
+        [sys.executable, "-c", _ONE_SIGNATURE], capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[1, 1, 1, 1, 1, 1]"
