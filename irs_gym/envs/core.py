@@ -280,6 +280,7 @@ class YawTrackingCore:
         else:
             program = signals.driver_program(self.config.driver)
         self._table_driver = program.driver
+        self._drawn = int(program.spec[0]) in (signals.DRAW_MULTISINE, signals.DRAW_RANDOM)
         params = np.zeros((n, program.width))
         if int(program.spec[0]) == signals.FIXED:
             params[:] = program.spec[1:]
@@ -413,6 +414,8 @@ class YawTrackingCore:
             ]
             self.plant.set_vehicles(envs, vehicles)
         signals.start_episodes(rows, st)
+        if self._drawn:
+            signals.draw_drivers(rows, st)
         if self._table_driver is not None and self._table_driver.randomized:
             for i in envs:
                 seed = int(signals.bits(keys[i], episodes[i], signals.STREAM_TABLE, 0))

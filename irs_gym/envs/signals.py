@@ -22,7 +22,7 @@ Drivers
 :func:`driver_program` turns a :class:`~irs_gym.envs.driver_base.Driver` into
 a float row (its *spec*): a fixed driver's row is its parameters, a
 randomized driver's (``"multisine"``, ``"random"``) its ranges, drawn into a
-per-env parameter row at each reset by :func:`start_episodes`.
+per-env parameter row at each reset by :func:`draw_drivers`.
 :func:`front_at` evaluates a parameter row at a time. The random step
 sequence and the treadmill's random lane path draw their segments from the
 stream as the episode reaches them (a cursor per env), so they have no
@@ -53,6 +53,7 @@ __all__ = [
     "Streams",
     "UniformStream",
     "bits",
+    "draw_drivers",
     "driver_program",
     "front_at",
     "normal",
@@ -85,7 +86,11 @@ STREAM_PATH_TIME = 9  # random lane path: duration of change i
 STREAM_TABLE = 10  # a user's randomized driver: the seed of its generator
 
 
-@numba.njit(cache=True)
+# The stream's functions have one signature each (compiled once, not once per
+# combination of integer types at their call sites).
+
+
+@numba.njit("uint64(uint64)", cache=True)
 def _mix(x: np.uint64) -> np.uint64:
     # SplitMix64: the golden-ratio increment and the finalizer.
     z = x + _GOLDEN
@@ -94,7 +99,7 @@ def _mix(x: np.uint64) -> np.uint64:
     return z ^ (z >> _S31)
 
 
-@numba.njit(cache=True)
+@numba.njit("uint64(uint64, int64, int64, int64)", cache=True)
 def bits(key: np.uint64, episode: int, stream: int, index: int) -> np.uint64:
     """Return 64 random bits of ``(key, episode, stream, index)`` (compiled).
 
@@ -117,13 +122,13 @@ def bits(key: np.uint64, episode: int, stream: int, index: int) -> np.uint64:
     return _mix(x ^ (np.uint64(stream) << _S56) ^ np.uint64(index))
 
 
-@numba.njit(cache=True)
+@numba.njit("float64(uint64, int64, int64, int64)", cache=True)
 def uniform(key: np.uint64, episode: int, stream: int, index: int) -> float:
     """Return a uniform draw in ``[0, 1)`` of ``(key, episode, stream, index)`` (53 bits)."""
     return float(bits(key, episode, stream, index) >> _S11) * _UNIT
 
 
-@numba.njit(cache=True)
+@numba.njit("float64(uint64, int64, int64, int64)", cache=True)
 def normal(key: np.uint64, episode: int, stream: int, index: int) -> float:
     """Return a standard normal draw of ``(key, episode, stream, index)`` (Box-Muller)."""
     u1 = uniform(key, episode, stream, 2 * index)
@@ -305,7 +310,7 @@ def driver_program(driver: Driver) -> DriverProgram:
     return DriverProgram(np.array([float(DRAW_TABLE)]), 1, driver)
 
 
-@numba.njit(cache=True)
+@numba.njit("float64(float64, float64, float64)", cache=True)
 def _log_uniform(u: float, low: float, high: float) -> float:
     return math.exp(math.log(low) + (math.log(high) - math.log(low)) * u)
 
@@ -368,26 +373,41 @@ def _draw_driver(key: np.uint64, ep: int, spec: NDArray, row: NDArray) -> None:
 
 @numba.njit(cache=True)
 def start_episodes(rows: NDArray, streams: Streams) -> None:
-    """Start the listed envs' signals: draw a randomized driver's parameters, reset the cursors.
+    """Start the listed envs' signals: reset their cursors to the episode start.
 
     Parameters
     ----------
     rows : ndarray of int64
-        The envs that reset (their ``episodes`` already set).
+        The envs that reset.
     streams : Streams
-        The record; ``params`` and ``cursor`` of ``rows`` are written.
+        The record; ``cursor`` of ``rows`` is written.
     """
-    spec, path = streams.spec, streams.path
-    drawn = int(spec[0]) == DRAW_MULTISINE or int(spec[0]) == DRAW_RANDOM
+    c, first_change = streams.cursor, streams.path[1]
     for i in range(rows.shape[0]):
         e = rows[i]
-        if drawn:
-            _draw_driver(streams.keys[e], streams.episodes[e], spec, streams.params[e])
-        c = streams.cursor
         c[e, CURSOR_SEGMENT] = -1.0
         c[e, CURSOR_END] = 0.0
         c[e, CURSOR_CHANGES] = 0.0
-        c[e, CURSOR_NEXT] = path[1]
+        c[e, CURSOR_NEXT] = first_change
+
+
+@numba.njit(cache=True)
+def draw_drivers(rows: NDArray, streams: Streams) -> None:
+    """Draw the listed envs' driver parameters of the episode (a randomized driver's spec).
+
+    Compiled only for envs whose driver is randomized (``"multisine"``,
+    ``"random"``); their ``episodes`` must be set.
+
+    Parameters
+    ----------
+    rows : ndarray of int64
+        The envs that reset.
+    streams : Streams
+        The record; ``params`` of ``rows`` is written.
+    """
+    for i in range(rows.shape[0]):
+        e = rows[i]
+        _draw_driver(streams.keys[e], streams.episodes[e], streams.spec, streams.params[e])
 
 
 @numba.njit(cache=True)

@@ -28,7 +28,7 @@ _ONE_SIGNATURE = """
 import gymnasium as gym, numpy as np, irs_gym
 from irs_gym.dynamics import period, reference
 from irs_gym.envs import kernel, signals
-for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):
+for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):  # (random drivers)
     env = gym.make(env_id)
     env.reset(seed=0)
     for _ in range(3):
@@ -38,7 +38,7 @@ for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):
     for _ in range(3):
         vec.step(np.zeros((3, 1), np.float32))
 kernels = (kernel.begin, kernel.finish, kernel.observe, period.advance_linear,
-           reference.advance, signals.start_episodes)
+           reference.advance, signals.start_episodes, signals.draw_drivers)
 print([len(k.signatures) for k in kernels])
 """
 
@@ -48,4 +48,24 @@ def test_every_env_kernel_compiles_once_for_all_envs_and_batch_sizes():
         [sys.executable, "-c", _ONE_SIGNATURE], capture_output=True, text=True, timeout=600
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == "[1, 1, 1, 1, 1, 1]"
+    assert out.stdout.strip().splitlines()[-1] == "[1, 1, 1, 1, 1, 1, 1]"
+
+
+_FIXED_DRIVER = """
+import gymnasium as gym, numpy as np, irs_gym
+from irs_gym.envs import signals
+from irs_gym.dynamics import tire_period
+env = gym.make("IRS/YawTracking-v1", driver="sine")
+env.reset(seed=0)
+env.step(np.zeros(1, np.float32))
+print(len(signals.draw_drivers.signatures), len(tire_period.advance_tires.signatures))
+"""
+
+
+def test_an_env_compiles_only_the_kernels_it_calls():
+    # A fixed driver draws nothing; linear tires run no tire period.
+    out = subprocess.run(
+        [sys.executable, "-c", _FIXED_DRIVER], capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "0 0"

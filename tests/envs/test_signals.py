@@ -30,6 +30,13 @@ def _streams(program: s.DriverProgram, n: int, path: np.ndarray | None = None) -
     )
 
 
+def _start(rows: np.ndarray, streams: s.Streams) -> None:
+    # A reset: the cursors, and a randomized driver's draw.
+    s.start_episodes(rows, streams)
+    if int(streams.spec[0]) in (s.DRAW_MULTISINE, s.DRAW_RANDOM):
+        s.draw_drivers(rows, streams)
+
+
 def _fronts(streams: s.Streams, e: int, steps: int, dt: float = 0.01) -> np.ndarray:
     return np.array([s.front_at(streams, e, k, k * dt) for k in range(steps)])
 
@@ -93,23 +100,23 @@ def test_randomized_drivers_draw_per_episode_within_their_ranges(driver):
     program = s.driver_program(driver)
     streams = _streams(program, 40)
     rows = np.arange(40, dtype=np.int64)
-    s.start_episodes(rows, streams)
+    _start(rows, streams)
     first = np.array([_fronts(streams, e, 300) for e in rows])
     high = driver.amplitude[1]
     assert np.abs(first).max() <= high + 1e-12
     assert len({row.tobytes() for row in first}) == 40  # every env its own maneuver
     streams.episodes[:] = 1
-    s.start_episodes(rows, streams)
+    _start(rows, streams)
     second = np.array([_fronts(streams, e, 300) for e in rows])
     assert not np.array_equal(first, second)
     streams.episodes[:] = 0
-    s.start_episodes(rows, streams)
+    _start(rows, streams)
     np.testing.assert_array_equal(np.array([_fronts(streams, e, 300) for e in rows]), first)
 
 
 def test_the_random_driver_draws_every_kind():
     streams = _streams(s.driver_program(d.RandomDriver()), 200)
-    s.start_episodes(np.arange(200, dtype=np.int64), streams)
+    _start(np.arange(200, dtype=np.int64), streams)
     kinds = set(streams.params[:, 0].astype(int).tolist())
     assert kinds == {s.SUM_OF_SINES, s.RANDOM_STEPS, s.SINE, s.CHIRP}
 
@@ -117,7 +124,7 @@ def test_the_random_driver_draws_every_kind():
 def test_the_random_step_sequence_holds_levels_for_the_drawn_times():
     driver = d.RandomDriver(kinds=("steps",), hold=(0.3, 0.5))
     streams = _streams(s.driver_program(driver), 1)
-    s.start_episodes(np.zeros(1, np.int64), streams)
+    _start(np.zeros(1, np.int64), streams)
     u = _fronts(streams, 0, 3000)  # 30 s: no end to the sequence
     switches = np.flatnonzero(np.diff(u)) + 1
     holds = np.diff(switches) * 0.01
@@ -128,7 +135,7 @@ def test_the_random_step_sequence_holds_levels_for_the_drawn_times():
 def test_the_fixed_lane_path_compiles_to_its_own_position():
     path = LaneChangePath(offset=0.2, interval=1.0, transition=1.5, start=0.5)  # overlapping
     streams = _streams(s.driver_program(d.StepDriver()), 1, s.path_program(path))
-    s.start_episodes(np.zeros(1, np.int64), streams)
+    _start(np.zeros(1, np.int64), streams)
     t = np.arange(800) * 0.01
     got = np.array([s.path_at(streams, 0, x) for x in t])
     want = np.stack(path.position(t), 1)
@@ -138,7 +145,7 @@ def test_the_fixed_lane_path_compiles_to_its_own_position():
 def test_the_random_lane_path_stays_within_its_offset_and_is_smooth():
     path = RandomLanePath(max_offset=0.25)
     streams = _streams(s.driver_program(d.StepDriver()), 1, s.path_program(path))
-    s.start_episodes(np.zeros(1, np.int64), streams)
+    _start(np.zeros(1, np.int64), streams)
     dt = 0.01
     got = np.array([s.path_at(streams, 0, k * dt) for k in range(6000)])
     y, rate = got[:, 0], got[:, 1]
