@@ -2,8 +2,8 @@
 
 A numba dispatcher works out the numba type of every argument at every call,
 to pick (or compile) the machine code for them. For a record (a named tuple of
-arrays) that takes about 0.1 us per array: with the records of one control
-period, several microseconds a step, as much as the single env's arithmetic.
+arrays) that is work per array of it, and with the records of one control
+period it costs about as much as the single env's arithmetic.
 An env's arrays keep their types for its life, so :func:`bind` resolves the
 types once and returns the compiled entry point, which only unboxes its
 arguments. The kernels compile once per signature (or load from numba's disk

@@ -216,7 +216,8 @@ class YawTrackingCore:
         self._pair_names = tuple(name for pair in _PAIRS.values() for name in pair)
         self._pair_columns = tuple(self.info_columns[name] for name in self._pair_names)
         self._bool_info = ("action_clipped", *self.stages.info_bools)
-        self._stage_flags = (self.stages.sensor is not None, self.stages.driver is not None)
+        self._sensed = self.stages.sensor is not None
+        self._open_loop = self.stages.driver is None
         self._float_info = tuple(
             name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
         )
@@ -269,9 +270,15 @@ class YawTrackingCore:
         self._begin = bind(kernel.begin, np.zeros(n), self.arrays, plant, opt)
         self._finish = bind(kernel.finish, self.arrays, plant, ref, opt)
         self._observe_kernel = bind(
-            kernel.observe, self._all, self.arrays, plant, ref, self.streams, opt,
-            self._stage_flags, True,
+            kernel.observe, self._all, self.arrays, plant, ref, self.streams, opt, self._sensed,
+            True,
         )  # fmt: skip
+        self._fronts_kernel = None
+        if self._open_loop:
+            self._fronts_kernel = bind(
+                signals.open_loop_fronts, self._all, self.steps, self.dt, self.streams,
+                self.scalars, kernel.SCALARS.front_raw,
+            )  # fmt: skip
 
     def _streams(self, n: int) -> Streams:
         # The driver's program (a stage's driver: none) and the world's path.
@@ -533,9 +540,13 @@ class YawTrackingCore:
         # driver command, the compiled observation, the stages' entries.
         if self._staged:
             self.stages.sense_and_drive(self, rows, reset=not histories)
+        if self._open_loop:
+            self._fronts_kernel(
+                rows, self.steps, self.dt, self.streams, self.scalars, kernel.SCALARS.front_raw
+            )
         self._observe_kernel(
             rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
-            self.options, self._stage_flags, histories,
+            self.options, self._sensed, histories,
         )  # fmt: skip
         if self._staged:
             self.stages.write_observation(self, rows)

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, columns
 from irs_gym.dynamics.period import PlantArrays
 from irs_gym.dynamics.reference import ReferenceArrays
-from irs_gym.envs.signals import STREAM_NOISE, Streams, front_at, normal
+from irs_gym.envs.signals import STREAM_NOISE, Streams, normal
 from irs_gym.observation import SIGNALS
 
 __all__ = [
@@ -64,7 +64,7 @@ SCALARS = columns(
         "front",  # saturated front command of the coming period [V]
         "front_saturated",  # 1.0 where that command was saturated
         "measured_base",  # a sensor stage's yaw-rate estimate before noise [rad/s]
-        "front_raw",  # a driver stage's front command before saturation [V]
+        "front_raw",  # the driver's coming front command before saturation [V]
         "period_scale",  # yaw_rate_scale of the period just simulated [rad/s]
         "period_speed",  # forward speed of the period just simulated [m/s]
         "v_start",  # lateral velocity at the period's start [m/s]
@@ -306,7 +306,7 @@ def observe(
     ref: ReferenceArrays,
     streams: Streams,
     options: KernelOptions,
-    stages: tuple[bool, bool],
+    sensor_stage: bool,
     histories: bool,
 ) -> None:
     """Form the observation of the listed envs (after a period, or at reset): the one place.
@@ -323,21 +323,20 @@ def observe(
     ref : ReferenceArrays
         The reference (``output``).
     streams : Streams
-        The episodes' streams (noise, the open-loop driver's command).
+        The episodes' streams (the sensor noise).
     options : KernelOptions
         The settings.
-    stages : (bool, bool)
+    sensor_stage : bool
         A sensor stage wrote the measured yaw rate before noise into
-        ``measured_base`` (else the true yaw rate is measured); a driver
-        stage wrote the coming front command into ``front_raw`` (else the
-        open-loop driver's is evaluated; either is saturated here).
+        ``measured_base`` (else the true yaw rate is measured). The coming
+        front command is ``front_raw`` (the open-loop driver's,
+        :func:`irs_gym.envs.signals.open_loop_fronts`, or a driver stage's),
+        saturated here.
     histories : bool
         Move the observation histories on (False at reset, where they are zero).
     """
     oi, of = options.ints, options.floats
     noise_std, limit = of[OPTION_FLOATS.noise_std], of[OPTION_FLOATS.front_limit]
-    dt = of[OPTION_FLOATS.dt]
-    sensor_stage, driver_stage = stages
     s, obs, steps = env.scalars, env.obs, env.steps
     keys, episodes = streams.keys, streams.episodes
     for i in range(rows.shape[0]):
@@ -349,7 +348,7 @@ def observe(
             measured = plant.state[e, PLANT_STATE.yaw_rate]
         if noise_std > 0.0:
             measured = measured + noise_std * normal(keys[e], episodes[e], STREAM_NOISE, k)
-        raw = s[e, SCALARS.front_raw] if driver_stage else front_at(streams, e, k, k * dt)
+        raw = s[e, SCALARS.front_raw]
         front = min(max(raw, -limit), limit)
         s[e, SCALARS.front_saturated] = 1.0 if front != raw else 0.0
         if histories:

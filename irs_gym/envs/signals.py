@@ -23,7 +23,7 @@ Drivers
 a float row (its *spec*): a fixed driver's row is its parameters, a
 randomized driver's (``"multisine"``, ``"random"``) its ranges, drawn into a
 per-env parameter row at each reset by :func:`draw_drivers`.
-:func:`front_at` evaluates a parameter row at a time. The random step
+:func:`open_loop_fronts` evaluates the rows at the envs' steps. The random step
 sequence and the treadmill's random lane path draw their segments from the
 stream as the episode reaches them (a cursor per env), so they have no
 length limit and cost nothing at reset. A driver class the compiled code
@@ -55,8 +55,8 @@ __all__ = [
     "bits",
     "draw_drivers",
     "driver_program",
-    "front_at",
     "normal",
+    "open_loop_fronts",
     "path_at",
     "path_program",
     "path_samples",
@@ -411,63 +411,85 @@ def draw_drivers(rows: NDArray, streams: Streams) -> None:
 
 
 @numba.njit(cache=True)
-def front_at(streams: Streams, e: int, step: int, t: float) -> float:
-    """Return env ``e``'s driver command at control step ``step``, time ``t = step dt`` [V].
+def open_loop_fronts(
+    rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: NDArray, column: int
+) -> None:
+    """Write the listed envs' open-loop driver commands at their steps into ``out[:, column]``.
 
-    The open-loop driver's command before the command limit. Steps of an
-    episode are evaluated in order (the step sequences' cursors move on).
+    The command of env ``e`` at control step ``k = steps[e]``, time ``t = k
+    dt``, before the command limit [V]. Steps of an episode are evaluated in
+    order (the step sequences' cursors move on). The envs' evaluation is
+    written out in the one loop (a compiled helper called per env with the
+    record would update the reference counts of its arrays per env).
+
+    Parameters
+    ----------
+    rows : ndarray of int64
+        The envs.
+    steps : ndarray of int64, shape (n_envs,)
+        Their control steps.
+    dt : float
+        Control period [s].
+    streams : Streams
+        The record (``cursor`` moves on).
+    out : ndarray, shape (n_envs, columns)
+        Written at ``column``.
+    column : int
+        The column of ``out``.
     """
-    # (2-D indexing throughout: a row view per call would cost a reference count.)
-    p = streams.params
-    kind = int(p[e, 0])
-    if kind == SINE:
-        tau = t - p[e, 4]
-        return p[e, 1] * math.sin(_TWO_PI * p[e, 2] * tau + p[e, 3]) if tau >= 0.0 else 0.0
-    if kind == STEP:
-        return p[e, 1] if t >= p[e, 2] else 0.0
-    if kind == CHIRP:
-        d = p[e, 4]
-        tau = t - p[e, 5]
-        if tau < 0.0:
-            return 0.0
-        inside = min(tau, d)
-        cycles = p[e, 2] * inside + 0.5 * (p[e, 3] - p[e, 2]) / d * inside * inside
-        cycles = cycles + p[e, 3] * max(tau - d, 0.0)
-        return p[e, 1] * math.sin(_TWO_PI * cycles)
-    if kind == LANE_CHANGE:
-        d = p[e, 2]
-        tau = t - p[e, 3]
-        out = p[e, 1] * math.sin(_TWO_PI * tau / d) if 0.0 <= tau < d else 0.0
-        if p[e, 4] != 0.0:
-            tau2 = tau - d - p[e, 5]
-            if 0.0 <= tau2 < d:
-                out = out - p[e, 1] * math.sin(_TWO_PI * tau2 / d)
-        return out
-    if kind == SUM_OF_SINES:
-        n = int(p[e, 1])
-        out = 0.0
-        for i in range(n):
-            out += p[e, 2 + i] * math.sin(_TWO_PI * p[e, 2 + n + i] * t + p[e, 2 + 2 * n + i])
-        return out
-    c = streams.cursor
-    if kind == STEP_SEQUENCE:
-        n = int(p[e, 1])
-        j = max(int(c[e, CURSOR_SEGMENT]), 0)
-        while j < n and p[e, 2 + j] <= t:
-            j += 1
-        c[e, CURSOR_SEGMENT] = j
-        return p[e, 2 + n + j - 1] if j > 0 else 0.0
-    if kind == RANDOM_STEPS:
-        key, ep = streams.keys[e], streams.episodes[e]
-        j, end = int(c[e, CURSOR_SEGMENT]), c[e, CURSOR_END]
-        while t >= end:
-            j += 1
-            end += p[e, 1] + (p[e, 2] - p[e, 1]) * uniform(key, ep, STREAM_HOLD, j)
-        c[e, CURSOR_SEGMENT], c[e, CURSOR_END] = j, end
-        return p[e, 3] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
-    table = streams.table
-    row = e if table.shape[0] > 1 else 0
-    return table[row, min(step, table.shape[1] - 1)]
+    p, c, table = streams.params, streams.cursor, streams.table
+    for i in range(rows.shape[0]):
+        e = rows[i]
+        step = steps[e]
+        t = step * dt
+        kind = int(p[e, 0])
+        value = 0.0
+        if kind == SINE:
+            tau = t - p[e, 4]
+            if tau >= 0.0:
+                value = p[e, 1] * math.sin(_TWO_PI * p[e, 2] * tau + p[e, 3])
+        elif kind == STEP:
+            value = p[e, 1] if t >= p[e, 2] else 0.0
+        elif kind == CHIRP:
+            d = p[e, 4]
+            tau = t - p[e, 5]
+            if tau >= 0.0:
+                inside = min(tau, d)
+                cycles = p[e, 2] * inside + 0.5 * (p[e, 3] - p[e, 2]) / d * inside * inside
+                cycles = cycles + p[e, 3] * max(tau - d, 0.0)
+                value = p[e, 1] * math.sin(_TWO_PI * cycles)
+        elif kind == LANE_CHANGE:
+            d = p[e, 2]
+            tau = t - p[e, 3]
+            if 0.0 <= tau < d:
+                value = p[e, 1] * math.sin(_TWO_PI * tau / d)
+            if p[e, 4] != 0.0:
+                tau2 = tau - d - p[e, 5]
+                if 0.0 <= tau2 < d:
+                    value = value - p[e, 1] * math.sin(_TWO_PI * tau2 / d)
+        elif kind == SUM_OF_SINES:
+            n = int(p[e, 1])
+            for j in range(n):
+                value += p[e, 2 + j] * math.sin(_TWO_PI * p[e, 2 + n + j] * t + p[e, 2 + 2 * n + j])
+        elif kind == STEP_SEQUENCE:
+            n = int(p[e, 1])
+            j = max(int(c[e, CURSOR_SEGMENT]), 0)
+            while j < n and p[e, 2 + j] <= t:
+                j += 1
+            c[e, CURSOR_SEGMENT] = j
+            value = p[e, 2 + n + j - 1] if j > 0 else 0.0
+        elif kind == RANDOM_STEPS:
+            key, ep = streams.keys[e], streams.episodes[e]
+            j, end = int(c[e, CURSOR_SEGMENT]), c[e, CURSOR_END]
+            while t >= end:
+                j += 1
+                end += p[e, 1] + (p[e, 2] - p[e, 1]) * uniform(key, ep, STREAM_HOLD, j)
+            c[e, CURSOR_SEGMENT], c[e, CURSOR_END] = j, end
+            value = p[e, 3] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
+        else:
+            row = e if table.shape[0] > 1 else 0
+            value = table[row, min(step, table.shape[1] - 1)]
+        out[e, column] = value
 
 
 # ------------------------------------------------------------------ paths

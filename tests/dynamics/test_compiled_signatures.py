@@ -43,7 +43,14 @@ FUNCTIONS = _compiled_functions()
 
 def test_the_packages_have_compiled_functions():
     names = {name.rsplit(":", 1)[1] for name, _ in FUNCTIONS}
-    assert {"advance_linear", "advance_tires", "begin", "finish", "observe", "front_at"} <= names
+    assert {
+        "advance_linear",
+        "advance_tires",
+        "begin",
+        "finish",
+        "observe",
+        "open_loop_fronts",
+    } <= names
 
 
 @pytest.mark.parametrize(("name", "node"), FUNCTIONS, ids=[name for name, _ in FUNCTIONS])

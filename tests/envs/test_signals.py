@@ -38,7 +38,15 @@ def _start(rows: np.ndarray, streams: s.Streams) -> None:
 
 
 def _fronts(streams: s.Streams, e: int, steps: int, dt: float = 0.01) -> np.ndarray:
-    return np.array([s.front_at(streams, e, k, k * dt) for k in range(steps)])
+    # Env e's open-loop commands at steps 0 .. steps - 1, in order.
+    n = streams.params.shape[0]
+    rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 2))
+    values = []
+    for k in range(steps):
+        at[e] = k
+        s.open_loop_fronts(rows, at, dt, streams, out, 1)
+        values.append(out[e, 1])
+    return np.array(values)
 
 
 def test_uniforms_are_in_the_unit_interval_and_look_uniform():
