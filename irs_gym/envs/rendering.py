@@ -212,7 +212,7 @@ class Renderer:
         reach = round(_PATH_SECONDS / core.dt)
         cols = np.arange(max(0, k - reach), k + reach + 1)
         xs = pose[0] + (cols - k) * core.dt * float(core.speed[i])
-        target = path_samples(core.streams, i, cols * core.dt)[:, 0]
+        target = path_samples(core.streams, i, cols, core.dt)[:, 0]
         ax.plot(xs, target, color="#dd8452", lw=2, label="target path")
         # Sensor arm from its base to the car.
         arm = core.config.sensor.arm or sensor_arm.SensorArmParams()

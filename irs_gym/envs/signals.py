@@ -55,9 +55,9 @@ __all__ = [
     "bits",
     "draw_drivers",
     "driver_program",
+    "lane_paths",
     "normal",
     "open_loop_fronts",
-    "path_at",
     "path_program",
     "path_samples",
     "start_episodes",
@@ -527,62 +527,87 @@ def path_program(path: Any) -> NDArray[np.float64]:
 
 
 @numba.njit(cache=True)
-def _path_level(path: NDArray, key: np.uint64, ep: int, i: int) -> float:
+def _path_level(random: bool, offset: float, key: np.uint64, ep: int, i: int) -> float:
+    # The target of change i (0 before the first).
     if i < 0:
         return 0.0
-    if path[0] == 0.0:
-        return path[6] if i % 2 == 0 else -path[6]
-    return path[6] * (2.0 * uniform(key, ep, STREAM_PATH_LEVEL, i) - 1.0)
+    if not random:
+        return offset if i % 2 == 0 else -offset
+    return offset * (2.0 * uniform(key, ep, STREAM_PATH_LEVEL, i) - 1.0)
 
 
 @numba.njit(cache=True)
-def _path_gap(path: NDArray, key: np.uint64, ep: int, i: int) -> float:
-    return path[2] + (path[3] - path[2]) * uniform(key, ep, STREAM_PATH_GAP, i)
+def _path_gap(low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
+    # The time from change i to change i + 1 of a random path.
+    return low + (high - low) * uniform(key, ep, STREAM_PATH_GAP, i)
 
 
 @numba.njit(cache=True)
-def _path_time(path: NDArray, key: np.uint64, ep: int, i: int) -> float:
-    if path[0] == 0.0:
-        return path[4]
-    return path[4] + (path[5] - path[4]) * uniform(key, ep, STREAM_PATH_TIME, i)
+def _path_time(random: bool, low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
+    # The duration of change i.
+    if not random:
+        return low
+    return low + (high - low) * uniform(key, ep, STREAM_PATH_TIME, i)
 
 
 @numba.njit(cache=True)
-def path_at(streams: Streams, e: int, t: float) -> tuple[float, float, float]:
-    """Return env ``e``'s target lateral position [m], rate [m/s] and acceleration [m/s^2].
+def lane_paths(rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: NDArray) -> None:
+    """Write the listed envs' target lateral position, rate and acceleration at their steps.
 
     Raised-cosine changes between the path's levels (the
     :class:`~irs_gym.envs.lateral_driver.Path` laws); change ``i`` starts at
     ``t_i`` (a fixed path: ``start + i interval``; a random one: 1 s plus the
-    drawn gaps) and lasts ``d_i``. Times of an episode are evaluated in order.
+    drawn gaps) and lasts ``d_i``. An env's steps are evaluated in order (its
+    cursor moves on); its time is ``steps[e] dt``.
+
+    Parameters
+    ----------
+    rows : ndarray of int64
+        The envs.
+    steps : ndarray of int64, shape (n_envs,)
+        Their control steps.
+    dt : float
+        Control period [s].
+    streams : Streams
+        The record (``path``, ``cursor``).
+    out : ndarray, shape (n_envs, 3)
+        Written: target [m], rate [m/s], acceleration [m/s^2].
     """
-    path = streams.path
-    key, ep = streams.keys[e], streams.episodes[e]
-    c = streams.cursor
-    fixed = path[0] == 0.0
-    m, t_next = int(c[e, CURSOR_CHANGES]), c[e, CURSOR_NEXT]
-    while t > t_next:  # change m has started
-        m += 1
-        t_next = path[1] + m * path[2] if fixed else t_next + _path_gap(path, key, ep, m - 1)
-    c[e, CURSOR_CHANGES], c[e, CURSOR_NEXT] = m, t_next
-    y = _path_level(path, key, ep, m - 1)
-    rate = accel = 0.0
-    i = m - 1
-    if i >= 0:
-        t_i = path[1] + i * path[2] if fixed else t_next - _path_gap(path, key, ep, i)
-    while i >= 0 and t - t_i < path[5]:
-        d = _path_time(path, key, ep, i)
-        s = (t - t_i) / d
-        if s < 1.0:
-            step = _path_level(path, key, ep, i) - _path_level(path, key, ep, i - 1)
-            w = math.pi / d
-            y += step * (0.5 * (1.0 - math.cos(math.pi * s)) - 1.0)
-            rate += step * 0.5 * w * math.sin(math.pi * s)
-            accel += step * 0.5 * w * w * math.cos(math.pi * s)
-        i -= 1
+    path, c = streams.path, streams.cursor
+    random, first, gap_lo, gap_hi = path[0] != 0.0, path[1], path[2], path[3]
+    d_lo, d_hi, offset = path[4], path[5], path[6]
+    for r in range(rows.shape[0]):
+        e = rows[r]
+        t = steps[e] * dt
+        key, ep = streams.keys[e], streams.episodes[e]
+        m, t_next = int(c[e, CURSOR_CHANGES]), c[e, CURSOR_NEXT]
+        while t > t_next:  # change m has started
+            m += 1
+            if random:
+                t_next = t_next + _path_gap(gap_lo, gap_hi, key, ep, m - 1)
+            else:
+                t_next = first + m * gap_lo
+        c[e, CURSOR_CHANGES], c[e, CURSOR_NEXT] = m, t_next
+        y = _path_level(random, offset, key, ep, m - 1)
+        rate = accel = 0.0
+        i = m - 1
+        t_i = 0.0
         if i >= 0:
-            t_i = path[1] + i * path[2] if fixed else t_i - _path_gap(path, key, ep, i)
-    return y, rate, accel
+            t_i = t_next - _path_gap(gap_lo, gap_hi, key, ep, i) if random else first + i * gap_lo
+        while i >= 0 and t - t_i < d_hi:
+            d = _path_time(random, d_lo, d_hi, key, ep, i)
+            s = (t - t_i) / d
+            if s < 1.0:
+                step = _path_level(random, offset, key, ep, i)
+                step -= _path_level(random, offset, key, ep, i - 1)
+                w = math.pi / d
+                y += step * (0.5 * (1.0 - math.cos(math.pi * s)) - 1.0)
+                rate += step * 0.5 * w * math.sin(math.pi * s)
+                accel += step * 0.5 * w * w * math.cos(math.pi * s)
+            i -= 1
+            if i >= 0:
+                t_i = t_i - _path_gap(gap_lo, gap_hi, key, ep, i) if random else first + i * gap_lo
+        out[e, 0], out[e, 1], out[e, 2] = y, rate, accel
 
 
 def table_commands(driver: Driver, rng: np.random.Generator | None, steps: int, dt: float) -> Any:
@@ -611,11 +636,11 @@ def table_commands(driver: Driver, rng: np.random.Generator | None, steps: int, 
     return np.asarray(episode.command(np.arange(steps) * dt), dtype=float)
 
 
-def path_samples(streams: Streams, e: int, times: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return env ``e``'s target path at increasing ``times`` (position, rate, acceleration).
+def path_samples(streams: Streams, e: int, steps: NDArray[np.int64], dt: float) -> NDArray:
+    """Return env ``e``'s target path at increasing control ``steps`` (for plots).
 
-    For plots: evaluated on a fresh cursor from the episode start, so the env's
-    own cursor is untouched.
+    Evaluated on a fresh cursor from the episode start, so the env's own
+    cursor is untouched.
 
     Parameters
     ----------
@@ -623,14 +648,23 @@ def path_samples(streams: Streams, e: int, times: NDArray[np.float64]) -> NDArra
         The record.
     e : int
         The env.
-    times : ndarray, shape (m,)
-        Times since the episode start [s], increasing.
+    steps : ndarray of int, shape (m,)
+        Control steps, increasing.
+    dt : float
+        Control period [s].
 
     Returns
     -------
     ndarray, shape (m, 3)
         Target [m], rate [m/s], acceleration [m/s^2].
     """
-    local = streams._replace(cursor=np.zeros((e + 1, CURSOR_COLUMNS)))
+    n = e + 1
+    local = streams._replace(cursor=np.zeros((n, CURSOR_COLUMNS)))
     local.cursor[e, CURSOR_NEXT] = streams.path[1]
-    return np.array([path_at(local, e, float(t)) for t in np.asarray(times, float)]).reshape(-1, 3)
+    rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 3))
+    values = np.empty((len(steps), 3))
+    for j, k in enumerate(np.asarray(steps, np.int64).tolist()):
+        at[e] = k
+        lane_paths(rows, at, float(dt), local, out)
+        values[j] = out[e]
+    return values

@@ -11,7 +11,7 @@ Both are stages of :class:`~irs_gym.envs.core.YawTrackingCore`
 (:mod:`irs_gym.envs.stages`). Their work per step is compiled: the world's
 period (belt, pose, footprint margin, off-belt end and penalty) is one call,
 the driver's command (:func:`irs_gym.envs.lateral_driver.lateral_command`,
-the driver's one law, on the path of :func:`irs_gym.envs.signals.path_at`)
+the driver's one law, on the path of :func:`irs_gym.envs.signals.lane_paths`)
 another, and the world's observation and info entries a third; they take
 the world's arrays as one record, :class:`BeltArrays`.
 """
@@ -33,7 +33,7 @@ from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
 from irs_gym.envs.kernel import SCALARS, EnvArrays
 from irs_gym.envs.lateral_driver import lateral_command
-from irs_gym.envs.signals import Streams, path_at
+from irs_gym.envs.signals import Streams, lane_paths
 from irs_gym.envs.speed_profiles import speed_table
 from irs_gym.envs.stage import CoreView, Stage
 from irs_gym.envs.treadmill_config import lateral_accel_gain
@@ -173,10 +173,12 @@ def _drive(
     natural_frequency: float,
     damping: float,
     target: NDArray,
+    paths: NDArray,
 ) -> int:
     # The listed envs' target and front command before saturation; returns
     # how many envs' accel gain is not yet the one of their speed (those are
     # left: recompute their gains and call again).
+    lane_paths(rows, env.steps, dt, streams, paths)
     stale = 0
     for j in range(rows.shape[0]):
         i = rows[j]
@@ -184,7 +186,7 @@ def _drive(
         if gain_speed[i] != speed:
             stale += 1
             continue
-        y_t, rate, accel = path_at(streams, i, env.steps[i] * dt)
+        y_t, rate, accel = paths[i, 0], paths[i, 1], paths[i, 2]
         target[i] = y_t
         env.scalars[i, SCALARS.front_raw] = lateral_command(
             y_t, rate, accel, seen[i, POSE.y], seen[i, POSE.heading], speed, gain[i],
@@ -369,6 +371,7 @@ class LateralDriver(Stage):
         self.world = world
         self._gain = np.zeros(n_envs)
         self._gain_speed = np.full(n_envs, np.nan)
+        self._paths = np.zeros((n_envs, 3))  # target, rate, acceleration of the path
         self._drive: Any = None  # the compiled kernel, bound at first use
 
     def command(self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]) -> None:
@@ -377,6 +380,7 @@ class LateralDriver(Stage):
         args = (
             rows, core.arrays, core.streams, self.world.dt, pose, self._gain,
             self._gain_speed, drv.natural_frequency, drv.damping, self.world.target,
+            self._paths,
         )  # fmt: skip
         if self._drive is None:
             self._drive = bind(_drive, *args)

@@ -144,9 +144,8 @@ def test_the_fixed_lane_path_compiles_to_its_own_position():
     path = LaneChangePath(offset=0.2, interval=1.0, transition=1.5, start=0.5)  # overlapping
     streams = _streams(s.driver_program(d.StepDriver()), 1, s.path_program(path))
     _start(np.zeros(1, np.int64), streams)
-    t = np.arange(800) * 0.01
-    got = np.array([s.path_at(streams, 0, x) for x in t])
-    want = np.stack(path.position(t), 1)
+    got = s.path_samples(streams, 0, np.arange(800), 0.01)
+    want = np.stack(path.position(np.arange(800) * 0.01), 1)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
@@ -155,7 +154,7 @@ def test_the_random_lane_path_stays_within_its_offset_and_is_smooth():
     streams = _streams(s.driver_program(d.StepDriver()), 1, s.path_program(path))
     _start(np.zeros(1, np.int64), streams)
     dt = 0.01
-    got = np.array([s.path_at(streams, 0, k * dt) for k in range(6000)])
+    got = s.path_samples(streams, 0, np.arange(6000), dt)
     y, rate = got[:, 0], got[:, 1]
     assert np.abs(y).max() <= 0.25 and np.ptp(y) > 0.1  # noqa: PT018
     np.testing.assert_allclose(np.diff(y) / dt, 0.5 * (rate[1:] + rate[:-1]), atol=0.01)
