@@ -38,7 +38,7 @@ def test_import_irs_gym_loads_no_submodule_and_still_registers_the_ids():
     )
     loaded, ids = _fresh(code).splitlines()
     assert loaded == "[]"
-    assert ids == str(sorted(irs_gym.ENV_IDS))
+    assert ids == str(sorted(irs_gym.ENV_IDS + irs_gym.REMOVED_IDS))  # (v0: raises, naming v1)
 
 
 def test_envs_and_analysis_resolve_on_first_attribute_access():
@@ -57,7 +57,7 @@ def test_envs_and_analysis_resolve_on_first_attribute_access():
 def test_gymnasium_make_works_after_a_bare_import():
     code = (
         "import gymnasium, irs_gym\n"
-        "env = gymnasium.make('IRS/YawTracking-v0')\n"
+        "env = gymnasium.make('IRS/YawTracking-v1')\n"
         "env.reset(seed=0)\n"
         "obs, reward, terminated, truncated, info = env.step(env.action_space.sample())\n"
         "print(type(env.unwrapped).__name__, isinstance(reward, float))\n"
