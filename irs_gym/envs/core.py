@@ -11,7 +11,7 @@ job (:mod:`irs_gym.envs.stages`):
 - a **sensor** (the three-link arm: measured pose and yaw-rate estimate;
   without one the yaw rate is measured directly);
 - a closed-loop **driver** (the treadmill's lateral-position driver; without
-  one the driver's open-loop command is precomputed per episode);
+  one the driver's open-loop command is evaluated from the episode's stream);
 - **rules** that end an episode (the sideslip limit).
 
 One control period is :func:`irs_gym.envs.kernel.begin` (the commands),

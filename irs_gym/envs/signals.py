@@ -160,7 +160,7 @@ def uniforms(
 
 
 class UniformStream:
-    """A generator-like view of one env's stream: ``uniform(low, high, size)`` only.
+    """A generator-like view of one env's stream: ``uniform`` and ``random`` only.
 
     Counter-based: the ``n``-th value drawn is ``uniform(key, episode, stream,
     n)``. It serves :meth:`irs_gym.envs.randomization.Randomization.sample`
@@ -183,12 +183,16 @@ class UniformStream:
 
     def uniform(self, low: float = 0.0, high: float = 1.0, size: int | None = None) -> Any:
         """Draw ``low + (high - low) * u``: a float, or an array of ``size``."""
+        values = low + (high - low) * self.random(1 if size is None else size)
+        return float(values[0]) if size is None else values
+
+    def random(self, size: int | None = None) -> Any:
+        """Draw uniforms in ``[0, 1)``: a float, or an array of ``size``."""
         count = 1 if size is None else int(size)
         out = np.empty((1, count))
         uniforms(self._keys, self._episodes, self._row, self._stream, self._drawn, out)
         self._drawn += count
-        values = low + (high - low) * out[0]
-        return float(values[0]) if size is None else values
+        return float(out[0, 0]) if size is None else out[0]
 
 
 # ------------------------------------------------------------------ drivers

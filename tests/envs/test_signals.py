@@ -82,6 +82,7 @@ def test_the_uniform_stream_serves_randomization_draws_in_order():
     first = a.uniform(0.0, 1.0, size=3)
     np.testing.assert_array_equal(first, b.uniform(0.0, 1.0, size=3))
     assert a.uniform(2.0, 4.0) == 2.0 + 2.0 * b.uniform()
+    assert a.random() == b.random(size=1)[0]  # (the same counter for both methods)
     assert not np.array_equal(first, s.UniformStream(keys, eps, 0).uniform(0.0, 1.0, size=3))
 
 
