@@ -301,7 +301,11 @@ class YawTrackingCore:
             else:
                 table = signals.table_commands(program.driver, None, steps, self.dt)[None, :]
         world = self.stages.world
-        path = signals.path_program(world.path) if world is not None else np.zeros(7)
+        path = (
+            signals.path_program(world.path)
+            if world is not None
+            else np.zeros(len(signals.PATH_ROW))
+        )
         return Streams(
             keys=np.zeros(n, np.uint64),
             episodes=np.zeros(n, np.int64),

@@ -43,9 +43,11 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.layout import columns
 from irs_gym.envs.driver_base import Driver, OpenLoopDriver
 
 __all__ = [
+    "PATH_ROW",
     "STREAM_CAR",
     "STREAM_NOISE",
     "STREAM_SPEED",
@@ -205,6 +207,49 @@ FIXED, DRAW_MULTISINE, DRAW_RANDOM, DRAW_TABLE = range(4)
 CURSOR_SEGMENT, CURSOR_END, CURSOR_CHANGES, CURSOR_NEXT = range(4)
 CURSOR_COLUMNS = 4
 _RANDOM_KINDS = ("multisine", "steps", "sine", "chirp")
+
+# The columns of each kind's parameter row (column 0 is the kind) and of the specs.
+SINE_ROW = columns("SineRow", ("kind", "amplitude", "frequency", "phase", "start"))
+STEP_ROW = columns("StepRow", ("kind", "amplitude", "start"))
+CHIRP_ROW = columns(
+    "ChirpRow", ("kind", "amplitude", "start_frequency", "end_frequency", "duration", "start")
+)
+LANE_CHANGE_ROW = columns(
+    "LaneChangeRow", ("kind", "amplitude", "duration", "start", "double", "hold")
+)
+SUM_OF_SINES_ROW = columns("SumOfSinesRow", ("kind", "count", "first"))
+"""``count`` amplitudes from ``first``, then as many frequencies, then as many phases."""
+STEP_SEQUENCE_ROW = columns("StepSequenceRow", ("kind", "count", "first"))
+"""``count`` switch times from ``first``, then as many levels."""
+RANDOM_STEPS_ROW = columns("RandomStepsRow", ("kind", "hold_low", "hold_high", "level"))
+MULTISINE_SPEC = columns(
+    "MultisineSpec",
+    ("how", "count", "amplitude_low", "amplitude_high", "frequency_low", "frequency_high"),
+)
+RANDOM_SPEC = columns(
+    "RandomSpec",
+    (
+        "how", "amplitude_low", "amplitude_high", "frequency_low", "frequency_high",
+        "hold_low", "hold_high", "sweep_low", "sweep_high", "n_kinds", "kinds",
+    ),
+)  # fmt: skip
+"""A random driver's spec: ``n_kinds`` kind numbers (of ``multisine, steps, sine, chirp``)
+from ``kinds``."""
+PATH_ROW = columns(
+    "PathRow",
+    ("random", "first_change", "gap_low", "gap_high", "duration_low", "duration_high", "offset"),
+)
+"""A target path's program (:func:`path_program`)."""
+
+
+def _pack(layout: Any, **values: float) -> list[float]:
+    # A row of a layout from its columns' values (every column named).
+    row = [0.0] * len(layout)
+    for name, value in values.items():
+        row[getattr(layout, name)] = float(value)
+    return row
+
+
 _TWO_PI = 2.0 * math.pi
 
 
@@ -223,7 +268,7 @@ class Streams(NamedTuple):
         Each env's parameter row of the episode.
     cursor : ndarray, shape (n_envs, CURSOR_COLUMNS)
         Where each env's segmented signals are.
-    path : ndarray, shape (7,)
+    path : ndarray, shape (len(PATH_ROW),)
         The treadmill path's program (:func:`path_program`; zeros without one).
     table : ndarray, shape (rows, steps)
         A user driver's commands by control step (one row shared, or one per
@@ -281,36 +326,58 @@ def driver_program(driver: Driver) -> DriverProgram:
     cls = type(driver)
     row: list[float] | None = None
     if cls is d.SineDriver:
-        row = _row(SINE, driver.amplitude, driver.frequency, driver.phase, driver.start)
+        row = _pack(
+            SINE_ROW, kind=SINE, amplitude=driver.amplitude, frequency=driver.frequency,
+            phase=driver.phase, start=driver.start,
+        )  # fmt: skip
     elif cls is d.StepDriver:
-        row = _row(STEP, driver.amplitude, driver.start)
+        row = _pack(STEP_ROW, kind=STEP, amplitude=driver.amplitude, start=driver.start)
     elif cls is d.ChirpDriver:
-        row = _row(
-            CHIRP, driver.amplitude, driver.start_frequency, driver.end_frequency,
-            driver.duration, driver.start,
+        row = _pack(
+            CHIRP_ROW, kind=CHIRP, amplitude=driver.amplitude,
+            start_frequency=driver.start_frequency, end_frequency=driver.end_frequency,
+            duration=driver.duration, start=driver.start,
         )  # fmt: skip
     elif cls is d.LaneChangeDriver:
-        row = _row(
-            LANE_CHANGE, driver.amplitude, driver.duration, driver.start, driver.double,
-            driver.hold,
+        row = _pack(
+            LANE_CHANGE_ROW, kind=LANE_CHANGE, amplitude=driver.amplitude,
+            duration=driver.duration, start=driver.start, double=driver.double, hold=driver.hold,
         )  # fmt: skip
     elif cls is d.SumOfSinesDriver:
-        row = _row(SUM_OF_SINES, len(driver.amplitudes), *driver.amplitudes)
-        row += _row(*driver.frequencies, *driver.phases)
+        row = _pack(SUM_OF_SINES_ROW, kind=SUM_OF_SINES, count=len(driver.amplitudes))[:-1]
+        row += _row(*driver.amplitudes, *driver.frequencies, *driver.phases)
     elif cls is d.StepSequenceDriver:
-        row = _row(STEP_SEQUENCE, len(driver.times), *driver.times, *driver.levels)
+        row = _pack(STEP_SEQUENCE_ROW, kind=STEP_SEQUENCE, count=len(driver.times))[:-1]
+        row += _row(*driver.times, *driver.levels)
     if row is not None:
         spec = np.array([FIXED, *row])
         return DriverProgram(spec, spec.size - 1)
     if cls is d.MultisineDriver:
         n = driver.n_sines
-        spec = np.array(_row(DRAW_MULTISINE, n, *driver.amplitude, *driver.frequency))
-        return DriverProgram(spec, max(2 + 3 * n, 8))
+        (a_lo, a_hi), (f_lo, f_hi) = driver.amplitude, driver.frequency
+        spec = np.array(
+            _pack(
+                MULTISINE_SPEC,
+                how=DRAW_MULTISINE,
+                count=n,
+                amplitude_low=a_lo,
+                amplitude_high=a_hi,
+                frequency_low=f_lo,
+                frequency_high=f_hi,
+            )
+        )
+        return DriverProgram(spec, max(SUM_OF_SINES_ROW.first + 3 * n, len(CHIRP_ROW)))
     if cls is d.RandomDriver:
         kinds = [_RANDOM_KINDS.index(k) for k in driver.kinds]
-        ranges = (*driver.amplitude, *driver.frequency, *driver.hold, *driver.sweep)
-        spec = np.array(_row(DRAW_RANDOM, *ranges, len(kinds), *kinds))
-        return DriverProgram(spec, 2 + 3 * 4)
+        (a_lo, a_hi), (f_lo, f_hi) = driver.amplitude, driver.frequency
+        (h_lo, h_hi), (s_lo, s_hi) = driver.hold, driver.sweep
+        spec = _pack(
+            RANDOM_SPEC, how=DRAW_RANDOM, amplitude_low=a_lo, amplitude_high=a_hi,
+            frequency_low=f_lo, frequency_high=f_hi, hold_low=h_lo, hold_high=h_hi,
+            sweep_low=s_lo, sweep_high=s_hi, n_kinds=len(kinds),
+        )[:-1]  # fmt: skip
+        width = max(SUM_OF_SINES_ROW.first + 3 * 4, len(CHIRP_ROW))
+        return DriverProgram(np.array(spec + _row(*kinds)), width)
     return DriverProgram(np.array([float(DRAW_TABLE)]), 1, driver)
 
 
@@ -332,47 +399,62 @@ def _draw_sum_of_sines(
 ) -> None:
     # A random sum of sines: total amplitude uniform, Dirichlet(1) weights,
     # log-uniform frequencies, uniform phases.
+    first = SUM_OF_SINES_ROW.first
     total = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
     weight_sum = 0.0
     for i in range(n):
         w = -math.log(1.0 - uniform(key, ep, STREAM_DRIVER, 2 + i))
-        row[2 + i] = w
+        row[first + i] = w
         weight_sum += w
-    row[0], row[1] = SUM_OF_SINES, n
+    row[SUM_OF_SINES_ROW.kind], row[SUM_OF_SINES_ROW.count] = SUM_OF_SINES, n
     for i in range(n):
-        row[2 + i] = total * row[2 + i] / weight_sum
-        row[2 + n + i] = _log_uniform(uniform(key, ep, STREAM_DRIVER, 2 + n + i), f_lo, f_hi)
-        row[2 + 2 * n + i] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 2 + 2 * n + i)
+        row[first + i] = total * row[first + i] / weight_sum
+        u = uniform(key, ep, STREAM_DRIVER, 2 + n + i)
+        row[first + n + i] = _log_uniform(u, f_lo, f_hi)
+        row[first + 2 * n + i] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 2 + 2 * n + i)
 
 
 @numba.njit(cache=True)
 def _draw_driver(key: np.uint64, ep: int, spec: NDArray, row: NDArray) -> None:
     # One env's parameter row of the episode from the spec (draw 0 picks a kind).
-    how = int(spec[0])
-    if how == DRAW_MULTISINE:
-        _draw_sum_of_sines(key, ep, int(spec[1]), spec[2], spec[3], spec[4], spec[5], row)
+    if int(spec[0]) == DRAW_MULTISINE:
+        m = MULTISINE_SPEC
+        _draw_sum_of_sines(
+            key, ep, int(spec[m.count]), spec[m.amplitude_low], spec[m.amplitude_high],
+            spec[m.frequency_low], spec[m.frequency_high], row,
+        )  # fmt: skip
         return
-    a_lo, a_hi, f_lo, f_hi = spec[1], spec[2], spec[3], spec[4]
-    n_kinds = int(spec[9])
+    r = RANDOM_SPEC
+    a_lo, a_hi = spec[r.amplitude_low], spec[r.amplitude_high]
+    f_lo, f_hi = spec[r.frequency_low], spec[r.frequency_high]
+    n_kinds = int(spec[r.n_kinds])
     pick = min(int(uniform(key, ep, STREAM_DRIVER, 0) * n_kinds), n_kinds - 1)
-    kind = int(spec[10 + pick])
-    if kind == 0:
+    kind = int(spec[r.kinds + pick])
+    amplitude = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
+    if kind == 0:  # multisine
         _draw_sum_of_sines(key, ep, 4, a_lo, a_hi, f_lo, f_hi, row)
-    elif kind == 1:
-        row[0], row[1], row[2], row[3] = RANDOM_STEPS, spec[5], spec[6], a_hi
-    elif kind == 2:
-        row[0] = SINE
-        row[1] = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
-        row[2] = _log_uniform(uniform(key, ep, STREAM_DRIVER, 2), f_lo, f_hi)
-        row[3] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 3)
-        row[4] = 0.0
-    else:
-        row[0] = CHIRP
-        row[1] = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
-        row[2] = f_lo
-        row[3] = max(_log_uniform(uniform(key, ep, STREAM_DRIVER, 2), f_lo, f_hi), f_lo)
-        row[4] = spec[7] + (spec[8] - spec[7]) * uniform(key, ep, STREAM_DRIVER, 3)
-        row[5] = 0.0
+    elif kind == 1:  # steps
+        q = RANDOM_STEPS_ROW
+        row[q.kind], row[q.hold_low], row[q.hold_high] = (
+            RANDOM_STEPS,
+            spec[r.hold_low],
+            spec[r.hold_high],
+        )
+        row[q.level] = a_hi
+    elif kind == 2:  # sine
+        q = SINE_ROW
+        row[q.kind], row[q.amplitude] = SINE, amplitude
+        row[q.frequency] = _log_uniform(uniform(key, ep, STREAM_DRIVER, 2), f_lo, f_hi)
+        row[q.phase] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 3)
+        row[q.start] = 0.0
+    else:  # chirp
+        q = CHIRP_ROW
+        row[q.kind], row[q.amplitude], row[q.start_frequency] = CHIRP, amplitude, f_lo
+        f_end = _log_uniform(uniform(key, ep, STREAM_DRIVER, 2), f_lo, f_hi)
+        row[q.end_frequency] = max(f_end, f_lo)
+        u = uniform(key, ep, STREAM_DRIVER, 3)
+        row[q.duration] = spec[r.sweep_low] + (spec[r.sweep_high] - spec[r.sweep_low]) * u
+        row[q.start] = 0.0
 
 
 @numba.njit(cache=True)
@@ -386,7 +468,7 @@ def start_episodes(rows: NDArray, streams: Streams) -> None:
     streams : Streams
         The record; ``cursor`` of ``rows`` is written.
     """
-    c, first_change = streams.cursor, streams.path[1]
+    c, first_change = streams.cursor, streams.path[PATH_ROW.first_change]
     for i in range(rows.shape[0]):
         e = rows[i]
         c[e, CURSOR_SEGMENT] = -1.0
@@ -449,47 +531,53 @@ def open_loop_fronts(
         kind = int(p[e, 0])
         value = 0.0
         if kind == SINE:
-            tau = t - p[e, 4]
+            q = SINE_ROW
+            tau = t - p[e, q.start]
             if tau >= 0.0:
-                value = p[e, 1] * math.sin(_TWO_PI * p[e, 2] * tau + p[e, 3])
+                arg = _TWO_PI * p[e, q.frequency] * tau + p[e, q.phase]
+                value = p[e, q.amplitude] * math.sin(arg)
         elif kind == STEP:
-            value = p[e, 1] if t >= p[e, 2] else 0.0
+            value = p[e, STEP_ROW.amplitude] if t >= p[e, STEP_ROW.start] else 0.0
         elif kind == CHIRP:
-            d = p[e, 4]
-            tau = t - p[e, 5]
+            q = CHIRP_ROW
+            d, f0, f1 = p[e, q.duration], p[e, q.start_frequency], p[e, q.end_frequency]
+            tau = t - p[e, q.start]
             if tau >= 0.0:
                 inside = min(tau, d)
-                cycles = p[e, 2] * inside + 0.5 * (p[e, 3] - p[e, 2]) / d * inside * inside
-                cycles = cycles + p[e, 3] * max(tau - d, 0.0)
-                value = p[e, 1] * math.sin(_TWO_PI * cycles)
+                cycles = f0 * inside + 0.5 * (f1 - f0) / d * inside * inside
+                cycles = cycles + f1 * max(tau - d, 0.0)
+                value = p[e, q.amplitude] * math.sin(_TWO_PI * cycles)
         elif kind == LANE_CHANGE:
-            d = p[e, 2]
-            tau = t - p[e, 3]
+            q = LANE_CHANGE_ROW
+            d, a = p[e, q.duration], p[e, q.amplitude]
+            tau = t - p[e, q.start]
             if 0.0 <= tau < d:
-                value = p[e, 1] * math.sin(_TWO_PI * tau / d)
-            if p[e, 4] != 0.0:
-                tau2 = tau - d - p[e, 5]
+                value = a * math.sin(_TWO_PI * tau / d)
+            if p[e, q.double] != 0.0:
+                tau2 = tau - d - p[e, q.hold]
                 if 0.0 <= tau2 < d:
-                    value = value - p[e, 1] * math.sin(_TWO_PI * tau2 / d)
+                    value = value - a * math.sin(_TWO_PI * tau2 / d)
         elif kind == SUM_OF_SINES:
-            n = int(p[e, 1])
+            n, f = int(p[e, SUM_OF_SINES_ROW.count]), SUM_OF_SINES_ROW.first
             for j in range(n):
-                value += p[e, 2 + j] * math.sin(_TWO_PI * p[e, 2 + n + j] * t + p[e, 2 + 2 * n + j])
+                value += p[e, f + j] * math.sin(_TWO_PI * p[e, f + n + j] * t + p[e, f + 2 * n + j])
         elif kind == STEP_SEQUENCE:
-            n = int(p[e, 1])
+            n, f = int(p[e, STEP_SEQUENCE_ROW.count]), STEP_SEQUENCE_ROW.first
             j = max(int(c[e, CURSOR_SEGMENT]), 0)
-            while j < n and p[e, 2 + j] <= t:
+            while j < n and p[e, f + j] <= t:
                 j += 1
             c[e, CURSOR_SEGMENT] = j
-            value = p[e, 2 + n + j - 1] if j > 0 else 0.0
+            value = p[e, f + n + j - 1] if j > 0 else 0.0
         elif kind == RANDOM_STEPS:
+            q = RANDOM_STEPS_ROW
+            low, high = p[e, q.hold_low], p[e, q.hold_high]
             key, ep = streams.keys[e], streams.episodes[e]
             j, end = int(c[e, CURSOR_SEGMENT]), c[e, CURSOR_END]
             while t >= end:
                 j += 1
-                end += p[e, 1] + (p[e, 2] - p[e, 1]) * uniform(key, ep, STREAM_HOLD, j)
+                end += low + (high - low) * uniform(key, ep, STREAM_HOLD, j)
             c[e, CURSOR_SEGMENT], c[e, CURSOR_END] = j, end
-            value = p[e, 3] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
+            value = p[e, q.level] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
         else:
             row = e if table.shape[0] > 1 else 0
             value = table[row, min(step, table.shape[1] - 1)]
@@ -502,9 +590,9 @@ def open_loop_fronts(
 def path_program(path: Any) -> NDArray[np.float64]:
     """Compile a treadmill target path to its row.
 
-    ``[random, first change time, gap low, gap high, duration low, duration
-    high, offset]``: :class:`~irs_gym.envs.lateral_driver.LaneChangePath`
-    fixed, :class:`~irs_gym.envs.lateral_driver.RandomLanePath` drawn.
+    The columns of :data:`PATH_ROW`:
+    :class:`~irs_gym.envs.lateral_driver.LaneChangePath` fixed,
+    :class:`~irs_gym.envs.lateral_driver.RandomLanePath` drawn.
 
     Parameters
     ----------
@@ -520,11 +608,32 @@ def path_program(path: Any) -> NDArray[np.float64]:
     if isinstance(path, LaneChangePath):
         p = path
         return np.array(
-            [0.0, p.start, p.interval, p.interval, p.transition, p.transition, p.offset]
+            _pack(
+                PATH_ROW,
+                random=0.0,
+                first_change=p.start,
+                gap_low=p.interval,
+                gap_high=p.interval,
+                duration_low=p.transition,
+                duration_high=p.transition,
+                offset=p.offset,
+            )
         )
     if isinstance(path, RandomLanePath):
         p = path
-        return np.array([1.0, 1.0, *p.interval, *p.transition, p.max_offset])
+        (g_lo, g_hi), (d_lo, d_hi) = p.interval, p.transition
+        return np.array(
+            _pack(
+                PATH_ROW,
+                random=1.0,
+                first_change=1.0,
+                gap_low=g_lo,
+                gap_high=g_hi,
+                duration_low=d_lo,
+                duration_high=d_hi,
+                offset=p.max_offset,
+            )
+        )
     from irs_gym.validation import ParameterError
 
     raise ParameterError(f"path must be a LaneChangePath or a RandomLanePath, got {path!r}")
@@ -577,9 +686,10 @@ def lane_paths(rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: 
     out : ndarray, shape (n_envs, 3)
         Written: target [m], rate [m/s], acceleration [m/s^2].
     """
-    path, c = streams.path, streams.cursor
-    random, first, gap_lo, gap_hi = path[0] != 0.0, path[1], path[2], path[3]
-    d_lo, d_hi, offset = path[4], path[5], path[6]
+    path, c, q = streams.path, streams.cursor, PATH_ROW
+    random, first = path[q.random] != 0.0, path[q.first_change]
+    gap_lo, gap_hi = path[q.gap_low], path[q.gap_high]
+    d_lo, d_hi, offset = path[q.duration_low], path[q.duration_high], path[q.offset]
     for r in range(rows.shape[0]):
         e = rows[r]
         t = steps[e] * dt
@@ -664,7 +774,7 @@ def path_samples(streams: Streams, e: int, steps: NDArray[np.int64], dt: float) 
     """
     n = e + 1
     local = streams._replace(cursor=np.zeros((n, CURSOR_COLUMNS)))
-    local.cursor[e, CURSOR_NEXT] = streams.path[1]
+    local.cursor[e, CURSOR_NEXT] = streams.path[PATH_ROW.first_change]
     rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 3))
     values = np.empty((len(steps), 3))
     for j, k in enumerate(np.asarray(steps, np.int64).tolist()):

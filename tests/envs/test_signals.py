@@ -25,7 +25,7 @@ def _streams(program: s.DriverProgram, n: int, path: np.ndarray | None = None) -
         spec=program.spec,
         params=params,
         cursor=np.zeros((n, s.CURSOR_COLUMNS)),
-        path=np.zeros(7) if path is None else path,
+        path=np.zeros(len(s.PATH_ROW)) if path is None else path,
         table=np.zeros((1, 1)),
     )
 
