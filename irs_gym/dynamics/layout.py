@@ -21,7 +21,7 @@ from collections import namedtuple
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["PLANT_FLAGS", "PLANT_READOUTS", "PLANT_STATE", "blocks", "columns", "size"]
+__all__ = ["COMMAND", "PLANT_FLAGS", "PLANT_READOUTS", "PLANT_STATE", "blocks", "columns", "size"]
 
 
 def columns(name: str, names: Sequence[str]) -> Any:
@@ -105,3 +105,6 @@ PLANT_READOUTS = columns(
     ),
 )
 """Columns of the plant's per-period readouts."""
+
+COMMAND = columns("Command", ("front", "rear"))
+"""The two command channels [V] (of the plant's commands and its delay line)."""

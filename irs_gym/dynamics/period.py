@@ -73,7 +73,7 @@ from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import clamp_servo
 from irs_gym.dynamics.chain import ChainConfig, chain_matrices
 from irs_gym.dynamics.discretize import zoh
-from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, blocks
+from irs_gym.dynamics.layout import COMMAND, PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, blocks
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
@@ -231,7 +231,7 @@ def begin_periods(
     """
     n_hist = history.shape[1]
     for e in range(history.shape[0]):
-        front, rear = commands[e, 0], commands[e, 1]
+        front, rear = commands[e, COMMAND.front], commands[e, COMMAND.rear]
         if saturate:
             ri = rows[e]
             lf, lr = table[ri, COMMAND_LIMIT], table[ri, COMMAND_LIMIT + 1]
@@ -244,8 +244,8 @@ def begin_periods(
         for i in range(n_hist - 1, 0, -1):
             history[e, i, 0] = history[e, i - 1, 0]
             history[e, i, 1] = history[e, i - 1, 1]
-        history[e, 0, 0] = sf
-        history[e, 0, 1] = sr
+        history[e, 0, COMMAND.front] = sf
+        history[e, 0, COMMAND.rear] = sr
 
 
 @numba.njit(cache=True)

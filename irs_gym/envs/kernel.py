@@ -35,7 +35,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, columns
+from irs_gym.dynamics.layout import COMMAND, PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, columns
 from irs_gym.dynamics.period import PlantArrays
 from irs_gym.dynamics.reference import ReferenceArrays
 from irs_gym.envs.signals import STREAM_NOISE, Streams, normal
@@ -230,8 +230,8 @@ def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelO
         s[e, SCALARS.v_start] = state[e, PLANT_STATE.lateral_velocity]
         s[e, SCALARS.psi_start] = state[e, PLANT_STATE.yaw_angle]
         front = s[e, SCALARS.front]
-        commands[e, 0] = fronts[e] = front
-        commands[e, 1] = u * rear_scale
+        commands[e, COMMAND.front] = fronts[e] = front
+        commands[e, COMMAND.rear] = u * rear_scale
 
 
 @numba.njit(cache=True)
@@ -284,8 +284,8 @@ def finish(
         info[INFO.yaw_rate_ref, e] = r_ref
         info[INFO.yaw_rate_scale, e] = s[e, SCALARS.scale]
         info[INFO.tracking_error, e] = error
-        info[INFO.front_cmd, e] = history[e, 0, 0]
-        info[INFO.rear_cmd, e] = history[e, 0, 1]
+        info[INFO.front_cmd, e] = history[e, 0, COMMAND.front]  # (slot 0: this period's)
+        info[INFO.rear_cmd, e] = history[e, 0, COMMAND.rear]
         info[INFO.speed, e] = s[e, SCALARS.speed]
         info[INFO.action_clipped_fraction, e] = count / k
         info[INFO.reward_tracking, e] = track
@@ -357,7 +357,10 @@ def observe(
                 start = oi[OPTION_INTS.rear_history + 2 * h]
                 length = oi[OPTION_INTS.n_rear + 2 * h]
                 if length > 0:
-                    newest = obs[e, SIGNALS.yaw_rate] if h == 2 else plant.history[e, 0, 1 - h]
+                    if h == 2:
+                        newest = obs[e, SIGNALS.yaw_rate]
+                    else:
+                        newest = plant.history[e, 0, COMMAND.rear if h == 0 else COMMAND.front]
                     for q in range(start + length - 1, start, -1):
                         obs[e, q] = obs[e, q - 1]
                     obs[e, start] = newest
