@@ -168,7 +168,7 @@ class EnvArrays(NamedTuple):
 
 
 class KernelOptions(NamedTuple):
-    """The scalar settings of the kernels (a record; :meth:`build` packs them).
+    """The scalar settings of the kernels (a record; :meth:`KernelOptions.build` packs them).
 
     Attributes
     ----------
