@@ -311,7 +311,7 @@ class YawTrackingCore:
             episodes=np.zeros(n, np.int64),
             spec=program.spec,
             params=params,
-            cursor=np.zeros((n, signals.CURSOR_COLUMNS)),
+            cursor=np.zeros((n, program.cursor_columns)),
             path=path,
             table=table,
         )

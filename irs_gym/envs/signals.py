@@ -22,7 +22,10 @@ Drivers
 :func:`driver_program` turns a :class:`~irs_gym.envs.driver_base.Driver` into
 a float row (its *spec*): a fixed driver's row is its parameters, a
 randomized driver's (``"multisine"``, ``"random"``) its ranges, drawn into a
-per-env parameter row at each reset by :func:`draw_drivers`.
+per-env parameter row at each reset by :func:`draw_drivers`. A sine's value at
+step ``k`` is its exact value at its first step of the episode rotated ``k``
+times by its phase step (two multiply-adds a step, no ``sin``): it differs from
+``sin(2 pi f t + phase)`` by rounding, about ``k`` units in the last place.
 :func:`open_loop_fronts` evaluates the rows at the envs' steps. The random step
 sequence and the treadmill's random lane path draw their segments from the
 stream as the episode reaches them (a cursor per env), so they have no
@@ -204,8 +207,14 @@ SINE, STEP, CHIRP, LANE_CHANGE, SUM_OF_SINES, STEP_SEQUENCE, RANDOM_STEPS, TABLE
 # Specs: spec[0] how the per-env row is made at reset, then the row or the ranges.
 FIXED, DRAW_MULTISINE, DRAW_RANDOM, DRAW_TABLE = range(4)
 # Cursor columns: the driver's segment and its end, the path's changes and the next one's time.
-CURSOR_SEGMENT, CURSOR_END, CURSOR_CHANGES, CURSOR_NEXT = range(4)
-CURSOR_COLUMNS = 4
+CURSOR = columns("Cursor", ("segment", "end", "changes", "next", "last_step", "sines"))
+"""Where an env's signals are: the step sequence's segment and its end [s], the path's
+changes started and the next one's time [s], the last step the sines were evaluated at,
+then four columns per sine (``sin``, ``cos`` of its phase, of its phase step)."""
+CURSOR_SEGMENT, CURSOR_END, CURSOR_CHANGES = CURSOR.segment, CURSOR.end, CURSOR.changes
+CURSOR_NEXT, CURSOR_LAST, CURSOR_SINES = CURSOR.next, CURSOR.last_step, CURSOR.sines
+CURSOR_COLUMNS = CURSOR_SINES
+"""Cursor columns without sines (a driver's program adds four per sine)."""
 _RANDOM_KINDS = ("multisine", "steps", "sine", "chirp")
 
 # The columns of each kind's parameter row (column 0 is the kind) and of the specs.
@@ -297,11 +306,19 @@ class DriverProgram:
         Width of a parameter row.
     driver : Driver or None
         The driver evaluated into a table (a class the compiled code does not know).
+    sines : int
+        Most sines of an episode (each has four cursor columns).
     """
 
     spec: NDArray[np.float64]
     width: int
     driver: Driver | None = None
+    sines: int = 0
+
+    @property
+    def cursor_columns(self) -> int:
+        """Columns of an env's cursor for this driver."""
+        return CURSOR_SINES + 4 * self.sines
 
 
 def _row(*values: float) -> list[float]:
@@ -351,7 +368,8 @@ def driver_program(driver: Driver) -> DriverProgram:
         row += _row(*driver.times, *driver.levels)
     if row is not None:
         spec = np.array([FIXED, *row])
-        return DriverProgram(spec, spec.size - 1)
+        sines = {d.SineDriver: 1, d.SumOfSinesDriver: len(getattr(driver, "amplitudes", ()))}
+        return DriverProgram(spec, spec.size - 1, sines=sines.get(cls, 0))
     if cls is d.MultisineDriver:
         n = driver.n_sines
         (a_lo, a_hi), (f_lo, f_hi) = driver.amplitude, driver.frequency
@@ -366,7 +384,8 @@ def driver_program(driver: Driver) -> DriverProgram:
                 frequency_high=f_hi,
             )
         )
-        return DriverProgram(spec, max(SUM_OF_SINES_ROW.first + 3 * n, len(CHIRP_ROW)))
+        width = max(SUM_OF_SINES_ROW.first + 3 * n, len(CHIRP_ROW))
+        return DriverProgram(spec, width, sines=n)
     if cls is d.RandomDriver:
         kinds = [_RANDOM_KINDS.index(k) for k in driver.kinds]
         (a_lo, a_hi), (f_lo, f_hi) = driver.amplitude, driver.frequency
@@ -377,7 +396,7 @@ def driver_program(driver: Driver) -> DriverProgram:
             sweep_low=s_lo, sweep_high=s_hi, n_kinds=len(kinds),
         )[:-1]  # fmt: skip
         width = max(SUM_OF_SINES_ROW.first + 3 * 4, len(CHIRP_ROW))
-        return DriverProgram(np.array(spec + _row(*kinds)), width)
+        return DriverProgram(np.array(spec + _row(*kinds)), width, sines=4)
     return DriverProgram(np.array([float(DRAW_TABLE)]), 1, driver)
 
 
@@ -475,6 +494,7 @@ def start_episodes(rows: NDArray, streams: Streams) -> None:
         c[e, CURSOR_END] = 0.0
         c[e, CURSOR_CHANGES] = 0.0
         c[e, CURSOR_NEXT] = first_change
+        c[e, CURSOR_LAST] = -1.0
 
 
 @numba.njit(cache=True)
@@ -534,8 +554,21 @@ def open_loop_fronts(
             q = SINE_ROW
             tau = t - p[e, q.start]
             if tau >= 0.0:
-                arg = _TWO_PI * p[e, q.frequency] * tau + p[e, q.phase]
-                value = p[e, q.amplitude] * math.sin(arg)
+                # sin(w tau + phase) by rotation from its first step (see the module docs).
+                if c[e, CURSOR_LAST] < 0.0:
+                    theta = _TWO_PI * p[e, q.frequency] * tau + p[e, q.phase]
+                    delta = _TWO_PI * p[e, q.frequency] * dt
+                    c[e, CURSOR_SINES], c[e, CURSOR_SINES + 1] = math.sin(theta), math.cos(theta)
+                    c[e, CURSOR_SINES + 2] = math.sin(delta)
+                    c[e, CURSOR_SINES + 3] = math.cos(delta)
+                else:
+                    sn, cs = c[e, CURSOR_SINES], c[e, CURSOR_SINES + 1]
+                    sd, cd = c[e, CURSOR_SINES + 2], c[e, CURSOR_SINES + 3]
+                    for _ in range(step - int(c[e, CURSOR_LAST])):
+                        sn, cs = sn * cd + cs * sd, cs * cd - sn * sd
+                    c[e, CURSOR_SINES], c[e, CURSOR_SINES + 1] = sn, cs
+                c[e, CURSOR_LAST] = step
+                value = p[e, q.amplitude] * c[e, CURSOR_SINES]
         elif kind == STEP:
             value = p[e, STEP_ROW.amplitude] if t >= p[e, STEP_ROW.start] else 0.0
         elif kind == CHIRP:
@@ -559,8 +592,21 @@ def open_loop_fronts(
                     value = value - a * math.sin(_TWO_PI * tau2 / d)
         elif kind == SUM_OF_SINES:
             n, f = int(p[e, SUM_OF_SINES_ROW.count]), SUM_OF_SINES_ROW.first
+            first_step, moves = c[e, CURSOR_LAST] < 0.0, step - int(c[e, CURSOR_LAST])
             for j in range(n):
-                value += p[e, f + j] * math.sin(_TWO_PI * p[e, f + n + j] * t + p[e, f + 2 * n + j])
+                b = CURSOR_SINES + 4 * j
+                if first_step:
+                    theta = _TWO_PI * p[e, f + n + j] * t + p[e, f + 2 * n + j]
+                    delta = _TWO_PI * p[e, f + n + j] * dt
+                    c[e, b], c[e, b + 1] = math.sin(theta), math.cos(theta)
+                    c[e, b + 2], c[e, b + 3] = math.sin(delta), math.cos(delta)
+                else:
+                    sn, cs, sd, cd = c[e, b], c[e, b + 1], c[e, b + 2], c[e, b + 3]
+                    for _ in range(moves):
+                        sn, cs = sn * cd + cs * sd, cs * cd - sn * sd
+                    c[e, b], c[e, b + 1] = sn, cs
+                value += p[e, f + j] * c[e, b]
+            c[e, CURSOR_LAST] = step
         elif kind == STEP_SEQUENCE:
             n, f = int(p[e, STEP_SEQUENCE_ROW.count]), STEP_SEQUENCE_ROW.first
             j = max(int(c[e, CURSOR_SEGMENT]), 0)
@@ -773,7 +819,7 @@ def path_samples(streams: Streams, e: int, steps: NDArray[np.int64], dt: float) 
         Target [m], rate [m/s], acceleration [m/s^2].
     """
     n = e + 1
-    local = streams._replace(cursor=np.zeros((n, CURSOR_COLUMNS)))
+    local = streams._replace(cursor=np.zeros((n, streams.cursor.shape[1])))
     local.cursor[e, CURSOR_NEXT] = streams.path[PATH_ROW.first_change]
     rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 3))
     values = np.empty((len(steps), 3))

@@ -24,7 +24,7 @@ def _streams(program: s.DriverProgram, n: int, path: np.ndarray | None = None) -
         episodes=np.zeros(n, np.int64),
         spec=program.spec,
         params=params,
-        cursor=np.zeros((n, s.CURSOR_COLUMNS)),
+        cursor=np.zeros((n, program.cursor_columns)),
         path=np.zeros(len(s.PATH_ROW)) if path is None else path,
         table=np.zeros((1, 1)),
     )
@@ -101,7 +101,9 @@ def test_the_uniform_stream_serves_randomization_draws_in_order():
 def test_a_fixed_driver_compiles_to_its_own_command(driver):
     streams = _streams(s.driver_program(driver), 1)
     t = np.arange(400) * 0.01
-    np.testing.assert_allclose(_fronts(streams, 0, 400), driver.command(t), rtol=0, atol=1e-13)
+    _start(np.zeros(1, np.int64), streams)
+    # (Sines by rotation: rounding, a few units in the last place per step.)
+    np.testing.assert_allclose(_fronts(streams, 0, 400), driver.command(t), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("driver", [d.MultisineDriver(), d.RandomDriver()])
