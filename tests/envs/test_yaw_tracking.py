@@ -87,16 +87,19 @@ def test_zero_rear_command_reproduces_the_open_loop_plant(env_id, chain):
         substeps=10,
         delay=chain.delay,
     )
-    front = SineDriver(0.6, 1.5).command(np.arange(300) * 0.01)
+    info = run["info"][1:]
+    # The env's front commands are the driver's (its sines by rotation: to rounding) ...
+    front = np.array([i["front_cmd"] for i in info])
+    formula = SineDriver(0.6, 1.5).command(np.arange(300) * 0.01)
+    np.testing.assert_allclose(front, np.clip(formula, -1, 1), rtol=0, atol=1e-12)
+    # ... and with them the plant and the reference are the env's, to the bit.
     r, r_ref = [], []
     for f in front:
-        r_ref.append(reference.step([min(max(f, -1.0), 1.0)])[0])
+        r_ref.append(reference.step([f])[0])
         plant.step([[f, 0.0]])
         r.append(plant.yaw_rate[0])
-    info = run["info"][1:]
     np.testing.assert_array_equal([i["yaw_rate"] for i in info], r)
     np.testing.assert_array_equal([i["yaw_rate_ref"] for i in info], r_ref)
-    np.testing.assert_array_equal([i["front_cmd"] for i in info], np.clip(front, -1, 1))
 
 
 def test_observation_entries_follow_the_documented_timing():
