@@ -76,7 +76,7 @@ class ObservationLayout:
     @cached_property
     def lengths(self) -> dict[str, int]:
         """Entry name -> number of elements, in order."""
-        out = dict.fromkeys(SIGNALS._fields, 1)
+        out = dict.fromkeys(type(SIGNALS).__match_args__, 1)
         out |= {
             "rear_cmd_history": max(self.delay_history, self.history),
             "front_cmd_history": self.history,

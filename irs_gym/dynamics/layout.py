@@ -21,7 +21,18 @@ from collections import namedtuple
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["COMMAND", "PLANT_FLAGS", "PLANT_READOUTS", "PLANT_STATE", "blocks", "columns", "size"]
+__all__ = [
+    "COMMAND",
+    "PLANT_FLAGS",
+    "PLANT_READOUTS",
+    "PLANT_STATE",
+    "blocks",
+    "columns",
+    "names",
+    "pack",
+    "replace",
+    "size",
+]
 
 
 def columns(name: str, names: Sequence[str]) -> Any:
@@ -38,7 +49,7 @@ def columns(name: str, names: Sequence[str]) -> Any:
     -------
     NamedTuple of int
         Each column's index; ``len()`` is the number of columns and
-        ``_fields`` the names.
+        :func:`names` the names.
     """
     return namedtuple(name, tuple(names))(*range(len(names)))
 
@@ -65,9 +76,42 @@ def blocks(name: str, widths: Sequence[tuple[str, int]]) -> Any:
     return namedtuple(name, (*(n for n, _ in widths), "end"))(*starts, at)
 
 
+def pack(layout: Any, **values: float) -> list[float]:
+    """Return a row of a :func:`columns` layout from its columns' values, by name (others 0).
+
+    Parameters
+    ----------
+    layout : NamedTuple of int
+        The layout.
+    **values : float
+        Values of named columns.
+
+    Returns
+    -------
+    list of float
+        ``len(layout)`` values.
+    """
+    row = [0.0] * len(layout)
+    for name, value in values.items():
+        row[getattr(layout, name)] = float(value)
+    return row
+
+
+def names(record: Any) -> tuple[str, ...]:
+    """Return the field names of a layout (or of any named-tuple record), in order."""
+    return tuple(type(record).__match_args__)
+
+
+def replace(record: Any, **changes: Any) -> Any:
+    """Return a copy of a named-tuple record with the named fields replaced."""
+    fields = dict(zip(names(record), record, strict=True))
+    fields.update(changes)
+    return type(record)(**fields)
+
+
 def size(layout: Any) -> int:
     """Return the number of columns of a layout of :func:`columns` or :func:`blocks`."""
-    return int(layout.end) if "end" in layout._fields else len(layout)
+    return int(layout.end) if "end" in names(layout) else len(layout)
 
 
 PLANT_STATE = columns(

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irs_gym.dynamics.layout import replace
 from irs_gym.vehicles import Vehicle
 
 __all__ = ["BatchedModel", "ParameterTable", "RowBuilder"]
@@ -184,4 +185,4 @@ class BatchedModel:
         self._table.assign(indices, pairs)
         self._rows_moved()
         if self._table.rows is not self.arrays.table:
-            self.arrays = self.arrays._replace(table=self._table.rows)
+            self.arrays = replace(self.arrays, table=self._table.rows)

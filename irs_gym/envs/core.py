@@ -45,13 +45,16 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics import random_stream
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.compiled import bind
+from irs_gym.dynamics.layout import names
 from irs_gym.dynamics.plant import Plant
+from irs_gym.dynamics.random_stream import Streams
 from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
 from irs_gym.envs import kernel, signals
 from irs_gym.envs.config import YawTrackingConfig
-from irs_gym.envs.signals import Streams
+from irs_gym.envs.lateral_driver import PATH_ROW
 from irs_gym.envs.stages import Stages, build_stages
 from irs_gym.observation import SIGNALS, ObservationLayout
 from irs_gym.validation import ParameterError
@@ -211,7 +214,7 @@ class YawTrackingCore:
         self.front_limit = front.command_limit if chain.saturation else math.inf
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.noise_std = config.sensor.yaw_rate_noise
-        self.info_names = kernel.INFO._fields + self.stages.info_names
+        self.info_names = names(kernel.INFO) + self.stages.info_names
         self.info_columns = {name: i for i, name in enumerate(self.info_names)}
         self._pair_names = tuple(name for pair in _PAIRS.values() for name in pair)
         self._pair_columns = tuple(self.info_columns[name] for name in self._pair_names)
@@ -301,11 +304,7 @@ class YawTrackingCore:
             else:
                 table = signals.table_commands(program.driver, None, steps, self.dt)[None, :]
         world = self.stages.world
-        path = (
-            signals.path_program(world.path)
-            if world is not None
-            else np.zeros(len(signals.PATH_ROW))
-        )
+        path = world.path_program if world is not None else np.zeros(len(PATH_ROW))
         return Streams(
             keys=np.zeros(n, np.uint64),
             episodes=np.zeros(n, np.int64),
@@ -408,7 +407,7 @@ class YawTrackingCore:
         speeds = self.speed.copy()
         if isinstance(cfg.speed, tuple):
             u = np.empty((rows.size, 1))
-            signals.uniforms(keys, episodes, rows, signals.STREAM_SPEED, 0, u)
+            random_stream.uniforms(keys, episodes, rows, random_stream.STREAM_SPEED, 0, u)
             low, high = cfg.speed
             speeds[rows] = low + (high - low) * u[:, 0]
         else:
@@ -419,7 +418,7 @@ class YawTrackingCore:
             step = cfg.chain.plant_step
             vehicles = [
                 cfg.randomize.sample(
-                    cfg.plant_vehicle, signals.UniformStream(keys, episodes, i), step
+                    cfg.plant_vehicle, random_stream.UniformStream(keys, episodes, i), step
                 )
                 for i in envs
             ]
@@ -429,7 +428,7 @@ class YawTrackingCore:
             signals.draw_drivers(rows, st)
         if self._table_driver is not None and self._table_driver.randomized:
             for i in envs:
-                seed = int(signals.bits(keys[i], episodes[i], signals.STREAM_TABLE, 0))
+                seed = int(random_stream.bits(keys[i], episodes[i], random_stream.STREAM_TABLE, 0))
                 st.table[i] = signals.table_commands(
                     self._table_driver, np.random.default_rng(seed), st.table.shape[1], self.dt
                 )

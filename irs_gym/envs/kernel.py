@@ -35,10 +35,17 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics.layout import COMMAND, PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, columns
+from irs_gym.dynamics.layout import (
+    COMMAND,
+    PLANT_FLAGS,
+    PLANT_READOUTS,
+    PLANT_STATE,
+    columns,
+    names,
+)
 from irs_gym.dynamics.period import PlantArrays
+from irs_gym.dynamics.random_stream import STREAM_NOISE, Streams, normal
 from irs_gym.dynamics.reference import ReferenceArrays
-from irs_gym.envs.signals import STREAM_NOISE, Streams, normal
 from irs_gym.observation import SIGNALS
 
 __all__ = [
@@ -195,11 +202,11 @@ class KernelOptions(NamedTuple):
         -------
         KernelOptions
         """
-        missing = set(OPTION_INTS._fields + OPTION_FLOATS._fields) ^ set(values)
+        missing = set(names(OPTION_INTS) + names(OPTION_FLOATS)) ^ set(values)
         if missing:
             raise TypeError(f"KernelOptions.build needs exactly the columns; got {sorted(missing)}")
-        ints = np.array([values[name] for name in OPTION_INTS._fields], np.int64)
-        floats = np.array([values[name] for name in OPTION_FLOATS._fields], float)
+        ints = np.array([values[name] for name in names(OPTION_INTS)], np.int64)
+        floats = np.array([values[name] for name in names(OPTION_FLOATS)], float)
         ints.flags.writeable = floats.flags.writeable = False
         return cls(ints=ints, floats=floats)
 

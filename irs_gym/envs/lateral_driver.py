@@ -17,15 +17,29 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.layout import columns, pack, replace
+from irs_gym.dynamics.random_stream import (
+    CURSOR_CHANGES,
+    CURSOR_NEXT,
+    STREAM_PATH_GAP,
+    STREAM_PATH_LEVEL,
+    STREAM_PATH_TIME,
+    Streams,
+    uniform,
+)
 from irs_gym.envs.driver_base import Driver, time_array, value_range
 from irs_gym.validation import ParameterError, check_in_range, check_nonnegative, check_positive
 
 __all__ = [
+    "PATH_ROW",
     "LaneChangePath",
     "LateralPositionDriver",
     "Path",
     "RandomLanePath",
+    "lane_paths",
     "lateral_command",
+    "path_program",
+    "path_samples",
 ]
 
 
@@ -359,3 +373,179 @@ def _lateral_commands(
             target[i], target_rate[i], target_accel[i], lateral_position[i], heading[i],
             speed[i], accel_gain[i], natural_frequency, damping,
         )  # fmt: skip
+
+
+# ------------------------------------------------------ compiled target paths
+
+PATH_ROW = columns(
+    "PathRow",
+    ("random", "first_change", "gap_low", "gap_high", "duration_low", "duration_high", "offset"),
+)
+"""A target path's program (:func:`path_program`)."""
+
+
+def path_program(path: Any) -> NDArray[np.float64]:
+    """Compile a treadmill target path to its row.
+
+    The columns of :data:`PATH_ROW`:
+    :class:`~irs_gym.envs.lateral_driver.LaneChangePath` fixed,
+    :class:`~irs_gym.envs.lateral_driver.RandomLanePath` drawn.
+
+    Parameters
+    ----------
+    path : LaneChangePath or RandomLanePath
+        The path.
+
+    Returns
+    -------
+    ndarray, shape (7,)
+    """
+    if isinstance(path, LaneChangePath):
+        p = path
+        return np.array(
+            pack(
+                PATH_ROW,
+                random=0.0,
+                first_change=p.start,
+                gap_low=p.interval,
+                gap_high=p.interval,
+                duration_low=p.transition,
+                duration_high=p.transition,
+                offset=p.offset,
+            )
+        )
+    if isinstance(path, RandomLanePath):
+        p = path
+        (g_lo, g_hi), (d_lo, d_hi) = p.interval, p.transition
+        return np.array(
+            pack(
+                PATH_ROW,
+                random=1.0,
+                first_change=1.0,
+                gap_low=g_lo,
+                gap_high=g_hi,
+                duration_low=d_lo,
+                duration_high=d_hi,
+                offset=p.max_offset,
+            )
+        )
+    raise ParameterError(f"path must be a LaneChangePath or a RandomLanePath, got {path!r}")
+
+
+@numba.njit(cache=True)
+def _path_level(random: bool, offset: float, key: np.uint64, ep: int, i: int) -> float:
+    # The target of change i (0 before the first).
+    if i < 0:
+        return 0.0
+    if not random:
+        return offset if i % 2 == 0 else -offset
+    return offset * (2.0 * uniform(key, ep, STREAM_PATH_LEVEL, i) - 1.0)
+
+
+@numba.njit(cache=True)
+def _path_gap(low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
+    # The time from change i to change i + 1 of a random path.
+    return low + (high - low) * uniform(key, ep, STREAM_PATH_GAP, i)
+
+
+@numba.njit(cache=True)
+def _path_time(random: bool, low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
+    # The duration of change i.
+    if not random:
+        return low
+    return low + (high - low) * uniform(key, ep, STREAM_PATH_TIME, i)
+
+
+@numba.njit(cache=True)
+def lane_paths(rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: NDArray) -> None:
+    """Write the listed envs' target lateral position, rate and acceleration at their steps.
+
+    Raised-cosine changes between the path's levels (the
+    :class:`~irs_gym.envs.lateral_driver.Path` laws); change ``i`` starts at
+    ``t_i`` (a fixed path: ``start + i interval``; a random one: 1 s plus the
+    drawn gaps) and lasts ``d_i``. An env's steps are evaluated in order (its
+    cursor moves on); its time is ``steps[e] dt``.
+
+    Parameters
+    ----------
+    rows : ndarray of int64
+        The envs.
+    steps : ndarray of int64, shape (n_envs,)
+        Their control steps.
+    dt : float
+        Control period [s].
+    streams : Streams
+        The record (``path``, ``cursor``).
+    out : ndarray, shape (n_envs, 3)
+        Written: target [m], rate [m/s], acceleration [m/s^2].
+    """
+    path, c, q = streams.path, streams.cursor, PATH_ROW
+    random, first = path[q.random] != 0.0, path[q.first_change]
+    gap_lo, gap_hi = path[q.gap_low], path[q.gap_high]
+    d_lo, d_hi, offset = path[q.duration_low], path[q.duration_high], path[q.offset]
+    for r in range(rows.shape[0]):
+        e = rows[r]
+        t = steps[e] * dt
+        key, ep = streams.keys[e], streams.episodes[e]
+        m, t_next = int(c[e, CURSOR_CHANGES]), c[e, CURSOR_NEXT]
+        while t > t_next:  # change m has started
+            m += 1
+            if random:
+                t_next = t_next + _path_gap(gap_lo, gap_hi, key, ep, m - 1)
+            else:
+                t_next = first + m * gap_lo
+        c[e, CURSOR_CHANGES], c[e, CURSOR_NEXT] = m, t_next
+        y = _path_level(random, offset, key, ep, m - 1)
+        rate = accel = 0.0
+        i = m - 1
+        t_i = 0.0
+        if i >= 0:
+            t_i = t_next - _path_gap(gap_lo, gap_hi, key, ep, i) if random else first + i * gap_lo
+        while i >= 0 and t - t_i < d_hi:
+            d = _path_time(random, d_lo, d_hi, key, ep, i)
+            s = (t - t_i) / d
+            if s < 1.0:
+                step = _path_level(random, offset, key, ep, i)
+                step -= _path_level(random, offset, key, ep, i - 1)
+                w = math.pi / d
+                y += step * (0.5 * (1.0 - math.cos(math.pi * s)) - 1.0)
+                rate += step * 0.5 * w * math.sin(math.pi * s)
+                accel += step * 0.5 * w * w * math.cos(math.pi * s)
+            i -= 1
+            if i >= 0:
+                t_i = t_i - _path_gap(gap_lo, gap_hi, key, ep, i) if random else first + i * gap_lo
+        out[e, 0], out[e, 1], out[e, 2] = y, rate, accel
+
+
+def path_samples(streams: Streams, e: int, steps: NDArray[np.int64], dt: float) -> NDArray:
+    """Return env ``e``'s target path at increasing control ``steps`` (for plots).
+
+    Evaluated on a fresh cursor from the episode start, so the env's own
+    cursor is untouched.
+
+    Parameters
+    ----------
+    streams : Streams
+        The record.
+    e : int
+        The env.
+    steps : ndarray of int, shape (m,)
+        Control steps, increasing.
+    dt : float
+        Control period [s].
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        Target [m], rate [m/s], acceleration [m/s^2].
+    """
+    n = e + 1
+    local = replace(streams, cursor=np.zeros((n, streams.cursor.shape[1])))
+    local.cursor[e, CURSOR_NEXT] = streams.path[PATH_ROW.first_change]
+    rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 3))
+    values = np.empty((len(steps), 3))
+    for j, k in enumerate(np.asarray(steps, np.int64).tolist()):
+        at[e] = k
+        lane_paths(rows, at, float(dt), local, out)
+        values[j] = out[e]
+    return values

@@ -27,7 +27,7 @@ from matplotlib.patches import Polygon, Rectangle
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import sensor_arm
-from irs_gym.envs.signals import path_samples
+from irs_gym.envs.lateral_driver import path_samples
 
 if TYPE_CHECKING:
     from irs_gym.envs.core import YawTrackingCore

@@ -1,21 +1,13 @@
-"""Episode signals from a counter-based random stream, evaluated inside the compiled period.
+"""Episode signals from the counter-based random stream, evaluated inside the compiled period.
 
 A driver's front command, a treadmill target path and the sensor noise are
-functions of ``(key, episode, step)``: nothing is drawn or precomputed at a
-reset but a few numbers per env, and the compiled step evaluates the signals
-of the step it is at.
-
-The stream
-----------
-:func:`bits` hashes ``(key, episode, stream, index)`` to 64 random bits with
-SplitMix64's finalizer (Steele, Lea and Flood, "Fast splittable pseudorandom
-number generators", OOPSLA 2014) applied three times; :func:`uniform` maps
-them to ``[0, 1)`` and :func:`normal` pairs two uniforms in Box-Muller's
-transform. ``key`` is the env's (drawn once from its generator, see
-:class:`~irs_gym.envs.core.YawTrackingCore`), ``episode`` counts the env's
-resets since, ``stream`` names what is drawn (the ``STREAM_*`` constants:
-each quantity has its own, so adding noise does not change a driver's
-draws) and ``index`` is the step, or the number of the drawn parameter.
+functions of ``(key, episode, step)`` (:mod:`irs_gym.dynamics.random_stream`):
+nothing is drawn or precomputed at a reset but a few numbers per env, and the
+compiled step evaluates the signals of the step it is at. ``key`` is the
+env's (drawn once from its generator, see
+:class:`~irs_gym.envs.core.YawTrackingCore`) and ``episode`` counts the env's
+resets since; each quantity has its own stream, so adding noise does not
+change a driver's draws.
 
 Drivers
 -------
@@ -29,7 +21,8 @@ times by its phase step (two multiply-adds a step, no ``sin``): it differs from
 :func:`open_loop_fronts` evaluates the rows at the envs' steps. The random step
 sequence and the treadmill's random lane path draw their segments from the
 stream as the episode reaches them (a cursor per env), so they have no
-length limit and cost nothing at reset. A driver class the compiled code
+length limit and cost nothing at reset (the paths are compiled in
+:mod:`irs_gym.envs.lateral_driver`). A driver class the compiled code
 does not know (a user's) is evaluated by its own
 :meth:`~irs_gym.envs.driver_base.OpenLoopDriver.command` into a table: once
 for a fixed driver, at each reset for a randomized one (its generator then
@@ -40,165 +33,37 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics.layout import columns
+from irs_gym.dynamics.layout import columns, pack
+from irs_gym.dynamics.random_stream import (
+    CURSOR_CHANGES,
+    CURSOR_END,
+    CURSOR_LAST,
+    CURSOR_NEXT,
+    CURSOR_SEGMENT,
+    CURSOR_SINES,
+    STREAM_DRIVER,
+    STREAM_HOLD,
+    STREAM_LEVEL,
+    Streams,
+    uniform,
+)
 from irs_gym.envs.driver_base import Driver, OpenLoopDriver
+from irs_gym.envs.lateral_driver import PATH_ROW
 
 __all__ = [
-    "PATH_ROW",
-    "STREAM_CAR",
-    "STREAM_NOISE",
-    "STREAM_SPEED",
     "DriverProgram",
-    "Streams",
-    "UniformStream",
-    "bits",
     "draw_drivers",
     "driver_program",
-    "lane_paths",
-    "normal",
     "open_loop_fronts",
-    "path_program",
-    "path_samples",
     "start_episodes",
-    "uniform",
-    "uniforms",
+    "table_commands",
 ]
-
-# ------------------------------------------------------------------ the stream
-
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
-_S30, _S27, _S31, _S56, _S11 = (np.uint64(s) for s in (30, 27, 31, 56, 11))
-_UNIT = 2.0**-53
-
-# Streams: one per drawn quantity.
-STREAM_NOISE = 1  # unit sensor noise, index: control step
-STREAM_SPEED = 2  # the episode's speed, index 0
-STREAM_CAR = 3  # the as-built car's draws, index: draw number
-STREAM_DRIVER = 4  # a randomized driver's parameters, index: draw number
-STREAM_LEVEL = 5  # random step sequence: level of segment j
-STREAM_HOLD = 6  # random step sequence: duration of segment j
-STREAM_PATH_GAP = 7  # random lane path: time from change i to change i + 1
-STREAM_PATH_LEVEL = 8  # random lane path: target of change i
-STREAM_PATH_TIME = 9  # random lane path: duration of change i
-STREAM_TABLE = 10  # a user's randomized driver: the seed of its generator
-
-
-# The stream's functions have one signature each (compiled once, not once per
-# combination of integer types at their call sites).
-
-
-@numba.njit("uint64(uint64)", cache=True)
-def _mix(x: np.uint64) -> np.uint64:
-    # SplitMix64: the golden-ratio increment and the finalizer.
-    z = x + _GOLDEN
-    z = (z ^ (z >> _S30)) * _M1
-    z = (z ^ (z >> _S27)) * _M2
-    return z ^ (z >> _S31)
-
-
-@numba.njit("uint64(uint64, int64, int64, int64)", cache=True)
-def bits(key: np.uint64, episode: int, stream: int, index: int) -> np.uint64:
-    """Return 64 random bits of ``(key, episode, stream, index)`` (compiled).
-
-    Parameters
-    ----------
-    key : numpy.uint64
-        The env's key.
-    episode : int
-        The env's episode number (>= 0).
-    stream : int
-        What is drawn (``0 .. 255``).
-    index : int
-        The step or draw number (``0 .. 2**56 - 1``).
-
-    Returns
-    -------
-    numpy.uint64
-    """
-    x = _mix(key ^ _mix(np.uint64(episode)))
-    return _mix(x ^ (np.uint64(stream) << _S56) ^ np.uint64(index))
-
-
-@numba.njit("float64(uint64, int64, int64, int64)", cache=True)
-def uniform(key: np.uint64, episode: int, stream: int, index: int) -> float:
-    """Return a uniform draw in ``[0, 1)`` of ``(key, episode, stream, index)`` (53 bits)."""
-    return float(bits(key, episode, stream, index) >> _S11) * _UNIT
-
-
-@numba.njit("float64(uint64, int64, int64, int64)", cache=True)
-def normal(key: np.uint64, episode: int, stream: int, index: int) -> float:
-    """Return a standard normal draw of ``(key, episode, stream, index)`` (Box-Muller)."""
-    u1 = uniform(key, episode, stream, 2 * index)
-    u2 = uniform(key, episode, stream, 2 * index + 1)
-    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
-
-
-@numba.njit(cache=True)
-def uniforms(
-    keys: NDArray, episodes: NDArray, rows: NDArray, stream: int, first: int, out: NDArray
-) -> None:
-    """Write ``uniform(keys[e], episodes[e], stream, first + j)`` into ``out[i, j]``; e = rows[i].
-
-    Parameters
-    ----------
-    keys, episodes : ndarray, shape (n_envs,)
-        The envs' keys (uint64) and episode numbers (int64).
-    rows : ndarray of int64, shape (m,)
-        The envs to draw for.
-    stream, first : int
-        The stream and the first draw number.
-    out : ndarray, shape (m, count)
-        Written.
-    """
-    for i in range(rows.shape[0]):
-        e = rows[i]
-        for j in range(out.shape[1]):
-            out[i, j] = uniform(keys[e], episodes[e], stream, first + j)
-
-
-class UniformStream:
-    """A generator-like view of one env's stream: ``uniform`` and ``random`` only.
-
-    Counter-based: the ``n``-th value drawn is ``uniform(key, episode, stream,
-    n)``. It serves :meth:`irs_gym.envs.randomization.Randomization.sample`
-    (which draws uniforms) without a numpy generator per episode.
-
-    Parameters
-    ----------
-    keys, episodes : ndarray, shape (n_envs,)
-        The envs' keys and episode numbers.
-    env : int
-        The env.
-    stream : int
-        The stream (default ``STREAM_CAR``).
-    """
-
-    def __init__(self, keys: NDArray, episodes: NDArray, env: int, stream: int = STREAM_CAR):
-        self._keys, self._episodes = keys, episodes
-        self._row = np.array([env], np.int64)
-        self._stream, self._drawn = stream, 0
-
-    def uniform(self, low: float = 0.0, high: float = 1.0, size: int | None = None) -> Any:
-        """Draw ``low + (high - low) * u``: a float, or an array of ``size``."""
-        values = low + (high - low) * self.random(1 if size is None else size)
-        return float(values[0]) if size is None else values
-
-    def random(self, size: int | None = None) -> Any:
-        """Draw uniforms in ``[0, 1)``: a float, or an array of ``size``."""
-        count = 1 if size is None else int(size)
-        out = np.empty((1, count))
-        uniforms(self._keys, self._episodes, self._row, self._stream, self._drawn, out)
-        self._drawn += count
-        return float(out[0, 0]) if size is None else out[0]
-
 
 # ------------------------------------------------------------------ drivers
 
@@ -206,15 +71,7 @@ class UniformStream:
 SINE, STEP, CHIRP, LANE_CHANGE, SUM_OF_SINES, STEP_SEQUENCE, RANDOM_STEPS, TABLE = range(8)
 # Specs: spec[0] how the per-env row is made at reset, then the row or the ranges.
 FIXED, DRAW_MULTISINE, DRAW_RANDOM, DRAW_TABLE = range(4)
-# Cursor columns: the driver's segment and its end, the path's changes and the next one's time.
-CURSOR = columns("Cursor", ("segment", "end", "changes", "next", "last_step", "sines"))
-"""Where an env's signals are: the step sequence's segment and its end [s], the path's
-changes started and the next one's time [s], the last step the sines were evaluated at,
-then four columns per sine (``sin``, ``cos`` of its phase, of its phase step)."""
-CURSOR_SEGMENT, CURSOR_END, CURSOR_CHANGES = CURSOR.segment, CURSOR.end, CURSOR.changes
-CURSOR_NEXT, CURSOR_LAST, CURSOR_SINES = CURSOR.next, CURSOR.last_step, CURSOR.sines
-CURSOR_COLUMNS = CURSOR_SINES
-"""Cursor columns without sines (a driver's program adds four per sine)."""
+
 _RANDOM_KINDS = ("multisine", "steps", "sine", "chirp")
 
 # The columns of each kind's parameter row (column 0 is the kind) and of the specs.
@@ -244,53 +101,9 @@ RANDOM_SPEC = columns(
 )  # fmt: skip
 """A random driver's spec: ``n_kinds`` kind numbers (of ``multisine, steps, sine, chirp``)
 from ``kinds``."""
-PATH_ROW = columns(
-    "PathRow",
-    ("random", "first_change", "gap_low", "gap_high", "duration_low", "duration_high", "offset"),
-)
-"""A target path's program (:func:`path_program`)."""
-
-
-def _pack(layout: Any, **values: float) -> list[float]:
-    # A row of a layout from its columns' values (every column named).
-    row = [0.0] * len(layout)
-    for name, value in values.items():
-        row[getattr(layout, name)] = float(value)
-    return row
 
 
 _TWO_PI = 2.0 * math.pi
-
-
-class Streams(NamedTuple):
-    """The per-env random-stream state and the driver's and path's programs (a record).
-
-    Attributes
-    ----------
-    keys : ndarray of uint64, shape (n_envs,)
-        Each env's key.
-    episodes : ndarray of int64, shape (n_envs,)
-        Each env's episode number.
-    spec : ndarray, shape (width,)
-        The driver's program (:func:`driver_program`).
-    params : ndarray, shape (n_envs, width)
-        Each env's parameter row of the episode.
-    cursor : ndarray, shape (n_envs, CURSOR_COLUMNS)
-        Where each env's segmented signals are.
-    path : ndarray, shape (len(PATH_ROW),)
-        The treadmill path's program (:func:`path_program`; zeros without one).
-    table : ndarray, shape (rows, steps)
-        A user driver's commands by control step (one row shared, or one per
-        env); shape (1, 1) when unused.
-    """
-
-    keys: NDArray[np.uint64]
-    episodes: NDArray[np.int64]
-    spec: NDArray[np.float64]
-    params: NDArray[np.float64]
-    cursor: NDArray[np.float64]
-    path: NDArray[np.float64]
-    table: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -343,28 +156,28 @@ def driver_program(driver: Driver) -> DriverProgram:
     cls = type(driver)
     row: list[float] | None = None
     if cls is d.SineDriver:
-        row = _pack(
+        row = pack(
             SINE_ROW, kind=SINE, amplitude=driver.amplitude, frequency=driver.frequency,
             phase=driver.phase, start=driver.start,
         )  # fmt: skip
     elif cls is d.StepDriver:
-        row = _pack(STEP_ROW, kind=STEP, amplitude=driver.amplitude, start=driver.start)
+        row = pack(STEP_ROW, kind=STEP, amplitude=driver.amplitude, start=driver.start)
     elif cls is d.ChirpDriver:
-        row = _pack(
+        row = pack(
             CHIRP_ROW, kind=CHIRP, amplitude=driver.amplitude,
             start_frequency=driver.start_frequency, end_frequency=driver.end_frequency,
             duration=driver.duration, start=driver.start,
         )  # fmt: skip
     elif cls is d.LaneChangeDriver:
-        row = _pack(
+        row = pack(
             LANE_CHANGE_ROW, kind=LANE_CHANGE, amplitude=driver.amplitude,
             duration=driver.duration, start=driver.start, double=driver.double, hold=driver.hold,
         )  # fmt: skip
     elif cls is d.SumOfSinesDriver:
-        row = _pack(SUM_OF_SINES_ROW, kind=SUM_OF_SINES, count=len(driver.amplitudes))[:-1]
+        row = pack(SUM_OF_SINES_ROW, kind=SUM_OF_SINES, count=len(driver.amplitudes))[:-1]
         row += _row(*driver.amplitudes, *driver.frequencies, *driver.phases)
     elif cls is d.StepSequenceDriver:
-        row = _pack(STEP_SEQUENCE_ROW, kind=STEP_SEQUENCE, count=len(driver.times))[:-1]
+        row = pack(STEP_SEQUENCE_ROW, kind=STEP_SEQUENCE, count=len(driver.times))[:-1]
         row += _row(*driver.times, *driver.levels)
     if row is not None:
         spec = np.array([FIXED, *row])
@@ -374,7 +187,7 @@ def driver_program(driver: Driver) -> DriverProgram:
         n = driver.n_sines
         (a_lo, a_hi), (f_lo, f_hi) = driver.amplitude, driver.frequency
         spec = np.array(
-            _pack(
+            pack(
                 MULTISINE_SPEC,
                 how=DRAW_MULTISINE,
                 count=n,
@@ -390,7 +203,7 @@ def driver_program(driver: Driver) -> DriverProgram:
         kinds = [_RANDOM_KINDS.index(k) for k in driver.kinds]
         (a_lo, a_hi), (f_lo, f_hi) = driver.amplitude, driver.frequency
         (h_lo, h_hi), (s_lo, s_hi) = driver.hold, driver.sweep
-        spec = _pack(
+        spec = pack(
             RANDOM_SPEC, how=DRAW_RANDOM, amplitude_low=a_lo, amplitude_high=a_hi,
             frequency_low=f_lo, frequency_high=f_hi, hold_low=h_lo, hold_high=h_hi,
             sweep_low=s_lo, sweep_high=s_hi, n_kinds=len(kinds),
@@ -630,146 +443,6 @@ def open_loop_fronts(
         out[e, column] = value
 
 
-# ------------------------------------------------------------------ paths
-
-
-def path_program(path: Any) -> NDArray[np.float64]:
-    """Compile a treadmill target path to its row.
-
-    The columns of :data:`PATH_ROW`:
-    :class:`~irs_gym.envs.lateral_driver.LaneChangePath` fixed,
-    :class:`~irs_gym.envs.lateral_driver.RandomLanePath` drawn.
-
-    Parameters
-    ----------
-    path : LaneChangePath or RandomLanePath
-        The path.
-
-    Returns
-    -------
-    ndarray, shape (7,)
-    """
-    from irs_gym.envs.lateral_driver import LaneChangePath, RandomLanePath
-
-    if isinstance(path, LaneChangePath):
-        p = path
-        return np.array(
-            _pack(
-                PATH_ROW,
-                random=0.0,
-                first_change=p.start,
-                gap_low=p.interval,
-                gap_high=p.interval,
-                duration_low=p.transition,
-                duration_high=p.transition,
-                offset=p.offset,
-            )
-        )
-    if isinstance(path, RandomLanePath):
-        p = path
-        (g_lo, g_hi), (d_lo, d_hi) = p.interval, p.transition
-        return np.array(
-            _pack(
-                PATH_ROW,
-                random=1.0,
-                first_change=1.0,
-                gap_low=g_lo,
-                gap_high=g_hi,
-                duration_low=d_lo,
-                duration_high=d_hi,
-                offset=p.max_offset,
-            )
-        )
-    from irs_gym.validation import ParameterError
-
-    raise ParameterError(f"path must be a LaneChangePath or a RandomLanePath, got {path!r}")
-
-
-@numba.njit(cache=True)
-def _path_level(random: bool, offset: float, key: np.uint64, ep: int, i: int) -> float:
-    # The target of change i (0 before the first).
-    if i < 0:
-        return 0.0
-    if not random:
-        return offset if i % 2 == 0 else -offset
-    return offset * (2.0 * uniform(key, ep, STREAM_PATH_LEVEL, i) - 1.0)
-
-
-@numba.njit(cache=True)
-def _path_gap(low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
-    # The time from change i to change i + 1 of a random path.
-    return low + (high - low) * uniform(key, ep, STREAM_PATH_GAP, i)
-
-
-@numba.njit(cache=True)
-def _path_time(random: bool, low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
-    # The duration of change i.
-    if not random:
-        return low
-    return low + (high - low) * uniform(key, ep, STREAM_PATH_TIME, i)
-
-
-@numba.njit(cache=True)
-def lane_paths(rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: NDArray) -> None:
-    """Write the listed envs' target lateral position, rate and acceleration at their steps.
-
-    Raised-cosine changes between the path's levels (the
-    :class:`~irs_gym.envs.lateral_driver.Path` laws); change ``i`` starts at
-    ``t_i`` (a fixed path: ``start + i interval``; a random one: 1 s plus the
-    drawn gaps) and lasts ``d_i``. An env's steps are evaluated in order (its
-    cursor moves on); its time is ``steps[e] dt``.
-
-    Parameters
-    ----------
-    rows : ndarray of int64
-        The envs.
-    steps : ndarray of int64, shape (n_envs,)
-        Their control steps.
-    dt : float
-        Control period [s].
-    streams : Streams
-        The record (``path``, ``cursor``).
-    out : ndarray, shape (n_envs, 3)
-        Written: target [m], rate [m/s], acceleration [m/s^2].
-    """
-    path, c, q = streams.path, streams.cursor, PATH_ROW
-    random, first = path[q.random] != 0.0, path[q.first_change]
-    gap_lo, gap_hi = path[q.gap_low], path[q.gap_high]
-    d_lo, d_hi, offset = path[q.duration_low], path[q.duration_high], path[q.offset]
-    for r in range(rows.shape[0]):
-        e = rows[r]
-        t = steps[e] * dt
-        key, ep = streams.keys[e], streams.episodes[e]
-        m, t_next = int(c[e, CURSOR_CHANGES]), c[e, CURSOR_NEXT]
-        while t > t_next:  # change m has started
-            m += 1
-            if random:
-                t_next = t_next + _path_gap(gap_lo, gap_hi, key, ep, m - 1)
-            else:
-                t_next = first + m * gap_lo
-        c[e, CURSOR_CHANGES], c[e, CURSOR_NEXT] = m, t_next
-        y = _path_level(random, offset, key, ep, m - 1)
-        rate = accel = 0.0
-        i = m - 1
-        t_i = 0.0
-        if i >= 0:
-            t_i = t_next - _path_gap(gap_lo, gap_hi, key, ep, i) if random else first + i * gap_lo
-        while i >= 0 and t - t_i < d_hi:
-            d = _path_time(random, d_lo, d_hi, key, ep, i)
-            s = (t - t_i) / d
-            if s < 1.0:
-                step = _path_level(random, offset, key, ep, i)
-                step -= _path_level(random, offset, key, ep, i - 1)
-                w = math.pi / d
-                y += step * (0.5 * (1.0 - math.cos(math.pi * s)) - 1.0)
-                rate += step * 0.5 * w * math.sin(math.pi * s)
-                accel += step * 0.5 * w * w * math.cos(math.pi * s)
-            i -= 1
-            if i >= 0:
-                t_i = t_i - _path_gap(gap_lo, gap_hi, key, ep, i) if random else first + i * gap_lo
-        out[e, 0], out[e, 1], out[e, 2] = y, rate, accel
-
-
 def table_commands(driver: Driver, rng: np.random.Generator | None, steps: int, dt: float) -> Any:
     """Evaluate a user driver's episode by control step: ``command(k dt)``, ``k < steps``.
 
@@ -794,37 +467,3 @@ def table_commands(driver: Driver, rng: np.random.Generator | None, steps: int, 
 
         raise ParameterError(f"driver {driver!r} is not open loop; it cannot drive this env")
     return np.asarray(episode.command(np.arange(steps) * dt), dtype=float)
-
-
-def path_samples(streams: Streams, e: int, steps: NDArray[np.int64], dt: float) -> NDArray:
-    """Return env ``e``'s target path at increasing control ``steps`` (for plots).
-
-    Evaluated on a fresh cursor from the episode start, so the env's own
-    cursor is untouched.
-
-    Parameters
-    ----------
-    streams : Streams
-        The record.
-    e : int
-        The env.
-    steps : ndarray of int, shape (m,)
-        Control steps, increasing.
-    dt : float
-        Control period [s].
-
-    Returns
-    -------
-    ndarray, shape (m, 3)
-        Target [m], rate [m/s], acceleration [m/s^2].
-    """
-    n = e + 1
-    local = streams._replace(cursor=np.zeros((n, streams.cursor.shape[1])))
-    local.cursor[e, CURSOR_NEXT] = streams.path[PATH_ROW.first_change]
-    rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 3))
-    values = np.empty((len(steps), 3))
-    for j, k in enumerate(np.asarray(steps, np.int64).tolist()):
-        at[e] = k
-        lane_paths(rows, at, float(dt), local, out)
-        values[j] = out[e]
-    return values

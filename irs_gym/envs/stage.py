@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.plant import Plant
+from irs_gym.dynamics.random_stream import Streams
 from irs_gym.envs.kernel import EnvArrays
-from irs_gym.envs.signals import Streams
 from irs_gym.observation import ObservationLayout
 
 __all__ = ["CoreView", "Stage"]

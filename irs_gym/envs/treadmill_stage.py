@@ -11,7 +11,7 @@ Both are stages of :class:`~irs_gym.envs.core.YawTrackingCore`
 (:mod:`irs_gym.envs.stages`). Their work per step is compiled: the world's
 period (belt, pose, footprint margin, off-belt end and penalty) is one call,
 the driver's command (:func:`irs_gym.envs.lateral_driver.lateral_command`,
-the driver's one law, on the path of :func:`irs_gym.envs.signals.lane_paths`)
+the driver's one law, on the path of :func:`irs_gym.envs.lateral_driver.lane_paths`)
 another, and the world's observation and info entries a third; they take
 the world's arrays as one record, :class:`BeltArrays`.
 """
@@ -29,11 +29,11 @@ from irs_gym.dynamics import treadmill as belt_model
 from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.footprint import footprint_margin
 from irs_gym.dynamics.layout import PLANT_STATE, columns
+from irs_gym.dynamics.random_stream import Streams
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
 from irs_gym.envs.kernel import SCALARS, EnvArrays
-from irs_gym.envs.lateral_driver import lateral_command
-from irs_gym.envs.signals import Streams, lane_paths
+from irs_gym.envs.lateral_driver import lane_paths, lateral_command, path_program
 from irs_gym.envs.speed_profiles import speed_table
 from irs_gym.envs.stage import CoreView, Stage
 from irs_gym.envs.treadmill_config import lateral_accel_gain
@@ -238,6 +238,7 @@ class TreadmillWorld(Stage):
         assert isinstance(config.driver, LateralPositionDriver)
         self.config = treadmill
         self.path = config.driver.path
+        self.path_program = path_program(self.path)
         half_width = treadmill.belt.half_width
         if self.path.max_offset > half_width:
             raise ParameterError(

@@ -9,35 +9,37 @@ import numpy as np
 import pytest
 
 import irs_gym  # noqa: F401  (registration)
+from irs_gym.dynamics import random_stream as rs
 from irs_gym.envs import drivers as d
+from irs_gym.envs import lateral_driver as ld
 from irs_gym.envs import signals as s
 from irs_gym.envs.driver_base import OpenLoopDriver
 from irs_gym.envs.lateral_driver import LaneChangePath, RandomLanePath
 
 
-def _streams(program: s.DriverProgram, n: int, path: np.ndarray | None = None) -> s.Streams:
+def _streams(program: s.DriverProgram, n: int, path: np.ndarray | None = None) -> rs.Streams:
     params = np.zeros((n, program.width))
     if int(program.spec[0]) == s.FIXED:
         params[:] = program.spec[1:]
-    return s.Streams(
+    return rs.Streams(
         keys=np.arange(1, n + 1, dtype=np.uint64) * np.uint64(7919),
         episodes=np.zeros(n, np.int64),
         spec=program.spec,
         params=params,
         cursor=np.zeros((n, program.cursor_columns)),
-        path=np.zeros(len(s.PATH_ROW)) if path is None else path,
+        path=np.zeros(len(ld.PATH_ROW)) if path is None else path,
         table=np.zeros((1, 1)),
     )
 
 
-def _start(rows: np.ndarray, streams: s.Streams) -> None:
+def _start(rows: np.ndarray, streams: rs.Streams) -> None:
     # A reset: the cursors, and a randomized driver's draw.
     s.start_episodes(rows, streams)
     if int(streams.spec[0]) in (s.DRAW_MULTISINE, s.DRAW_RANDOM):
         s.draw_drivers(rows, streams)
 
 
-def _fronts(streams: s.Streams, e: int, steps: int, dt: float = 0.01) -> np.ndarray:
+def _fronts(streams: rs.Streams, e: int, steps: int, dt: float = 0.01) -> np.ndarray:
     # Env e's open-loop commands at steps 0 .. steps - 1, in order.
     n = streams.params.shape[0]
     rows, at, out = np.array([e], np.int64), np.zeros(n, np.int64), np.zeros((n, 2))
@@ -52,7 +54,7 @@ def _fronts(streams: s.Streams, e: int, steps: int, dt: float = 0.01) -> np.ndar
 def test_uniforms_are_in_the_unit_interval_and_look_uniform():
     keys, eps = np.array([12345], np.uint64), np.zeros(1, np.int64)
     out = np.empty((1, 20000))
-    s.uniforms(keys, eps, np.zeros(1, np.int64), s.STREAM_SPEED, 0, out)
+    rs.uniforms(keys, eps, np.zeros(1, np.int64), rs.STREAM_SPEED, 0, out)
     u = out[0]
     assert u.min() >= 0.0 and u.max() < 1.0  # noqa: PT018
     assert abs(u.mean() - 0.5) < 0.01 and abs(u.var() - 1 / 12) < 0.003  # noqa: PT018
@@ -60,30 +62,30 @@ def test_uniforms_are_in_the_unit_interval_and_look_uniform():
 
 
 def test_normals_have_zero_mean_and_unit_variance():
-    z = np.array([s.normal(np.uint64(99), 3, s.STREAM_NOISE, k) for k in range(20000)])
+    z = np.array([rs.normal(np.uint64(99), 3, rs.STREAM_NOISE, k) for k in range(20000)])
     assert abs(z.mean()) < 0.03 and abs(z.std() - 1.0) < 0.03  # noqa: PT018
 
 
 def test_each_part_of_the_counter_changes_the_draw():
-    base = s.uniform(np.uint64(5), 2, s.STREAM_NOISE, 10)
-    assert base == s.uniform(np.uint64(5), 2, s.STREAM_NOISE, 10)
+    base = rs.uniform(np.uint64(5), 2, rs.STREAM_NOISE, 10)
+    assert base == rs.uniform(np.uint64(5), 2, rs.STREAM_NOISE, 10)
     for other in (
-        s.uniform(np.uint64(6), 2, s.STREAM_NOISE, 10),
-        s.uniform(np.uint64(5), 3, s.STREAM_NOISE, 10),
-        s.uniform(np.uint64(5), 2, s.STREAM_SPEED, 10),
-        s.uniform(np.uint64(5), 2, s.STREAM_NOISE, 11),
+        rs.uniform(np.uint64(6), 2, rs.STREAM_NOISE, 10),
+        rs.uniform(np.uint64(5), 3, rs.STREAM_NOISE, 10),
+        rs.uniform(np.uint64(5), 2, rs.STREAM_SPEED, 10),
+        rs.uniform(np.uint64(5), 2, rs.STREAM_NOISE, 11),
     ):
         assert other != base
 
 
 def test_the_uniform_stream_serves_randomization_draws_in_order():
     keys, eps = np.array([1, 2], np.uint64), np.array([0, 4], np.int64)
-    a, b = s.UniformStream(keys, eps, 1), s.UniformStream(keys, eps, 1)
+    a, b = rs.UniformStream(keys, eps, 1), rs.UniformStream(keys, eps, 1)
     first = a.uniform(0.0, 1.0, size=3)
     np.testing.assert_array_equal(first, b.uniform(0.0, 1.0, size=3))
     assert a.uniform(2.0, 4.0) == 2.0 + 2.0 * b.uniform()
     assert a.random() == b.random(size=1)[0]  # (the same counter for both methods)
-    assert not np.array_equal(first, s.UniformStream(keys, eps, 0).uniform(0.0, 1.0, size=3))
+    assert not np.array_equal(first, rs.UniformStream(keys, eps, 0).uniform(0.0, 1.0, size=3))
 
 
 @pytest.mark.parametrize(
@@ -145,19 +147,19 @@ def test_the_random_step_sequence_holds_levels_for_the_drawn_times():
 
 def test_the_fixed_lane_path_compiles_to_its_own_position():
     path = LaneChangePath(offset=0.2, interval=1.0, transition=1.5, start=0.5)  # overlapping
-    streams = _streams(s.driver_program(d.StepDriver()), 1, s.path_program(path))
+    streams = _streams(s.driver_program(d.StepDriver()), 1, ld.path_program(path))
     _start(np.zeros(1, np.int64), streams)
-    got = s.path_samples(streams, 0, np.arange(800), 0.01)
+    got = ld.path_samples(streams, 0, np.arange(800), 0.01)
     want = np.stack(path.position(np.arange(800) * 0.01), 1)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 def test_the_random_lane_path_stays_within_its_offset_and_is_smooth():
     path = RandomLanePath(max_offset=0.25)
-    streams = _streams(s.driver_program(d.StepDriver()), 1, s.path_program(path))
+    streams = _streams(s.driver_program(d.StepDriver()), 1, ld.path_program(path))
     _start(np.zeros(1, np.int64), streams)
     dt = 0.01
-    got = s.path_samples(streams, 0, np.arange(6000), dt)
+    got = ld.path_samples(streams, 0, np.arange(6000), dt)
     y, rate = got[:, 0], got[:, 1]
     assert np.abs(y).max() <= 0.25 and np.ptp(y) > 0.1  # noqa: PT018
     np.testing.assert_allclose(np.diff(y) / dt, 0.5 * (rate[1:] + rate[:-1]), atol=0.01)
