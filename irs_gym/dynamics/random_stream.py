@@ -189,13 +189,14 @@ class Streams(NamedTuple):
     episodes : ndarray of int64, shape (n_envs,)
         Each env's episode number.
     spec : ndarray, shape (width,)
-        The driver's program (:func:`driver_program`).
+        The driver's program (:func:`irs_gym.envs.signals.driver_program`).
     params : ndarray, shape (n_envs, width)
         Each env's parameter row of the episode.
-    cursor : ndarray, shape (n_envs, CURSOR_COLUMNS)
-        Where each env's segmented signals are.
-    path : ndarray, shape (len(PATH_ROW),)
-        The treadmill path's program (:func:`path_program`; zeros without one).
+    cursor : ndarray, shape (n_envs, columns)
+        Where each env's segmented signals are (:data:`CURSOR`).
+    path : ndarray, shape (7,)
+        The treadmill path's program
+        (:func:`irs_gym.envs.lateral_driver.path_program`; zeros without one).
     table : ndarray, shape (rows, steps)
         A user driver's commands by control step (one row shared, or one per
         env); shape (1, 1) when unused.

@@ -15,7 +15,7 @@ Records, not positional arrays: the kernels take the env's arrays as one
 :class:`EnvArrays`, the plant's as its
 :class:`~irs_gym.dynamics.period.PlantArrays`, the reference's as its
 :class:`~irs_gym.dynamics.reference.ReferenceArrays`, the random streams as
-:class:`~irs_gym.envs.signals.Streams` and the settings as
+:class:`~irs_gym.dynamics.random_stream.Streams` and the settings as
 :class:`KernelOptions`. Their columns have names: :data:`SCALARS` (the
 per-env floats), :data:`INFO` (the info entries every env writes),
 :data:`OPTION_INTS` and :data:`OPTION_FLOATS`, and the plant's layouts of
