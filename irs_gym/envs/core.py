@@ -11,24 +11,29 @@ job (:mod:`irs_gym.envs.stages`):
 - a **sensor** (the three-link arm: measured pose and yaw-rate estimate;
   without one the yaw rate is measured directly);
 - a closed-loop **driver** (the treadmill's lateral-position driver; without
-  one the driver's open-loop command is precomputed per episode);
+  one the driver's open-loop command is evaluated from the episode's stream);
 - **rules** that end an episode (the sideslip limit).
 
-One control period is three compiled calls: :func:`irs_gym.envs.kernel.begin`
-(the commands), :meth:`~irs_gym.dynamics.plant.Plant.advance` (the plant's period)
-and :func:`irs_gym.envs.kernel.finish` (the reference's period, the reward and
-the info); the stages then run in that order, and
-:func:`irs_gym.envs.kernel.observe` forms the observation (without stages
-:func:`~irs_gym.envs.kernel.finish` calls it). The single env is a core of one
-env, the native vector env a core of N: the same code.
+One control period is :func:`irs_gym.envs.kernel.begin` (the commands),
+:meth:`~irs_gym.dynamics.plant.Plant.advance` (the plant's period),
+:meth:`~irs_gym.dynamics.reference.ReferenceModel.advance` (the reference's,
+advanced the same way) and :func:`irs_gym.envs.kernel.finish` (the reward
+and the info); the stages then run in that order, and
+:func:`irs_gym.envs.kernel.observe` forms the observation, with stages or
+without (``docs/architecture.md`` walks through one step). The single env is
+a core of one env, the native vector env a core of N: the same code.
 
-Randomness: each env has its own :class:`numpy.random.Generator` (the single
-env's ``np_random``; the vector env's per-env generators). At every reset an
-env draws four child seeds from it, in a fixed order, for its speed, its
-as-built car, its driver and its sensor noise, so changing one option (e.g.
-adding noise) does not change the others' draws for the same seed. The envs
-that reset together (a vector env's autoreset) then compute their episodes'
-signals together (:meth:`irs_gym.envs.signals.EpisodeSignals.reset`).
+Randomness: counter-based (:mod:`irs_gym.envs.signals`). Each env has a
+64-bit key and an episode number. The key is drawn once from the env's
+generator (the single env's ``np_random``, the vector env's per-env
+generators) at the first reset after that generator was set, that is after
+``reset(seed=...)``, and the episode number starts at 0 there; every later
+reset of the env adds 1. The episode's speed, as-built car, driver maneuver,
+target path and sensor noise are then functions of ``(key, episode, step)``,
+each from its own stream, so changing one option (e.g. adding noise) does not
+change the others' draws for the same seed, and a vector env of N equals N
+single envs to the bit. A reset draws nothing else and precomputes nothing:
+the compiled period evaluates the step's signals.
 """
 
 from __future__ import annotations
@@ -40,19 +45,22 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics import random_stream
 from irs_gym.dynamics.bicycle import BicycleModel
+from irs_gym.dynamics.compiled import bind
+from irs_gym.dynamics.layout import names
 from irs_gym.dynamics.plant import Plant
+from irs_gym.dynamics.random_stream import Streams
 from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
-from irs_gym.envs import kernel
+from irs_gym.envs import kernel, signals
 from irs_gym.envs.config import YawTrackingConfig
-from irs_gym.envs.drivers import OpenLoopDriver
-from irs_gym.envs.signals import EpisodeSignals, OpenLoopSource
+from irs_gym.envs.lateral_driver import PATH_ROW
 from irs_gym.envs.stages import Stages, build_stages
-from irs_gym.observation import ObservationLayout
+from irs_gym.observation import SIGNALS, ObservationLayout
 from irs_gym.validation import ParameterError, check_size
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["INFO_FIELDS", "YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
+__all__ = ["YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
 
 MAX_ENVS = 65536
 """Most envs one core (a native vector env) simulates; more raise before allocating."""
@@ -60,32 +68,13 @@ MAX_ENVS = 65536
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
 
-_SEED_BOUND = 2**62
-"""Child seeds are drawn from ``[0, 2**62)``."""
+_KEY_BOUND = 2**63
+"""Keys are drawn from ``[0, 2**63)``."""
 
 _PAIRS = {
     "saturated": ("front_saturated", "rear_saturated"),
     "rate_limited": ("front_rate_limited", "rear_rate_limited"),
 }
-_BASE_FLOATS = tuple(name for name in kernel.INFO_BASE if name != "action_clipped")
-_BASE_FLOATS = _BASE_FLOATS[: _BASE_FLOATS.index("front_saturated")]
-
-INFO_FIELDS: dict[str, tuple[str, ...]] = {
-    "base": (*_BASE_FLOATS, "action_clipped", *_PAIRS),
-    "treadmill": (
-        "belt_speed",
-        "belt_x",
-        "belt_y",
-        "belt_heading",
-        "lateral_target",
-        "edge_margin",
-        "reward_off_belt",
-        "off_belt",
-    ),
-    "sideslip": ("sideslip", "reward_spin", "spun"),
-}
-"""Names of the ``info`` entries (the ``"treadmill"`` ones only on the treadmill, the
-``"sideslip"`` ones only with a ``sideslip_limit``)."""
 
 
 @functools.lru_cache(maxsize=4096)
@@ -170,13 +159,16 @@ class YawTrackingCore:
     stages : Stages
         The world, sensor, driver and rules the configuration asks for.
     rngs : list of numpy.random.Generator
-        One generator per env, set by the env classes before :meth:`reset`.
+        One generator per env, set by the env classes before :meth:`reset`
+        (a generator not seen before gives the env a new key, drawn from it,
+        and restarts its episode count).
     steps : ndarray of int, shape (n_envs,)
         Control steps taken in each episode.
     nominal_speed : ndarray, shape (n_envs,)
         Each episode's speed at t = 0 [m/s].
-    signals : EpisodeSignals
-        The episodes' precomputed signals.
+    streams : Streams
+        The envs' random-stream keys and episode numbers, the driver's
+        program and its per-env parameters (:mod:`irs_gym.envs.signals`).
     """
 
     def __init__(
@@ -223,11 +215,13 @@ class YawTrackingCore:
         self.front_limit = front.command_limit if chain.saturation else math.inf
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.noise_std = config.sensor.yaw_rate_noise
-        self.info_names = kernel.INFO_BASE + self.stages.info_names
+        self.info_names = names(kernel.INFO) + self.stages.info_names
         self.info_columns = {name: i for i, name in enumerate(self.info_names)}
         self._pair_names = tuple(name for pair in _PAIRS.values() for name in pair)
         self._pair_columns = tuple(self.info_columns[name] for name in self._pair_names)
         self._bool_info = ("action_clipped", *self.stages.info_bools)
+        self._sensed = self.stages.sensor is not None
+        self._open_loop = self.stages.driver is None
         self._float_info = tuple(
             name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
         )
@@ -238,70 +232,116 @@ class YawTrackingCore:
             for j, name in enumerate(self.info_names)
             if name not in self._pair_names
         )
-        self.stages.bind(self.info_columns, kernel.SIGNAL_CHANNELS)
+        self.stages.bind(self.info_columns)
         self._staged = self.stages.active
-        channels = kernel.SIGNAL_CHANNELS + self.stages.signal_channels
-        self.signals = EpisodeSignals(n, self.horizon, channels)
-        self._signal_bound = 0  # upper bound of steps - signals.start over the envs
+        self.streams = self._streams(n)
+        self._keyed: list[np.random.Generator | None] = [None] * n
         rw = config.reward
         slices = self.layout.slices
         histories = tuple(
             (slices[name].start, slices[name].stop - slices[name].start)
             for name in ("rear_cmd_history", "front_cmd_history", "yaw_rate_history")
         )
+        (r0, nr), (f0, nf), (y0, ny) = histories
         self.options = kernel.KernelOptions.build(
-            config.substeps,
-            self.reference.delay_steps,
-            histories,  # type: ignore[arg-type]
-            self.rear_scale,
-            self.noise_std,
-            (-1.0 / rw.error_scale**2, -rw.effort_weight, -rw.rate_weight),
-            self.dt,
-            self.front_limit,
-        )
-        self.env = np.zeros((n, kernel.ENV_COLUMNS))
+            rear_history=r0, n_rear=nr, front_history=f0, n_front=nf, yaw_history=y0, n_yaw=ny,
+            rear_scale=self.rear_scale, noise_std=self.noise_std,
+            w_track=-1.0 / rw.error_scale**2, w_effort=-rw.effort_weight,
+            w_rate=-rw.rate_weight, dt=self.dt, front_limit=self.front_limit,
+        )  # fmt: skip
+        self.scalars = np.zeros((n, len(kernel.SCALARS)))
         self.steps = np.zeros(n, np.int64)
         self.obs = np.zeros((n, self.layout.size))
         self.info = entry_major(len(self.info_names), n)  # one row per entry
         self.reward = np.zeros(n)
+        self._commands = np.zeros((n, 2))
+        self._fronts = np.zeros(n)
+        self.arrays = kernel.EnvArrays(
+            self.scalars, self.steps, self.obs, self.info, self.reward, self._commands,
+            self._fronts,
+        )  # fmt: skip
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
         self._action = np.zeros(1)
-        self._driver_draws = config.driver.randomized
-        self._commands = np.zeros((n, 2))
         self._set_speeds(np.full(n, speed0), None)
         self.keep_traces = int(keep_traces)
         if self.keep_traces:
             # yaw_rate, yaw_rate_ref, front_cmd, rear_cmd; newest last.
             self.traces = np.full((n, 4, self.keep_traces), np.nan)
         self.observation_bounds = self._bounds()
+        # The kernels, compiled once for this core's argument types (dynamics.compiled).
+        plant, ref, opt = self.plant.arrays, self.reference.arrays, self.options
+        self._begin = bind(kernel.begin, np.zeros(n), self.arrays, plant, opt)
+        self._finish = bind(kernel.finish, self.arrays, plant, ref, opt)
+        self._observe_kernel = bind(
+            kernel.observe, self._all, self.arrays, plant, ref, self.streams, opt, self._sensed,
+            True,
+        )  # fmt: skip
+        self._fronts_kernel = None
+        if self._open_loop:
+            self._fronts_kernel = bind(
+                signals.open_loop_fronts, self._all, self.steps, self.dt, self.streams,
+                self.scalars, kernel.SCALARS.front_raw,
+            )  # fmt: skip
+
+    def _streams(self, n: int) -> Streams:
+        # The driver's program (a stage's driver: none) and the world's path.
+        if self.stages.driver is not None:
+            program = signals.DriverProgram(np.array([signals.FIXED, signals.STEP, 0.0, 0.0]), 3)
+        else:
+            program = signals.driver_program(self.config.driver)
+        self._table_driver = program.driver
+        self._drawn = int(program.spec[0]) in (signals.DRAW_MULTISINE, signals.DRAW_RANDOM)
+        params = np.zeros((n, program.width))
+        if int(program.spec[0]) == signals.FIXED:
+            params[:] = program.spec[1:]
+        else:
+            params[:, 0] = signals.TABLE
+        table = np.zeros((1, 1))
+        if program.driver is not None:
+            steps = self.horizon + 2  # the episode, its reset and the autoreset step
+            if program.driver.randomized:
+                table = np.zeros((n, steps))
+            else:
+                table = signals.table_commands(program.driver, None, steps, self.dt)[None, :]
+        world = self.stages.world
+        path = world.path_program if world is not None else np.zeros(len(PATH_ROW))
+        return Streams(
+            keys=np.zeros(n, np.uint64),
+            episodes=np.zeros(n, np.int64),
+            spec=program.spec,
+            params=params,
+            cursor=np.zeros((n, program.cursor_columns)),
+            path=path,
+            table=table,
+        )
 
     # ------------------------------------------------------------ properties
     @property
     def speed(self) -> NDArray[np.float64]:
         """Forward speed of the coming control period [m/s], shape (n_envs,) (a view)."""
-        return self.env[:, kernel.SPEED]
+        return self.scalars[:, kernel.SCALARS.speed]
 
     @property
     def scale(self) -> NDArray[np.float64]:
         """``yaw_rate_scale`` at the coming period's reference speed [rad/s] (a view)."""
-        return self.env[:, kernel.SCALE]
+        return self.scalars[:, kernel.SCALARS.scale]
 
     @property
     def front(self) -> NDArray[np.float64]:
         """Saturated front command of the coming period [V], shape (n_envs,) (a view)."""
-        return self.env[:, kernel.FRONT]
+        return self.scalars[:, kernel.SCALARS.front]
 
     @property
     def yaw_rate_measured(self) -> NDArray[np.float64]:
         """Current measured yaw rate [rad/s], shape (n_envs,) (a view)."""
-        return self.obs[:, 0]
+        return self.obs[:, SIGNALS.yaw_rate]
 
     @property
     def period_start(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray]:
         """Lateral velocity [m/s], yaw angle [rad] and speed [m/s] at the last period's start."""
-        e = self.env
-        return e[:, kernel.V_START], e[:, kernel.PSI_START], e[:, kernel.PERIOD_SPEED]
+        s, col = self.scalars, kernel.SCALARS
+        return s[:, col.v_start], s[:, col.psi_start], s[:, col.period_speed]
 
     # ----------------------------------------------------------- bounds
     def _bounds(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
@@ -344,61 +384,68 @@ class YawTrackingCore:
         Parameters
         ----------
         envs : sequence of int
-            Env indices; each must have its generator in ``rngs``.
+            Env indices, distinct; each must have its generator in ``rngs``.
         """
         envs = [int(i) for i in envs]
         if not envs:
             return
         cfg = self.config
-        chain = cfg.chain
-        mask = np.zeros(self.n_envs, bool)
-        mask[envs] = True
-        speeds = self.speed.copy()
-        vehicles: dict[int, Vehicle] = {}
-        channels = self.signals.values.shape[2]
-        sources = []
+        st = self.streams
+        keys, episodes = st.keys, st.episodes
         for i in envs:
             rng = self.rngs[i]
             if rng is None:
                 raise ParameterError(f"env {i} has no random generator; reset it with a seed")
-            # (Four child seeds always; a generator only where something draws.)
-            seeds = rng.integers(0, _SEED_BOUND, size=4).tolist()
-            if isinstance(cfg.speed, tuple):
-                speeds[i] = np.random.default_rng(seeds[0]).uniform(*cfg.speed)
-            else:
-                speeds[i] = cfg.speed
-            if cfg.randomize.active:
-                vehicles[i] = cfg.randomize.sample(
+            if rng is self._keyed[i]:
+                episodes[i] += 1
+            else:  # a new generator (a seeded reset): a new key, episode 0
+                keys[i] = rng.integers(0, _KEY_BOUND)
+                episodes[i] = 0
+                self._keyed[i] = rng
+        rows = np.array(envs, np.int64)
+        mask = np.zeros(self.n_envs, bool)
+        mask[rows] = True
+        speeds = self.speed.copy()
+        if isinstance(cfg.speed, tuple):
+            u = np.empty((rows.size, 1))
+            random_stream.uniforms(keys, episodes, rows, random_stream.STREAM_SPEED, 0, u)
+            low, high = cfg.speed
+            speeds[rows] = low + (high - low) * u[:, 0]
+        else:
+            speeds[rows] = cfg.speed
+        if self.stages.world is not None:
+            speeds[rows] = self.stages.world.start_speed(speeds[rows])
+        if cfg.randomize.active:
+            step = cfg.chain.plant_step
+            vehicles = [
+                cfg.randomize.sample(
                     cfg.plant_vehicle,
-                    np.random.default_rng(seeds[1]),
-                    chain.plant_step,
+                    random_stream.UniformStream(keys, episodes, i),
+                    step,
                     max_speed=cfg.speed_range[1],
                 )
-            driver_rng = np.random.default_rng(seeds[2]) if self._driver_draws else None
-            noise = np.random.default_rng(seeds[3]) if self.noise_std > 0 else None
-            source, speeds[i] = self.stages.episode_source(
-                i, float(speeds[i]), driver_rng, noise, channels
-            )
-            if source is None:
-                driver = cfg.driver.episode(driver_rng)
-                assert isinstance(driver, OpenLoopDriver)
-                source = OpenLoopSource(driver, self.dt, noise, channels)
-            sources.append(source)
-        self.signals.reset(envs, sources)
-        self.nominal_speed[mask] = speeds[mask]
-        if vehicles:
-            self.plant.set_vehicles(list(vehicles), list(vehicles.values()))
+                for i in envs
+            ]
+            self.plant.set_vehicles(envs, vehicles)
+        signals.start_episodes(rows, st)
+        if self._drawn:
+            signals.draw_drivers(rows, st)
+        if self._table_driver is not None and self._table_driver.randomized:
+            for i in envs:
+                seed = int(random_stream.bits(keys[i], episodes[i], random_stream.STREAM_TABLE, 0))
+                st.table[i] = signals.table_commands(
+                    self._table_driver, np.random.default_rng(seed), st.table.shape[1], self.dt
+                )
+        self.nominal_speed[rows] = speeds[rows]
         self.plant.reset(mask)
         self.reference.reset(mask)
-        self.env[mask] = 0.0
-        self.obs[mask] = 0.0
-        self.info[:, mask] = 0.0
-        self.steps[mask] = 0
+        self.scalars[rows] = 0.0
+        self.obs[rows] = 0.0
+        self.info[:, rows] = 0.0
+        self.steps[rows] = 0
         self._set_speeds(speeds, mask)
-        self._signal_bound = int((self.steps - self.signals.start).max())
         if self.keep_traces:
-            self.traces[mask] = np.nan
-        rows = np.flatnonzero(mask).astype(np.int64)
+            self.traces[rows] = np.nan
         self.stages.reset(self, mask)
         self._observe(rows, histories=False)
         info = self.info
@@ -431,18 +478,12 @@ class YawTrackingCore:
             scale = np.array([yaw_rate_scale(cfg.vehicle, u, cfg.reference) for u in new.tolist()])[
                 which
             ]
-            self.env[envs, kernel.SPEED] = speeds[envs]
-            self.env[envs, kernel.SCALE] = scale
-            self.env[envs, kernel.INV_SCALE] = 1.0 / scale
+            col = kernel.SCALARS
+            self.scalars[envs, col.speed] = speeds[envs]
+            self.scalars[envs, col.scale] = scale
+            self.scalars[envs, col.inv_scale] = 1.0 / scale
 
     # ------------------------------------------------------------- step
-    def _refill_signals(self) -> None:
-        # The next step reads each env's signals at steps + 1.
-        self._signal_bound += 1
-        if self._signal_bound >= self.signals.block:
-            self.signals.refill(self.steps)
-            self._signal_bound = int((self.steps + 1 - self.signals.start).max())
-
     def step(self, actions: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
         """Advance every env by one control period.
 
@@ -458,7 +499,9 @@ class YawTrackingCore:
         terminated : ndarray of bool, shape (n_envs,)
         truncated : ndarray of bool, shape (n_envs,)
         """
-        terminated = self._period(np.ascontiguousarray(actions, dtype=np.float64))
+        terminated = self._period(
+            np.ascontiguousarray(actions, dtype=np.float64).reshape(self.n_envs)
+        )
         if terminated is None:
             terminated = np.zeros(self.n_envs, bool)
         return self.reward.copy(), terminated, self.steps >= self.max_steps
@@ -483,39 +526,37 @@ class YawTrackingCore:
         return float(self.reward[0]), done, int(self.steps[0]) >= self.max_steps
 
     def _period(self, actions: NDArray[np.float64]) -> NDArray[np.bool_] | None:
-        # One control period: commands, the plant's period, the rest; then the
-        # stages and the observation. Returns the terminated flags (None: no
-        # stage can terminate).
-        self._refill_signals()
-        plant, ref = self.plant.arrays, self.reference.arrays
-        kernel.begin(actions, self.env, self._commands, plant.state, self.options.floats)
+        # One control period: commands, the plant's and the reference's
+        # periods, reward and info; then the stages and the observation.
+        # Returns the terminated flags (None: no stage can terminate).
+        self._begin(actions, self.arrays, self.plant.arrays, self.options)
         self.plant.advance(self._commands)
-        staged = self._staged
-        kernel.finish(
-            self._all, self.env, self.steps, self.obs, self.info, self.reward, plant.state,
-            plant.history, plant.flags, plant.readouts, ref.state, ref.history, ref.table,
-            ref.rows, self.signals.values, self.signals.start, self.options.ints,
-            self.options.floats, not staged,
-        )  # fmt: skip
+        self.reference.advance(self._fronts)
+        self._finish(self.arrays, self.plant.arrays, self.reference.arrays, self.options)
         terminated = None
-        if staged:
+        if self._staged:
             terminated = np.zeros(self.n_envs, bool)
             self.stages.after_period(self, terminated)
-            self._observe(self._all, histories=True)
+        self._observe(self._all, histories=True)
         if self.keep_traces:
             self._record_traces()
         return terminated
 
     def _observe(self, rows: NDArray[np.int64], histories: bool) -> None:
-        # The stages' measurement and driver command, then the observation.
-        self.stages.sense_and_drive(self, rows, reset=not histories)
-        kernel.observe(
-            rows, self.env, self.steps, self.obs, self.info, self.plant.arrays.state,
-            self.plant.arrays.history, self.signals.values, self.signals.start,
-            self.options.ints, self.options.floats, self.stages.sensor is not None,
-            self.stages.driver is not None, histories,
+        # The one place the observation is made: the stages' measurement and
+        # driver command, the compiled observation, the stages' entries.
+        if self._staged:
+            self.stages.sense_and_drive(self, rows, reset=not histories)
+        if self._open_loop:
+            self._fronts_kernel(
+                rows, self.steps, self.dt, self.streams, self.scalars, kernel.SCALARS.front_raw
+            )
+        self._observe_kernel(
+            rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
+            self.options, self._sensed, histories,
         )  # fmt: skip
-        self.stages.write_observation(self, rows)
+        if self._staged:
+            self.stages.write_observation(self, rows)
 
     def _record_traces(self) -> None:
         tr = self.traces
@@ -552,9 +593,9 @@ class YawTrackingCore:
     def info_single(self, i: int = 0) -> dict[str, object]:
         """Return the info of env ``i``: Python scalars, 2-element arrays for the pairs."""
         values = self.info[:, i].tolist()
-        out: dict[str, object] = {
-            name: values[j] != 0.0 if flag else values[j] for name, j, flag in self._single_items
-        }
+        out: dict[str, object] = {}
+        for name, j, flag in self._single_items:  # (a loop: no comprehension frame per step)
+            out[name] = values[j] != 0.0 if flag else values[j]
         c = self._pair_columns
         out["saturated"] = np.array([values[c[0]] != 0.0, values[c[1]] != 0.0])
         out["rate_limited"] = np.array([values[c[2]], values[c[3]]])

@@ -50,6 +50,7 @@ from matplotlib.patches import FancyArrowPatch, Polygon, Rectangle
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import sensor_arm
+from irs_gym.envs.lateral_driver import path_samples
 
 if TYPE_CHECKING:
     from irs_gym.envs.core import YawTrackingCore
@@ -432,17 +433,13 @@ class Renderer:
         self._stripes.set_segments([((x, -belt.half_width), (x, belt.half_width)) for x in xs])
         pose = tm.pose[i]
         # Target path: behind and ahead of the car, placed where the belt carries it.
-        plan = core.signals
-        k = int(core.steps[i] - plan.start[i])
+        k = int(core.steps[i])
         reach = round(_PATH_SECONDS / core.dt)
-        cols = np.arange(max(0, k - reach), min(plan.block, k + reach + 1))
-        if cols.size:
-            self._path.set_data(
-                pose[0] + (cols - k) * core.dt * float(core.speed[i]),
-                plan.values[cols, i, tm.signal_offset],
-            )
-        else:
-            self._path.set_data([], [])
+        cols = np.arange(max(0, k - reach), k + reach + 1)
+        self._path.set_data(
+            pose[0] + (cols - k) * core.dt * float(core.speed[i]),
+            path_samples(core.streams, i, cols, core.dt)[:, 0],
+        )
         # Sensor arm from its base to the car.
         arm = self._arm
         q = sensor_arm.inverse_kinematics(arm, pose[None, :], strict=False)[0]

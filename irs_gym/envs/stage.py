@@ -13,7 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.plant import Plant
-from irs_gym.envs.signals import EpisodeSignals
+from irs_gym.dynamics.random_stream import Streams
+from irs_gym.envs.kernel import EnvArrays
 from irs_gym.observation import ObservationLayout
 
 __all__ = ["CoreView", "Stage"]
@@ -33,19 +34,22 @@ class CoreView(Protocol):
         The simulated cars.
     layout : ObservationLayout
         The observation layout.
-    signals : EpisodeSignals
-        The episodes' precomputed signals.
-    env, obs, info, reward, steps : ndarray
-        The core's per-env floats (:mod:`irs_gym.envs.kernel` columns),
-        observations, info columns, rewards and step counts.
+    streams : Streams
+        The episodes' random streams and driver program.
+    arrays : EnvArrays
+        The record of the five arrays below, as the kernels take it.
+    scalars, obs, info, reward, steps : ndarray
+        The core's per-env floats (:data:`irs_gym.envs.kernel.SCALARS`),
+        observations, info rows, rewards and step counts.
     """
 
     n_envs: int
     max_steps: int
     plant: Plant
     layout: ObservationLayout
-    signals: EpisodeSignals
-    env: NDArray[np.float64]
+    streams: Streams
+    arrays: EnvArrays
+    scalars: NDArray[np.float64]
     obs: NDArray[np.float64]
     info: NDArray[np.float64]
     reward: NDArray[np.float64]
