@@ -86,7 +86,7 @@ def parameter_error_history(
     episode_length: float = 30.0,
     env_options: dict[str, Any] | None = None,
     policy_options: dict[str, Any] | None = None,
-    env_id: str = "IRS/YawTracking-v0",
+    env_id: str = "IRS/YawTracking-v1",
 ) -> ParameterErrorHistory:
     """Run the adaptive DAC on as-built cars and record its estimates.
 

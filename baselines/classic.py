@@ -17,7 +17,7 @@ both channels share the delay).
     options): 0.092 V/(rad/s) for irs2 at 3.0 m/s with the default observer
     (the paper's car, with other parameters, had 0.05 V/(rad/s)). A design
     whose feedback has (almost) no DC gain gives no P gain, and is refused
-    (pass ``gain``): so it is on the ideal chain (``IRS/BicycleYaw-v0``,
+    (pass ``gain``): so it is on the ideal chain (``IRS/BicycleYaw-v1``,
     ``chain="ideal"``), where ``S(0) = 0`` exactly because the reference keeps
     the car's natural frequency.
 ``"p_tuned"``

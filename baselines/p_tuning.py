@@ -111,7 +111,7 @@ def p_stability_limit(context: PolicyContext, speed: float) -> float:
 def _nrmse_of_gains(context: PolicyContext, speed: float, gains: Array, sign: float) -> Array:
     # One episode of the default maneuver on the nominal car, one gain per env.
     venv = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=gains.size,
         vectorization_mode="vector_entry_point",
         vehicle=context.vehicle,

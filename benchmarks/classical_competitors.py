@@ -74,7 +74,7 @@ def episode_nrmse(
     """NRMSE per env of one episode of a vector env, over its last ``scored`` seconds [-]."""
     steps = round(episode_length / PERIOD)
     venv = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=n_envs,
         vectorization_mode="vector_entry_point",
         episode_length=episode_length,
@@ -147,7 +147,7 @@ def robust_bandwidth_scan(bandwidths: tuple[float, ...] = (10, 12, 14, 16, 18, 2
 def robust_stability(count: int) -> None:
     """Print the largest sampled-loop pole radius of the robust DAC over random cars."""
     vehicle = irs_gym.get_vehicle("irs2")
-    env = gym.make("IRS/YawTracking-v0", speed=3.0)
+    env = gym.make("IRS/YawTracking-v1", speed=3.0)
     policy = baselines.make_policy("robust_dac", env)
     controller = policy.design.discrete
     rng = np.random.default_rng(12345)

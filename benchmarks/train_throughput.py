@@ -2,7 +2,7 @@
 
 Prints env-steps per second of PPO training (``model.learn``, the rollouts and
 the gradient steps together) for two shipped training entries of
-``IRS/YawTracking-v0``:
+``IRS/YawTracking-v1``:
 
 - ``default``: ``train/hyperparams/ppo.yml`` (8 native envs, ``n_steps`` 256,
   minibatches of 256, 10 epochs);
@@ -44,7 +44,7 @@ from env_throughput import other_core_busy  # (benchmarks/, beside this script)
 ENTRIES = {"default": None, "big_batch": "ppo_big_batch.yml"}
 """Entry name -> hyperparameter file in ``train/hyperparams`` (None: the shipped ``ppo.yml``)."""
 
-ENV_ID = "IRS/YawTracking-v0"
+ENV_ID = "IRS/YawTracking-v1"
 
 
 @dataclass(frozen=True)

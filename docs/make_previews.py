@@ -63,7 +63,7 @@ KEY_COLOURS = (
 
 
 def file_name(env_id: str) -> str:
-    """File name of an env's preview: ``IRS/YawTracking-v0`` -> ``YawTracking.gif``.
+    """File name of an env's preview: ``IRS/YawTracking-v1`` -> ``YawTracking.gif``.
 
     Without the version, so that the README and the docs keep their links when
     an env's version changes.

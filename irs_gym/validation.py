@@ -329,7 +329,7 @@ def check_no_unknown_keys(given: Iterable[str], known: Iterable[str], what: str)
     known : iterable of str
         The keys that are accepted.
     what : str
-        What the keys configure, used in the message (e.g. ``"IRS/YawTracking-v0 option"``).
+        What the keys configure, used in the message (e.g. ``"IRS/YawTracking-v1 option"``).
     """
     known_set = set(known)
     unknown = sorted(set(given) - known_set)

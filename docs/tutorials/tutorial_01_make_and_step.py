@@ -2,7 +2,7 @@
 Make an env and step it
 =======================
 
-Make ``IRS/YawTracking-v0``, look at its spaces and its observation layout, drive one
+Make ``IRS/YawTracking-v1``, look at its spaces and its observation layout, drive one
 episode with a constant rear command, and step a native vector env of several cars at once.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 
 import irs_gym
 
-env = gym.make("IRS/YawTracking-v0", driver="sine", speed=3.0)
+env = gym.make("IRS/YawTracking-v1", driver="sine", speed=3.0)
 print(env.action_space)
 print(env.observation_space.shape)
 
@@ -62,7 +62,7 @@ fig.tight_layout()
 # A frame
 # -------
 # ``render_mode="rgb_array"`` returns the frame each env page shows, an RGB image.
-env = gym.make("IRS/YawTracking-v0", driver="sine", render_mode="rgb_array")
+env = gym.make("IRS/YawTracking-v1", driver="sine", render_mode="rgb_array")
 env.reset(seed=0)
 for _ in range(150):
     env.step(np.zeros(1, dtype=np.float32))
@@ -80,7 +80,7 @@ fig.tight_layout(pad=0)
 # Every id has a batched vector env: N cars in one core, equal to N single envs with the
 # same seeds. Here four cars, each at a speed drawn from 2.0-4.5 m/s per episode.
 vec = gym.make_vec(
-    "IRS/YawTracking-v0", num_envs=4, vectorization_mode="vector_entry_point", speed=(2.0, 4.5)
+    "IRS/YawTracking-v1", num_envs=4, vectorization_mode="vector_entry_point", speed=(2.0, 4.5)
 )
 obs, info = vec.reset(seed=0)
 print(obs.shape, info["speed"])

@@ -21,7 +21,7 @@ import irs_gym  # registers the ids; irs_gym.make_policy builds a scripted contr
 
 def run(controller: str, speed: float) -> dict[str, np.ndarray]:
     """Drive one 10 s sine episode; return the time series."""
-    env = gym.make("IRS/YawTracking-v0", speed=speed, driver="sine")
+    env = gym.make("IRS/YawTracking-v1", speed=speed, driver="sine")
     policy = irs_gym.make_policy(controller, env)
     obs, info = env.reset(seed=0)
     state, rows = None, []
@@ -67,7 +67,7 @@ fig.tight_layout()
 # -------------------------
 # ``policy.design`` holds the polynomials and the poles of the design
 # (:class:`~baselines.dac_design.DACDesign`).
-env = gym.make("IRS/YawTracking-v0")
+env = gym.make("IRS/YawTracking-v1")
 dac = irs_gym.make_policy("dac", env)
 design = dac.design
 print("observer A0:", np.round(design.a0, 1))

@@ -57,7 +57,7 @@ def nrmse(error: list[float], reference: list[float]) -> float:
 # --------
 # Any option that takes a car takes its catalogue name. Here the DAC is designed for the
 # new car (the env's nominal ``vehicle``) and drives it on the paper's sine.
-env = gym.make("IRS/YawTracking-v0", vehicle="irs2_ballast", driver="sine")
+env = gym.make("IRS/YawTracking-v1", vehicle="irs2_ballast", driver="sine")
 dac = irs_gym.make_policy("dac", env)
 obs, info = env.reset(seed=0)
 state, err, ref = None, [], []
@@ -72,7 +72,7 @@ print(f"DAC on its own car: NRMSE {nrmse(err, ref):.2f} %")
 # %%
 # The same car as an as-built plant: the controller is designed for ``irs2`` (the nominal
 # ``vehicle``) but the simulated car is the ballasted one (``plant_vehicle``).
-env = gym.make("IRS/YawTracking-v0", vehicle="irs2", plant_vehicle="irs2_ballast", driver="sine")
+env = gym.make("IRS/YawTracking-v1", vehicle="irs2", plant_vehicle="irs2_ballast", driver="sine")
 dac = irs_gym.make_policy("dac", env)
 obs, info = env.reset(seed=0)
 state, err, ref = None, [], []

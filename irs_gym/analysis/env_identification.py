@@ -1,7 +1,7 @@
 """Frequency response of the IRS envs themselves, measured through Gymnasium.
 
-:func:`env_frequency_response` steps an env (``IRS/YawTracking-v0`` or
-``IRS/BicycleYaw-v0``, or a ready configuration) with stepped sines and
+:func:`env_frequency_response` steps an env (``IRS/YawTracking-v1`` or
+``IRS/BicycleYaw-v1``, or a ready configuration) with stepped sines and
 reads the yaw rate from its observation; :func:`env_model_frequency_response`
 gives the model of the chain the same env simulates, for comparison with
 :func:`~irs_gym.analysis.frequency_response.compare_frequency_responses`.
@@ -54,7 +54,7 @@ def _env_config(
     if config.treadmill is not None:
         raise ParameterError(
             "the treadmill's lateral driver closes a loop around the front command: measure "
-            "IRS/YawTracking-v0 or IRS/BicycleYaw-v0"
+            "IRS/YawTracking-v1 or IRS/BicycleYaw-v1"
         )
     if isinstance(config.speed, tuple):
         raise ParameterError(f"the env needs one speed [m/s], got the range {config.speed}")
@@ -88,7 +88,7 @@ def env_frequency_response(
     Parameters
     ----------
     env : str or YawTrackingConfig
-        ``"IRS/YawTracking-v0"`` or ``"IRS/BicycleYaw-v0"`` (with
+        ``"IRS/YawTracking-v1"`` or ``"IRS/BicycleYaw-v1"`` (with
         ``env_options``), or a ready configuration. One car (no
         ``randomize``) at one speed.
     frequencies : array_like, shape (k,)
@@ -119,8 +119,8 @@ def env_frequency_response(
     ...     env_frequency_response, env_model_frequency_response)
     >>> from irs_gym.analysis.frequency_response import compare_frequency_responses
     >>> w = 2 * np.pi * np.array([0.5, 2.0, 8.0])
-    >>> est = env_frequency_response("IRS/YawTracking-v0", w, "rear", cycles=2)
-    >>> model = env_model_frequency_response("IRS/YawTracking-v0", w, "rear")
+    >>> est = env_frequency_response("IRS/YawTracking-v1", w, "rear", cycles=2)
+    >>> model = env_model_frequency_response("IRS/YawTracking-v1", w, "rear")
     >>> gain_db, phase_deg = compare_frequency_responses(est, model)
     >>> bool(gain_db < 0.01 and phase_deg < 0.1)
     True

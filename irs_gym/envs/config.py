@@ -277,7 +277,7 @@ class YawTrackingConfig:
             raise ParameterError(f"driver must be a Driver, got {self.driver!r}")
         if isinstance(self.driver, LateralPositionDriver) and self.treadmill is None:
             raise ParameterError(
-                "the lateral-position driver steers on the treadmill: use IRS/Treadmill-v0 "
+                "the lateral-position driver steers on the treadmill: use IRS/Treadmill-v1 "
                 "(irs_gym.envs.TreadmillEnv)"
             )
         if self.treadmill is not None and not isinstance(self.driver, LateralPositionDriver):

@@ -177,7 +177,7 @@ class TreadmillEnv(YawTrackingEnv):
     ``"rgb_array"``: a ``(480, 640, 3)`` uint8 frame of the belt from above
     with the car, its front and rear wheels at their steer angles, the
     sensor arm and the target path (belt axes in metres); ``"human"``: the
-    same in a window. As for ``IRS/YawTracking-v0``, every control step is
+    same in a window. As for ``IRS/YawTracking-v1``, every control step is
     one frame and ``metadata["render_fps"]`` is ``1 / control_period``, so
     videos and the window play in simulated real time.
 

@@ -64,7 +64,7 @@ class TreadmillConfig:
 
 
 TREADMILL_OPTIONS: tuple[str, ...] = ("speed_profile", "belt", "servo", "off_belt_penalty")
-"""Options ``IRS/Treadmill-v0`` adds to the yaw-tracking ones."""
+"""Options ``IRS/Treadmill-v1`` adds to the yaw-tracking ones."""
 
 
 @functools.lru_cache(maxsize=4096)

@@ -46,7 +46,7 @@ __all__ = ["BicycleYawVectorEnv", "YawTrackingVectorEnv"]
 
 
 class YawTrackingVectorEnv(VectorEnv):
-    """Native vector env of ``IRS/YawTracking-v0`` (see :class:`~irs_gym.envs.YawTrackingEnv`).
+    """Native vector env of ``IRS/YawTracking-v1`` (see :class:`~irs_gym.envs.YawTrackingEnv`).
 
     Parameters
     ----------
@@ -309,7 +309,7 @@ class YawTrackingVectorEnv(VectorEnv):
 
 
 class BicycleYawVectorEnv(YawTrackingVectorEnv):
-    """Native vector env of ``IRS/BicycleYaw-v0`` (see :class:`~irs_gym.envs.BicycleYawEnv`)."""
+    """Native vector env of ``IRS/BicycleYaw-v1`` (see :class:`~irs_gym.envs.BicycleYawEnv`)."""
 
     SINGLE_ENV: ClassVar[type[YawTrackingEnv]] = BicycleYawEnv
     ENV_NAME: ClassVar[str] = BicycleYawEnv.ENV_NAME

@@ -29,8 +29,8 @@ BELOW_10_HZ = 2 * math.pi * np.geomspace(0.2, 9.9, 8)  # [rad/s]
 
 @pytest.mark.parametrize("axle", ["front", "rear"])
 def test_env_frequency_response_matches_the_model_within_1_db_and_5_deg_below_10_hz(axle):
-    est = env_frequency_response("IRS/YawTracking-v0", BELOW_10_HZ, axle, cycles=3)
-    model = env_model_frequency_response("IRS/YawTracking-v0", BELOW_10_HZ, axle)
+    est = env_frequency_response("IRS/YawTracking-v1", BELOW_10_HZ, axle, cycles=3)
+    model = env_model_frequency_response("IRS/YawTracking-v1", BELOW_10_HZ, axle)
     gain_db, phase_deg = compare_frequency_responses(est, model)
     assert gain_db < 1.0
     assert phase_deg < 5.0
@@ -48,10 +48,10 @@ def test_env_frequency_response_matches_the_model_within_1_db_and_5_deg_below_10
 def test_env_frequency_response_of_the_ideal_steer_env_matches_the_ideal_chain():
     options = {"speed": 3.5}
     est = env_frequency_response(
-        "IRS/BicycleYaw-v0", BELOW_10_HZ, "rear", env_options=options, cycles=3
+        "IRS/BicycleYaw-v1", BELOW_10_HZ, "rear", env_options=options, cycles=3
     )
     model = env_model_frequency_response(
-        "IRS/BicycleYaw-v0", BELOW_10_HZ, "rear", env_options=options
+        "IRS/BicycleYaw-v1", BELOW_10_HZ, "rear", env_options=options
     )
     irs2 = irs_gym.get_vehicle("irs2")
     ideal = model_frequency_response(irs2, 3.5, BELOW_10_HZ, "rear", actuator=False, delay=False)
@@ -74,18 +74,18 @@ def test_env_frequency_response_follows_the_as_built_car_not_the_nominal_one():
     weak_servo = dataclasses.replace(irs2.front_steer, gain=0.25)  # nominal 0.35 rad/V
     options = {"plant_vehicle": irs2.replace(front_steer=weak_servo)}
     est = env_frequency_response(
-        "IRS/YawTracking-v0", BELOW_10_HZ[:4], "front", env_options=options, cycles=2
+        "IRS/YawTracking-v1", BELOW_10_HZ[:4], "front", env_options=options, cycles=2
     )
     model = env_model_frequency_response(
-        "IRS/YawTracking-v0", BELOW_10_HZ[:4], "front", env_options=options
+        "IRS/YawTracking-v1", BELOW_10_HZ[:4], "front", env_options=options
     )
-    nominal = env_model_frequency_response("IRS/YawTracking-v0", BELOW_10_HZ[:4], "front")
+    nominal = env_model_frequency_response("IRS/YawTracking-v1", BELOW_10_HZ[:4], "front")
     assert compare_frequency_responses(est, model)[0] < 0.01
     assert compare_frequency_responses(est, nominal)[0] > 2.0  # 20 log10(0.35 / 0.25) = 2.9
 
 
 def test_env_frequency_response_takes_a_ready_config():
-    config = gym.make("IRS/YawTracking-v0", speed=2.5, yaw_rate_noise=0.05).unwrapped.config
+    config = gym.make("IRS/YawTracking-v1", speed=2.5, yaw_rate_noise=0.05).unwrapped.config
     w = BELOW_10_HZ[[1, 5]]
     est = env_frequency_response(config, w, "rear", cycles=2)
     model = env_model_frequency_response(config, w, "rear")
@@ -98,9 +98,9 @@ def test_env_frequency_response_takes_a_ready_config():
 @pytest.mark.parametrize(
     ("env", "options", "match"),
     [
-        ("IRS/Treadmill-v0", None, "treadmill"),
-        ("IRS/YawTracking-v0", {"speed": (2.0, 3.0)}, "one speed"),
-        ("IRS/YawTracking-v0", {"randomize": 0.1}, "randomize"),
+        ("IRS/Treadmill-v1", None, "treadmill"),
+        ("IRS/YawTracking-v1", {"speed": (2.0, 3.0)}, "one speed"),
+        ("IRS/YawTracking-v1", {"randomize": 0.1}, "randomize"),
         ("IRS/Nope-v0", None, "env must be one of"),
     ],
 )
@@ -111,11 +111,11 @@ def test_env_frequency_response_rejects_envs_it_cannot_measure(env, options, mat
 
 def test_env_frequency_response_rejects_bad_arguments():
     with pytest.raises(ValueError, match="amplitude"):
-        env_frequency_response("IRS/YawTracking-v0", [1.0], "rear", amplitude=1.5)
+        env_frequency_response("IRS/YawTracking-v1", [1.0], "rear", amplitude=1.5)
     with pytest.raises(ValueError, match="axle"):
-        env_frequency_response("IRS/YawTracking-v0", [1.0], "middle")
+        env_frequency_response("IRS/YawTracking-v1", [1.0], "middle")
     with pytest.raises(ValueError, match="Nyquist"):
-        env_frequency_response("IRS/YawTracking-v0", [400.0], "rear")
-    config = gym.make("IRS/YawTracking-v0").unwrapped.config
+        env_frequency_response("IRS/YawTracking-v1", [400.0], "rear")
+    config = gym.make("IRS/YawTracking-v1").unwrapped.config
     with pytest.raises(ValueError, match="not both"):
         env_frequency_response(config, [1.0], env_options={"speed": 3.0})

@@ -19,8 +19,8 @@ def nrmse(yaw_rate: np.ndarray, reference: np.ndarray) -> float:
 
 
 def make_env(**options: Any) -> gym.Env:
-    """``IRS/YawTracking-v0`` with the given options."""
-    return gym.make("IRS/YawTracking-v0", **options)
+    """``IRS/YawTracking-v1`` with the given options."""
+    return gym.make("IRS/YawTracking-v1", **options)
 
 
 def rollout(
@@ -150,7 +150,7 @@ def as_built_nrmse(
     """
     steps = round(episode_length / 0.01)
     venv = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=count,
         vectorization_mode="vector_entry_point",
         randomize=0.15,

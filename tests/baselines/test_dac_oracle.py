@@ -17,7 +17,7 @@ AS_BUILT = {"randomize": "as_built", "sensor_arm": True, "yaw_rate_noise": 0.01}
 
 def _venv(n, **kwargs):
     return gym.make_vec(
-        "IRS/YawTracking-v0", num_envs=n, vectorization_mode="vector_entry_point", **kwargs
+        "IRS/YawTracking-v1", num_envs=n, vectorization_mode="vector_entry_point", **kwargs
     )
 
 
@@ -39,8 +39,8 @@ def test_registered_as_the_only_oracle():
 
 def test_needs_a_privileged_env_and_its_dict_observation():
     with pytest.raises(ParameterError, match="privileged=True"):
-        baselines.make_policy("dac_oracle", gym.make("IRS/YawTracking-v0"))
-    env = gym.make("IRS/YawTracking-v0", privileged=True)
+        baselines.make_policy("dac_oracle", gym.make("IRS/YawTracking-v1"))
+    env = gym.make("IRS/YawTracking-v1", privileged=True)
     policy = baselines.make_policy("dac_oracle", env)
     obs, _ = env.reset(seed=0)
     with pytest.raises(ParameterError, match="Dict"):
@@ -116,7 +116,7 @@ def test_batch_predict_equals_one_by_one():
 
 @pytest.mark.parametrize("bad", [np.full(7, np.nan), "x", np.zeros(8)])
 def test_refuses_a_bad_observation_entry(bad):
-    env = gym.make("IRS/YawTracking-v0", privileged=True)
+    env = gym.make("IRS/YawTracking-v1", privileged=True)
     policy = baselines.make_policy("dac_oracle", env)
     obs, _ = env.reset(seed=0)
     with pytest.raises(ParameterError, match="observation"):

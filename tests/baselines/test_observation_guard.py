@@ -17,7 +17,7 @@ SPEED_LAWS = ("feedforward", "feedforward_filtered", "yaw_feedback")
 
 @pytest.fixture(scope="module")
 def env() -> gym.Env:
-    return gym.make("IRS/YawTracking-v0", history=2)
+    return gym.make("IRS/YawTracking-v1", history=2)
 
 
 def _obs(env: gym.Env, **entries: float) -> np.ndarray:

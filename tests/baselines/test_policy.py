@@ -66,7 +66,7 @@ def test_policy_acts_in_the_single_env(name):
 @pytest.mark.parametrize("name", ALL)
 def test_batch_predict_equals_one_by_one_on_the_vector_env(name):
     venv = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=3,
         vectorization_mode="vector_entry_point",
         speed=(2.5, 4.0),

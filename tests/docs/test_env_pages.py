@@ -35,9 +35,9 @@ from irs_docs.envpages import (  # noqa: E402
 from irs_docs.markdown import code_names, parse_docstring, parse_table, split_row  # noqa: E402
 
 CODE_OPTIONS = {
-    "IRS/YawTracking-v0": {*OPTIONS, "render_mode", "config"},
-    "IRS/BicycleYaw-v0": {*OPTIONS, "render_mode", "config"},
-    "IRS/Treadmill-v0": {
+    "IRS/YawTracking-v1": {*OPTIONS, "render_mode", "config"},
+    "IRS/BicycleYaw-v1": {*OPTIONS, "render_mode", "config"},
+    "IRS/Treadmill-v1": {
         *OPTIONS,
         *TREADMILL_OPTIONS,
         "driver",
@@ -90,7 +90,7 @@ def test_every_documented_option_is_accepted_by_the_env(env_id):
 
 
 def test_the_bicycle_page_shows_its_own_chain_default():
-    cls = env_class("IRS/BicycleYaw-v0")
+    cls = env_class("IRS/BicycleYaw-v1")
     assert cls.DEFAULTS == {"chain": "ideal"}
     table = option_table(cls)
     row = next(r for r in table.rows if code_names(r[0]) == ["chain"])
@@ -98,19 +98,19 @@ def test_the_bicycle_page_shows_its_own_chain_default():
 
 
 def test_a_page_holds_its_tables_its_frame_and_its_version_history():
-    facts = env_facts("IRS/Treadmill-v0")
-    page = env_page("IRS/Treadmill-v0", facts, "_frames/treadmill.png", "a caption")
-    assert page.startswith("(treadmill)=\n\n# IRS/Treadmill-v0")
+    facts = env_facts("IRS/Treadmill-v1")
+    page = env_page("IRS/Treadmill-v1", facts, "_frames/treadmill.png", "a caption")
+    assert page.startswith("(treadmill)=\n\n# IRS/Treadmill-v1")
     assert "```{figure} _frames/treadmill.png" in page
     for title in ("Action space", "Observation space", "Reward", "Info", "Options"):
         assert f"## {title}" in page
     assert page.rstrip().endswith("* v0: initial release.")
-    for name in CODE_OPTIONS["IRS/Treadmill-v0"]:
+    for name in CODE_OPTIONS["IRS/Treadmill-v1"]:
         assert f"``{name}``" in page
-    # the treadmill's own entries and those of IRS/YawTracking-v0
+    # the treadmill's own entries and those of IRS/YawTracking-v1
     assert "``belt_pose``" in page
     assert "``rear_cmd_history``" in page
-    assert facts.observation_shape == (gym.make("IRS/Treadmill-v0").observation_space.shape)
+    assert facts.observation_shape == (gym.make("IRS/Treadmill-v1").observation_space.shape)
 
 
 def test_page_slugs_are_the_env_names_in_snake_case():

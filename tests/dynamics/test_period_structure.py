@@ -30,14 +30,14 @@ def test_rounding_outside_the_structure_is_zeroed_and_real_entries_raise() -> No
 
 def test_randomize_0_9_resets_at_seed_189() -> None:
     # Seed 189 used to trip the exact != 0 check on 1e-16 rounding of the matrix exponential.
-    env = gym.make("IRS/YawTracking-v0", randomize=0.9)
+    env = gym.make("IRS/YawTracking-v1", randomize=0.9)
     obs, _ = env.reset(seed=189)
     assert env.observation_space.contains(obs)
 
 
 def test_randomize_0_9_resets_on_3000_seeds() -> None:
     # Reset only (the structure is checked when the episode's car is built): a few seconds.
-    env = gym.make("IRS/YawTracking-v0", randomize=0.9)
+    env = gym.make("IRS/YawTracking-v1", randomize=0.9)
     for seed in range(3000):
         obs, _ = env.reset(seed=seed)
         assert np.isfinite(obs).all()

@@ -12,7 +12,7 @@ from irs_gym.envs import drivers
 from irs_gym.envs.core import MAX_ENVS
 from irs_gym.validation import ParameterError, check_size, is_integer, is_real
 
-ENV = "IRS/YawTracking-v0"
+ENV = "IRS/YawTracking-v1"
 
 
 def _refused(match: str, **options: object) -> str:
@@ -126,9 +126,9 @@ def test_the_bounds_themselves_are_accepted_and_give_finite_rewards() -> None:
 
 def test_the_treadmill_bounds_its_penalty_and_speed_profile() -> None:
     with pytest.raises(ParameterError, match="off_belt_penalty"):
-        gym.make("IRS/Treadmill-v0", off_belt_penalty=1e308)
+        gym.make("IRS/Treadmill-v1", off_belt_penalty=1e308)
     with pytest.raises(ParameterError, match="speed_profile"):
-        gym.make("IRS/Treadmill-v0", speed_profile=1e200)
+        gym.make("IRS/Treadmill-v1", speed_profile=1e200)
 
 
 # ---------------------------------------------------------- numpy scalars

@@ -24,18 +24,18 @@ def _expected(car, nominal, speed):
 
 
 def test_default_off_and_option_validated():
-    env = gym.make("IRS/YawTracking-v0")
+    env = gym.make("IRS/YawTracking-v1")
     assert isinstance(env.observation_space, spaces.Box)
     assert env.unwrapped.config.privileged is False
     with pytest.raises(ParameterError, match="privileged must be a bool"):
-        gym.make("IRS/YawTracking-v0", privileged=1)
+        gym.make("IRS/YawTracking-v1", privileged=1)
 
 
 def test_space_and_field_order():
-    env = gym.make("IRS/YawTracking-v0", privileged=True)
+    env = gym.make("IRS/YawTracking-v1", privileged=True)
     space = env.observation_space
     assert isinstance(space, spaces.Dict)
-    plain = gym.make("IRS/YawTracking-v0").observation_space
+    plain = gym.make("IRS/YawTracking-v1").observation_space
     assert space["observation"] == plain
     assert space["privileged"].shape == (len(PRIVILEGED_FIELDS),) == (15,)
     assert PRIVILEGED_FIELDS[:3] == ("mass", "yaw_inertia", "cg_to_front")
@@ -47,22 +47,22 @@ def test_space_and_field_order():
 
 
 def test_nominal_car_at_design_speed_is_all_ones():
-    env = gym.make("IRS/YawTracking-v0", privileged=True)
+    env = gym.make("IRS/YawTracking-v1", privileged=True)
     obs, _ = env.reset(seed=3)
     assert obs["privileged"].dtype == np.float32
     np.testing.assert_array_equal(obs["privileged"], np.ones(15, np.float32))
     obs, *_ = env.step(np.array([0.3], np.float32))
     np.testing.assert_array_equal(obs["privileged"], np.ones(15, np.float32))
-    off = gym.make("IRS/YawTracking-v0", privileged=True, speed=3.5)
+    off = gym.make("IRS/YawTracking-v1", privileged=True, speed=3.5)
     obs, _ = off.reset(seed=0)
     np.testing.assert_array_equal(obs["privileged"][:14], np.ones(14, np.float32))
     assert obs["privileged"][14] == np.float32(3.5 / 3.0)
 
 
-@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v0", "IRS/BicycleYaw-v0"])
+@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v1", "IRS/BicycleYaw-v1"])
 def test_single_env_observation_bit_equal_and_factors_of_the_simulated_car(env_id):
     kwargs = {**OPTIONS, "speed": (2.0, 4.5), "episode_length": 0.3}
-    if env_id == "IRS/BicycleYaw-v0":
+    if env_id == "IRS/BicycleYaw-v1":
         kwargs.pop("sensor_arm")
     priv = gym.make(env_id, privileged=True, **kwargs)
     plain = gym.make(env_id, **kwargs)
@@ -93,7 +93,7 @@ def test_single_env_observation_bit_equal_and_factors_of_the_simulated_car(env_i
 
 def test_factors_describe_the_car_the_plant_simulates():
     # A plain env built on the car the privileged entry describes runs the same episode.
-    env = gym.make("IRS/YawTracking-v0", privileged=True, randomize="as_built_ood")
+    env = gym.make("IRS/YawTracking-v1", privileged=True, randomize="as_built_ood")
     obs, _ = env.reset(seed=5)
     simulated = env.unwrapped.plant_vehicle
     nominal = env.unwrapped.config.vehicle
@@ -107,7 +107,7 @@ def test_factors_describe_the_car_the_plant_simulates():
             )
     assert car.delay == pytest.approx(simulated.delay, abs=1e-12)
     assert car.delay != nominal.delay  # this seed draws a longer delay
-    twin = gym.make("IRS/YawTracking-v0", plant_vehicle=simulated, randomize=None)
+    twin = gym.make("IRS/YawTracking-v1", plant_vehicle=simulated, randomize=None)
     o2, _ = twin.reset(seed=5)
     np.testing.assert_array_equal(obs["observation"], o2)
     for k in range(50):
@@ -122,8 +122,8 @@ def test_factors_describe_the_car_the_plant_simulates():
 def test_vector_env_bit_equal_across_autoresets(mode):
     kwargs = {**OPTIONS, "speed": (2.0, 4.5), "episode_length": 0.1, "autoreset_mode": mode}
     make = dict(num_envs=3, vectorization_mode="vector_entry_point")
-    priv = gym.make_vec("IRS/YawTracking-v0", privileged=True, **make, **kwargs)
-    plain = gym.make_vec("IRS/YawTracking-v0", **make, **kwargs)
+    priv = gym.make_vec("IRS/YawTracking-v1", privileged=True, **make, **kwargs)
+    plain = gym.make_vec("IRS/YawTracking-v1", **make, **kwargs)
     assert isinstance(priv.single_observation_space, spaces.Dict)
     o1, _ = priv.reset(seed=7)
     o2, _ = plain.reset(seed=7)
@@ -154,9 +154,9 @@ def test_vector_env_bit_equal_across_autoresets(mode):
 def test_vector_env_equals_single_envs():
     kwargs = {"randomize": "as_built", "episode_length": 0.1, "privileged": True}
     venv = gym.make_vec(
-        "IRS/YawTracking-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs
+        "IRS/YawTracking-v1", num_envs=2, vectorization_mode="vector_entry_point", **kwargs
     )
-    envs = [gym.make("IRS/YawTracking-v0", **kwargs) for _ in range(2)]
+    envs = [gym.make("IRS/YawTracking-v1", **kwargs) for _ in range(2)]
     ov, _ = venv.reset(seed=[4, 9])
     singles = [env.reset(seed=s)[0] for env, s in zip(envs, (4, 9), strict=True)]
     for i in range(2):
@@ -168,8 +168,8 @@ def test_treadmill_env_privileged_speed_follows_the_profile():
     from irs_gym.envs.speed_profiles import SpeedRamp
 
     profile = SpeedRamp(start_speed=2.5, end_speed=3.5, start_time=0.05, duration=0.2)
-    env = gym.make("IRS/Treadmill-v0", privileged=True, speed_profile=profile)
-    plain = gym.make("IRS/Treadmill-v0", speed_profile=profile)
+    env = gym.make("IRS/Treadmill-v1", privileged=True, speed_profile=profile)
+    plain = gym.make("IRS/Treadmill-v1", speed_profile=profile)
     o1, _ = env.reset(seed=2)
     o2, _ = plain.reset(seed=2)
     speeds = set()
@@ -188,9 +188,9 @@ def test_gymnasium_and_sb3_checkers_pass():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make("IRS/YawTracking-v0", privileged=True, randomize="as_built")
+    env = gym.make("IRS/YawTracking-v1", privileged=True, randomize="as_built")
     check_env(env.unwrapped, skip_render_check=True)
-    sb3_check_env(gym.make("IRS/YawTracking-v0", privileged=True), warn=True)
+    sb3_check_env(gym.make("IRS/YawTracking-v1", privileged=True), warn=True)
 
 
 def test_sb3_multi_input_policy_trains():
@@ -198,7 +198,7 @@ def test_sb3_multi_input_policy_trains():
     from stable_baselines3.common.env_util import make_vec_env
 
     venv = make_vec_env(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         n_envs=2,
         seed=0,
         env_kwargs={"privileged": True, "randomize": "as_built", "episode_length": 0.5},

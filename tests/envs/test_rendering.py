@@ -100,7 +100,7 @@ def test_render_fps_times_simulated_seconds_per_frame_is_one(env_id, control_per
 
 def test_vector_env_render_fps_follows_the_control_period():
     vec = gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=2,
         vectorization_mode="vector_entry_point",
         render_mode="rgb_array",
@@ -121,7 +121,7 @@ class _Clip:
         _Clip.written.append((len(self.frames), self.fps))
 
 
-def _record_two_seconds(folder, env_id="IRS/YawTracking-v0"):
+def _record_two_seconds(folder, env_id="IRS/YawTracking-v1"):
     env = gym.make(env_id, render_mode="rgb_array")
     env = RecordVideo(
         env, str(folder / "videos"), episode_trigger=lambda _: True, disable_logger=True
@@ -185,7 +185,7 @@ def test_frames_are_deterministic_and_depend_only_on_the_state(env_id):
 
 
 def test_a_frame_updates_the_artists_of_one_figure():
-    env = gym.make("IRS/Treadmill-v0", render_mode="rgb_array")
+    env = gym.make("IRS/Treadmill-v1", render_mode="rgb_array")
     env.reset(seed=0)
     env.render()
     renderer = env.unwrapped._renderer
@@ -201,7 +201,7 @@ def test_a_frame_updates_the_artists_of_one_figure():
 
 
 def test_treadmill_frame_has_unclipped_tick_labels_and_labelled_belt_axes():
-    env = gym.make("IRS/Treadmill-v0", render_mode="rgb_array")
+    env = gym.make("IRS/Treadmill-v1", render_mode="rgb_array")
     env.reset(seed=0)
     env.render()
     renderer = env.unwrapped._renderer
@@ -264,12 +264,12 @@ def test_real_time_clock_drops_frames_it_has_no_time_for():
 def test_vector_env_frames_equal_the_single_envs_frames():
     # One renderer draws every env of the batch: each frame is still its env's own.
     vec = gym.make_vec(
-        "IRS/Treadmill-v0",
+        "IRS/Treadmill-v1",
         num_envs=2,
         vectorization_mode="vector_entry_point",
         render_mode="rgb_array",
     )
-    singles = [gym.make("IRS/Treadmill-v0", render_mode="rgb_array") for _ in range(2)]
+    singles = [gym.make("IRS/Treadmill-v1", render_mode="rgb_array") for _ in range(2)]
     vec.reset(seed=[5, 6])
     for env, seed in zip(singles, (5, 6), strict=True):
         env.reset(seed=seed)
@@ -296,7 +296,7 @@ def test_human_mode_plays_in_simulated_real_time(monkeypatch):
     from irs_gym.envs import rendering
 
     monkeypatch.setattr(rendering, "_NON_INTERACTIVE", set())
-    env = gym.make("IRS/YawTracking-v0", render_mode="human")
+    env = gym.make("IRS/YawTracking-v1", render_mode="human")
     start = time.perf_counter()
     env.reset(seed=0)
     for _ in range(100):  # 1 s of simulated time

@@ -20,7 +20,7 @@ def _inside(space: gym.spaces.Box, obs: np.ndarray) -> bool:
 
 def test_the_seed_46_car_at_10_mps_stays_inside_the_observation_space_all_episode() -> None:
     # Seed 46 drew a car that diverged (yaw rate 4e38, an inf observation, no termination).
-    env = gym.make("IRS/YawTracking-v0", speed=10.0, randomize=0.9)
+    env = gym.make("IRS/YawTracking-v1", speed=10.0, randomize=0.9)
     obs, _ = env.reset(seed=46)
     assert is_stable_enough(env.unwrapped.plant_vehicle.chassis, 10.0, IRS2.chassis)
     steps = 0
@@ -38,7 +38,7 @@ def test_the_seed_46_car_at_10_mps_stays_inside_the_observation_space_all_episod
 def test_randomize_0_9_episodes_stay_inside_the_observation_space(speed: float) -> None:
     # 64 seeds (0..63, with 46), whole episodes, zero and bang-bang rear commands.
     vec = gym.make_vec(
-        "IRS/YawTracking-v0", 64, vectorization_mode="vector_entry_point", speed=speed,
+        "IRS/YawTracking-v1", 64, vectorization_mode="vector_entry_point", speed=speed,
         randomize=0.9,
     )  # fmt: skip
     space = vec.single_observation_space
@@ -81,7 +81,7 @@ def test_a_stable_first_draw_is_kept_unchanged() -> None:
 def test_a_randomization_that_draws_only_unstable_cars_raises_a_one_line_error() -> None:
     # A rear axle with a hundredth of its cornering stiffness oversteers far past 10 m/s.
     env = gym.make(
-        "IRS/YawTracking-v0", speed=10.0, randomize={"cornering_stiffness_rear": (0.01, 0.011)}
+        "IRS/YawTracking-v1", speed=10.0, randomize={"cornering_stiffness_rear": (0.01, 0.011)}
     )
     with pytest.raises(ParameterError, match=f"randomize: {MAX_DRAWS} as-built cars") as err:
         env.reset(seed=0)

@@ -24,9 +24,9 @@ def _error(env: object, action: object) -> str:
 
 @pytest.mark.parametrize("kind", sorted(BAD_ACTIONS))
 def test_vector_env_refuses_what_the_single_env_refuses(kind: str) -> None:
-    single = gym.make("IRS/YawTracking-v0")
+    single = gym.make("IRS/YawTracking-v1")
     single.reset(seed=0)
-    vec = gym.make_vec("IRS/YawTracking-v0", 2, vectorization_mode="vector_entry_point")
+    vec = gym.make_vec("IRS/YawTracking-v1", 2, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
     one = _error(single, BAD_ACTIONS[kind](1))
     two = _error(vec, BAD_ACTIONS[kind](2))
@@ -39,7 +39,7 @@ def test_vector_env_refuses_what_the_single_env_refuses(kind: str) -> None:
 
 def test_vector_env_keeps_ignoring_the_actions_of_autoresetting_envs() -> None:
     vec = gym.make_vec(
-        "IRS/YawTracking-v0", 2, vectorization_mode="vector_entry_point", episode_length=0.02
+        "IRS/YawTracking-v1", 2, vectorization_mode="vector_entry_point", episode_length=0.02
     )
     vec.reset(seed=0)
     for _ in range(2):

@@ -250,7 +250,7 @@ class BenchConfig:
     out: str = "irs_bench_output"
     jobs: tuple[TrainJob, ...] = field(default_factory=learned_jobs)
     baselines: tuple[str, ...] = field(default_factory=every_baseline)
-    env_id: str = "IRS/YawTracking-v0"
+    env_id: str = "IRS/YawTracking-v1"
     train_env_kwargs: dict[str, Any] = field(default_factory=lambda: dict(TRAIN_ENV_KWARGS))
     speeds: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
     maneuvers: tuple[str, ...] = ("sine", "lane_change")

@@ -5,7 +5,7 @@ benchmark (``irs-bench``, a few minutes on 2 CPU cores):
 
 1. trains PPO and PPO as a residual on the paper's DAC
    (``train/hyperparams/ppo.yml``: observation history 8,
-   ``log_std_init=-2``), 3 training seeds each, on ``IRS/YawTracking-v0``
+   ``log_std_init=-2``), 3 training seeds each, on ``IRS/YawTracking-v1``
    with the training speed range (2.0-4.5 m/s) and the ``as_built``
    distribution drawn per episode (the sensor arm and its noise too);
    nothing of ``as_built_ood`` is seen. The residual starts as exactly the

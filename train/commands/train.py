@@ -5,7 +5,7 @@ Examples
 PPO on the full steer chain with speed and parameter randomization, the
 as-built sensor model, 300k steps, the native vector env::
 
-    irs-train --algo ppo --env IRS/YawTracking-v0 --speed 2.0 4.5 --as-built \
+    irs-train --algo ppo --env IRS/YawTracking-v1 --speed 2.0 4.5 --as-built \
         --timesteps 300000 --seed 0
 
 A residual policy on top of the DAC, continued later for 100k more steps::
@@ -78,7 +78,7 @@ def build_parser() -> ArgumentParser:
         help="algorithm (default ppo; distill: a student of --teacher, train.training.distill)",
     )  # fmt: skip
     p.add_argument("--teacher", metavar="RUN_DIR", help="--algo distill: the teacher run")
-    p.add_argument("--env", default="IRS/YawTracking-v0", help="IRS env id (default %(default)s)")
+    p.add_argument("--env", default="IRS/YawTracking-v1", help="IRS env id (default %(default)s)")
     p.add_argument("--timesteps", type=int, help="env steps (default: the hyperparameter file's)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument("--n-envs", type=int, help="number of envs (default: the file's n_envs)")

@@ -123,7 +123,7 @@ def evaluate_adaptation(settings: AdaptationSettings | None = None) -> Adaptatio
     steps = round(s.episode_length / 0.01)
     for name in s.policies[1:]:
         venv = gym.make_vec(
-            "IRS/YawTracking-v0",
+            "IRS/YawTracking-v1",
             num_envs=s.cars,
             vectorization_mode="vector_entry_point",
             max_episode_steps=steps,

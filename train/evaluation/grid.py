@@ -246,7 +246,7 @@ def _cars(settings: EvalSettings) -> list[dict[str, Any]]:
         condition = get_condition(name)
         if not condition.random_cars:
             continue
-        env = gym.make("IRS/YawTracking-v0", **condition.env_kwargs())
+        env = gym.make("IRS/YawTracking-v1", **condition.env_kwargs())
         nominal = env.unwrapped.config.plant_vehicle
         for k in range(settings.seeds):
             env.reset(seed=settings.seed + k)
@@ -303,7 +303,7 @@ def evaluate_grid(
     for source in policies:
         for maneuver_name in settings.maneuvers:
             maneuver = get_maneuver(maneuver_name)
-            if source.treadmill_only and maneuver.env_id != "IRS/Treadmill-v0":
+            if source.treadmill_only and maneuver.env_id != "IRS/Treadmill-v1":
                 cells = sum(len(settings.speeds_of(c)) for c in settings.conditions)
                 skip(source, f"maneuver {maneuver_name}", cells)
                 continue
@@ -433,7 +433,7 @@ def _frequency_cell(
     }
     kwargs = _cell_kwargs(source, maneuver_kwargs, condition, speed)
     n_cars = settings.cars_of(condition)
-    venv = make_native_vector_env("IRS/YawTracking-v0", n_cars, kwargs)
+    venv = make_native_vector_env("IRS/YawTracking-v1", n_cars, kwargs)
     policy = source.make(venv)
     h, h_ref = measure_closed_loop(policy, venv, settings.seed)
     venv.close()

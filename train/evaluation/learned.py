@@ -8,7 +8,7 @@ scripted baselines::
     action, state = policy.predict(obs, state, episode_start, deterministic=True)
 
 It takes the env's raw observation, picks the entries the model was trained
-on by name (so a model trained on ``IRS/YawTracking-v0`` runs on the
+on by name (so a model trained on ``IRS/YawTracking-v1`` runs on the
 treadmill, whose observation only adds entries), normalizes them with the
 saved statistics (frozen), asks the model, and for a residual run adds the
 base controller's command (:mod:`train.training.residual`).

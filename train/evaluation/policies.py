@@ -43,7 +43,7 @@ class PolicySource:
         ``make(env) -> policy`` for one evaluation env.
     treadmill_only : bool
         The controller reads the treadmill's observation entries (a run trained
-        on ``IRS/Treadmill-v0``): maneuvers of the other envs and the
+        on ``IRS/Treadmill-v1``): maneuvers of the other envs and the
         frequency score are skipped for it.
     """
 

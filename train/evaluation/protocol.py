@@ -5,12 +5,12 @@ Maneuvers (front-steer inputs; commands in volts, before the +-1 V limit):
 ================  ======================  =====================================================
 name              env                     driver
 ================  ======================  =====================================================
-``sine``          ``IRS/YawTracking-v0``  the paper's sinusoidal steer: 0.3 V at 0.5 Hz, 10 s
-``step``          ``IRS/YawTracking-v0``  0.3 V step at 0.5 s, 5 s
-``chirp``         ``IRS/YawTracking-v0``  0.3 V linear sweep 0.1 -> 5 Hz over 10 s
-``sine_large``    ``IRS/YawTracking-v0``  0.9 V at 1 Hz, 10 s: reaches the rear command limit
+``sine``          ``IRS/YawTracking-v1``  the paper's sinusoidal steer: 0.3 V at 0.5 Hz, 10 s
+``step``          ``IRS/YawTracking-v1``  0.3 V step at 0.5 s, 5 s
+``chirp``         ``IRS/YawTracking-v1``  0.3 V linear sweep 0.1 -> 5 Hz over 10 s
+``sine_large``    ``IRS/YawTracking-v1``  0.9 V at 1 Hz, 10 s: reaches the rear command limit
                                           and the rate limits
-``lane_change``   ``IRS/Treadmill-v0``    lateral-position driver following 0.25 m lane
+``lane_change``   ``IRS/Treadmill-v1``    lateral-position driver following 0.25 m lane
                                           changes every 3 s across the belt, 10 s
 ================  ======================  =====================================================
 
@@ -114,7 +114,7 @@ MANEUVERS: dict[str, Maneuver] = {
     for m in (
         Maneuver(
             "sine",
-            "IRS/YawTracking-v0",
+            "IRS/YawTracking-v1",
             {
                 "driver": "sine",
                 "driver_options": {"amplitude": 0.3, "frequency": 0.5},
@@ -124,7 +124,7 @@ MANEUVERS: dict[str, Maneuver] = {
         ),
         Maneuver(
             "step",
-            "IRS/YawTracking-v0",
+            "IRS/YawTracking-v1",
             {
                 "driver": "step",
                 "driver_options": {"amplitude": 0.3, "start": 0.5},
@@ -134,7 +134,7 @@ MANEUVERS: dict[str, Maneuver] = {
         ),
         Maneuver(
             "chirp",
-            "IRS/YawTracking-v0",
+            "IRS/YawTracking-v1",
             {
                 "driver": "chirp",
                 "driver_options": {
@@ -149,7 +149,7 @@ MANEUVERS: dict[str, Maneuver] = {
         ),
         Maneuver(
             "sine_large",
-            "IRS/YawTracking-v0",
+            "IRS/YawTracking-v1",
             {
                 "driver": "sine",
                 "driver_options": {"amplitude": 0.9, "frequency": 1.0},
@@ -159,7 +159,7 @@ MANEUVERS: dict[str, Maneuver] = {
         ),
         Maneuver(
             "lane_change",
-            "IRS/Treadmill-v0",
+            "IRS/Treadmill-v1",
             {"driver_options": {"path": "lane_change"}, "episode_length": 10.0},
             "treadmill: 0.25 m lane changes every 3 s across the belt, 10 s",
         ),

@@ -221,7 +221,7 @@ class ScaleTransferSettings:
         if not self.maneuvers:
             raise ParameterError("maneuvers must hold at least one maneuver")
         for name in self.maneuvers:
-            if get_maneuver(name).env_id == "IRS/Treadmill-v0":
+            if get_maneuver(name).env_id == "IRS/Treadmill-v1":
                 raise ParameterError(
                     f"maneuver {name!r} runs on the treadmill, which has no full-size twin"
                 )

@@ -139,7 +139,7 @@ def twin_env_config(
     if not isinstance(config, YawTrackingConfig):
         raise ParameterError(f"config must be a YawTrackingConfig, got {config!r}")
     if config.treadmill is not None:
-        raise ParameterError("the treadmill env has no full-size twin: use IRS/YawTracking-v0")
+        raise ParameterError("the treadmill env has no full-size twin: use IRS/YawTracking-v1")
     if isinstance(config.speed, tuple):
         raise ParameterError(f"the scale env needs one speed [m/s], got the range {config.speed}")
     if config.plant_vehicle != config.vehicle:

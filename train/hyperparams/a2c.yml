@@ -2,7 +2,7 @@
 # The PPO choices (log_std_init -2, history 8, short discount) with A2C's
 # short rollouts. Starting values, not a tuned set.
 
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 3e5
   policy: MlpPolicy
   n_envs: 8
@@ -19,7 +19,7 @@ IRS/YawTracking-v0:
                        net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {history: 8}
 
-IRS/BicycleYaw-v0:
+IRS/BicycleYaw-v1:
   n_timesteps: !!float 3e5
   policy: MlpPolicy
   n_envs: 8
@@ -36,7 +36,7 @@ IRS/BicycleYaw-v0:
                        net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {history: 8}
 
-IRS/Treadmill-v0:
+IRS/Treadmill-v1:
   n_timesteps: !!float 3e5
   policy: MlpPolicy
   n_envs: 8

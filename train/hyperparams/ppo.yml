@@ -1,11 +1,11 @@
 # PPO hyperparameters, rl-baselines3-zoo format (read by train/training/hyperparams.py).
-# Tuned on IRS/YawTracking-v0 (docs/guide/training.md, "What is known about the
+# Tuned on IRS/YawTracking-v1 (docs/guide/training.md, "What is known about the
 # learning problem"): a small initial action std (log_std_init -2, std 0.14 on the
 # [-1, 1] command) instead of SB3's 1.0, which makes a chattering policy; an
 # observation history of 8 steps (the DAC is a dynamic controller: with the
 # last front commands, rear commands and yaw rates a memoryless policy can
 # represent it); a short discount (the rear command acts within ~50 ms).
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 3e5
   policy: MlpPolicy
   n_envs: 8
@@ -26,7 +26,7 @@ IRS/YawTracking-v0:
 
 # The ideal-steer rung: no servo, no delay; a memoryless policy can do well,
 # the history is kept so that policies compare across envs.
-IRS/BicycleYaw-v0:
+IRS/BicycleYaw-v1:
   n_timesteps: !!float 2e5
   policy: MlpPolicy
   n_envs: 8
@@ -47,7 +47,7 @@ IRS/BicycleYaw-v0:
 
 # On the treadmill the episode can end early (off the belt); the longer
 # discount lets the value see the off-belt penalty coming.
-IRS/Treadmill-v0:
+IRS/Treadmill-v1:
   n_timesteps: !!float 3e5
   policy: MlpPolicy
   n_envs: 8

@@ -4,7 +4,7 @@
 # trained policy runs on a testbed. Same format as ppo.yml (train/training/hyperparams.py):
 #   irs-train --hyperparams-file train/hyperparams/ppo_asymmetric.yml --threads 2 \
 #       --speed 2.0 4.5 --as-built
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 1e7
   policy: AsymmetricMultiInputPolicy
   n_envs: 256

@@ -12,7 +12,7 @@
 # 2-core machine 2 torch threads train faster than 1 (about 50k vs 38k env-steps/s), so
 # run it with --threads 2 on a machine where nothing else runs (with the other core
 # busy, 1 thread; benchmarks/train_throughput.py measures both).
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 1e7
   policy: MlpPolicy
   n_envs: 256
@@ -31,7 +31,7 @@ IRS/YawTracking-v0:
                        net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs: {history: 8}
 
-IRS/BicycleYaw-v0:
+IRS/BicycleYaw-v1:
   n_timesteps: !!float 1e7
   policy: MlpPolicy
   n_envs: 256

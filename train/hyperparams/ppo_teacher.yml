@@ -3,7 +3,7 @@
 # car (the env's privileged option: a Dict observation, hence MultiInputPolicy) beside
 # the usual observation. Same format as ppo.yml (train/training/hyperparams.py):
 #   irs-train --hyperparams-file train/hyperparams/ppo_teacher.yml --as-built --speed 2.0 4.5
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 1e7
   policy: MultiInputPolicy
   n_envs: 256

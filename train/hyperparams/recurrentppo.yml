@@ -2,7 +2,7 @@
 # The LSTM keeps its own memory, so a shorter observation history (4) is kept.
 # Starting values from the PPO set, not a tuned set.
 
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 3e5
   policy: MlpLstmPolicy
   n_envs: 8
@@ -21,7 +21,7 @@ IRS/YawTracking-v0:
                        enable_critic_lstm=True, net_arch=dict(pi=[64], vf=[64]))"
   env_kwargs: {history: 4}
 
-IRS/BicycleYaw-v0:
+IRS/BicycleYaw-v1:
   n_timesteps: !!float 3e5
   policy: MlpLstmPolicy
   n_envs: 8
@@ -40,7 +40,7 @@ IRS/BicycleYaw-v0:
                        enable_critic_lstm=True, net_arch=dict(pi=[64], vf=[64]))"
   env_kwargs: {history: 4}
 
-IRS/Treadmill-v0:
+IRS/Treadmill-v1:
   n_timesteps: !!float 3e5
   policy: MlpLstmPolicy
   n_envs: 8

@@ -3,7 +3,7 @@
 # reasonable starting values (small initial std, short discount, history 8), not
 # a tuned set: irs-bench --full reports what they give.
 
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 1e5
   policy: MlpPolicy
   n_envs: 4
@@ -20,7 +20,7 @@ IRS/YawTracking-v0:
   policy_kwargs: "dict(log_std_init=-3, net_arch=[256, 256])"
   env_kwargs: {history: 8}
 
-IRS/BicycleYaw-v0:
+IRS/BicycleYaw-v1:
   n_timesteps: !!float 1e5
   policy: MlpPolicy
   n_envs: 4
@@ -37,7 +37,7 @@ IRS/BicycleYaw-v0:
   policy_kwargs: "dict(log_std_init=-3, net_arch=[256, 256])"
   env_kwargs: {history: 8}
 
-IRS/Treadmill-v0:
+IRS/Treadmill-v1:
   n_timesteps: !!float 1e5
   policy: MlpPolicy
   n_envs: 4

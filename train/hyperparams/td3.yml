@@ -2,7 +2,7 @@
 # Small Gaussian exploration noise (0.05 of the [-1, 1] command): large noise
 # chatters like SB3's default PPO std. Starting values, not a tuned set.
 
-IRS/YawTracking-v0:
+IRS/YawTracking-v1:
   n_timesteps: !!float 1e5
   policy: MlpPolicy
   n_envs: 4
@@ -20,7 +20,7 @@ IRS/YawTracking-v0:
   policy_kwargs: "dict(net_arch=[256, 256])"
   env_kwargs: {history: 8}
 
-IRS/BicycleYaw-v0:
+IRS/BicycleYaw-v1:
   n_timesteps: !!float 1e5
   policy: MlpPolicy
   n_envs: 4
@@ -38,7 +38,7 @@ IRS/BicycleYaw-v0:
   policy_kwargs: "dict(net_arch=[256, 256])"
   env_kwargs: {history: 8}
 
-IRS/Treadmill-v0:
+IRS/Treadmill-v1:
   n_timesteps: !!float 1e5
   policy: MlpPolicy
   n_envs: 4

@@ -3,7 +3,7 @@
 A spec is a YAML mapping (``train/sweeps/paper.yml`` is the shipped one)::
 
     name: paper                         # names the default output folder
-    env_id: IRS/YawTracking-v0          # training env
+    env_id: IRS/YawTracking-v1          # training env
     seeds: [0, 1, 2]                    # training seeds
     timesteps: null                     # env steps per run (null: each file's n_timesteps)
     algorithms:                         # name -> irs-train settings of that entry
@@ -409,7 +409,7 @@ def parse_spec(data: Mapping[str, Any], source: str | Path | None = None) -> Swe
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise ParameterError(f"max_retries must be an int >= 0, got {retries!r}")
     name = _check_name(data.get("name", Path(source).stem if source else "sweep"), "sweep")
-    env_id = data.get("env_id", "IRS/YawTracking-v0")
+    env_id = data.get("env_id", "IRS/YawTracking-v1")
     if not isinstance(env_id, str):
         raise ParameterError(f"env_id must be a string, got {env_id!r}")
     return SweepSpec(

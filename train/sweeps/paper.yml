@@ -10,7 +10,7 @@
 # Quick edits on the command line: --algos, --seeds, --timesteps, --conditions,
 # --speeds, --maneuvers, --eval-seeds, --baselines (see irs-sweep --help).
 name: paper
-env_id: IRS/YawTracking-v0
+env_id: IRS/YawTracking-v1
 
 # Training seeds: every algorithm and condition is trained once per seed.
 seeds: [0, 1, 2]

@@ -73,7 +73,7 @@ class TrainConfig:
     """
 
     algo: str = "ppo"
-    env_id: str = "IRS/YawTracking-v0"
+    env_id: str = "IRS/YawTracking-v1"
     timesteps: int | None = None
     seed: int = 0
     n_envs: int | None = None

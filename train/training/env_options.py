@@ -171,7 +171,7 @@ def resolved_env_options(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, A
         module, _, attr = entry.partition(":")
         entry = getattr(__import__(module, fromlist=[attr]), attr)
     out.update(getattr(entry, "DEFAULTS", {}) or {})
-    if env_id == "IRS/Treadmill-v0":
+    if env_id == "IRS/Treadmill-v1":
         treadmill = _defaults(treadmill_config)
         out.update(treadmill)
     unknown = sorted(set(env_kwargs) - set(out) - {"render_mode"})

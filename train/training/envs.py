@@ -26,7 +26,7 @@ def check_env_id(env_id: str) -> str:
     Parameters
     ----------
     env_id : str
-        Environment id, e.g. ``"IRS/YawTracking-v0"``.
+        Environment id, e.g. ``"IRS/YawTracking-v1"``.
 
     Returns
     -------

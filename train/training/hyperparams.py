@@ -3,7 +3,7 @@
 One YAML file per algorithm (``train/hyperparams/<algo>.yml``), one entry per
 env id, as in rl-baselines3-zoo::
 
-    IRS/YawTracking-v0:
+    IRS/YawTracking-v1:
       n_timesteps: !!float 3e5
       policy: MlpPolicy
       n_envs: 8

@@ -121,7 +121,7 @@ def run_name(env_id: str, algo: str, seed: int, when: _dt.datetime | None = None
     Returns
     -------
     str
-        E.g. ``"IRS-YawTracking-v0__ppo__0__20250101-120000"``.
+        E.g. ``"IRS-YawTracking-v1__ppo__0__20250101-120000"``.
     """
     when = when or _dt.datetime.now()
     return f"{env_id.replace('/', '-')}__{algo}__{seed}__{when:%Y%m%d-%H%M%S}"

@@ -69,7 +69,7 @@ def env_class(env_id: str) -> type:
 
 
 def page_slug(env_id: str) -> str:
-    """File name of an id's page: ``"IRS/YawTracking-v0"`` -> ``"yaw_tracking"``."""
+    """File name of an id's page: ``"IRS/YawTracking-v1"`` -> ``"yaw_tracking"``."""
     name = env_id.rpartition("/")[2].rpartition("-v")[0]
     return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
 

@@ -34,9 +34,9 @@ class FrameSetting:
 
 
 FRAME_SETTINGS: dict[str, FrameSetting] = {
-    "IRS/YawTracking-v0": FrameSetting({"driver": "sine"}, steps=250),
-    "IRS/BicycleYaw-v0": FrameSetting({"driver": "sine"}, steps=250),
-    "IRS/Treadmill-v0": FrameSetting({"driver_options": {"path": "lane_change"}}, steps=400),
+    "IRS/YawTracking-v1": FrameSetting({"driver": "sine"}, steps=250),
+    "IRS/BicycleYaw-v1": FrameSetting({"driver": "sine"}, steps=250),
+    "IRS/Treadmill-v1": FrameSetting({"driver_options": {"path": "lane_change"}}, steps=400),
 }
 """Per env id: its options, steps and controller; an id not listed runs its defaults."""
 

@@ -45,7 +45,7 @@ def test_a_failed_start_is_one_line_and_leaves_nothing_that_blocks_the_next_comm
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     bad_file = tmp_path / "hp.yml"
-    bad_file.write_text("IRS/YawTracking-v0:\n  n_envs: 2\n  not_a_ppo_key: 3\n")
+    bad_file.write_text("IRS/YawTracking-v1:\n  n_envs: 2\n  not_a_ppo_key: 3\n")
     out = tmp_path / "o6"
     for flags, needle in BAD_STARTS.values():
         flags = [f.replace("{bad_file}", str(bad_file)) for f in flags]

@@ -22,7 +22,7 @@ def statistics_of_another_observation_size(path: Path) -> None:
 
     from train.training.envs import make_env
 
-    other = VecNormalize(DummyVecEnv([lambda: make_env("IRS/YawTracking-v0", {"history": 2})]))
+    other = VecNormalize(DummyVecEnv([lambda: make_env("IRS/YawTracking-v1", {"history": 2})]))
     other.save(str(path))
 
 

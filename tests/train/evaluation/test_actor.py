@@ -13,7 +13,7 @@ from train.training.algos import algo_class
 
 @pytest.mark.parametrize("algo", ["ppo", "a2c", "sac", "td3"])
 def test_the_fast_action_is_predict_to_the_bit(algo: str) -> None:
-    env = gym.make("IRS/YawTracking-v0", episode_length=1.0)
+    env = gym.make("IRS/YawTracking-v1", episode_length=1.0)
     model = algo_class(algo)("MlpPolicy", env, seed=1, device="cpu")
     actor = deterministic_actor(model)
     assert actor is not None
@@ -29,12 +29,12 @@ def test_the_fast_action_is_predict_to_the_bit(algo: str) -> None:
 
 def test_a_recurrent_policy_keeps_predict() -> None:
     pytest.importorskip("sb3_contrib")
-    env = gym.make("IRS/YawTracking-v0", episode_length=1.0)
+    env = gym.make("IRS/YawTracking-v1", episode_length=1.0)
     model = algo_class("recurrentppo")("MlpLstmPolicy", env, seed=1, device="cpu")
     assert deterministic_actor(model) is None
 
 
 def test_state_dependent_exploration_keeps_predict() -> None:
-    env = gym.make("IRS/YawTracking-v0", episode_length=1.0)
+    env = gym.make("IRS/YawTracking-v1", episode_length=1.0)
     model = algo_class("ppo")("MlpPolicy", env, seed=1, device="cpu", use_sde=True)
     assert deterministic_actor(model) is None

@@ -26,7 +26,7 @@ from train.evaluation.frequency import (
 
 def _venv(speed: float) -> gym.vector.VectorEnv:
     return gym.make_vec(
-        "IRS/YawTracking-v0",
+        "IRS/YawTracking-v1",
         num_envs=1,
         vectorization_mode="vector_entry_point",
         driver=multisine_driver(),

@@ -171,7 +171,7 @@ def test_a_treadmill_trained_run_skips_the_other_envs(tmp_path: Path) -> None:
 
     out = run_training(
         TrainConfig(
-            env_id="IRS/Treadmill-v0", timesteps=128, n_envs=2, env_kwargs={"episode_length": 1.0},
+            env_id="IRS/Treadmill-v1", timesteps=128, n_envs=2, env_kwargs={"episode_length": 1.0},
             hyperparams=TINY_PPO, eval_freq=0, checkpoint_freq=0, out=str(tmp_path / "t"),
             progress_bar=False, tensorboard=False,
         )

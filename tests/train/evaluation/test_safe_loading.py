@@ -143,10 +143,10 @@ def test_every_algorithm_rebuilds_from_its_safe_files_to_the_bit(algo: str, tmp_
     from train.training.envs import make_env
     from train.training.hyperparams import load_hyperparams, resolve_hyperparams
 
-    hp = resolve_hyperparams(load_hyperparams(algo, "IRS/YawTracking-v0"))
+    hp = resolve_hyperparams(load_hyperparams(algo, "IRS/YawTracking-v1"))
     kwargs = {k: v for k, v in hp.algo_kwargs.items() if k in ("policy_kwargs",)}
     env_kwargs = {**hp.env_kwargs, "episode_length": 1.0}
-    venv = VecNormalize(DummyVecEnv([lambda: make_env("IRS/YawTracking-v0", env_kwargs)]))
+    venv = VecNormalize(DummyVecEnv([lambda: make_env("IRS/YawTracking-v1", env_kwargs)]))
     venv.reset()
     model = algo_class(algo)(hp.policy, venv, seed=1, **kwargs)
     model.save(str(tmp_path / "model.zip"))
@@ -223,7 +223,7 @@ def test_legacy_statistics_of_another_observation_size_are_one_line_naming_the_f
     run = Path(shutil.copytree(tiny_run, tmp_path / "run"))
     for name in (POLICY_META_FILE, SAFE_NORMALIZER_FILE):
         (run / name).unlink()
-    other = VecNormalize(DummyVecEnv([lambda: make_env("IRS/YawTracking-v0", {"history": 2})]))
+    other = VecNormalize(DummyVecEnv([lambda: make_env("IRS/YawTracking-v1", {"history": 2})]))
     other.save(str(run / "vecnormalize.pkl"))
     assert irs_eval(["--policies", str(run), *EVAL_ARGS, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -109,7 +109,7 @@ def test_a_teacher_multiinputpolicy_rebuilds_from_its_safe_files_to_the_bit(
 
     from train.training.vec_env import make_vec_env
 
-    venv = VecNormalize(make_vec_env("IRS/YawTracking-v0", 2, "native", ENV, seed=0))
+    venv = VecNormalize(make_vec_env("IRS/YawTracking-v1", 2, "native", ENV, seed=0))
     venv.reset()
     kwargs = {"net_arch": {"pi": [16], "vf": [16]}, "log_std_init": -2}
     model = algo_class("ppo")("MultiInputPolicy", venv, seed=4, policy_kwargs=kwargs, **TINY_PPO)
@@ -136,7 +136,7 @@ def test_a_policy_class_outside_the_allow_list_gets_no_safe_files(tmp_path: Path
     class Elsewhere(MultiInputActorCriticPolicy):
         pass
 
-    venv = VecNormalize(make_vec_env("IRS/YawTracking-v0", 2, "native", ENV, seed=0))
+    venv = VecNormalize(make_vec_env("IRS/YawTracking-v1", 2, "native", ENV, seed=0))
     model = algo_class("ppo")(Elsewhere, venv, seed=0, **TINY_PPO)
     (tmp_path / POLICY_META_FILE).write_text("{}")
     assert not write_safe_files(model, venv, tmp_path)

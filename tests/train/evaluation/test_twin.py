@@ -59,7 +59,7 @@ def test_time_scaled_driver_rejects_the_lateral_driver():
 # -------------------------------------------------------------- twin env
 def test_twin_env_keeps_every_count_of_steps_and_scales_every_time(twins):
     config = gym.make(
-        "IRS/YawTracking-v0", yaw_rate_noise=0.02, sensor_arm=True, yaw_rate_filter=0.02
+        "IRS/YawTracking-v1", yaw_rate_noise=0.02, sensor_arm=True, yaw_rate_filter=0.02
     ).unwrapped.config
     twin = twins["friction_twin"]
     twin_config, smap = twin_env_config(config, twin)
@@ -81,10 +81,10 @@ def test_twin_env_config_rejects_what_has_no_twin(twins):
         ({"speed": (2.0, 3.0)}, "one speed"),
         ({"plant_vehicle": "irs3"}, "plant_vehicle"),
     ):
-        config = gym.make("IRS/YawTracking-v0", **options).unwrapped.config
+        config = gym.make("IRS/YawTracking-v1", **options).unwrapped.config
         with pytest.raises(ValueError, match=match):
             twin_env_config(config, twin)
-    treadmill = gym.make("IRS/Treadmill-v0").unwrapped.config
+    treadmill = gym.make("IRS/Treadmill-v1").unwrapped.config
     with pytest.raises(ValueError, match="treadmill"):
         twin_env_config(treadmill, twin)
 
@@ -117,10 +117,10 @@ def test_with_linear_tires_the_twin_is_the_irs_car_in_normalized_variables(twins
     # same in normalized time (a full front step: the front servo rate-limits).
     kwargs = {"driver": "step", "driver_options": {"amplitude": 1.0, "start": 0.2},
               "episode_length": 1.0}  # fmt: skip
-    irs_env = make_native_vector_env("IRS/YawTracking-v0", 2, kwargs)
+    irs_env = make_native_vector_env("IRS/YawTracking-v1", 2, kwargs)
     config = irs_env.unwrapped.config
     twin_config, smap = twin_env_config(config, twins[twin_name])
-    twin_env = make_native_vector_env("IRS/YawTracking-v0", 2, {"config": twin_config})
+    twin_env = make_native_vector_env("IRS/YawTracking-v1", 2, {"config": twin_config})
     (dac,) = resolve_policies(["dac"])
     policy = dac.make(irs_env)
     a = rollout(policy, irs_env, [0, 1])

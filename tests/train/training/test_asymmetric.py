@@ -22,7 +22,7 @@ ENV = {**TINY_ENV, "privileged": True, "randomize": "as_built", "speed": (2.0, 4
 def model():
     from stable_baselines3 import PPO
 
-    venv = make_vec_env("IRS/YawTracking-v0", 4, "native", ENV, seed=0)
+    venv = make_vec_env("IRS/YawTracking-v1", 4, "native", ENV, seed=0)
     policy_kwargs = {"log_std_init": -2, "net_arch": {"pi": [32, 32], "vf": [32, 32]}}
     model = PPO(AsymmetricActorCriticPolicy, venv, seed=0, policy_kwargs=policy_kwargs, **TINY_PPO)
     model.learn(256)  # a few updates: the critic's weights on the privileged entry are nonzero
@@ -134,8 +134,8 @@ def test_a_run_is_evaluated_on_the_documented_observation(tmp_path: Path):
     )
     loaded = load_run(run)
     assert "privileged" not in loaded.policy_env_kwargs
-    env = gym.make("IRS/YawTracking-v0", **loaded.policy_env_kwargs)
-    twin = gym.make("IRS/YawTracking-v0", privileged=True, **loaded.policy_env_kwargs)
+    env = gym.make("IRS/YawTracking-v1", **loaded.policy_env_kwargs)
+    twin = gym.make("IRS/YawTracking-v1", privileged=True, **loaded.policy_env_kwargs)
     policy = loaded.policy_for(env)
     obs, _ = env.reset(seed=0)
     dict_obs, _ = twin.reset(seed=0)
@@ -155,9 +155,9 @@ def test_the_sb3_adapter_passes_dict_observations_through_resets(mode):
 
     kwargs = {**ENV, "episode_length": 0.05, "autoreset_mode": mode}
     make = {"num_envs": 2, "vectorization_mode": "vector_entry_point"}
-    venv = GymnasiumVecEnv(gym.make_vec("IRS/YawTracking-v0", **make, **kwargs))
+    venv = GymnasiumVecEnv(gym.make_vec("IRS/YawTracking-v1", **make, **kwargs))
     plain = GymnasiumVecEnv(
-        gym.make_vec("IRS/YawTracking-v0", **make, **{**kwargs, "privileged": False})
+        gym.make_vec("IRS/YawTracking-v1", **make, **{**kwargs, "privileged": False})
     )
     venv.seed(3)
     plain.seed(3)

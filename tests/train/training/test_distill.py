@@ -82,15 +82,15 @@ def test_distillation_reduces_the_students_action_error(teacher: Path, tmp_path:
     from train.evaluation.learned import load_run
 
     run = load_run(out)
-    env = make_env("IRS/YawTracking-v0", record["env_kwargs"])
+    env = make_env("IRS/YawTracking-v1", record["env_kwargs"])
     obs, _ = env.reset(seed=0)
     assert obs.shape == run.model.observation_space.shape
     env.close()
 
 
 def test_the_teacher_observation_is_the_prefix_of_the_students() -> None:
-    long = make_env("IRS/YawTracking-v0", {**ENV, "history": 20, "privileged": True})
-    short = make_env("IRS/YawTracking-v0", {**ENV, "history": 8})
+    long = make_env("IRS/YawTracking-v1", {**ENV, "history": 20, "privileged": True})
+    short = make_env("IRS/YawTracking-v1", {**ENV, "history": 8})
     index = history_prefix_index(
         long.unwrapped.observation_layout, short.unwrapped.observation_layout
     )

@@ -106,7 +106,7 @@ def test_every_algorithm_ships_every_env_id() -> None:
 
 
 def test_ppo_yaw_tracking_is_tuned_with_a_small_initial_std() -> None:
-    hp = resolve_hyperparams(load_hyperparams("ppo", "IRS/YawTracking-v0"))
+    hp = resolve_hyperparams(load_hyperparams("ppo", "IRS/YawTracking-v1"))
     assert hp.algo_kwargs["policy_kwargs"]["log_std_init"] == pytest.approx(-2.0)
 
 

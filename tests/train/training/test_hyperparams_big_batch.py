@@ -10,7 +10,7 @@ from train.training.hyperparams import HYPERPARAMS_DIR, load_hyperparams, resolv
 @pytest.mark.parametrize("name", ["ppo_big_batch", "ppo_teacher"])
 def test_big_batch_entries_are_rudin_style(name: str) -> None:
     file = HYPERPARAMS_DIR / f"{name}.yml"
-    hp = resolve_hyperparams(load_hyperparams("ppo", "IRS/YawTracking-v0", file))
+    hp = resolve_hyperparams(load_hyperparams("ppo", "IRS/YawTracking-v1", file))
     assert hp.n_envs == 256
     assert hp.algo_kwargs["n_steps"] == 64
     assert hp.algo_kwargs["batch_size"] == 4096
@@ -23,6 +23,6 @@ def test_big_batch_entries_are_rudin_style(name: str) -> None:
 
 def test_teacher_sees_the_privileged_entry() -> None:
     file = HYPERPARAMS_DIR / "ppo_teacher.yml"
-    hp = resolve_hyperparams(load_hyperparams("ppo", "IRS/YawTracking-v0", file))
+    hp = resolve_hyperparams(load_hyperparams("ppo", "IRS/YawTracking-v1", file))
     assert hp.env_kwargs["privileged"] is True
     assert hp.policy == "MultiInputPolicy"

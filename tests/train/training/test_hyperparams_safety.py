@@ -35,7 +35,7 @@ def test_env_wrapper_accepts_gymnasium_wrapper_classes_with_their_kwargs() -> No
                          {"gymnasium.wrappers.TimeLimit": {"max_episode_steps": 5}}]}
     )  # fmt: skip
     wrappers = hp.make_wrappers()
-    env = gym.make("IRS/YawTracking-v0")
+    env = gym.make("IRS/YawTracking-v1")
     for wrap in wrappers:
         env = wrap(env)
     assert isinstance(env, gym.wrappers.TimeLimit)

@@ -17,7 +17,7 @@ from train.training.residual_gate import choose_authority
 def test_zero_correction_makes_a_new_model_command_exactly_nothing(algo: str) -> None:
     from train.training.algos import algo_class
 
-    env = gym.make("IRS/YawTracking-v0", episode_length=1.0)
+    env = gym.make("IRS/YawTracking-v1", episode_length=1.0)
     model = algo_class(algo)("MlpPolicy", env, seed=0, device="cpu")
     obs = np.random.default_rng(0).normal(size=(64, *env.observation_space.shape))
     before, _ = model.predict(obs.astype(np.float32), deterministic=True)
@@ -38,7 +38,7 @@ class _Constant:
 
 
 def test_a_residual_with_zero_authority_is_its_base_to_the_bit() -> None:
-    env = gym.make("IRS/YawTracking-v0", episode_length=2.0, driver="sine")
+    env = gym.make("IRS/YawTracking-v1", episode_length=2.0, driver="sine")
     base = make_base_policy("dac", env)
     residual = ResidualPolicy(_Constant(1.0), make_base_policy("dac", env), scale=0.0)
     nudged = ResidualPolicy(_Constant(1.0), make_base_policy("dac", env), scale=0.1)
@@ -55,7 +55,7 @@ def test_a_residual_with_zero_authority_is_its_base_to_the_bit() -> None:
 
 
 def test_a_negative_residual_scale_is_refused() -> None:
-    env = gym.make("IRS/YawTracking-v0")
+    env = gym.make("IRS/YawTracking-v1")
     with pytest.raises(ParameterError, match="residual scale"):
         ResidualPolicy(_Constant(0.0), make_base_policy("dac", env), scale=-0.1)
 
@@ -116,7 +116,7 @@ def test_a_run_without_a_choice_has_gain_one_and_a_damaged_choice_is_named(tmp_p
 def test_the_residual_reads_its_gain_off_the_observed_speed() -> None:
     schedule = AuthoritySchedule((3.0, 4.0), (0.0, 1.0))
     for speed, gain in [(3.0, 0.0), (3.5, 0.5), (4.5, 1.0)]:
-        env = gym.make("IRS/YawTracking-v0", episode_length=1.0, driver="sine", speed=speed)
+        env = gym.make("IRS/YawTracking-v1", episode_length=1.0, driver="sine", speed=speed)
         base = make_base_policy("dac", env)
         residual = ResidualPolicy(_Constant(1.0), make_base_policy("dac", env), 0.2, schedule)
         obs, _ = env.reset(seed=0)

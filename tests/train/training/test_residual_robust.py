@@ -23,7 +23,7 @@ def test_a_new_residual_is_exactly_its_selected_base(base_name: str) -> None:
     from stable_baselines3 import PPO
 
     env = gym.make(
-        "IRS/YawTracking-v0", episode_length=2.0, driver="sine", history=8, randomize="as_built"
+        "IRS/YawTracking-v1", episode_length=2.0, driver="sine", history=8, randomize="as_built"
     )
     model = PPO("MlpPolicy", env, seed=0, device="cpu")
     zero_correction(model)
@@ -43,7 +43,7 @@ def test_a_new_residual_is_exactly_its_selected_base(base_name: str) -> None:
 
 
 def test_robust_dac_and_dac_bases_command_differently() -> None:
-    env = gym.make("IRS/YawTracking-v0", episode_length=1.0, driver="sine", history=8)
+    env = gym.make("IRS/YawTracking-v1", episode_length=1.0, driver="sine", history=8)
     obs, _ = env.reset(seed=0)
     for _ in range(30):
         obs, *_ = env.step(np.zeros(1, np.float32))

@@ -121,7 +121,7 @@ def test_residual_run_applies_the_authority_chosen_on_validation_cars(tmp_path: 
         assert chosen["mean"] == min(c["mean"] for c in candidates.values() if c["safe"])
     gain = float(schedule.gain_at(3.0))  # TINY_ENV runs at the default 3.0 m/s
     run = load_run(out)
-    env = make_env("IRS/YawTracking-v0", {**TINY_ENV, "history": 8, "driver": "sine"})
+    env = make_env("IRS/YawTracking-v1", {**TINY_ENV, "history": 8, "driver": "sine"})
     policy = run.policy_for(env)
     dac = make_policy("dac", env)
     obs, _ = env.reset(seed=0)

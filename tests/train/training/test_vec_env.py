@@ -53,8 +53,8 @@ def actions() -> np.ndarray:
 
 
 def test_native_adapter_equals_dummy_vec_env_across_autoresets(actions: np.ndarray) -> None:
-    native = make_vec_env("IRS/YawTracking-v0", 3, "native", KWARGS, seed=11)
-    dummy = make_vec_env("IRS/YawTracking-v0", 3, "dummy", KWARGS, seed=11)
+    native = make_vec_env("IRS/YawTracking-v1", 3, "native", KWARGS, seed=11)
+    dummy = make_vec_env("IRS/YawTracking-v1", 3, "dummy", KWARGS, seed=11)
     a, b = _run(native, actions), _run(dummy, actions)
     _assert_same(a, b)
     dones = sum(int(step[2].sum()) for step in a[1:])
@@ -67,10 +67,10 @@ def test_native_adapter_equals_dummy_vec_env_across_autoresets(actions: np.ndarr
 def test_adapter_handles_same_step_and_disabled_vector_envs(
     mode: AutoresetMode, actions: np.ndarray
 ) -> None:
-    fns = [lambda: make_env("IRS/YawTracking-v0", KWARGS) for _ in range(3)]
+    fns = [lambda: make_env("IRS/YawTracking-v1", KWARGS) for _ in range(3)]
     sync = GymnasiumVecEnv(SyncVectorEnv(fns, autoreset_mode=mode))
     sync.seed(11)
-    dummy = make_vec_env("IRS/YawTracking-v0", 3, "dummy", KWARGS, seed=11)
+    dummy = make_vec_env("IRS/YawTracking-v1", 3, "dummy", KWARGS, seed=11)
     _assert_same(_run(sync, actions), _run(dummy.venv, actions))
 
 
@@ -85,8 +85,8 @@ def test_native_adapter_trains_on_the_treadmill_across_belt_departures() -> None
     # A +-1 rear command switched every second drives the car off the belt
     # (about 1.9 s): terminations, not truncations.
     kwargs = {"episode_length": 3.0, "speed": 3.0}
-    native = make_vec_env("IRS/Treadmill-v0", 2, "native", kwargs, seed=0)
-    dummy = make_vec_env("IRS/Treadmill-v0", 2, "dummy", kwargs, seed=0)
+    native = make_vec_env("IRS/Treadmill-v1", 2, "native", kwargs, seed=0)
+    dummy = make_vec_env("IRS/Treadmill-v1", 2, "dummy", kwargs, seed=0)
     sign = np.where((np.arange(400) // 100) % 2 == 0, 1.0, -1.0)
     push = np.broadcast_to(sign[:, None, None], (400, 2, 1)).astype(np.float32)
     a, b = _run(native, push), _run(dummy, push)
@@ -97,7 +97,7 @@ def test_native_adapter_trains_on_the_treadmill_across_belt_departures() -> None
 
 
 def test_subproc_vec_env_children_find_the_ids() -> None:
-    venv = make_vec_env("IRS/BicycleYaw-v0", 2, "subproc", {"episode_length": 0.05}, seed=1)
+    venv = make_vec_env("IRS/BicycleYaw-v1", 2, "subproc", {"episode_length": 0.05}, seed=1)
     try:
         obs = venv.reset()
         obs, reward, _, _ = venv.step(np.zeros((2, 1), np.float32))
@@ -109,6 +109,6 @@ def test_subproc_vec_env_children_find_the_ids() -> None:
 
 def test_bad_vec_kind_and_env_id_raise() -> None:
     with pytest.raises(ValueError, match="vec"):
-        make_vec_env("IRS/YawTracking-v0", 2, "threads")
+        make_vec_env("IRS/YawTracking-v1", 2, "threads")
     with pytest.raises(ValueError, match="IRS ids"):
         make_vec_env("CartPole-v1", 2, "dummy")

@@ -57,8 +57,8 @@ def actions() -> np.ndarray:
 
 
 def test_native_adapter_passes_dict_observations(actions: np.ndarray) -> None:
-    native = make_vec_env("IRS/YawTracking-v0", 3, "native", KWARGS, seed=11)
-    dummy = make_vec_env("IRS/YawTracking-v0", 3, "dummy", KWARGS, seed=11)
+    native = make_vec_env("IRS/YawTracking-v1", 3, "native", KWARGS, seed=11)
+    dummy = make_vec_env("IRS/YawTracking-v1", 3, "dummy", KWARGS, seed=11)
     a, b = _run(native, actions), _run(dummy, actions)
     _assert_same(a, b)
     first = a[0][0]["privileged"]
@@ -66,8 +66,8 @@ def test_native_adapter_passes_dict_observations(actions: np.ndarray) -> None:
 
 
 def test_disabled_autoreset_adapter_passes_dict_observations(actions: np.ndarray) -> None:
-    fns = [lambda: make_env("IRS/YawTracking-v0", KWARGS) for _ in range(3)]
+    fns = [lambda: make_env("IRS/YawTracking-v1", KWARGS) for _ in range(3)]
     sync = GymnasiumVecEnv(SyncVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED))
     sync.seed(11)
-    dummy = make_vec_env("IRS/YawTracking-v0", 3, "dummy", KWARGS, seed=11)
+    dummy = make_vec_env("IRS/YawTracking-v1", 3, "dummy", KWARGS, seed=11)
     _assert_same(_run(sync, actions), _run(dummy.venv, actions))
