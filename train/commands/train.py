@@ -36,6 +36,7 @@ import yaml
 
 from irs_gym.validation import ParameterError
 from train.common.cli import ArgumentParser, float_list, run_cli
+from train.common.files import load_yaml
 from train.evaluation.protocol import CONDITIONS
 from train.training.algos import ALGOS
 from train.training.config import TrainConfig
@@ -53,7 +54,7 @@ def _overrides(items: Sequence[str] | None) -> dict[str, Any]:
         if not sep or not key:
             raise ParameterError(f"--hyperparams takes key=value items, got {item!r}")
         try:
-            out[key] = yaml.safe_load(value)
+            out[key] = load_yaml(value)
         except yaml.YAMLError:
             raise ParameterError(f"--hyperparams {key}: cannot parse {value!r}") from None
     return out

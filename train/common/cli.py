@@ -3,7 +3,12 @@
 Bad arguments, and files that cannot be read or written (a missing, truncated
 or corrupt run file, a folder that cannot be made), end the program with exit
 status 2 and ONE line on stderr, ``<prog>: error: <what is wrong>``, never a
-traceback (set ``IRS_DEBUG=1`` to get the traceback instead).
+traceback (set ``IRS_DEBUG=1`` to get the traceback instead). SIGTERM and
+SIGHUP end a command as Ctrl-C does (:mod:`train.common.signals`): its
+clean-up runs and the exit status is 128 + the signal's number.
+
+Sizes that allocate per item (envs side by side, evaluation cars) are bounded
+by :data:`MAX_ENVS` (:func:`check_count`), before anything is allocated.
 """
 
 from __future__ import annotations
@@ -16,8 +21,54 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from irs_gym.validation import ParameterError
+from train.common.signals import Terminated, terminate_as_interrupt
 
-__all__ = ["ArgumentParser", "command_line", "float_list", "run_cli", "status"]
+__all__ = [
+    "MAX_ENVS",
+    "ArgumentParser",
+    "check_count",
+    "command_line",
+    "float_list",
+    "run_cli",
+    "status",
+]
+
+MAX_ENVS = 65_536
+"""Most envs one vector env may hold (``--n-envs``, ``--eval-episodes``, and the
+evaluation cars of a cell, which run side by side): 65,536 envs take a few GiB."""
+
+
+def check_count(value: Any, name: str, high: int = MAX_ENVS, low: int = 1) -> int:
+    """Return ``value`` if it is an int in ``[low, high]``, else raise naming the bound.
+
+    Parameters
+    ----------
+    value : object
+        The count (bools are refused; numpy integers are accepted).
+    name : str
+        Parameter name for the message.
+    high : int, optional
+        Largest count accepted (default :data:`MAX_ENVS`).
+    low : int, optional
+        Smallest count accepted (default 1).
+
+    Returns
+    -------
+    int
+        The count.
+
+    Raises
+    ------
+    ParameterError
+        If it is not an integer in ``[low, high]``.
+    """
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ParameterError(f"{name} must be an int in [{low}, {high}], got {value!r}")
+    if not low <= int(value) <= high:
+        raise ParameterError(f"{name} must be an int in [{low}, {high}], got {value!r}")
+    return int(value)
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -46,10 +97,12 @@ def run_cli(
     -------
     int
         Exit status: ``main``'s, 0 after ``--help``, 2 for a bad argument or an
-        unreadable file (``ValueError``, ``OSError``), 130 on Ctrl-C.
+        unreadable file (``ValueError``, ``OSError``), 130 on Ctrl-C, 143 on
+        SIGTERM, 129 on SIGHUP.
     """
     try:
-        return main(argv)
+        with terminate_as_interrupt():
+            return main(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except (ParameterError, ValueError, OSError) as exc:
@@ -58,6 +111,9 @@ def run_cli(
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"{prog}: error: {message}", file=sys.stderr)
         return 2
+    except Terminated as exc:
+        print(f"{prog}: interrupted ({exc})", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130

@@ -4,7 +4,12 @@
 values; :func:`write_yaml` and :func:`write_json` write them.
 :func:`atomic_write_text` (and :func:`atomic_replace`, for files another
 library writes) writes a file so that a reader, or a program started after a
-crash or a kill, sees the old content or the new one, never a part.
+crash or a kill, sees the old content or the new one, never a part; a
+Ctrl-C or SIGTERM that arrives while they write waits until the file is
+complete (:func:`~train.common.signals.deferred_interrupts`).
+:func:`load_yaml` reads YAML as ``yaml.safe_load`` does, but refuses aliases
+(``*name``: a few hundred bytes of them can stand for gigabytes) and nesting
+deeper than :data:`YAML_MAX_DEPTH`.
 """
 
 from __future__ import annotations
@@ -22,7 +27,68 @@ from typing import Any
 import numpy as np
 import yaml
 
-__all__ = ["atomic_replace", "atomic_write_text", "write_json", "write_yaml", "yaml_safe"]
+from train.common.signals import deferred_interrupts
+
+__all__ = [
+    "YAML_MAX_DEPTH",
+    "atomic_replace",
+    "atomic_write_text",
+    "load_yaml",
+    "write_json",
+    "write_yaml",
+    "yaml_safe",
+]
+
+YAML_MAX_DEPTH = 64
+"""Deepest nesting of lists and mappings :func:`load_yaml` accepts."""
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    # yaml.SafeLoader without aliases, and with a bounded depth: every node of
+    # the tree is written out in the text, so the tree is as big as the text.
+    def __init__(self, stream: Any) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, f"YAML aliases (*{event.anchor}) are not accepted", event.start_mark
+            )
+        self._depth += 1
+        try:
+            if self._depth > YAML_MAX_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"YAML nested deeper than {YAML_MAX_DEPTH} levels",
+                    self.peek_event().start_mark,
+                )  # fmt: skip
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+def load_yaml(text: str | bytes | Any) -> Any:
+    """Parse YAML with the safe loader, refusing aliases and deep nesting.
+
+    Parameters
+    ----------
+    text : str, bytes or file
+        The YAML document.
+
+    Returns
+    -------
+    object
+        Plain values (``yaml.safe_load``'s), None for an empty document.
+
+    Raises
+    ------
+    yaml.YAMLError
+        For invalid YAML, an alias (``*name``; anchors are harmless but
+        useless without one) or nesting deeper than :data:`YAML_MAX_DEPTH`:
+        the message's first line says which.
+    """
+    return yaml.load(text, Loader=_NoAliasLoader)  # a SafeLoader subclass
 
 
 def yaml_safe(value: Any) -> Any:
@@ -100,15 +166,16 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
-    try:
-        with tmp.open("w") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with deferred_interrupts():
+        try:
+            with tmp.open("w") as handle:
+                handle.write(text)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
     return path
 
 
@@ -116,7 +183,10 @@ def atomic_replace(path: str | Path, write: Callable[[Path], Any]) -> Path:
     """Have ``write(tmp)`` write a file, then rename it over ``path`` (all or nothing).
 
     For files a library writes itself (an SB3 model, pickled statistics): a
-    kill during ``write`` leaves ``path`` as it was.
+    kill during ``write`` leaves ``path`` as it was, and a Ctrl-C or SIGTERM
+    is held back until the file is written
+    (:func:`~train.common.signals.deferred_interrupts`): an interrupted
+    writer could leave an exception of its own instead of the interrupt.
 
     Parameters
     ----------
@@ -132,10 +202,11 @@ def atomic_replace(path: str | Path, write: Callable[[Path], Any]) -> Path:
     """
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.tmp{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with deferred_interrupts():
+        try:
+            write(tmp)
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
     return path

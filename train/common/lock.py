@@ -1,11 +1,15 @@
-"""One process at a time per folder: an exclusive OS file lock on ``<folder>/.lock``.
+"""One process at a time per folder: an exclusive OS lock on the folder itself.
 
-:func:`folder_lock` takes ``fcntl.flock(LOCK_EX | LOCK_NB)`` on the folder's
-``.lock`` file and holds it until the ``with`` block ends. The operating
-system releases it when the process ends in any way (SIGKILL included), so a
-killed owner never leaves a stale lock behind. The owner writes ``pid <pid>
-on <host>`` into the file; a second process is refused at once with a
-one-line :class:`~irs_gym.validation.ParameterError` that names it.
+:func:`folder_lock` takes ``fcntl.flock(LOCK_EX | LOCK_NB)`` on the folder
+(its directory, opened read-only) and holds it until the ``with`` block ends.
+The operating system releases it when the process ends in any way (SIGKILL
+included), so a killed owner never leaves a stale lock behind. Locking the
+folder rather than a file in it means that no file can be deleted to defeat
+the lock: removing ``.lock`` by hand (it stays in the folder, empty, after
+every run) does not let a second process in. The owner writes ``pid <pid> on
+<host>`` into ``.lock``; a second process is refused at once with a one-line
+:class:`~irs_gym.validation.ParameterError` that names it and says that the
+lock is released when that process exits.
 
 Run folders of ``irs-train`` (:func:`train.training.runs.lock_run_folder`) and
 output folders of ``irs-sweep`` (:meth:`train.sweep.store.SweepStore.lock`)
@@ -76,7 +80,8 @@ def folder_lock(folder: str | Path, refusal: Callable[[str], str]) -> Iterator[P
     ------
     ParameterError
         When another process (or another open of the same folder in this
-        process) holds the lock.
+        process) holds the lock; the message ends by saying that the lock is
+        released when its holder exits.
     """
     path = Path(folder) / LOCK_FILE
     try:
@@ -84,20 +89,24 @@ def folder_lock(folder: str | Path, refusal: Callable[[str], str]) -> Iterator[P
     except ImportError:  # pragma: no cover - not POSIX: no lock
         yield path
         return
-    handle = path.open("a+")
+    # The lock is on the folder (a file in it could be removed by hand).
+    folder_fd = os.open(folder, os.O_RDONLY)
     try:
         try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(folder_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            raise ParameterError(refusal(lock_holder(folder))) from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
-        handle.flush()
+            raise ParameterError(
+                f"{refusal(lock_holder(folder))} (the lock is released when that process exits)"
+            ) from None
+        with path.open("a+") as handle:
+            handle.seek(0)
+            handle.truncate()
+            handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+            handle.flush()
         try:
             yield path
         finally:
-            handle.seek(0)
-            handle.truncate()  # no stale owner for the next reader
+            with contextlib.suppress(OSError), path.open("r+") as handle:
+                handle.truncate()  # no stale owner for the next reader
     finally:
-        handle.close()
+        os.close(folder_fd)  # releases the lock

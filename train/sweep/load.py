@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from irs_gym.validation import ParameterError
+from train.common.files import load_yaml
 from train.sweep.spec import PAPER_SPEC, AlgorithmEntry, SweepSpec, apply_overrides, parse_spec
 
 __all__ = ["load_spec", "validate_spec"]
@@ -166,7 +167,7 @@ def load_spec(
         if not path.is_file():
             raise ParameterError(f"sweep spec {str(path)!r} does not exist")
         try:
-            data = yaml.safe_load(path.read_text())
+            data = load_yaml(path.read_text())
         except yaml.YAMLError as exc:
             first = str(exc).splitlines()[0]
             raise ParameterError(f"sweep spec {str(path)!r} is not valid YAML: {first}") from None

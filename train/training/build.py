@@ -253,7 +253,9 @@ def make_callbacks(
         callbacks.append(
             SessionEvalCallback(
                 eval_env,
-                evaluations=run_dir / files.evaluations,
+                # Absolute: SB3 makes the folder of its log path, and the
+                # folder of "evaluations.npz" (a run in ".") is "".
+                evaluations=(run_dir / files.evaluations).absolute(),
                 best_model=run_dir / "best" / "best_model.zip",
                 reseed=config.seed + EVAL_SEED_OFFSET,
                 best_so_far=best_mean_return(run_dir),
@@ -276,8 +278,12 @@ def set_torch_threads(n: int) -> None:
 def save_model(model: Any, venv: Any, run_dir: Path, off_policy: bool) -> None:
     """Save the model, its ``VecNormalize`` statistics and an off-policy replay buffer.
 
-    Each file is written whole (:func:`~train.common.files.atomic_replace`),
-    the statistics before the model.
+    Each file is written whole or not at all
+    (:func:`~train.common.files.atomic_replace`: a temporary file renamed
+    over the old one, interrupts held back until it is written), the model
+    first, as SB3 and rl-baselines3-zoo do: on a disk too full for all three,
+    the model is the one that is kept. The first failure stops the save and
+    propagates (the session records it).
 
     Parameters
     ----------
@@ -292,11 +298,11 @@ def save_model(model: Any, venv: Any, run_dir: Path, off_policy: bool) -> None:
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
+    atomic_replace(run_dir / MODEL_FILE, lambda tmp: model.save(str(tmp)))
     if isinstance(venv, VecNormalize):
         atomic_replace(run_dir / VECNORMALIZE_FILE, lambda tmp: venv.save(str(tmp)))
     if off_policy and hasattr(model, "save_replay_buffer"):
         atomic_replace(run_dir / REPLAY_BUFFER_FILE, lambda tmp: model.save_replay_buffer(str(tmp)))
-    atomic_replace(run_dir / MODEL_FILE, lambda tmp: model.save(str(tmp)))
 
 
 _SET_BY_IRS_TRAIN = {"policy": "the file's policy", "env": "the run", "seed": "--seed",

@@ -22,6 +22,7 @@ import yaml
 from irs_gym.envs.config import build_config
 from irs_gym.envs.treadmill import treadmill_config
 from irs_gym.validation import ParameterError
+from train.common.files import load_yaml
 
 __all__ = [
     "POLICY_ENV_OPTIONS",
@@ -90,7 +91,7 @@ def parse_env_kwargs(text: str | None, name: str = "--env-kwargs") -> dict[str, 
     if text is None or not text.strip():
         return {}
     try:
-        value = yaml.safe_load(text)
+        value = load_yaml(text)
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0]
         raise ParameterError(f"{name} is not valid YAML/JSON: {first}") from None

@@ -194,9 +194,11 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not file.is_file():
         raise ParameterError(f"hyperparameter file {str(file)!r} does not exist")
+    from train.common.files import load_yaml  # aliases refused
+
     with file.open() as handle:
         try:
-            data = yaml.safe_load(handle) or {}
+            data = load_yaml(handle) or {}
         except yaml.YAMLError as exc:
             raise ParameterError(
                 f"hyperparameter file {str(file)!r} is not valid YAML: {exc}"

@@ -52,7 +52,8 @@ import numpy as np
 import yaml
 
 from irs_gym.validation import ParameterError
-from train.common.files import atomic_write_text, yaml_safe
+from train.common.cli import MAX_ENVS
+from train.common.files import atomic_write_text, load_yaml, yaml_safe
 from train.common.lock import folder_lock
 
 __all__ = [
@@ -286,7 +287,7 @@ def read_run_config(run_dir: str | Path, *, require_model: bool = True) -> dict[
             raise ParameterError(f"{str(p)!r} is not a run folder: it has no {name}")
     path = p / CONFIG_FILE
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text())
     except yaml.YAMLError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ParameterError(f"{str(path)!r} is not valid YAML: {first}") from None
@@ -320,6 +321,10 @@ def check_run_record(record: Mapping[str, Any], path: str | Path) -> None:
         value = record["resolved"].get(key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise _malformed(path, f"resolved.{key} must be an int >= 1, got {value!r}")
+    if record["resolved"]["n_envs"] > MAX_ENVS:
+        raise _malformed(
+            path, f"resolved.n_envs must be at most {MAX_ENVS}, got {record['resolved']['n_envs']}"
+        )
     for key in ("env_kwargs", "eval_env_kwargs"):
         if record.get(key) is not None and not isinstance(record[key], dict):
             raise _malformed(path, f"{key!r} must be a mapping, got {record[key]!r}")

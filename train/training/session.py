@@ -21,9 +21,17 @@ Every session, fresh or resumed, CLI or Python:
    rejects, an unreadable replay buffer), removes what it made, so the next
    good command works;
 5. once training has started, saves the model and completes its record
-   however it ends (``finished``, ``interrupted`` by Ctrl-C, ``failed``); a
-   SIGKILL leaves the record ``running`` and every file whole
-   (:mod:`train.training.logs`).
+   however it ends (``finished``, ``interrupted`` by Ctrl-C, SIGTERM or
+   SIGHUP, ``failed``); a SIGKILL leaves the record ``running`` and every
+   file whole (:mod:`train.training.logs`). An interrupt that arrives while
+   a file is being written waits until it is complete
+   (:func:`~train.common.signals.deferred_interrupts`). A final save that
+   fails (a full disk) keeps the files it did not get to as they were, and
+   records the session ``failed`` with an ``error`` entry: the folder
+   resumes from its last checkpoint.
+
+:func:`check_training` is step 1 alone: ``irs-sweep --dry-run`` checks every
+run of a sweep with it.
 """
 
 from __future__ import annotations
@@ -43,9 +51,10 @@ from typing import Any
 from tqdm import TqdmExperimentalWarning
 
 from irs_gym.validation import ParameterError, check_positive_int
-from train.common.cli import status
+from train.common.cli import check_count, status
 from train.common.files import atomic_write_text, write_json
 from train.common.lock import LOCK_FILE
+from train.common.signals import deferred_interrupts
 from train.common.versions import versions
 from train.training.algos import algo_class
 from train.training.build import (
@@ -80,7 +89,7 @@ from train.training.runs import (
 )
 from train.training.vec_env import make_vec_env
 
-__all__ = ["SESSION_SEED_STEP", "resume_training", "run_training"]
+__all__ = ["SESSION_SEED_STEP", "CheckedRun", "check_training", "resume_training", "run_training"]
 
 SESSION_SEED_STEP = 7919
 """Session ``k`` seeds its envs (and, resumed, the model) with the run's seed + ``k`` x this."""
@@ -140,6 +149,97 @@ class _Session:
     resumed: bool
 
 
+@dataclass(frozen=True)
+class CheckedRun:
+    """What :func:`check_training` resolved for a run.
+
+    Attributes
+    ----------
+    hp : Hyperparams
+        The resolved hyperparameters.
+    env_kwargs : dict
+        The training env's options.
+    timesteps : int
+        The budget [env steps].
+    n_envs : int
+        Training envs.
+    eval_kwargs : dict or None
+        The evaluation callback's env options (None: no evaluation).
+    """
+
+    hp: Hyperparams
+    env_kwargs: dict[str, Any]
+    timesteps: int
+    n_envs: int
+    eval_kwargs: dict[str, Any] | None
+
+
+def check_training(config: TrainConfig) -> CheckedRun:
+    """Check everything a run checks before it touches a file, and build nothing that stays.
+
+    The hyperparameters (names the algorithm takes), the env options (one
+    env is built), the budget, the number of envs (at most
+    :data:`~train.common.cli.MAX_ENVS`, as the evaluation episodes), the env
+    wrappers and ``normalize`` (one wrapped env is built), the evaluation
+    env's options.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run.
+
+    Returns
+    -------
+    CheckedRun
+        What was resolved.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the first problem.
+    """
+    hp = resolved_hyperparams(config)
+    check_algo_kwargs(config, hp)
+    env_kwargs = training_env_kwargs(config, hp)
+    timesteps = config.timesteps if config.timesteps is not None else hp.n_timesteps
+    if timesteps is None:
+        raise ParameterError(
+            f"no --timesteps given and the {config.algo} entry of {config.env_id} "
+            "has no n_timesteps"
+        )
+    n_envs = config.n_envs if config.n_envs is not None else hp.n_envs
+    check_count(n_envs, "n_envs")
+    check_count(config.eval_episodes, "eval_episodes")
+    eval_kwargs = eval_env_kwargs(config, env_kwargs)
+    _check_env_stack(config, hp, env_kwargs, eval_kwargs)
+    return CheckedRun(hp, env_kwargs, int(timesteps), int(n_envs), eval_kwargs)
+
+
+def _check_env_stack(
+    config: TrainConfig,
+    hp: Hyperparams,
+    env_kwargs: dict[str, Any],
+    eval_kwargs: dict[str, Any] | None,
+) -> None:
+    # One env with the run's wrappers, residual and normalization, and one
+    # evaluation env: what the session builds, built once and closed.
+    try:
+        venv = make_vec_env(config.env_id, 1, "dummy", env_kwargs, env_wrappers=hp.make_wrappers())
+        try:
+            venv = wrap_vec_env(venv, config, hp, env_kwargs, training=True)
+        finally:
+            venv.close()
+        if eval_kwargs is not None:
+            make_vec_env(config.env_id, 1, "dummy", eval_kwargs).close()
+    except ParameterError:
+        raise
+    except (AssertionError, AttributeError, TypeError, ValueError, ImportError) as exc:
+        raise ParameterError(
+            f"the {config.algo} run's env wrappers, normalize or evaluation env fail: "
+            f"{_reason(exc)}"
+        ) from None
+
+
 def run_training(config: TrainConfig) -> Path:
     """Train a policy and write its run folder.
 
@@ -160,16 +260,9 @@ def run_training(config: TrainConfig) -> Path:
         made), an ``out`` folder that already holds a run (use
         :func:`resume_training`) or that another process is writing.
     """
-    hp = resolved_hyperparams(config)
-    check_algo_kwargs(config, hp)
-    env_kwargs = training_env_kwargs(config, hp)
-    timesteps = config.timesteps if config.timesteps is not None else hp.n_timesteps
-    if timesteps is None:
-        raise ParameterError(
-            f"no --timesteps given and the {config.algo} entry of {config.env_id} "
-            "has no n_timesteps"
-        )
-    n_envs = config.n_envs if config.n_envs is not None else hp.n_envs
+    checked = check_training(config)
+    hp, env_kwargs, eval_kwargs = checked.hp, checked.env_kwargs, checked.eval_kwargs
+    timesteps, n_envs = checked.timesteps, checked.n_envs
     started = _dt.datetime.now()
     run_dir = (
         Path(config.out)
@@ -178,7 +271,6 @@ def run_training(config: TrainConfig) -> Path:
     )
     check_run_path(run_dir)
     _refuse_existing_run(run_dir)
-    eval_kwargs = eval_env_kwargs(config, env_kwargs)
     record: dict[str, Any] = {
         "irs_train": config.to_dict(),
         "resolved": {"timesteps": timesteps, "n_envs": n_envs, "run_dir": str(run_dir)},
@@ -462,19 +554,41 @@ def _learn(s: _Session) -> None:
         raise
     finally:
         wall = time.perf_counter() - t0
-        save_model(model, s.venv, s.run_dir, config.algo in ("sac", "td3"))
-        s.entry.update(
-            status=outcome, end_timesteps=int(model.num_timesteps), wall_s=round(wall, 2)
-        )
-        s.record["resolved"]["num_timesteps"] = int(model.num_timesteps)
-        write_run_config(s.run_dir, s.record)
-        model.logger.close()
-        s.venv.close()
-        if s.eval_env is not None:
-            s.eval_env.close()
+        with deferred_interrupts():  # a second Ctrl-C waits for the save and the record
+            _end(s, outcome, wall)
     steps = model.num_timesteps - start_steps
     status(
         f"irs-train: {steps} steps in {wall:.1f} s ({steps / max(wall, 1e-9):.0f} steps/s); "
         f"saved {s.run_dir}",
         quiet=quiet,
     )
+
+
+def _end(s: _Session, outcome: str, wall: float) -> None:
+    # Save the model and complete the session's record; a save that fails is
+    # recorded (status failed, the error, resume from the last checkpoint)
+    # and raised once the record is written and the envs are closed.
+    model = s.model
+    error: BaseException | None = None
+    try:
+        save_model(model, s.venv, s.run_dir, s.config.algo in ("sac", "td3"))
+    except Exception as exc:  # a full disk: OSError, or torch's RuntimeError
+        error = exc
+    s.entry.update(status=outcome, end_timesteps=int(model.num_timesteps), wall_s=round(wall, 2))
+    if error is None:
+        s.record["resolved"]["num_timesteps"] = int(model.num_timesteps)
+    else:
+        s.entry["status"] = "failed"
+        s.entry["error"] = f"final save failed: {_reason(error)}"
+    try:
+        write_run_config(s.run_dir, s.record)
+    finally:
+        model.logger.close()
+        s.venv.close()
+        if s.eval_env is not None:
+            s.eval_env.close()
+    if error is not None:
+        raise OSError(
+            f"could not save the model in {str(s.run_dir)!r} ({_reason(error)}); the session is "
+            "recorded failed, and --resume continues from the last complete model or checkpoint"
+        ) from error
