@@ -104,7 +104,7 @@ def config_from_args(args: Any, command: str) -> BenchConfig:
     if args.full:
         return full_config(
             algos=args.algos,
-            train_seeds=args.train_seeds or FULL_TRAIN_SEEDS,
+            train_seeds=FULL_TRAIN_SEEDS if args.train_seeds is None else args.train_seeds,
             timesteps=args.timesteps,
             residual=not args.no_residual,
             **changes,
@@ -112,7 +112,7 @@ def config_from_args(args: Any, command: str) -> BenchConfig:
     timesteps = args.timesteps if args.timesteps is not None else QUICK_TIMESTEPS
     changes["jobs"] = learned_jobs(
         args.algos or ["ppo"],
-        args.train_seeds or QUICK_TRAIN_SEEDS,
+        QUICK_TRAIN_SEEDS if args.train_seeds is None else args.train_seeds,
         timesteps,
         residual=not args.no_residual,
     )

@@ -40,7 +40,7 @@ from train.sweep.load import load_spec
 from train.sweep.report import write_sweep_report
 from train.sweep.run import BACKENDS, DEFAULT_OUT_DIR, BackendOptions, run_sweep
 from train.sweep.spec import PAPER_SPEC, SweepSpec
-from train.sweep.store import SweepStore
+from train.sweep.store import CELLS_DIR, SweepStore
 
 __all__ = ["build_parser", "main"]
 
@@ -81,7 +81,10 @@ def build_parser() -> ArgumentParser:
     )
     r.add_argument("--ray-logs", action="store_true", help="show the Ray workers' output")
     o = p.add_argument_group("what to do")
-    o.add_argument("--dry-run", action="store_true", help="list the cells and exit")
+    o.add_argument(
+        "--dry-run", action="store_true",
+        help="check every cell as a run would (nothing trained, nothing written), list them",
+    )  # fmt: skip
     o.add_argument("--report-only", action="store_true", help="only rebuild the report")
     o.add_argument("--force", action="store_true", help="run finished cells again")
     o.add_argument("--no-report", action="store_true", help="no report at the end")
@@ -126,7 +129,9 @@ def _dry_run(spec: SweepSpec, out: Path, print_: Callable[[str], None]) -> None:
 def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     command = command_line("irs-sweep", argv)
-    BackendOptions(args.backend, args.address, code=args.code).check()
+    BackendOptions(
+        args.backend, args.address, args.num_cpus, args.num_gpus, code=args.code
+    ).check()
     spec = _spec_from_args(args)
     out = Path(args.out) if args.out else DEFAULT_OUT_DIR / spec.name
     if args.dry_run:
@@ -134,6 +139,8 @@ def _main(argv: Sequence[str] | None) -> int:
         return 0
     if args.report_only:
         store = SweepStore(out)
+        if not (store.root / CELLS_DIR).is_dir():  # a report makes no folder, no lock
+            raise ParameterError(f"--report-only: {str(store.root)!r} holds no sweep")
         cells = expand_cells(spec)
         with store.lock():
             report = write_sweep_report(spec, cells, store, {}, command=command)

@@ -118,6 +118,10 @@ class EvalSettings:
         if not self.conditions:
             raise ParameterError(f"conditions must hold at least one of {list(CONDITIONS)}")
         check_positive_int(self.seeds, "seeds")
+        from train.common.cli import MAX_ENVS  # a cell's cars run side by side
+
+        if self.seeds > MAX_ENVS:
+            raise ParameterError(f"seeds must be an int in [1, {MAX_ENVS}], got {self.seeds!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"seed must be an int >= 0, got {self.seed!r}")
         check_positive(self.frequency_amplitude, "frequency_amplitude", "V")

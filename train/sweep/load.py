@@ -90,16 +90,18 @@ def validate_spec(spec: SweepSpec) -> SweepSpec:
     if len(set(names)) != len(names):
         raise ParameterError(f"algorithm names must be unique, got {names}")
     _check_runs(spec, kept)
+    _check_evaluation(spec)
     return dataclasses.replace(spec, algorithms=algorithms, notes=tuple(notes))
 
 
 def _check_runs(spec: SweepSpec, kept: list[tuple[AlgorithmEntry, Any]]) -> None:
     # Every training run of the grid: its budget, its irs-train settings, and
-    # (once per distinct set) its env options, by building one env.
+    # (once per entry and condition) everything irs-train checks before it
+    # trains (train.training.session.check_training: hyperparameter names,
+    # env options, wrappers, normalize, the number of envs).
     from train.training.config import TrainConfig
-    from train.training.envs import make_env
+    from train.training.session import check_training
 
-    checked: set[str] = set()
     for entry, hp in kept:
         timesteps = entry.timesteps or spec.timesteps or hp.n_timesteps
         if timesteps is None:
@@ -109,8 +111,9 @@ def _check_runs(spec: SweepSpec, kept: list[tuple[AlgorithmEntry, Any]]) -> None
             )
         for cond, cond_kwargs in spec.training_conditions.items():
             env_kwargs = {**hp.env_kwargs, **entry.env_kwargs, **cond_kwargs}
+            where = f"algorithms.{entry.name} x training_conditions.{cond}"
             try:
-                TrainConfig(
+                config = TrainConfig(
                     algo=entry.algo,
                     env_id=spec.env_id,
                     timesteps=timesteps,
@@ -124,14 +127,34 @@ def _check_runs(spec: SweepSpec, kept: list[tuple[AlgorithmEntry, Any]]) -> None
                 )
             except (TypeError, ParameterError) as exc:
                 raise ParameterError(f"algorithms.{entry.name}: {exc}") from None
-            key = repr(sorted(env_kwargs.items()))
-            if key not in checked:
-                checked.add(key)
-                try:
-                    make_env(spec.env_id, env_kwargs).close()
-                except (TypeError, ValueError) as exc:
-                    where = f"algorithms.{entry.name} x training_conditions.{cond}"
-                    raise ParameterError(f"{where}: {str(exc).splitlines()[0]}") from None
+            try:
+                check_training(config)
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"{where}: {str(exc).splitlines()[0]}") from None
+
+
+def _check_evaluation(spec: SweepSpec) -> None:
+    # Every speed of the evaluation grid in an env of each maneuver (the env
+    # bounds the speed), and the frequency score's speeds.
+    from train.evaluation.protocol import get_condition, get_maneuver
+    from train.training.envs import make_env
+
+    settings = spec.evaluation
+    speeds = set(settings.speeds)
+    for name in settings.conditions:
+        speeds.update(get_condition(name).speeds_of(settings.speeds))
+    builds = {
+        (get_maneuver(m).env_id, m, float(u)) for m in settings.maneuvers for u in sorted(speeds)
+    }
+    if settings.frequency:  # the frequency score runs on the yaw-tracking env
+        builds |= {("IRS/YawTracking-v0", None, float(u)) for u in settings.frequency_speeds}
+    for env_id, maneuver, speed in sorted(builds, key=repr):
+        kwargs = {} if maneuver is None else dict(get_maneuver(maneuver).env_kwargs)
+        try:
+            make_env(env_id, {**kwargs, "speed": speed}).close()
+        except (TypeError, ValueError) as exc:
+            what = "evaluation.frequency_speeds" if maneuver is None else "evaluation.speeds"
+            raise ParameterError(f"{what}: {speed:g} m/s: {str(exc).splitlines()[0]}") from None
 
 
 def load_spec(

@@ -46,14 +46,14 @@ from typing import Any
 import yaml
 
 from irs_gym.validation import ParameterError
-from train.common.cli import status
+from train.common.cli import check_count, status
 from train.common.files import atomic_write_text
 from train.sweep.backends import CODE_MODES, LocalBackend, RayBackend, ray_available
 from train.sweep.cells import TRAIN, Cell, expand_cells
 from train.sweep.load import load_spec
 from train.sweep.report import cell_rows, write_cells_csv, write_sweep_report
 from train.sweep.schedule import Progress, schedule
-from train.sweep.spec import SweepSpec
+from train.sweep.spec import MAX_CELL_RESOURCES, SweepSpec
 from train.sweep.store import SweepStore
 
 __all__ = ["BACKENDS", "DEFAULT_OUT_DIR", "BackendOptions", "SweepOutcome", "run_sweep"]
@@ -136,6 +136,10 @@ class BackendOptions:
             raise ParameterError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
         if self.code not in CODE_MODES:
             raise ParameterError(f"code must be one of {list(CODE_MODES)}, got {self.code!r}")
+        for name, low in (("num_cpus", 1), ("num_gpus", 0)):
+            value = getattr(self, name)
+            if value is not None:
+                check_count(value, f"--{name.replace('_', '-')}", MAX_CELL_RESOURCES, low)
         if self.backend == "ray" and not ray_available():
             raise ParameterError("--backend ray needs Ray: pip install 'irs-gym[sweep]'")
         if self.address is not None and (

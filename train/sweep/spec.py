@@ -52,6 +52,7 @@ from irs_gym.validation import ParameterError, check_positive_int
 from train.evaluation.protocol import TRAINING_SEED_LIMIT
 
 __all__ = [
+    "MAX_CELL_RESOURCES",
     "PAPER_SPEC",
     "SPEC_KEYS",
     "AlgorithmEntry",
@@ -102,6 +103,9 @@ _TRAIN_KEYS = (
 )
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
+MAX_CELL_RESOURCES = 4096
+"""Most CPUs (or GPUs) one cell may ask for."""
+
 
 @dataclass(frozen=True)
 class Resources:
@@ -110,7 +114,8 @@ class Resources:
     Parameters
     ----------
     num_cpus : float
-        CPU cores [-] (Ray's ``num_cpus``; also the cell's torch threads, at least 1).
+        CPU cores [-] (Ray's ``num_cpus``; also the cell's torch threads, at
+        least 1), in ``[0, MAX_CELL_RESOURCES]``.
     num_gpus : float
         GPUs [-] (Ray's ``num_gpus``, fractions share a GPU); a cell that asks
         for one trains on ``cuda`` when the cluster has GPUs, else on the CPU.
@@ -122,8 +127,15 @@ class Resources:
     def __post_init__(self) -> None:
         for name in ("num_cpus", "num_gpus"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
-                raise ParameterError(f"resources {name} must be a number >= 0, got {value!r}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not 0 <= value <= MAX_CELL_RESOURCES  # (NaN fails too)
+            ):
+                raise ParameterError(
+                    f"resources {name} must be a number in [0, {MAX_CELL_RESOURCES}], "
+                    f"got {value!r}"
+                )
             object.__setattr__(self, name, float(value))
         if self.num_cpus == 0 and self.num_gpus == 0:
             raise ParameterError("resources must ask for num_cpus > 0 or num_gpus > 0")
