@@ -19,7 +19,8 @@ A run folder (``runs/<env>__<algo>__<seed>__<time>/`` by default) holds:
 ``monitor.csv``             every training episode's return and length (``VecMonitor``)
 ``progress.csv``            SB3's logged scalars
 ``tensorboard/``            the same scalars as TensorBoard events
-``.lock``                   the lock of the process writing the folder (:func:`lock_run_folder`)
+``.lock``                   who holds the folder's lock (:func:`lock_run_folder`; the lock is
+                            on the folder itself, so deleting this file does not free it)
 ==========================  ==============================================================
 
 Sessions are append-only. Session ``k`` (0 for the first, 1, 2... for each
@@ -28,7 +29,8 @@ Sessions are append-only. Session ``k`` (0 for the first, 1, 2... for each
 ``monitor_<k>.monitor.csv``, ``progress_<k>.csv`` and ``evaluations_<k>.npz``
 after; no session rewrites another's. Its record in ``config.yaml``
 (``sessions``) holds ``session``, ``status`` (``running`` while it trains,
-and still so after a kill; ``finished``, ``interrupted`` or ``failed``),
+and still so after a SIGKILL; ``finished``, ``interrupted`` (Ctrl-C, SIGTERM, SIGHUP)
+or ``failed``, with an ``error`` entry when the final save failed),
 ``pid``, ``host``, ``started``, ``seed`` (its env seed, the run's seed plus
 7919 k), ``start_timesteps``, ``resumed_from``, ``files``, and when it ends
 ``end_timesteps`` and ``wall_s``.
