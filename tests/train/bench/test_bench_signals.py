@@ -70,19 +70,21 @@ def test_a_killed_irs_bench_leaves_no_live_process(sig: signal.Signals, tmp_path
         assert seen, "irs-bench started no worker"
         time.sleep(1.0)  # the training is under way
         proc.send_signal(sig)
-        assert proc.wait(timeout=40) == 128 + sig
+        status = proc.wait(timeout=40)
+        end = time.monotonic() + 10
+        while time.monotonic() < end and any(_alive(pid) for pid in seen):
+            time.sleep(0.1)
+        survivors = [pid for pid in seen if _alive(pid)]
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert f"irs-bench: interrupted ({sig.name})" in log.read_text().splitlines()
-    end = time.monotonic() + 10
-    while time.monotonic() < end and any(_alive(pid) for pid in seen):
-        time.sleep(0.1)
-    survivors = [pid for pid in seen if _alive(pid)]
-    for pid in survivors:
-        os.kill(pid, signal.SIGKILL)
+        for pid in seen:  # never leave an orphan behind, whatever failed
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
     assert survivors == []
+    assert status == 128 + sig
+    assert f"irs-bench: interrupted ({sig.name})" in log.read_text().splitlines()
     # The training in progress saved and recorded itself interrupted (or, stopped while
     # it started, removed what it had made).
     run = tmp_path / "bench" / "runs" / "ppo_s0"
