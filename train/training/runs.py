@@ -28,7 +28,8 @@ A run folder (``runs/<env>__<algo>__<seed>__<time>/`` by default) holds:
 ``monitor.csv``             every training episode's return and length (``VecMonitor``)
 ``progress.csv``            SB3's logged scalars
 ``tensorboard/``            the same scalars as TensorBoard events
-``.lock``                   the lock of the process writing the folder (:func:`lock_run_folder`)
+``.lock``                   who holds the folder's lock (:func:`lock_run_folder`; the lock is
+                            on the folder itself, so deleting this file does not free it)
 ==========================  ==============================================================
 
 Which loader reads which: evaluation (:func:`train.evaluation.learned.load_run`,
@@ -47,7 +48,8 @@ Sessions are append-only. Session ``k`` (0 for the first, 1, 2... for each
 ``monitor_<k>.monitor.csv``, ``progress_<k>.csv`` and ``evaluations_<k>.npz``
 after; no session rewrites another's. Its record in ``config.yaml``
 (``sessions``) holds ``session``, ``status`` (``running`` while it trains,
-and still so after a kill; ``finished``, ``interrupted`` or ``failed``),
+and still so after a SIGKILL; ``finished``, ``interrupted`` (Ctrl-C, SIGTERM, SIGHUP)
+or ``failed``, with an ``error`` entry when the final save failed),
 ``pid``, ``host``, ``started``, ``seed`` (its env seed, the run's seed plus
 7919 k), ``start_timesteps``, ``resumed_from``, ``files``, and when it ends
 ``end_timesteps`` and ``wall_s``.
@@ -71,7 +73,8 @@ import numpy as np
 import yaml
 
 from irs_gym.validation import ParameterError
-from train.common.files import atomic_write_text, yaml_safe
+from train.common.cli import MAX_ENVS
+from train.common.files import atomic_write_text, load_yaml, yaml_safe
 from train.common.lock import folder_lock
 
 __all__ = [
@@ -305,7 +308,7 @@ def read_run_config(run_dir: str | Path, *, require_model: bool = True) -> dict[
             raise ParameterError(f"{str(p)!r} is not a run folder: it has no {name}")
     path = p / CONFIG_FILE
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text())
     except yaml.YAMLError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ParameterError(f"{str(path)!r} is not valid YAML: {first}") from None
@@ -339,6 +342,10 @@ def check_run_record(record: Mapping[str, Any], path: str | Path) -> None:
         value = record["resolved"].get(key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise _malformed(path, f"resolved.{key} must be an int >= 1, got {value!r}")
+    if record["resolved"]["n_envs"] > MAX_ENVS:
+        raise _malformed(
+            path, f"resolved.n_envs must be at most {MAX_ENVS}, got {record['resolved']['n_envs']}"
+        )
     for key in ("env_kwargs", "eval_env_kwargs"):
         if record.get(key) is not None and not isinstance(record[key], dict):
             raise _malformed(path, f"{key!r} must be a mapping, got {record[key]!r}")
