@@ -52,10 +52,9 @@ from train.training.policy_files import (
     POLICY_WEIGHTS_FILE,
     SAFE_NORMALIZER_FILE,
     has_safe_files,
-    load_safe_model,
-    load_safe_normalizer,
 )
 from train.training.runs import CONFIG_FILE, MODEL_FILE, VECNORMALIZE_FILE, read_run_config
+from train.training.safe_loading import load_safe_model, load_safe_normalizer
 
 __all__ = [
     "PRETRAINED_DIR",

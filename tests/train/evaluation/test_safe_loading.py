@@ -22,9 +22,9 @@ from train.training.loading import load_model, load_normalizer
 from train.training.policy_files import (
     POLICY_META_FILE,
     SAFE_NORMALIZER_FILE,
-    load_safe_model,
     write_safe_files,
 )
+from train.training.safe_loading import load_safe_model
 
 
 class Payload:

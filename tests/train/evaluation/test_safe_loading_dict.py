@@ -23,10 +23,9 @@ from train.training.loading import load_model, load_normalizer
 from train.training.policy_files import (
     POLICY_META_FILE,
     SAFE_NORMALIZER_FILE,
-    SafeDictNormalizer,
-    load_safe_model,
     write_safe_files,
 )
+from train.training.safe_loading import SafeDictNormalizer, load_safe_model
 
 ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT / "docs"))
