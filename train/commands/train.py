@@ -206,7 +206,8 @@ def _main(argv: Sequence[str] | None) -> int:
 
 def _distill(args: Any) -> None:
     # --algo distill --teacher RUN: the teacher-student distillation's own settings.
-    from train.training.distill import DistillConfig, distill
+    from train.training.distill import distill
+    from train.training.distill_config import DistillConfig
 
     if args.algo != "distill" or not args.teacher or not args.out:
         raise ParameterError("distillation takes --algo distill --teacher RUN_DIR --out RUN_DIR")

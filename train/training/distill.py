@@ -5,15 +5,17 @@ observation is a ``Dict`` of the usual observation and the episode's true car
 as factors of the nominal, ``train/hyperparams/ppo_teacher.yml``): it knows
 the car it drives. The student sees only what a deployed controller sees, the
 usual observation with a history long enough to identify the car
-(:data:`DEFAULT_HISTORY` control periods: 0.64 s at the 10 ms period, through
-an MLP), and is trained on-policy by DAgger (Ross et al., AISTATS 2011):
+(:data:`~train.training.distill_config.DEFAULT_HISTORY` control periods: 0.64 s
+at the 10 ms period, through an MLP), and is trained on-policy by DAgger (Ross
+et al., AISTATS 2011):
 
 1. roll out the student (the first iteration: the teacher) on the training
    distribution for ``n_envs x rollout_steps`` env steps;
 2. label every visited observation with the teacher's deterministic action on
    the same step's privileged observation (one env gives both: the
    ``"observation"`` entry of the privileged env is the student's observation,
-   the teacher's is its prefix of history :func:`history_prefix_index`);
+   the teacher's is its prefix of history
+   :func:`~train.training.teacher.history_prefix_index`);
 3. add the pairs to the dataset (the newest ``dataset_size``), regress the
    student's action mean on the teacher's action (mean squared error), repeat.
 
@@ -21,9 +23,10 @@ The student is saved as a standard PPO run folder (``model.zip``: an SB3
 ``MlpPolicy`` on the student's observation; ``vecnormalize.pkl``: the
 observation statistics of its rollouts; ``config.yaml``: its env options
 without ``privileged``, the teacher, and the on-policy action error per
-iteration, also in ``distill.csv``), so that ``irs-eval`` and the benchmark
-load it like any run (:func:`train.evaluation.learned.load_run`). Only the
-student is evaluated; the teacher needs the true car.
+iteration, also in ``distill.csv``: :mod:`train.training.distill_run`), so
+that ``irs-eval`` and the benchmark load it like any run
+(:func:`train.evaluation.learned.load_run`). Only the student is evaluated;
+the teacher needs the true car.
 
 Command line (``python -m train.training.distill``)::
 
@@ -36,235 +39,25 @@ Command line (``python -m train.training.distill``)::
 from __future__ import annotations
 
 import argparse
-import csv
-import dataclasses
 import datetime as _dt
-import os
-import socket
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.observation import ObservationLayout
-from irs_gym.validation import ParameterError, check_positive, check_positive_int
-from train.common.files import write_json
-from train.common.versions import versions
+from irs_gym.validation import ParameterError
 from train.evaluation.protocol import TRAINING_SEED_LIMIT
-from train.training.env_options import env_kwargs_from_mapping
-from train.training.envs import check_env_id, make_env, make_native_vector_env
-from train.training.loading import load_model, load_normalizer
-from train.training.policy_files import write_safe_files
-from train.training.runs import (
-    CONFIG_FILE,
-    MODEL_FILE,
-    VECNORMALIZE_FILE,
-    VERSIONS_FILE,
-    is_run_dir,
-    read_run_config,
-    write_run_config,
-)
+from train.training.distill_config import DistillConfig
+from train.training.distill_run import write_student_run
+from train.training.envs import make_env, make_native_vector_env
+from train.training.runs import CONFIG_FILE, is_run_dir, read_run_config
+from train.training.teacher import Teacher, history_prefix_index, load_teacher
 
-__all__ = [
-    "DEFAULT_HISTORY",
-    "DistillConfig",
-    "Teacher",
-    "distill",
-    "history_prefix_index",
-    "load_teacher",
-    "main",
-]
-
-DEFAULT_HISTORY = 64
-"""Student's observation history [control periods]: 0.64 s at the 10 ms period."""
-
-PROGRESS_FILE = "distill.csv"
-"""Per-iteration record of a distillation (steps, on-policy action error, loss)."""
-
-
-@dataclass(frozen=True)
-class DistillConfig:
-    """A distillation run.
-
-    Parameters
-    ----------
-    teacher : str
-        The teacher's run folder (trained with ``privileged=True``).
-    out : str
-        The student's run folder (must not hold a run).
-    timesteps : int
-        Student rollout budget [env steps], all iterations together.
-    history : int
-        Student's observation history [control periods] (at least the teacher's).
-    n_envs : int
-        Native envs of the rollouts.
-    rollout_steps : int
-        Steps per env per DAgger iteration.
-    epochs : int
-        Passes over the dataset per iteration.
-    batch_size : int
-        Regression minibatch [samples].
-    dataset_size : int
-        Pairs kept (the newest) [samples]: about 0.4 GB of float32 at history 64.
-    learning_rate : float
-        Adam step size of the regression.
-    net_arch : tuple of int
-        Hidden layers of the student's policy network.
-    seed : int
-        Seed of the envs and the student's initialization (below the test cars' seeds).
-    torch_threads : int
-        ``torch.set_num_threads``.
-    """
-
-    teacher: str
-    out: str
-    timesteps: int = 2_000_000
-    history: int = DEFAULT_HISTORY
-    n_envs: int = 64
-    rollout_steps: int = 250
-    epochs: int = 4
-    batch_size: int = 4096
-    dataset_size: int = 500_000
-    learning_rate: float = 1e-3
-    net_arch: tuple[int, ...] = (256, 256)
-    seed: int = 0
-    torch_threads: int = 1
-
-    def __post_init__(self) -> None:
-        for name in (
-            "timesteps", "history", "n_envs", "rollout_steps", "epochs", "batch_size",
-            "dataset_size", "torch_threads",
-        ):  # fmt: skip
-            check_positive_int(getattr(self, name), name)
-        check_positive(self.learning_rate, "learning_rate")
-        if not self.net_arch or any(
-            isinstance(n, bool) or not isinstance(n, int) or n < 1 for n in self.net_arch
-        ):
-            raise ParameterError(f"net_arch must be ints >= 1, got {self.net_arch!r}")
-        seed = self.seed
-        is_int = isinstance(seed, int) and not isinstance(seed, bool)
-        if not is_int or not 0 <= seed < TRAINING_SEED_LIMIT:
-            raise ParameterError(
-                f"seed must be an int in [0, {TRAINING_SEED_LIMIT}) (the evaluation cars use the "
-                f"seeds above), got {seed!r}"
-            )
-
-
-@dataclass(frozen=True)
-class Teacher:
-    """A loaded teacher run.
-
-    Attributes
-    ----------
-    model : Any
-        Its SB3 model (a ``MultiInputPolicy`` on the privileged ``Dict``).
-    normalizer : Any or None
-        Its frozen ``VecNormalize`` statistics.
-    env_id : str
-        Its env.
-    env_kwargs : dict
-        Its training env options (``privileged`` among them).
-    layout : ObservationLayout
-        Layout of its ``"observation"`` entry.
-    """
-
-    model: Any
-    normalizer: Any
-    env_id: str
-    env_kwargs: dict[str, Any]
-    layout: ObservationLayout
-
-    def act(self, observation: NDArray, privileged: NDArray) -> NDArray[np.float32]:
-        """Deterministic actions of a batch (raw observations, normalized here) [-1, 1]."""
-        obs = {"observation": observation, "privileged": privileged}
-        if self.normalizer is not None:
-            obs = self.normalizer.normalize_obs(obs)
-        action, _ = self.model.predict(obs, deterministic=True)
-        return np.asarray(action, dtype=np.float32)
-
-
-def load_teacher(run_dir: str | Path, device: str = "cpu") -> Teacher:
-    """Load a teacher run folder (trained with ``privileged=True``).
-
-    Parameters
-    ----------
-    run_dir : str or Path
-        The run folder.
-    device : str, optional
-        Torch device.
-
-    Returns
-    -------
-    Teacher
-        The teacher.
-
-    Raises
-    ------
-    ParameterError
-        If it is not a run folder, or was not trained with the privileged entry.
-    """
-    from train.training.algos import algo_class
-
-    run_dir = Path(run_dir)
-    record = read_run_config(run_dir)
-    env_id = str(record.get("env_id"))
-    check_env_id(env_id)
-    env_kwargs = env_kwargs_from_mapping(record.get("env_kwargs"))
-    if not env_kwargs.get("privileged"):
-        raise ParameterError(
-            f"teacher {str(run_dir)!r} was not trained with privileged=True (its policy must "
-            "see the true car): train it with train/hyperparams/ppo_teacher.yml"
-        )
-    model = load_model(algo_class(str(record["irs_train"].get("algo"))), run_dir / MODEL_FILE)
-    normalizer = None
-    if record.get("normalize") is not None:
-        normalizer = load_normalizer(run_dir / VECNORMALIZE_FILE)
-    probe = make_env(env_id, {**env_kwargs, "privileged": False})
-    layout = probe.unwrapped.observation_layout
-    probe.close()
-    return Teacher(model, normalizer, env_id, env_kwargs, layout)
-
-
-def history_prefix_index(source: ObservationLayout, target: ObservationLayout) -> NDArray[np.intp]:
-    """Return the indices into a ``source`` observation that give a shorter-history ``target``.
-
-    History entries are newest first, so a shorter history is the prefix of a
-    longer one; other entries must have the same length.
-
-    Parameters
-    ----------
-    source : ObservationLayout
-        The longer-history layout (the student's).
-    target : ObservationLayout
-        The layout to produce (the teacher's).
-
-    Returns
-    -------
-    ndarray of int
-        ``obs_source[..., index]`` is laid out as ``target``.
-
-    Raises
-    ------
-    ParameterError
-        If ``target`` has an entry ``source`` lacks or holds fewer values of.
-    """
-    parts = []
-    for name in target.names:
-        need = target.lengths[name]
-        if name not in source.slices or source.lengths[name] < need:
-            raise ParameterError(
-                f"the teacher reads observation entry {name!r} of length {need}, the student's "
-                f"env has {source.lengths.get(name, 0)}: give the student at least the "
-                "teacher's history"
-            )
-        start = source.slices[name].start
-        parts.append(np.arange(start, start + need))
-    return np.concatenate(parts) if parts else np.zeros(0, np.intp)
+__all__ = ["build_parser", "distill", "main", "on_policy_action_error"]
 
 
 def _student_kwargs(teacher: Teacher, history: int) -> dict[str, Any]:
@@ -425,8 +218,8 @@ def distill(config: DistillConfig) -> Path:
     )
     wall = time.perf_counter() - t0
     errors = (initial_error, final_error)
-    _write_run(out, config, teacher, student, normalizer, student_kwargs, history, errors,
-               steps, wall, started)  # fmt: skip
+    write_student_run(out, config, teacher, student, normalizer, student_kwargs, history, errors,
+                      steps, wall, started)  # fmt: skip
     return out
 
 
@@ -481,86 +274,6 @@ def on_policy_action_error(
         obs, *_ = envs.step(action)
     envs.close()
     return float(np.sqrt(np.mean(squared)))
-
-
-def _write_run(
-    out: Path,
-    config: DistillConfig,
-    teacher: Teacher,
-    student: Any,
-    normalizer: Any,
-    student_kwargs: dict[str, Any],
-    history: list[dict[str, Any]],
-    errors: tuple[float, float],
-    steps: int,
-    wall: float,
-    started: _dt.datetime,
-) -> None:
-    # A run folder as irs-train writes one, for a PPO MlpPolicy on the student's env.
-    from train.training.config import TrainConfig
-
-    out.mkdir(parents=True, exist_ok=True)
-    normalizer.training = False
-    student.save(str(out / MODEL_FILE))
-    normalizer.save(str(out / VECNORMALIZE_FILE))
-    write_safe_files(student, normalizer, out)  # what evaluation loads with no unpickling
-    with (out / PROGRESS_FILE).open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(history[0]))
-        writer.writeheader()
-        writer.writerows(history)
-    train_config = TrainConfig(
-        algo="ppo",
-        env_id=teacher.env_id,
-        timesteps=steps,
-        seed=config.seed,
-        n_envs=config.n_envs,
-        env_kwargs=student_kwargs,
-        eval_maneuver=None,
-        eval_freq=0,
-        checkpoint_freq=0,
-        out=str(out),
-        torch_threads=config.torch_threads,
-        progress_bar=False,
-        tensorboard=False,
-    )
-    record = {
-        "irs_train": train_config.to_dict(),
-        "resolved": {
-            "timesteps": steps,
-            "n_envs": config.n_envs,
-            "run_dir": str(out),
-            "num_timesteps": steps,
-        },
-        "hyperparams": {"policy": "MlpPolicy", "n_envs": config.n_envs, "normalize": True},
-        "env_id": teacher.env_id,
-        "env_kwargs": student_kwargs,
-        "normalize": {"norm_obs": True, "norm_reward": False},
-        "distill": {
-            **dataclasses.asdict(config),
-            "teacher": str(Path(config.teacher).resolve()),
-            "teacher_env_kwargs": teacher.env_kwargs,
-            "method": "DAgger (the student's rollouts labelled with the teacher's "
-            "deterministic action; first iteration the teacher's)",
-            "action_rmse_per_iteration": [h["action_rmse"] for h in history],
-            "initial_action_rmse": errors[0],
-            "final_action_rmse": errors[1],
-        },
-        "sessions": [
-            {
-                "session": 0,
-                "status": "finished",
-                "pid": os.getpid(),
-                "host": socket.gethostname(),
-                "started": started.isoformat(timespec="seconds"),
-                "seed": config.seed,
-                "start_timesteps": 0,
-                "end_timesteps": steps,
-                "wall_s": round(wall, 2),
-            }
-        ],
-    }
-    write_run_config(out, record)
-    write_json(out / VERSIONS_FILE, versions())
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -281,7 +281,8 @@ def test_a_distilled_student_of_a_teacher_run_loads_from_safe_files_to_the_bit(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from train.training.config import TrainConfig
-    from train.training.distill import DistillConfig, distill
+    from train.training.distill import distill
+    from train.training.distill_config import DistillConfig
     from train.training.hyperparams import HYPERPARAMS_DIR
     from train.training.session import run_training
 

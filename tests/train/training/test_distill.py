@@ -10,17 +10,13 @@ import torch
 
 from irs_gym.validation import ParameterError
 from train.training.config import TrainConfig
-from train.training.distill import (
-    DistillConfig,
-    distill,
-    history_prefix_index,
-    load_teacher,
-    main,
-)
+from train.training.distill import distill, main
+from train.training.distill_config import DistillConfig
 from train.training.envs import make_env
 from train.training.hyperparams import HYPERPARAMS_DIR
 from train.training.runs import read_run_config
 from train.training.session import run_training
+from train.training.teacher import history_prefix_index, load_teacher
 
 ENV = {"speed": (2.5, 3.5), "randomize": 0.15, "episode_length": 2.0}
 
