@@ -23,10 +23,9 @@ from train.training.loading import load_model, load_normalizer
 from train.training.policy_files import (
     POLICY_META_FILE,
     SAFE_NORMALIZER_FILE,
-    SafeDictNormalizer,
-    load_safe_model,
     write_safe_files,
 )
+from train.training.safe_loading import SafeDictNormalizer, load_safe_model
 
 ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT / "docs"))
@@ -282,7 +281,8 @@ def test_a_distilled_student_of_a_teacher_run_loads_from_safe_files_to_the_bit(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from train.training.config import TrainConfig
-    from train.training.distill import DistillConfig, distill
+    from train.training.distill import distill
+    from train.training.distill_config import DistillConfig
     from train.training.hyperparams import HYPERPARAMS_DIR
     from train.training.session import run_training
 
