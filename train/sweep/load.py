@@ -147,7 +147,7 @@ def _check_evaluation(spec: SweepSpec) -> None:
         (get_maneuver(m).env_id, m, float(u)) for m in settings.maneuvers for u in sorted(speeds)
     }
     if settings.frequency:  # the frequency score runs on the yaw-tracking env
-        builds |= {("IRS/YawTracking-v0", None, float(u)) for u in settings.frequency_speeds}
+        builds |= {("IRS/YawTracking-v1", None, float(u)) for u in settings.frequency_speeds}
     for env_id, maneuver, speed in sorted(builds, key=repr):
         kwargs = {} if maneuver is None else dict(get_maneuver(maneuver).env_kwargs)
         try:

@@ -93,6 +93,6 @@ def test_a_hyperparameter_file_with_an_alias_is_refused(tmp_path: Path) -> None:
     from train.training.hyperparams import load_hyperparams
 
     path = tmp_path / "hp.yml"
-    path.write_text("IRS/YawTracking-v0:\n  a: &a [1, 2]\n  b: *a\n")
+    path.write_text("IRS/YawTracking-v1:\n  a: &a [1, 2]\n  b: *a\n")
     with pytest.raises(ParameterError, match="not valid YAML"):
-        load_hyperparams("ppo", "IRS/YawTracking-v0", path)
+        load_hyperparams("ppo", "IRS/YawTracking-v1", path)
