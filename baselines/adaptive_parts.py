@@ -23,7 +23,7 @@ from baselines.errors import InfeasibleDesignError
 from baselines.estimation import bicycle_parameters
 from baselines.policy import PolicyContext
 from irs_gym.dynamics.actuator import delay_steps, servo_matrices, servo_transfer_function
-from irs_gym.dynamics.discretize import lift, substep_sources
+from irs_gym.dynamics.zoh import lift, substep_sources
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import SteerActuator, Vehicle
 

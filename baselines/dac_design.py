@@ -57,8 +57,8 @@ from baselines.mrc import MRCPolynomials, mrc_design, observer_degree, split_zer
 from baselines.polynomial import add_rational, cancel_common_roots, degree, poly_from_roots, trim
 from irs_gym.dynamics.actuator import delay_steps, pade_delay
 from irs_gym.dynamics.chain import plant_transfer_function
-from irs_gym.dynamics.discretize import lift
 from irs_gym.dynamics.reference import ReferenceConfig, reference_transfer_function
+from irs_gym.dynamics.zoh import lift
 from irs_gym.validation import ParameterError, check_nonnegative, check_positive, check_positive_int
 from irs_gym.vehicles import Vehicle
 

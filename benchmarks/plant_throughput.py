@@ -38,7 +38,7 @@ import scipy.signal
 
 import irs_gym
 from irs_gym.dynamics import ChainConfig, Plant, chain_matrices
-from irs_gym.dynamics.discretize import zoh
+from irs_gym.dynamics.zoh import zoh
 
 SUBSTEPS = 10
 PLANT_STEP = 0.001

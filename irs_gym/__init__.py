@@ -67,8 +67,8 @@ for _id, _entry, _vector in (
     ),
     (
         "IRS/Treadmill-v1",
-        "irs_gym.envs.treadmill:TreadmillEnv",
-        "irs_gym.envs.treadmill:TreadmillVectorEnv",
+        "irs_gym.envs.treadmill.env:TreadmillEnv",
+        "irs_gym.envs.treadmill.env:TreadmillVectorEnv",
     ),
 ):
     if _id not in _registry:  # re-imports (e.g. importlib.reload) must not warn

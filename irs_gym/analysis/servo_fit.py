@@ -3,7 +3,7 @@
 :func:`simulate_servo` is the exact response of ``gain wn^2 / (s^2 + 2 zeta wn
 s + wn^2) exp(-s delay)`` to a held command (the servo of
 :mod:`irs_gym.dynamics.actuator`, discretized by
-:func:`irs_gym.dynamics.discretize.zoh`); :func:`fit_servo` fits its gain,
+:func:`irs_gym.dynamics.zoh.zoh`); :func:`fit_servo` fits its gain,
 natural frequency, damping and delay to a measured step, sweep or noise
 record (:class:`ServoFit`).
 """
@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from irs_gym.analysis.records import check_record, check_uniform_step
 from irs_gym.dynamics.actuator import servo_matrices
-from irs_gym.dynamics.discretize import zoh
+from irs_gym.dynamics.zoh import zoh
 from irs_gym.validation import ParameterError, check_nonnegative, check_positive
 from irs_gym.vehicles import SteerActuator
 

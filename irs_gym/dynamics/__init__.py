@@ -8,7 +8,7 @@ actuator
     Steer servo, Pade delay, rate-limit clamp.
 chain
     Bicycle model and servos in series; command-volts -> yaw-rate transfer functions.
-discretize
+zoh
     Exact zero-order hold and its lift to the control period.
 plant
     The batched plant (:class:`Plant`), on the compiled period.
@@ -17,11 +17,10 @@ reference
 period
     The compiled control period every simulation runs.
 treadmill
-    Belt speed, its position servo, the car's pose on the belt (functions
-    ``treadmill.step``, ``initial_state``, ``car_pose``).
-footprint
-    The car's footprint corners and their distance to the belt edges
-    (``footprint.body_corners``, ``edge_margin``, ``off_belt``).
+    The treadmill subpackage: belt speed, its position servo and the car's
+    pose on the belt (``treadmill.belt``), their parameters
+    (``treadmill.params``), the car's footprint corners and their distance to
+    the belt edges (``treadmill.footprint``).
 sensor_arm
     Three-link measuring arm kinematics, encoder quantization, measured pose
     and yaw-rate estimate (functions ``sensor_arm.forward_kinematics``,

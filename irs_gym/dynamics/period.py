@@ -16,7 +16,7 @@ order of the testbed's signal path:
 3. linear servo + chassis: the exact zero-order-hold map of the joint
    continuous system over one plant step
    (:func:`~irs_gym.dynamics.chain.chain_matrices`, discretized by
-   :func:`~irs_gym.dynamics.discretize.zoh`); with saturating tires one
+   :func:`~irs_gym.dynamics.zoh.zoh`); with saturating tires one
    classical RK4 step of the nonlinear chassis
    (:func:`~irs_gym.dynamics.tires.chassis_derivative`) and the servos;
 4. rate limit: each servo's rate is clipped to ``+-rate_limit`` and its angle
@@ -72,8 +72,8 @@ from numpy.typing import NDArray
 from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import clamp_servo
 from irs_gym.dynamics.chain import ChainConfig, chain_matrices
-from irs_gym.dynamics.discretize import zoh
 from irs_gym.dynamics.layout import COMMAND, PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE, blocks
+from irs_gym.dynamics.zoh import zoh
 from irs_gym.vehicles import Vehicle
 
 __all__ = [

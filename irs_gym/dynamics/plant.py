@@ -29,11 +29,11 @@ from irs_gym.dynamics import period, tire_period
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.compiled import bind
-from irs_gym.dynamics.discretize import history_length
 from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE
 from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
 from irs_gym.dynamics.period import PlantArrays
 from irs_gym.dynamics.tires import TIRE_LAW
+from irs_gym.dynamics.zoh import history_length
 from irs_gym.validation import ParameterError, check_positive_int
 from irs_gym.vehicles import Vehicle
 

@@ -38,9 +38,9 @@ from irs_gym.dynamics.actuator import (
 )
 from irs_gym.dynamics.bicycle import BicycleModel, yaw_rate_polynomials
 from irs_gym.dynamics.compiled import bind
-from irs_gym.dynamics.discretize import history_length, lift
 from irs_gym.dynamics.layout import blocks
 from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
+from irs_gym.dynamics.zoh import history_length, lift
 from irs_gym.validation import ParameterError, check_in_range, check_positive, check_positive_int
 from irs_gym.vehicles import Vehicle
 
@@ -234,7 +234,7 @@ def reference_parameter_rows(
 
     The reference model is linear: its control period is one exact map, the
     ZOH of one plant step composed over the period with the delayed command
-    held per plant step (:func:`~irs_gym.dynamics.discretize.lift`),
+    held per plant step (:func:`~irs_gym.dynamics.zoh.lift`),
     ``x[k+1] = Phi_P x[k] + sum_i Gamma_i f[k-i]``.
 
     Parameters

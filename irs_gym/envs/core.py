@@ -48,19 +48,19 @@ from numpy.typing import NDArray
 from irs_gym.dynamics import random_stream
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.compiled import bind
-from irs_gym.dynamics.layout import names
 from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.random_stream import Streams
 from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
 from irs_gym.envs import kernel, signals
 from irs_gym.envs.config import YawTrackingConfig
+from irs_gym.envs.info import InfoLayout, entry_major
 from irs_gym.envs.lateral_driver import PATH_ROW
-from irs_gym.envs.stages import Stages, build_stages
+from irs_gym.envs.stages import ArmSensor, SideslipRule, Stages
 from irs_gym.observation import SIGNALS, ObservationLayout
 from irs_gym.validation import ParameterError, check_size
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["YAW_RATE_BOUND", "YawTrackingCore", "entry_major", "yaw_rate_scale"]
+__all__ = ["YAW_RATE_BOUND", "YawTrackingCore", "build_stages", "yaw_rate_scale"]
 
 MAX_ENVS = 65536
 """Most envs one core (a native vector env) simulates; more raise before allocating."""
@@ -70,11 +70,6 @@ YAW_RATE_BOUND = 50.0
 
 _KEY_BOUND = 2**63
 """Keys are drawn from ``[0, 2**63)``."""
-
-_PAIRS = {
-    "saturated": ("front_saturated", "rear_saturated"),
-    "rate_limited": ("front_rate_limited", "rear_rate_limited"),
-}
 
 
 @functools.lru_cache(maxsize=4096)
@@ -107,29 +102,34 @@ def yaw_rate_scale(vehicle: Vehicle, speed: float, reference: ReferenceConfig) -
     return abs(reference.dc_gain_scale * gain * front.gain) * front.command_limit
 
 
-def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
-    """Return zeros ``(entries, n_envs)`` whose rows lie an odd number of cache lines apart.
-
-    A kernel that writes every entry of one env touches one element of each
-    row; rows a multiple of 4 KiB apart (``n_envs`` a multiple of 512) would
-    all map to the same L1 cache set and evict each other. The rows are
-    padded to ``8 (mod 16)`` elements (always: one array type for every batch
-    size) and the result is a view of the first ``n_envs`` columns.
+def build_stages(config: YawTrackingConfig, n_envs: int) -> Stages:
+    """Build the stages a configuration asks for.
 
     Parameters
     ----------
-    entries : int
-        Number of rows.
+    config : YawTrackingConfig
+        The env configuration.
     n_envs : int
-        Number of columns.
+        Batch size.
 
     Returns
     -------
-    ndarray, shape (entries, n_envs)
-        Zeros (a non-contiguous view).
+    Stages
+        World and driver with ``config.treadmill``, the arm sensor with
+        ``config.sensor.arm``, the sideslip rule with ``config.sideslip_limit``.
     """
-    width = n_envs + 1 + (7 - n_envs) % 16  # the smallest > n_envs that is 8 (mod 16)
-    return np.zeros((entries, width))[:, :n_envs]
+    stages = Stages()
+    if config.treadmill is not None:
+        # (imported here: the treadmill subpackage's env is built on this core)
+        from irs_gym.envs.treadmill.stage import LateralDriver, TreadmillWorld
+
+        stages.world = TreadmillWorld(config, n_envs)
+        stages.driver = LateralDriver(config, n_envs, stages.world)
+    if config.sensor.arm is not None:
+        stages.sensor = ArmSensor(config, n_envs)
+    if config.sideslip_limit is not None and math.isfinite(config.sideslip_limit):
+        stages.rules = (SideslipRule(config.sideslip_limit, config.sideslip_penalty),)
+    return stages
 
 
 class YawTrackingCore:
@@ -215,23 +215,13 @@ class YawTrackingCore:
         self.front_limit = front.command_limit if chain.saturation else math.inf
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.noise_std = config.sensor.yaw_rate_noise
-        self.info_names = names(kernel.INFO) + self.stages.info_names
-        self.info_columns = {name: i for i, name in enumerate(self.info_names)}
-        self._pair_names = tuple(name for pair in _PAIRS.values() for name in pair)
-        self._pair_columns = tuple(self.info_columns[name] for name in self._pair_names)
-        self._bool_info = ("action_clipped", *self.stages.info_bools)
+        info = InfoLayout.build(self.stages.info_names, self.stages.info_bools)
+        self.info_names, self.info_columns = info.names, info.columns
+        self._pair_columns = info.pair_columns
+        self._float_items, self._bool_items = info.float_items, info.bool_items
+        self._single_items = info.single_items
         self._sensed = self.stages.sensor is not None
         self._open_loop = self.stages.driver is None
-        self._float_info = tuple(
-            name for name in self.info_names if name not in (*self._bool_info, *self._pair_names)
-        )
-        self._float_items = tuple((name, self.info_columns[name]) for name in self._float_info)
-        self._bool_items = tuple((name, self.info_columns[name]) for name in self._bool_info)
-        self._single_items = tuple(
-            (name, j, name in self._bool_info)
-            for j, name in enumerate(self.info_names)
-            if name not in self._pair_names
-        )
         self.stages.bind(self.info_columns)
         self._staged = self.stages.active
         self.streams = self._streams(n)

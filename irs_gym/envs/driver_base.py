@@ -18,12 +18,19 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.validation import ParameterError, check_nonnegative, check_positive, is_real
+from irs_gym.validation import (
+    ParameterError,
+    check_in_range,
+    check_nonnegative,
+    check_positive,
+    is_real,
+)
 
 __all__ = [
     "TWO_PI",
     "Driver",
     "OpenLoopDriver",
+    "check_within",
     "field_rows",
     "log_uniform",
     "time_array",
@@ -64,6 +71,29 @@ def value_range(value: Any, name: str, unit: str, *, positive: bool = True) -> t
     if low > high:
         raise ParameterError(f"{name} must have low <= high [{unit}], got {value!r}")
     return low, high
+
+
+def check_within(pair: tuple[float, float], name: str, low: float, high: float, unit: str) -> None:
+    """Check that both ends of a range lie in ``[low, high]``.
+
+    Parameters
+    ----------
+    pair : (float, float)
+        The range.
+    name : str
+        The option's name (an error names ``name[0]`` or ``name[1]``).
+    low, high : float
+        The allowed interval, in ``unit``.
+    unit : str
+        The unit, for the error message.
+
+    Raises
+    ------
+    ParameterError
+        If an end lies outside ``[low, high]``.
+    """
+    for i, x in enumerate(pair):
+        check_in_range(x, f"{name}[{i}]", low, high, unit)
 
 
 def time_array(t: NDArray[np.floating]) -> NDArray[np.float64]:

@@ -2,7 +2,8 @@
 
 :class:`~irs_gym.envs.core.YawTrackingCore` runs the compiled period of the
 plant and the reference model, then the stages its configuration asks for,
-each with one job and one small interface (:class:`~irs_gym.envs.stage.Stage`):
+each with one job and one small interface (:class:`Stage`; a stage sees the
+core only through :class:`CoreView`):
 
 =========  =============================================  ===================================
 role       stage                                          without it
@@ -25,20 +26,95 @@ measures), so every sensor gets it alike.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import sensor_arm
 from irs_gym.dynamics.layout import PLANT_STATE
+from irs_gym.dynamics.plant import Plant
+from irs_gym.dynamics.random_stream import Streams
 from irs_gym.envs import kernel
 from irs_gym.envs.config import YawTrackingConfig
-from irs_gym.envs.stage import CoreView, Stage
-from irs_gym.envs.treadmill_stage import LateralDriver, TreadmillWorld
+from irs_gym.envs.kernel import EnvArrays
+from irs_gym.observation import ObservationLayout
 
-__all__ = ["ArmSensor", "SideslipRule", "Stages", "build_stages"]
+__all__ = ["ArmSensor", "CoreView", "SideslipRule", "Stage", "Stages"]
+
+
+# ------------------------------------------------------------ the interface
+class CoreView(Protocol):
+    """What a stage reads and writes of the core it runs in.
+
+    :class:`~irs_gym.envs.core.YawTrackingCore` is one; stages depend on this
+    interface, not on the core.
+
+    Attributes
+    ----------
+    n_envs, max_steps : int
+        Batch size; steps per episode.
+    plant : Plant
+        The simulated cars.
+    layout : ObservationLayout
+        The observation layout.
+    streams : Streams
+        The episodes' random streams and driver program.
+    arrays : EnvArrays
+        The record of the five arrays below, as the kernels take it.
+    scalars, obs, info, reward, steps : ndarray
+        The core's per-env floats (:data:`irs_gym.envs.kernel.SCALARS`),
+        observations, info rows, rewards and step counts.
+    """
+
+    n_envs: int
+    max_steps: int
+    plant: Plant
+    layout: ObservationLayout
+    streams: Streams
+    arrays: EnvArrays
+    scalars: NDArray[np.float64]
+    obs: NDArray[np.float64]
+    info: NDArray[np.float64]
+    reward: NDArray[np.float64]
+    steps: NDArray[np.int64]
+
+    @property
+    def speed(self) -> NDArray[np.float64]:
+        """Forward speed of the coming period [m/s]."""
+
+    @property
+    def period_start(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray]:
+        """Lateral velocity, yaw angle and speed at the last period's start."""
+
+    def set_speeds(self, speeds: NDArray[np.float64]) -> None:
+        """Set the forward speed of the coming period [m/s]."""
+
+
+class Stage:
+    """What every stage has: its info entries, the columns they got, its reset.
+
+    Attributes
+    ----------
+    info_floats, info_bools : tuple of str
+        The info entries the stage writes (floats, then booleans).
+    columns : dict of str to int
+        Each entry's column in the core's info array (set by :meth:`bind`).
+    """
+
+    info_floats: tuple[str, ...] = ()
+    info_bools: tuple[str, ...] = ()
+
+    def bind(self, columns: dict[str, int]) -> None:
+        """Remember the info columns of the stage's entries."""
+        self.columns = {name: columns[name] for name in (*self.info_floats, *self.info_bools)}
+
+    def reset(self, core: CoreView, mask: NDArray[np.bool_]) -> None:
+        """Put the envs in ``mask`` at their episode start (default: nothing to do)."""
+
+
+# ------------------------------------------------------------ the stages
 
 
 class ArmSensor(Stage):
@@ -153,14 +229,16 @@ class Stages:
     Attributes
     ----------
     world : TreadmillWorld or None
+        The world (:class:`~irs_gym.envs.treadmill.stage.TreadmillWorld`).
     sensor : ArmSensor or None
     driver : LateralDriver or None
+        The closed-loop driver (:class:`~irs_gym.envs.treadmill.stage.LateralDriver`).
     rules : tuple of SideslipRule
     """
 
-    world: TreadmillWorld | None = None
+    world: Any = None
     sensor: ArmSensor | None = None
-    driver: LateralDriver | None = None
+    driver: Any = None
     rules: tuple[SideslipRule, ...] = ()
 
     @property
@@ -224,30 +302,3 @@ class Stages:
         if self.world is not None:
             pose = self.sensor.measured_pose if self.sensor is not None else self.world.pose
             self.world.write_observation(core, rows, pose)
-
-
-def build_stages(config: YawTrackingConfig, n_envs: int) -> Stages:
-    """Build the stages a configuration asks for.
-
-    Parameters
-    ----------
-    config : YawTrackingConfig
-        The env configuration.
-    n_envs : int
-        Batch size.
-
-    Returns
-    -------
-    Stages
-        World and driver with ``config.treadmill``, the arm sensor with
-        ``config.sensor.arm``, the sideslip rule with ``config.sideslip_limit``.
-    """
-    stages = Stages()
-    if config.treadmill is not None:
-        stages.world = TreadmillWorld(config, n_envs)
-        stages.driver = LateralDriver(config, n_envs, stages.world)
-    if config.sensor.arm is not None:
-        stages.sensor = ArmSensor(config, n_envs)
-    if config.sideslip_limit is not None and math.isfinite(config.sideslip_limit):
-        stages.rules = (SideslipRule(config.sideslip_limit, config.sideslip_penalty),)
-    return stages

@@ -14,8 +14,9 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from irs_gym.envs.config import OPTIONS, YawTrackingConfig, build_config
+from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
+from irs_gym.envs.options import OPTIONS, build_config
 from irs_gym.envs.privileged import PrivilegedObservation
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_action, check_no_unknown_keys

@@ -2,8 +2,8 @@
 
 The pages are written from the env classes' docstrings when the docs build
 (``docs/_ext/irs_docs/envpages.py``); these tests compare what a page's option
-table lists with the options the code accepts (``irs_gym.envs.config.OPTIONS``,
-``irs_gym.envs.treadmill_config.TREADMILL_OPTIONS``, ``render_mode``,
+table lists with the options the code accepts (``irs_gym.envs.options.OPTIONS``,
+``irs_gym.envs.treadmill.config.TREADMILL_OPTIONS``, ``render_mode``,
 ``config``), and check the table parser on the docstrings' conventions. They
 need neither Sphinx nor a docs build; ``docs/check_html.py`` checks the built
 HTML the same way.
@@ -18,8 +18,8 @@ import gymnasium as gym
 import pytest
 
 import irs_gym
-from irs_gym.envs.config import OPTIONS
-from irs_gym.envs.treadmill_config import TREADMILL_OPTIONS
+from irs_gym.envs.options import OPTIONS
+from irs_gym.envs.treadmill.config import TREADMILL_OPTIONS
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))

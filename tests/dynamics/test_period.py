@@ -16,9 +16,9 @@ import pytest
 import irs_gym
 from irs_gym.dynamics import ChainConfig, Plant, chain_matrices
 from irs_gym.dynamics import period as kernel
-from irs_gym.dynamics.discretize import substep_sources, zoh
 from irs_gym.dynamics.parameter_table import ParameterTable
 from irs_gym.dynamics.reference import ReferenceModel
+from irs_gym.dynamics.zoh import substep_sources, zoh
 from irs_gym.envs.config import Randomization
 
 

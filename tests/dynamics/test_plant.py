@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 
 import irs_gym
 from irs_gym.dynamics import BicycleModel, ChainConfig, Plant, chain_matrices
-from irs_gym.dynamics.discretize import zoh
+from irs_gym.dynamics.zoh import zoh
 from irs_gym.validation import ParameterError
 
 from .helpers import held_response, hold, relative_error, shift

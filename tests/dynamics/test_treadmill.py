@@ -7,8 +7,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import irs_gym
-from irs_gym.dynamics import footprint as fp
-from irs_gym.dynamics import treadmill as tm
+from irs_gym.dynamics.treadmill import belt as tm
+from irs_gym.dynamics.treadmill import footprint as fp
 
 BELT = tm.BeltParams()
 SERVO = tm.PositionServoParams()

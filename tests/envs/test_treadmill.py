@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import irs_gym
-from irs_gym.dynamics import footprint
+from irs_gym.dynamics.treadmill import footprint
 from irs_gym.envs import (
     ConstantSpeed,
     SpeedRamp,

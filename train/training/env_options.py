@@ -19,7 +19,7 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
-from irs_gym.envs.config import build_config
+from irs_gym.envs.options import build_config
 from irs_gym.envs.treadmill import treadmill_config
 from irs_gym.validation import ParameterError
 

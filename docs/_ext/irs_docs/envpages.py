@@ -102,12 +102,12 @@ def env_facts(env_id: str) -> EnvFacts:
 def expected_options(cls: type) -> set[str]:
     """Return the options the code accepts for an env class (its page's table must list them).
 
-    ``irs_gym.envs.config.OPTIONS``, ``render_mode`` and ``config``; the
-    treadmill env adds ``irs_gym.envs.treadmill_config.TREADMILL_OPTIONS``
+    ``irs_gym.envs.options.OPTIONS``, ``render_mode`` and ``config``; the
+    treadmill env adds ``irs_gym.envs.treadmill.config.TREADMILL_OPTIONS``
     (its ``driver`` and ``driver_options`` are of ``OPTIONS`` already).
     """
-    from irs_gym.envs.config import OPTIONS
-    from irs_gym.envs.treadmill_config import TREADMILL_OPTIONS
+    from irs_gym.envs.options import OPTIONS
+    from irs_gym.envs.treadmill.config import TREADMILL_OPTIONS
 
     names = {*OPTIONS, "render_mode", "config"}
     if getattr(cls, "TREADMILL", False):

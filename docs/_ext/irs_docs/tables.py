@@ -146,8 +146,8 @@ PARAMETER_CLASSES: tuple[str, ...] = (
     "irs_gym.dynamics.chain.ChainConfig",
     "irs_gym.envs.config.RewardConfig",
     "irs_gym.dynamics.sensor_arm.SensorArmParams",
-    "irs_gym.dynamics.treadmill_params.BeltParams",
-    "irs_gym.dynamics.treadmill_params.PositionServoParams",
+    "irs_gym.dynamics.treadmill.params.BeltParams",
+    "irs_gym.dynamics.treadmill.params.PositionServoParams",
 )
 """The parameter dataclasses whose defaults the testbed page lists."""
 

@@ -1,6 +1,6 @@
 """Every env option is either carried from a run or set by the evaluation protocol."""
 
-from irs_gym.envs.config import OPTIONS
+from irs_gym.envs.options import OPTIONS
 from train.training.env_options import POLICY_ENV_OPTIONS, PROTOCOL_ENV_OPTIONS
 
 

@@ -111,7 +111,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from irs_gym.dynamics.treadmill_params import BeltParams, PositionServoParams
+from irs_gym.dynamics.treadmill.params import BeltParams, PositionServoParams
 from irs_gym.validation import (
     ParameterError,
     check_positive_int,

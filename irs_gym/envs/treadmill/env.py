@@ -1,7 +1,7 @@
 """``IRS/Treadmill-v1``: the yaw-tracking task on the treadmill, by composition.
 
 :class:`TreadmillEnv` is the yaw-tracking env whose core composes the
-treadmill's stages (:mod:`irs_gym.envs.treadmill_stage`): the belt and its
+treadmill's stages (:mod:`irs_gym.envs.treadmill.stage`): the belt and its
 position servo under the car, a speed profile, the lateral-position driver
 and the off-belt termination. :class:`TreadmillVectorEnv` is its native
 vector env, the same core with N envs.
@@ -13,10 +13,11 @@ import dataclasses
 from typing import Any, ClassVar
 
 from irs_gym.dynamics.treadmill import BeltParams, PositionServoParams
-from irs_gym.envs.config import OPTIONS, YawTrackingConfig
+from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver, make_driver
+from irs_gym.envs.options import OPTIONS
 from irs_gym.envs.speed_profiles import SpeedProfile
-from irs_gym.envs.treadmill_config import TREADMILL_OPTIONS, TreadmillConfig
+from irs_gym.envs.treadmill.config import TREADMILL_OPTIONS, TreadmillConfig
 from irs_gym.envs.vector import YawTrackingVectorEnv
 from irs_gym.envs.yaw_tracking import YawTrackingEnv
 from irs_gym.validation import ParameterError, check_no_unknown_keys, dataclass_from
@@ -98,7 +99,7 @@ class TreadmillEnv(YawTrackingEnv):
 
     The car of :class:`~irs_gym.envs.YawTrackingEnv` runs on the 2.44 m
     x 1.22 m belt. Under every step the belt and its
-    position servo (:mod:`irs_gym.dynamics.treadmill`) hold the car at its
+    position servo (:mod:`irs_gym.dynamics.treadmill.belt`) hold the car at its
     longitudinal set point; the forward speed follows ``speed_profile`` and
     is set into the plant every step (the reference model follows the
     current speed unless ``reference`` freezes it); the driver is the
@@ -107,7 +108,7 @@ class TreadmillEnv(YawTrackingEnv):
     agent still commands the rear steer.
 
     The env is composed, not wrapped: its core runs the treadmill's world
-    and driver stages (:mod:`irs_gym.envs.treadmill_stage`) around the same
+    and driver stages (:mod:`irs_gym.envs.treadmill.stage`) around the same
     compiled control period as ``IRS/YawTracking-v1``.
 
     ## Action space

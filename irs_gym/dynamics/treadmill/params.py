@@ -1,6 +1,6 @@
 """Parameters of the treadmill belt, its drive and its position servo.
 
-See :mod:`irs_gym.dynamics.treadmill` for the model these parameters enter and
+See :mod:`irs_gym.dynamics.treadmill.belt` for the model these parameters enter and
 where each default comes from.
 """
 

@@ -2,7 +2,7 @@
 
 The footprint is the car body's rectangle (:class:`~irs_gym.vehicles.Body`)
 centred on the CG and aligned with the heading, in the belt frame of
-:mod:`irs_gym.dynamics.treadmill` (origin at the belt centre, ``x`` along the
+:mod:`irs_gym.dynamics.treadmill.belt` (origin at the belt centre, ``x`` along the
 belt). The compiled scalar functions (:func:`corner`, :func:`edge_distance`,
 :func:`footprint_margin`) are what the treadmill env runs per step; the array
 functions loop over them.
@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from irs_gym.dynamics.treadmill_params import BeltParams
+from irs_gym.dynamics.treadmill.params import BeltParams
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Body
 
@@ -117,7 +117,7 @@ def body_corners(body: Body, pose: ArrayLike) -> NDArray[np.float64]:
     body : Body
         Footprint length and width [m] (``Vehicle.body``).
     pose : array_like, shape (n_envs, 3)
-        ``[x, y, psi]`` per env [m, m, rad] (see :func:`~irs_gym.dynamics.treadmill.car_pose`).
+        ``[x, y, psi]`` per env [m, m, rad] (see :func:`~irs_gym.dynamics.treadmill.belt.car_pose`).
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Configuration of the treadmill env: belt, servo, speed profile, lateral driver.
 
-:func:`~irs_gym.envs.treadmill.treadmill_config` puts a yaw-tracking
+:func:`~irs_gym.envs.treadmill.env.treadmill_config` puts a yaw-tracking
 configuration on the treadmill with these settings.
 """
 

@@ -7,7 +7,7 @@ import scipy.signal
 
 import irs_gym
 from irs_gym.dynamics import ChainConfig, chain_matrices
-from irs_gym.dynamics.discretize import history_length, lift, substep_sources, zoh
+from irs_gym.dynamics.zoh import history_length, lift, substep_sources, zoh
 
 
 def random_system(rng, n=5, m=2):

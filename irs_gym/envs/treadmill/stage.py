@@ -1,10 +1,10 @@
 """The treadmill's stages: the belt world under the car and the lateral-position driver.
 
 :class:`TreadmillWorld` advances the belt and its position servo
-(:func:`irs_gym.dynamics.treadmill.advance_belt`) over each period with the
+(:func:`irs_gym.dynamics.treadmill.belt.advance_belt`) over each period with the
 car's speed, heading and lateral velocity of the period's start, places the
 car on the belt, ends the episode when a footprint corner leaves it
-(:func:`irs_gym.dynamics.footprint.footprint_margin`) and sets the speed of
+(:func:`irs_gym.dynamics.treadmill.footprint.footprint_margin`) and sets the speed of
 the coming period from the speed profile. :class:`LateralDriver` steers the
 front wheels to follow the episode's target path from the (measured) pose.
 Both are stages of :class:`~irs_gym.envs.core.YawTrackingCore`
@@ -25,18 +25,18 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics import treadmill as belt_model
 from irs_gym.dynamics.compiled import bind
-from irs_gym.dynamics.footprint import footprint_margin
 from irs_gym.dynamics.layout import PLANT_STATE, columns
 from irs_gym.dynamics.random_stream import Streams
+from irs_gym.dynamics.treadmill import belt as belt_model
+from irs_gym.dynamics.treadmill.footprint import footprint_margin
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.drivers import LateralPositionDriver
 from irs_gym.envs.kernel import SCALARS, EnvArrays
 from irs_gym.envs.lateral_driver import lane_paths, lateral_command, path_program
 from irs_gym.envs.speed_profiles import speed_table
-from irs_gym.envs.stage import CoreView, Stage
-from irs_gym.envs.treadmill_config import lateral_accel_gain
+from irs_gym.envs.stages import CoreView, Stage
+from irs_gym.envs.treadmill.config import lateral_accel_gain
 from irs_gym.validation import ParameterError
 
 __all__ = ["BELT", "FOOTPRINT", "POSE", "BeltArrays", "LateralDriver", "TreadmillWorld"]
@@ -47,7 +47,7 @@ BELT = columns(
     ("position", "belt_speed", "integral", "speed_command", "drive_acceleration"),
 )
 """Rows of ``TreadmillWorld.belt`` (the fields of
-:class:`~irs_gym.dynamics.treadmill.TreadmillState`)."""
+:class:`~irs_gym.dynamics.treadmill.belt.TreadmillState`)."""
 
 POSE = columns("PoseColumns", ("x", "y", "heading"))
 """Columns of a pose on the belt [m, m, rad]."""
@@ -74,7 +74,7 @@ class BeltArrays(NamedTuple):
     target : ndarray, shape (n_envs,)
         The driver's target lateral position [m].
     constants : ndarray
-        The belt model's constants (:func:`~irs_gym.dynamics.treadmill.belt_constants_of`).
+        The belt model's constants (:func:`~irs_gym.dynamics.treadmill.belt.belt_constants_of`).
     footprint : ndarray, shape (4,)
         :data:`FOOTPRINT`.
     """
@@ -210,7 +210,7 @@ class TreadmillWorld(Stage):
     belt : ndarray, shape (5, n_envs)
         Car position [m], belt speed [m/s], servo integral [m s], speed
         command [m/s], drive acceleration [m/s^2] (the fields of
-        :class:`~irs_gym.dynamics.treadmill.TreadmillState`).
+        :class:`~irs_gym.dynamics.treadmill.belt.TreadmillState`).
     pose : ndarray, shape (n_envs, 3)
         The car's true pose on the belt ``[x, y, psi]`` [m, m, rad].
     margin : ndarray, shape (n_envs,)
@@ -274,7 +274,7 @@ class TreadmillWorld(Stage):
 
     @property
     def state(self) -> belt_model.TreadmillState:
-        """The belts' state as :class:`~irs_gym.dynamics.treadmill.TreadmillState` (a copy)."""
+        """The belts' state as :class:`~irs_gym.dynamics.treadmill.belt.TreadmillState` (a copy)."""
         return belt_model.TreadmillState(*self.belt.copy())
 
     def observation_bounds(self) -> dict[str, tuple[NDArray, NDArray]]:
