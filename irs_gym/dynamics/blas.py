@@ -3,10 +3,8 @@
 The dynamics build their maps from many tiny matrices (8 x 8 matrix
 exponentials). OpenBLAS parallelizes each call over every core by default;
 on tiny matrices its threads only wait for each other, and with another
-process busy on the machine a batch of matrix exponentials ran 27 to 85
-times slower than on one thread (scipy's ``expm`` of 4 and 256 10 x 10
-matrices: 5.5 ms against 0.2 ms, 1.0 s against 12 ms, in one process on the
-2-core machine with the other core busy). :func:`single_threaded` limits BLAS
+process busy on the machine a batch of matrix exponentials runs many times
+slower than on one thread. :func:`single_threaded` limits BLAS
 to one thread for the length of a block, through threadpoolctl, without
 touching the rest of the process or asking users to set
 ``OPENBLAS_NUM_THREADS``.

@@ -18,8 +18,12 @@ from irs_gym.envs import drivers
 from irs_gym.envs.config import Randomization, RewardConfig, SensorConfig, YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
 from irs_gym.envs.speed_profiles import ConstantSpeed, SpeedProfile, SpeedRamp, SpeedSteps
-from irs_gym.envs.treadmill import TreadmillEnv, TreadmillVectorEnv, treadmill_config
-from irs_gym.envs.treadmill.config import TreadmillConfig
+from irs_gym.envs.treadmill import (
+    TreadmillConfig,
+    TreadmillEnv,
+    TreadmillVectorEnv,
+    treadmill_config,
+)
 from irs_gym.envs.vector import BicycleYawVectorEnv, YawTrackingVectorEnv
 from irs_gym.envs.yaw_tracking import BicycleYawEnv, YawTrackingEnv
 from irs_gym.observation import ObservationLayout

@@ -1,9 +1,9 @@
 """Modules the API reference cannot reach by name, and their pages.
 
-A package that re-exports a function under its submodule's name (``irs_gym.envs``
-re-exports the function ``treadmill_config`` of :mod:`irs_gym.envs.treadmill`,
-and has a submodule ``treadmill_config``) hides the submodule from autosummary,
-which looks names up as attributes. Such modules get a page of their own.
+A package that re-exports a function under its submodule's name (a package ``p``
+that re-exports a function ``f`` of one submodule and has a submodule ``p.f``
+too) hides the submodule from autosummary, which looks names up as attributes.
+Such modules get a page of their own.
 """
 
 from __future__ import annotations
