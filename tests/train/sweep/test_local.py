@@ -33,8 +33,8 @@ def tiny_spec(algos: tuple[str, ...] = ("ppo", "a2c"), seeds: tuple[int, ...] = 
     entries = {
         "ppo": {"algo": "ppo", "hyperparams": dict(TINY_PPO)},
         "a2c": {"algo": "a2c", "hyperparams": {"n_steps": 8}},
-        # Passes validation (SB3 learns of the bad keyword only when it builds the model).
-        "broken": {"algo": "ppo", "hyperparams": {**TINY_PPO, "not_a_ppo_argument": 1}},
+        # Passes every check before training (a dry run), fails when PPO is built.
+        "broken": {"algo": "ppo", "hyperparams": {**TINY_PPO, "batch_size": 1}},
     }
     return {
         "name": "tiny",
@@ -165,11 +165,11 @@ def test_failing_cell_is_retried_then_recorded_without_stopping_the_others(
     failed = records(out)["train-broken-speed_rand-s0"]
     assert failed["status"] == "failed"
     assert failed["attempts"] == 2  # 1 + max_retries
-    assert all("not_a_ppo_argument" in e["error"] for e in failed["errors"])
+    assert all("batch_size" in e["error"] for e in failed["errors"])
     assert "Traceback" in failed["traceback"]
     markers = attempt_markers(out, "train-broken-speed_rand-s0")
     assert [m["attempt"] for m in markers] == [1, 2]
-    assert all("not_a_ppo_argument" in m["error"] for m in markers)
+    assert all("batch_size" in m["error"] for m in markers)
     assert "eval-broken-speed_rand-s0" not in records(out)  # never started
     assert not any((out / "runs" / ".partial").iterdir())
     err = capsys.readouterr().out
