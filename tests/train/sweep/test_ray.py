@@ -102,7 +102,7 @@ def _raising_cell_and_killed_worker_are_retried(out: Path) -> None:
     assert sorted(outcome.ran) == ["eval-ppo-speed_rand-s0", "train-ppo-speed_rand-s0"]
     broken = records(out)["train-broken-speed_rand-s0"]
     assert broken["attempts"] == 2
-    assert "not_a_ppo_argument" in broken["error"]
+    assert "batch_size" in broken["error"]
     assert records(out)[cell]["attempt"] == 2  # the retry finished it
     first, second = attempt_markers(out, cell)
     assert first["attempt"] == 1
