@@ -173,3 +173,16 @@ def test_irs_eval_seeds_are_bounded(capsys: pytest.CaptureFixture[str]) -> None:
     assert irs_eval(["--policies", "dac", "--seeds", "1000000000000", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("irs-eval: error: seeds must be an int in [1, 65536]")
+
+
+def test_a_run_config_with_too_many_envs_is_refused_on_resume(tmp_path: Path) -> None:
+    import yaml
+
+    from irs_gym.validation import ParameterError
+
+    run = run_training(_config(tmp_path / "r", timesteps=128, checkpoint_freq=0))
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    config["resolved"]["n_envs"] = 100_000_000
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    with pytest.raises(ParameterError, match=f"n_envs must be at most {MAX_ENVS}"):
+        resume_training(run, 64, progress_bar=False)
