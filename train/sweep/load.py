@@ -97,10 +97,10 @@ def validate_spec(spec: SweepSpec) -> SweepSpec:
 def _check_runs(spec: SweepSpec, kept: list[tuple[AlgorithmEntry, Any]]) -> None:
     # Every training run of the grid: its budget, its irs-train settings, and
     # (once per entry and condition) everything irs-train checks before it
-    # trains (train.training.session.check_training: hyperparameter names,
+    # trains (train.training.preflight.check_training: hyperparameter names,
     # env options, wrappers, normalize, the number of envs).
     from train.training.config import TrainConfig
-    from train.training.session import check_training
+    from train.training.preflight import check_training
 
     for entry, hp in kept:
         timesteps = entry.timesteps or spec.timesteps or hp.n_timesteps

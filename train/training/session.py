@@ -30,8 +30,8 @@ Every session, fresh or resumed, CLI or Python:
    records the session ``failed`` with an ``error`` entry: the folder
    resumes from its last checkpoint.
 
-:func:`check_training` is step 1 alone: ``irs-sweep --dry-run`` checks every
-run of a sweep with it.
+Step 1 is :func:`train.training.preflight.check_training` alone: ``irs-sweep --dry-run``
+checks every run of a sweep with it.
 """
 
 from __future__ import annotations
@@ -51,21 +51,17 @@ from typing import Any
 from tqdm import TqdmExperimentalWarning
 
 from irs_gym.validation import ParameterError, check_positive_int
-from train.common.cli import check_count, status
+from train.common.cli import status
 from train.common.files import atomic_write_text, write_json
 from train.common.lock import LOCK_FILE
 from train.common.signals import deferred_interrupts
 from train.common.versions import versions
 from train.training.algos import algo_class, policy_class
 from train.training.build import (
-    check_algo_kwargs,
-    eval_env_kwargs,
     make_callbacks,
     make_logger,
-    resolved_hyperparams,
     save_model,
     set_torch_threads,
-    training_env_kwargs,
     with_residual,
     wrap_vec_env,
 )
@@ -73,6 +69,7 @@ from train.training.config import TrainConfig
 from train.training.env_options import env_kwargs_from_mapping, resolved_env_options
 from train.training.hyperparams import Hyperparams, resolve_hyperparams
 from train.training.loading import ResumePoint, resume_point, trust_warning
+from train.training.preflight import check_training
 from train.training.residual import zero_correction
 from train.training.runs import (
     CONFIG_FILE,
@@ -89,7 +86,7 @@ from train.training.runs import (
 )
 from train.training.vec_env import make_vec_env
 
-__all__ = ["SESSION_SEED_STEP", "CheckedRun", "check_training", "resume_training", "run_training"]
+__all__ = ["SESSION_SEED_STEP", "resume_training", "run_training"]
 
 SESSION_SEED_STEP = 7919
 """Session ``k`` seeds its envs (and, resumed, the model) with the run's seed + ``k`` x this."""
@@ -147,97 +144,6 @@ class _Session:
     callbacks: list[Any]
     eval_env: Any
     resumed: bool
-
-
-@dataclass(frozen=True)
-class CheckedRun:
-    """What :func:`check_training` resolved for a run.
-
-    Attributes
-    ----------
-    hp : Hyperparams
-        The resolved hyperparameters.
-    env_kwargs : dict
-        The training env's options.
-    timesteps : int
-        The budget [env steps].
-    n_envs : int
-        Training envs.
-    eval_kwargs : dict or None
-        The evaluation callback's env options (None: no evaluation).
-    """
-
-    hp: Hyperparams
-    env_kwargs: dict[str, Any]
-    timesteps: int
-    n_envs: int
-    eval_kwargs: dict[str, Any] | None
-
-
-def check_training(config: TrainConfig) -> CheckedRun:
-    """Check everything a run checks before it touches a file, and build nothing that stays.
-
-    The hyperparameters (names the algorithm takes), the env options (one
-    env is built), the budget, the number of envs (at most
-    :data:`~train.common.cli.MAX_ENVS`, as the evaluation episodes), the env
-    wrappers and ``normalize`` (one wrapped env is built), the evaluation
-    env's options.
-
-    Parameters
-    ----------
-    config : TrainConfig
-        The run.
-
-    Returns
-    -------
-    CheckedRun
-        What was resolved.
-
-    Raises
-    ------
-    ParameterError
-        One line naming the first problem.
-    """
-    hp = resolved_hyperparams(config)
-    check_algo_kwargs(config, hp)
-    env_kwargs = training_env_kwargs(config, hp)
-    timesteps = config.timesteps if config.timesteps is not None else hp.n_timesteps
-    if timesteps is None:
-        raise ParameterError(
-            f"no --timesteps given and the {config.algo} entry of {config.env_id} "
-            "has no n_timesteps"
-        )
-    n_envs = config.n_envs if config.n_envs is not None else hp.n_envs
-    check_count(n_envs, "n_envs")
-    check_count(config.eval_episodes, "eval_episodes")
-    eval_kwargs = eval_env_kwargs(config, env_kwargs)
-    _check_env_stack(config, hp, env_kwargs, eval_kwargs)
-    return CheckedRun(hp, env_kwargs, int(timesteps), int(n_envs), eval_kwargs)
-
-
-def _check_env_stack(
-    config: TrainConfig,
-    hp: Hyperparams,
-    env_kwargs: dict[str, Any],
-    eval_kwargs: dict[str, Any] | None,
-) -> None:
-    # One env with the run's wrappers, residual and normalization, and one
-    # evaluation env: what the session builds, built once and closed.
-    try:
-        venv = make_vec_env(config.env_id, 1, "dummy", env_kwargs, env_wrappers=hp.make_wrappers())
-        try:
-            venv = wrap_vec_env(venv, config, hp, env_kwargs, training=True)
-        finally:
-            venv.close()
-        if eval_kwargs is not None:
-            make_vec_env(config.env_id, 1, "dummy", eval_kwargs).close()
-    except ParameterError:
-        raise
-    except (AssertionError, AttributeError, TypeError, ValueError, ImportError) as exc:
-        raise ParameterError(
-            f"the {config.algo} run's env wrappers, normalize or evaluation env fail: "
-            f"{_reason(exc)}"
-        ) from None
 
 
 def run_training(config: TrainConfig) -> Path:
