@@ -16,5 +16,5 @@ Subpackages by job, bottom-up:
 =======================  ====================================================================
 
 Data folders: ``train/hyperparams/<algo>.yml`` (rl-baselines3-zoo format) and
-``train/sweeps/*.yml`` (sweep specs).
+``train/sweep/specs/*.yml`` (sweep specs).
 """

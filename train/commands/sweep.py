@@ -2,7 +2,7 @@ r"""``irs-sweep``: the benchmark grid as independent cells, on Ray or in this pr
 
 Examples
 --------
-The shipped paper-style benchmark (``train/sweeps/paper.yml``: every
+The shipped paper-style benchmark (``train/sweep/specs/paper.yml``: every
 algorithm x 3 seeds x 3 training conditions, the full evaluation grid) on a
 local Ray that uses every core of this machine::
 

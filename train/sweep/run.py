@@ -195,7 +195,7 @@ def run_sweep(
     ----------
     spec : str, Path, mapping or SweepSpec, optional
         The sweep (a YAML file, its content, or a spec); default the shipped
-        ``train/sweeps/paper.yml``.
+        ``train/sweep/specs/paper.yml``.
     out : str or Path, optional
         Output folder (a path every Ray node sees); default ``runs/sweeps/<name>``.
     backend : str, optional

@@ -1,6 +1,6 @@
 """Sweep specs of ``irs-sweep``: the YAML file, its validation and the quick-edit overrides.
 
-A spec is a YAML mapping (``train/sweeps/paper.yml`` is the shipped one)::
+A spec is a YAML mapping (``train/sweep/specs/paper.yml`` is the shipped one)::
 
     name: paper                         # names the default output folder
     env_id: IRS/YawTracking-v1          # training env
@@ -62,7 +62,7 @@ __all__ = [
     "parse_spec",
 ]
 
-PAPER_SPEC = Path(__file__).resolve().parents[1] / "sweeps" / "paper.yml"
+PAPER_SPEC = Path(__file__).resolve().parent / "specs" / "paper.yml"
 """The shipped paper-style benchmark spec."""
 
 SPEC_KEYS = (

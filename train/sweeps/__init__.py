@@ -1,1 +1,0 @@
-"""Shipped sweep specs of ``irs-sweep`` (YAML files; see :mod:`train.sweep.spec`)."""
