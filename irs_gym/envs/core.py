@@ -20,8 +20,12 @@ One control period is :func:`irs_gym.envs.kernel.begin` (the commands),
 advanced the same way) and :func:`irs_gym.envs.kernel.finish` (the reward
 and the info); the stages then run in that order, and
 :func:`irs_gym.envs.kernel.observe` forms the observation, with stages or
-without (``docs/architecture.md`` walks through one step). The single env is
-a core of one env, the native vector env a core of N: the same code.
+without (``docs/architecture.md`` walks through one step). Last,
+:func:`irs_gym.envs.kernel.bound` checks the observations against the
+observation space: an env whose observation left it (a diverging car, or
+one driven far beyond the bounds) terminates, with ``info["diverged"]``,
+and its observation is clipped into the space. The single env is a core of
+one env, the native vector env a core of N: the same code.
 
 Randomness: counter-based (:mod:`irs_gym.envs.signals`). Each env has a
 64-bit key and an episode number. The key is drawn once from the env's
@@ -259,14 +263,19 @@ class YawTrackingCore:
             # yaw_rate, yaw_rate_ref, front_cmd, rear_cmd; newest last.
             self.traces = np.full((n, 4, self.keep_traces), np.nan)
         self.observation_bounds = self._bounds()
+        # The bounds as float64 (2, size), for the compiled check after each period
+        # (kernel.bound), and the info row of its flag.
+        self._limits = np.array(self.observation_bounds, np.float64)
+        self._diverged = self.info_columns["diverged"]
         # The kernels, compiled once for this core's argument types (dynamics.compiled).
         plant, ref, opt = self.plant.arrays, self.reference.arrays, self.options
         self._begin = bind(kernel.begin, np.zeros(n), self.arrays, plant, opt)
         self._finish = bind(kernel.finish, self.arrays, plant, ref, opt)
         self._observe_kernel = bind(
             kernel.observe, self._all, self.arrays, plant, ref, self.streams, opt, self._sensed,
-            True,
+            True, self._limits, True,
         )  # fmt: skip
+        self._bound = bind(kernel.bound, self.obs, self._limits, self.info)
         self._fronts_kernel = None
         if self._open_loop:
             self._fronts_kernel = bind(
@@ -487,6 +496,8 @@ class YawTrackingCore:
         -------
         reward : ndarray, shape (n_envs,)
         terminated : ndarray of bool, shape (n_envs,)
+            A stage's rule ended the episode, or its observation left the
+            observation space (``info["diverged"]``; the observation clipped).
         truncated : ndarray of bool, shape (n_envs,)
         """
         terminated = self._period(
@@ -518,7 +529,8 @@ class YawTrackingCore:
     def _period(self, actions: NDArray[np.float64]) -> NDArray[np.bool_] | None:
         # One control period: commands, the plant's and the reference's
         # periods, reward and info; then the stages and the observation.
-        # Returns the terminated flags (None: no stage can terminate).
+        # Returns the terminated flags (None: no stage can terminate and no
+        # observation left the observation space).
         self._begin(actions, self.arrays, self.plant.arrays, self.options)
         self.plant.advance(self._commands)
         self.reference.advance(self._fronts)
@@ -527,26 +539,36 @@ class YawTrackingCore:
         if self._staged:
             terminated = np.zeros(self.n_envs, bool)
             self.stages.after_period(self, terminated)
-        self._observe(self._all, histories=True)
+        if self._observe(self._all, histories=True):
+            # (rare) an observation left the space: clipped into it, and its episode ends
+            diverged = self.info[self._diverged] != 0.0
+            terminated = diverged if terminated is None else terminated | diverged
         if self.keep_traces:
             self._record_traces()
         return terminated
 
-    def _observe(self, rows: NDArray[np.int64], histories: bool) -> None:
+    def _observe(self, rows: NDArray[np.int64], histories: bool) -> int:
         # The one place the observation is made: the stages' measurement and
-        # driver command, the compiled observation, the stages' entries.
-        if self._staged:
+        # driver command, the compiled observation, the stages' entries; after
+        # a period (histories) also the bounds check of every env (kernel.bound,
+        # inside the observation's kernel when no stage writes entries after it).
+        # Returns the number of envs whose observation left the space (0 at reset).
+        staged = self._staged
+        if staged:
             self.stages.sense_and_drive(self, rows, reset=not histories)
         if self._open_loop:
             self._fronts_kernel(
                 rows, self.steps, self.dt, self.streams, self.scalars, kernel.SCALARS.front_raw
             )
-        self._observe_kernel(
+        flagged = self._observe_kernel(
             rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
-            self.options, self._sensed, histories,
+            self.options, self._sensed, histories, self._limits, histories and not staged,
         )  # fmt: skip
-        if self._staged:
+        if staged:
             self.stages.write_observation(self, rows)
+            if histories:
+                flagged = self._bound(self.obs, self._limits, self.info)
+        return flagged
 
     def _record_traces(self) -> None:
         tr = self.traces

@@ -70,7 +70,7 @@ class InfoLayout:
         all_names = names(kernel.INFO) + stage_names
         columns = {name: i for i, name in enumerate(all_names)}
         pair_names = tuple(name for pair in PAIRS.values() for name in pair)
-        bools = ("action_clipped", *stage_bools)
+        bools = (*(name for name in kernel.INFO_BOOLS if name not in pair_names), *stage_bools)
         floats = tuple(name for name in all_names if name not in (*bools, *pair_names))
         return cls(
             names=all_names,

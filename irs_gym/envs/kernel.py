@@ -9,7 +9,9 @@ the stages (if any), :func:`observe` forms the next observation: the
 measured yaw rate (the true one, or a sensor stage's estimate, plus the
 episode's noise), the coming period's front command (the open-loop driver's,
 evaluated from the episode's stream, or a driver stage's, saturated at the
-front limit), the scaled error and the histories.
+front limit), the scaled error and the histories. Once the stages have
+written their entries too, :func:`bound` flags (``diverged``) and clips
+into the observation space every observation that left it.
 
 Records, not positional arrays: the kernels take the env's arrays as one
 :class:`EnvArrays`, the plant's as its
@@ -56,6 +58,7 @@ __all__ = [
     "EnvArrays",
     "KernelOptions",
     "begin",
+    "bound",
     "finish",
     "observe",
 ]
@@ -109,11 +112,12 @@ INFO = columns(
         "rear_saturated",
         "front_rate_limited",
         "rear_rate_limited",
+        "diverged",  # 1.0 where the observation left the observation space (:func:`bound`)
     ),
 )
 """The info rows every env writes, in order (the stages' follow)."""
 
-INFO_BOOLS: tuple[str, ...] = ("action_clipped", "front_saturated", "rear_saturated")
+INFO_BOOLS: tuple[str, ...] = ("action_clipped", "diverged", "front_saturated", "rear_saturated")
 """The :data:`INFO` entries that are flags."""
 
 OPTION_INTS = columns(
@@ -315,7 +319,9 @@ def observe(
     options: KernelOptions,
     sensor_stage: bool,
     histories: bool,
-) -> None:
+    bounds: NDArray,
+    check: bool,
+) -> int:
     """Form the observation of the listed envs (after a period, or at reset): the one place.
 
     Parameters
@@ -341,6 +347,17 @@ def observe(
         saturated here.
     histories : bool
         Move the observation histories on (False at reset, where they are zero).
+    bounds : ndarray, shape (2, size)
+        The observation space's ``low`` and ``high`` (:func:`bound`).
+    check : bool
+        Then :func:`bound` every env's observation (all envs, not only
+        ``rows``; after a period when no stage writes observation entries).
+
+    Returns
+    -------
+    int
+        With ``check``, the number of envs whose observation left the
+        bounds (flagged and clipped); else 0.
     """
     oi, of = options.ints, options.floats
     noise_std, limit = of[OPTION_FLOATS.noise_std], of[OPTION_FLOATS.front_limit]
@@ -379,3 +396,50 @@ def observe(
         obs[e, SIGNALS.speed] = s[e, SCALARS.speed]
         s[e, SCALARS.front] = front
         env.info[INFO.yaw_rate_measured, e] = measured
+    if check:
+        return bound(obs, bounds, env.info)
+    return 0
+
+
+@numba.njit(cache=True)
+def bound(obs: NDArray, bounds: NDArray, info: NDArray) -> int:
+    """Flag and clip every observation outside ``[low, high]`` (the observation space).
+
+    An env whose observation has an entry below ``low``, above ``high`` or
+    NaN gets ``info[INFO.diverged] = 1`` (the others 0), and those entries
+    are clipped: to ``low`` or ``high``, a NaN to 0 clipped into the
+    bounds. The comparison is in float64 against the float32 bounds, so the
+    float32 cast of a kept or clipped observation is inside the space.
+
+    Parameters
+    ----------
+    obs : ndarray, shape (n_envs, size)
+        The observations (clipped in place).
+    bounds : ndarray, shape (2, size)
+        The observation space's ``low`` and ``high`` (float32 values, as
+        float64).
+    info : ndarray, shape (entries, n_envs)
+        The info rows (the ``diverged`` row is written).
+
+    Returns
+    -------
+    int
+        Number of envs flagged (0: nothing was clipped).
+    """
+    low, high = bounds[0], bounds[1]
+    flagged = 0
+    for e in range(obs.shape[0]):
+        out = False
+        for j in range(obs.shape[1]):
+            x = obs[e, j]
+            if not (low[j] <= x <= high[j]):  # (NaN too)
+                out = True
+                if x > high[j]:
+                    obs[e, j] = high[j]
+                elif x < low[j]:
+                    obs[e, j] = low[j]
+                else:
+                    obs[e, j] = min(max(0.0, low[j]), high[j])
+        info[INFO.diverged, e] = 1.0 if out else 0.0
+        flagged += out
+    return flagged

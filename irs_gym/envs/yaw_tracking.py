@@ -128,8 +128,16 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Episode end
 
-    No termination by default. With ``sideslip_limit`` set, the episode
-    terminates on the step the body sideslip ``|atan2(v, U)|`` exceeds it
+    An episode terminates on the step its observation leaves the
+    observation space (an entry outside the bounds above, or NaN: the
+    yaw rate past +-50 rad/s, say, on a car driven at its yaw resonance at
+    high speed): ``info["diverged"]`` is then ``True`` (``False`` on every
+    other step), and the observation returned is clipped into the space
+    (each entry out of its bounds onto the nearer bound, a NaN entry to 0),
+    so every observation is inside ``observation_space``; the reward is that
+    of the step, unchanged. Otherwise there is no termination by default.
+    With ``sideslip_limit`` set, the episode terminates on the step the body
+    sideslip ``|atan2(v, U)|`` exceeds it
     (the car spun out: with saturating tires at low friction or high speed
     the constant-speed model slides to sideslips it no longer describes),
     and that step's reward adds ``reward_spin = -sideslip_penalty *
@@ -152,9 +160,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``yaw_angle`` [rad], ``lateral_position`` [m], ``saturated`` (front,
     rear: bool array), ``rate_limited`` (front, rear: fraction of the
     period's plant steps), ``action_clipped``, ``action_clipped_fraction``,
-    ``reward_tracking``, ``reward_effort``, ``reward_rate``; with a
-    ``sideslip_limit`` also ``sideslip`` (signed ``atan2(v, U)``) [rad],
-    ``spun`` (bool) and ``reward_spin``. States are at the end of the
+    ``reward_tracking``, ``reward_effort``, ``reward_rate``, ``diverged``
+    (bool: the observation left the observation space and was clipped, see
+    Episode end); with a ``sideslip_limit`` also ``sideslip`` (signed
+    ``atan2(v, U)``) [rad], ``spun`` (bool) and ``reward_spin``. States are at the end of the
     period; at reset commands and reward terms are 0.
 
     ## Options (``gymnasium.make(id, **options)``)

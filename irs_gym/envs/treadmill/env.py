@@ -140,8 +140,11 @@ class TreadmillEnv(YawTrackingEnv):
 
     ## Episode end
 
-    Termination when any corner of the car's footprint leaves the belt.
-    Truncation as ``IRS/YawTracking-v1`` (``episode_length``).
+    Termination when any corner of the car's footprint leaves the belt, or,
+    as in ``IRS/YawTracking-v1``, when the observation (the treadmill's
+    entries included) leaves the observation space: ``info["diverged"]``,
+    and the observation is clipped into the space. Truncation as
+    ``IRS/YawTracking-v1`` (``episode_length``).
 
     ## Info
 
