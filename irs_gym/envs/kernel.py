@@ -408,8 +408,10 @@ def bound(obs: NDArray, bounds: NDArray, info: NDArray) -> int:
     An env whose observation has an entry below ``low``, above ``high`` or
     NaN gets ``info[INFO.diverged] = 1`` (the others 0), and those entries
     are clipped: to ``low`` or ``high``, a NaN to 0 clipped into the
-    bounds. The comparison is in float64 against the float32 bounds, so the
-    float32 cast of a kept or clipped observation is inside the space.
+    bounds. Each entry is compared as the env returns it, cast to float32
+    (as ``Box.contains`` does), so exactly the observations outside the
+    space are flagged, and the float32 cast of every observation after the
+    call is inside it.
 
     Parameters
     ----------
@@ -431,7 +433,7 @@ def bound(obs: NDArray, bounds: NDArray, info: NDArray) -> int:
     for e in range(obs.shape[0]):
         out = False
         for j in range(obs.shape[1]):
-            x = obs[e, j]
+            x = np.float32(obs[e, j])  # (beyond float32's range: +-inf)
             if not (low[j] <= x <= high[j]):  # (NaN too)
                 out = True
                 if x > high[j]:

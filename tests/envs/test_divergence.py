@@ -198,3 +198,15 @@ def test_normal_episodes_never_diverge_and_the_check_changes_nothing(policy):
                     break
             runs.append(np.concatenate(run))
         np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_the_check_compares_the_float32_observation_as_the_space_does():
+    # 3.6 as float64 is above float32(3.6), the space's bound, but it is returned as float32.
+    high = np.float32(3.6)
+    assert float(high) < 3.6
+    obs = np.array([[3.6], [3.7], [1e39]])
+    info = np.zeros((len(kernel.INFO), 3))
+    assert kernel.bound(obs, np.array([[0.0], [float(high)]]), info) == 2
+    np.testing.assert_array_equal(info[kernel.INFO.diverged], [0.0, 1.0, 1.0])
+    assert obs[0, 0] == 3.6
+    assert obs[1, 0] == obs[2, 0] == float(high)
