@@ -65,8 +65,12 @@ def test_the_bound_kernel_flags_and_clips_only_envs_outside_the_bounds():
     np.testing.assert_array_equal(info[kernel.INFO.diverged], 0.0)
 
 
-def test_the_nominal_car_at_top_speed_driven_at_its_resonance_terminates_flagged():
-    env = gym.make(ENV_ID, speed=TOP_SPEED)
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"sensor_arm": True, "history": 3}],  # (a sensor stage: the check after the stages)
+)
+def test_the_nominal_car_at_top_speed_driven_at_its_resonance_terminates_flagged(options):
+    env = gym.make(ENV_ID, speed=TOP_SPEED, **options)
     obs, info = env.reset(seed=0)
     assert info["diverged"] is False
     action = bang_bang(resonance(env), env.unwrapped.config.control_period)
@@ -84,6 +88,7 @@ def test_the_nominal_car_at_top_speed_driven_at_its_resonance_terminates_flagged
     assert abs(info["yaw_rate"]) > YAW_RATE_BOUND
     assert abs(obs[0]) == YAW_RATE_BOUND
     # off resonance the same commands stay inside (the frequency matters, not the speed alone)
+    assert env.unwrapped.core.stages.active == bool(options)
     env.reset(seed=0)
     off = bang_bang(3.0 * resonance(env), env.unwrapped.config.control_period)
     for k in range(1000):
