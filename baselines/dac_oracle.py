@@ -17,7 +17,7 @@ observation; on the nominal car at its design speed it is ``"dac"`` to the bit.
 Designs are cached by (car factors, speed, design settings) for the process,
 so the cars of an evaluation grid are designed once each. Should a car admit
 no design (an infeasible or unstable one), that episode runs the nominal
-design and :attr:`DACOraclePolicy.fallbacks` counts it (a warning says so).
+design and ``DACOraclePolicy.fallbacks`` counts it (a warning says so).
 A treadmill speed profile that changes the speed within an episode is not
 followed: the design is made at the episode's first speed.
 
@@ -154,7 +154,7 @@ class DACOraclePolicy(Policy):
                              self.observer_bandwidth)  # fmt: skip
 
     def design_for(self, privileged: ArrayLike) -> int:
-        """Return the index in :attr:`designs` of the design for one ``"privileged"`` row.
+        """Return the index in ``designs`` of the design for one ``"privileged"`` row.
 
         Parameters
         ----------
@@ -164,7 +164,7 @@ class DACOraclePolicy(Policy):
         Returns
         -------
         int
-            Index into :attr:`designs` (designed on first use).
+            Index into ``designs`` (designed on first use).
         """
         row = np.asarray(privileged, dtype=np.float64)
         factors = tuple(row[:_CARS].tolist())

@@ -1,4 +1,4 @@
-"""The student's run folder, as irs-train writes one (:func:`write_student_run`).
+"""The student's run folder, as irs-train writes one (:func:`.distill_run.write_student_run`).
 
 A PPO ``MlpPolicy`` on the student's env: ``model.zip`` and ``vecnormalize.pkl``,
 the files that load with no code run
