@@ -64,10 +64,21 @@ from irs_gym.observation import SIGNALS, ObservationLayout
 from irs_gym.validation import ParameterError, check_size
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["YAW_RATE_BOUND", "YawTrackingCore", "build_stages", "yaw_rate_scale"]
+__all__ = [
+    "DIVERGED_PENALTY",
+    "YAW_RATE_BOUND",
+    "YawTrackingCore",
+    "build_stages",
+    "yaw_rate_scale",
+]
 
 MAX_ENVS = 65536
 """Most envs one core (a native vector env) simulates; more raise before allocating."""
+
+DIVERGED_PENALTY = 10.0
+"""Reward per control step left [-] on the step an episode diverges (``reward_diverged``):
+as the sideslip rule's default ``sideslip_penalty``, ending an episode early never pays for
+a policy whose tracking cost is below 10 per step."""
 
 YAW_RATE_BOUND = 50.0
 """Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
@@ -267,6 +278,7 @@ class YawTrackingCore:
         # (kernel.bound), and the info row of its flag.
         self._limits = np.array(self.observation_bounds, np.float64)
         self._diverged = self.info_columns["diverged"]
+        self._reward_diverged = self.info_columns["reward_diverged"]
         # The kernels, compiled once for this core's argument types (dynamics.compiled).
         plant, ref, opt = self.plant.arrays, self.reference.arrays, self.options
         self._begin = bind(kernel.begin, np.zeros(n), self.arrays, plant, opt)
@@ -543,6 +555,10 @@ class YawTrackingCore:
             # (rare) an observation left the space: clipped into it, and its episode ends
             diverged = self.info[self._diverged] != 0.0
             terminated = diverged if terminated is None else terminated | diverged
+            # Ending an episode by divergence never pays: the steps left cost DIVERGED_PENALTY each.
+            penalty = -DIVERGED_PENALTY * (self.max_steps - self.steps[diverged])
+            self.reward[diverged] += penalty
+            self.info[self._reward_diverged, diverged] = penalty
         if self.keep_traces:
             self._record_traces()
         return terminated

@@ -107,6 +107,7 @@ INFO = columns(
         "reward_tracking",
         "reward_effort",
         "reward_rate",
+        "reward_diverged",  # the diverged step's penalty (core: DIVERGED_PENALTY), else 0
         "action_clipped",
         "front_saturated",
         "rear_saturated",
@@ -302,6 +303,7 @@ def finish(
         info[INFO.reward_tracking, e] = track
         info[INFO.reward_effort, e] = effort
         info[INFO.reward_rate, e] = rate
+        info[INFO.reward_diverged, e] = 0.0
         info[INFO.action_clipped, e] = clipped
         info[INFO.front_saturated, e] = s[e, SCALARS.front_saturated]
         info[INFO.rear_saturated, e] = flags[e, PLANT_FLAGS.rear_saturated]

@@ -105,7 +105,8 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         reward = -[(e / error_scale)^2 + w_u u^2 + w_du (u - u_prev)^2]
 
     (plus ``reward_spin`` on the step the car spins out when a
-    ``sideslip_limit`` is set, see Episode end).
+    ``sideslip_limit`` is set, and ``reward_diverged`` on the step the
+    observation leaves the observation space, see Episode end).
 
     Defaults ``error_scale = 0.05``, ``w_u = 0.01``, ``w_du = 0.1``: an
     error of 5 % of the full-command yaw rate costs 1 per step. The terms
@@ -134,8 +135,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     high speed): ``info["diverged"]`` is then ``True`` (``False`` on every
     other step), and the observation returned is clipped into the space
     (each entry out of its bounds onto the nearer bound, a NaN entry to 0),
-    so every observation is inside ``observation_space``; the reward is that
-    of the step, unchanged. Otherwise there is no termination by default.
+    so every observation is inside ``observation_space``; that step's reward
+    adds ``reward_diverged = -10 * steps_left`` (``core.DIVERGED_PENALTY``), so
+    ending an episode this way never pays for a policy whose tracking cost is
+    below 10 per step. Otherwise there is no termination by default.
     With ``sideslip_limit`` set, the episode terminates on the step the body
     sideslip ``|atan2(v, U)|`` exceeds it
     (the car spun out: with saturating tires at low friction or high speed
@@ -162,9 +165,10 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     period's plant steps), ``action_clipped``, ``action_clipped_fraction``,
     ``reward_tracking``, ``reward_effort``, ``reward_rate``, ``diverged``
     (bool: the observation left the observation space and was clipped, see
-    Episode end); with a ``sideslip_limit`` also ``sideslip`` (signed
-    ``atan2(v, U)``) [rad], ``spun`` (bool) and ``reward_spin``. States are at the end of the
-    period; at reset commands and reward terms are 0.
+    Episode end), ``reward_diverged`` (0 unless it diverged); with a
+    ``sideslip_limit`` also ``sideslip`` (signed ``atan2(v, U)``) [rad], ``spun``
+    (bool) and ``reward_spin``. States are at the end of the period; at reset commands
+    and reward terms are 0.
 
     ## Options (``gymnasium.make(id, **options)``)
 

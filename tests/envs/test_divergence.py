@@ -21,7 +21,7 @@ import baselines
 import irs_gym  # noqa: F401  (registration)
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.envs import kernel
-from irs_gym.envs.core import YAW_RATE_BOUND
+from irs_gym.envs.core import DIVERGED_PENALTY, YAW_RATE_BOUND
 
 ENV_ID = "IRS/YawTracking-v1"
 TOP_SPEED = 100.0
@@ -82,8 +82,14 @@ def test_the_nominal_car_at_top_speed_driven_at_its_resonance_terminates_flagged
         assert info["diverged"] is terminated
         if terminated:
             break
+        assert info["reward_diverged"] == 0.0
     assert terminated, "the resonance did not leave the space"
     assert not truncated
+    # ending the episode early never pays: the steps left cost DIVERGED_PENALTY each
+    steps_left = 1000 - (k + 1)
+    assert info["reward_diverged"] == -DIVERGED_PENALTY * steps_left
+    terms = info["reward_tracking"] + info["reward_effort"] + info["reward_rate"]
+    assert reward == pytest.approx(terms + info["reward_diverged"], rel=1e-12)
     # the true yaw rate is past the bound; the observed one is clipped onto it
     assert abs(info["yaw_rate"]) > YAW_RATE_BOUND
     assert abs(obs[0]) == YAW_RATE_BOUND

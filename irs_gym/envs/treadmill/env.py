@@ -143,7 +143,8 @@ class TreadmillEnv(YawTrackingEnv):
     Termination when any corner of the car's footprint leaves the belt, or,
     as in ``IRS/YawTracking-v1``, when the observation (the treadmill's
     entries included) leaves the observation space: ``info["diverged"]``,
-    and the observation is clipped into the space. Truncation as
+    the observation clipped into the space and ``reward_diverged = -10 *
+    steps_left`` added to that step's reward. Truncation as
     ``IRS/YawTracking-v1`` (``episode_length``).
 
     ## Info
