@@ -1,8 +1,12 @@
-"""Publish a quick-benchmark run: its report into the docs, its lead table into the README.
+"""Publish a benchmark run (quick or full): its report into the docs, its lead table in the README.
 
-Run from the repository root after ``time irs-bench``::
+Run from the repository root after ``time irs-bench`` (or ``time irs-bench --full``)::
 
     python docs/publish_benchmark.py irs_bench_output --wall "5 min 12 s"
+    python docs/publish_benchmark.py irs_bench_output/full --wall "1 h 5 min" \
+        --machine "a 2-core machine (no GPU) that also ran the test suite"
+
+The README's section says which preset it was (from the report's title).
 
 It copies ``report.md`` and ``figures/`` of the run folder into
 ``docs/benchmark/latest/`` (replacing what was there) and rewrites the README's
@@ -25,6 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 LATEST = ROOT / "docs" / "benchmark" / "latest"
 README = ROOT / "README.md"
 START, END = "<!-- results:start -->", "<!-- results:end -->"
+IDLE_MACHINE = "an idle 2-core machine (no GPU)"
+"""What the README says the benchmark ran on, unless ``--machine`` says otherwise."""
 LEAD_HEADING = "## Result: controller x plant condition"
 VERDICT_HEADING = "### Verdict (generated from the numbers above)"
 CHECKS_HEADING = "### Protocol checks"
@@ -54,7 +60,9 @@ def section(report: str, heading: str) -> str:
     return "\n".join(lines[first:last]).strip()
 
 
-def results_section(report: str, command: str, wall: str, commit: str) -> str:
+def results_section(
+    report: str, command: str, wall: str, commit: str, machine: str = IDLE_MACHINE
+) -> str:
     """Build the README's results section from the report.
 
     Parameters
@@ -67,21 +75,26 @@ def results_section(report: str, command: str, wall: str, commit: str) -> str:
         Its wall time, as measured by ``time``.
     commit : str
         The git commit it ran.
+    machine : str, optional
+        The machine it ran on and what else ran there ("an idle 2-core
+        machine (no GPU)").
 
     Returns
     -------
     str
         Markdown, between the two markers.
     """
+    title = re.match(r"# irs-gym benchmark \((\w+)", report)
+    preset = "full" if title is not None and title.group(1) == "full" else "quick"
     lead = section(report, LEAD_HEADING)
     verdict = section(report, VERDICT_HEADING)
     checks = section(report, CHECKS_HEADING)
     return "\n".join(
         [
             START,
-            "## Results: the quick benchmark",
+            f"## Results: the {preset} benchmark",
             "",
-            f"`{command}` on an idle 2-core machine (no GPU) took {wall} wall, at git commit "
+            f"`{command}` on {machine} took {wall} wall, at git commit "
             f"`{commit[:10]}`. Its lead table, verdict and protocol checks, copied from the report "
             "([`docs/benchmark/latest/report.md`](docs/benchmark/latest/report.md), with its "
             "figures, every cell and the settings):",
@@ -105,6 +118,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="the irs-bench output folder")
     parser.add_argument("--wall", required=True, help='the wall time `time` gave ("5 min 12 s")')
+    parser.add_argument(
+        "--machine",
+        default=IDLE_MACHINE,
+        help=f'the machine and what else ran on it (default "{IDLE_MACHINE}")',
+    )
     args = parser.parse_args(argv)
     report_path = args.run / "report.md"
     if not report_path.is_file():
@@ -119,7 +137,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"README.md has no {START} ... {END} section to replace")
     head, rest = readme.split(START, 1)
     tail = rest.split(END, 1)[1]
-    new_readme = head + results_section(report, bench["command"], args.wall, commit.group(1)) + tail
+    new_readme = (
+        head
+        + results_section(report, bench["command"], args.wall, commit.group(1), args.machine)
+        + tail
+    )
     if LATEST.exists():
         shutil.rmtree(LATEST)
     (LATEST / "figures").mkdir(parents=True)

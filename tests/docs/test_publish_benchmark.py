@@ -77,3 +77,27 @@ def test_publish_rewrites_only_the_results_section(tmp_path, monkeypatch) -> Non
 def test_publish_names_a_missing_section(tmp_path) -> None:
     with pytest.raises(SystemExit, match="no section '### Protocol checks'"):
         publish_benchmark.section("# a\n## b\n", publish_benchmark.CHECKS_HEADING)
+
+
+def test_the_results_section_names_the_preset_and_the_machine() -> None:
+    report = "\n".join(
+        [
+            "# irs-gym benchmark (full, multi-seed)",
+            publish_benchmark.LEAD_HEADING,
+            "| a |",
+            publish_benchmark.VERDICT_HEADING,
+            "v",
+            publish_benchmark.CHECKS_HEADING,
+            "c",
+        ]
+    )
+    text = publish_benchmark.results_section(
+        report, "irs-bench --full", "1 h", "0123456789ab", "a busy machine"
+    )
+    assert "## Results: the full benchmark" in text
+    assert "`irs-bench --full` on a busy machine took 1 h wall" in text
+    quick = publish_benchmark.results_section(
+        report.replace("(full, multi-seed)", "(quick)"), "irs-bench", "5 min", "0123456789ab"
+    )
+    assert "## Results: the quick benchmark" in quick
+    assert f"on {publish_benchmark.IDLE_MACHINE} took" in quick
