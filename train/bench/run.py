@@ -36,7 +36,7 @@ run's evaluation as soon as it has trained, the studies; the results are put
 together in a fixed order, so two runs of the same command write the same
 tables. Ctrl-C, SIGTERM or SIGHUP stop every worker (a training in progress
 saves its model and records itself ``interrupted``; a worker still alive
-after :data:`WORKER_STOP_S` is killed) and the command ends; a worker whose
+after :data:`train.sweep.workers.WORKER_STOP_S` is killed) and the command ends; a worker whose
 parent dies without that (SIGKILL) gets SIGTERM from the kernel (Linux).
 
 ``--full`` runs the same protocol with every algorithm (PPO, SAC, TD3, A2C,
@@ -55,12 +55,8 @@ on :mod:`train.sweep.run`).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import multiprocessing as mp
-import os
-import signal
-import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -70,17 +66,11 @@ from irs_gym.validation import ParameterError
 from train.bench.config import BenchConfig, TrainJob, quick_config
 from train.common.cli import status
 from train.common.files import write_json, yaml_safe
-from train.common.signals import INTERRUPT_SIGNALS, Terminated
 from train.sweep.spec import AlgorithmEntry, Resources, SweepSpec
+from train.sweep.workers import init_worker, run_task, stop_workers
 from train.training.runs import is_run_dir, lock_run_folder, read_run_config, run_totals
 
 __all__ = ["run_bench", "spec_from_bench"]
-
-
-WORKER_STOP_S = 20.0
-"""Seconds a stopped worker has to end (a training saves its model) before it is killed."""
-
-_task_running = False  # in a worker: whether a task is running (its signals interrupt it)
 
 
 def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
@@ -183,83 +173,6 @@ def _chunks(items: list[str], n: int) -> list[list[str]]:
     return [c for c in (items[i::n] for i in range(n)) if c]
 
 
-def _cpu_timed(fn: Any, *args: Any) -> tuple[Any, float]:
-    # A pool task's result and the CPU time [s] its worker spent on it. An
-    # interrupt (the pool being stopped) ends the task as Ctrl-C would (a
-    # training saves), then the worker process.
-    global _task_running
-    _task_running = True
-    try:
-        start = time.process_time()
-        result = fn(*args)
-        return result, time.process_time() - start
-    except KeyboardInterrupt as exc:
-        _exit_worker(getattr(exc, "signum", signal.SIGINT))
-        raise  # pragma: no cover - _exit_worker does not return
-    finally:
-        _task_running = False
-
-
-def _exit_worker(signum: int) -> None:
-    with contextlib.suppress(Exception):
-        sys.stdout.flush()
-        sys.stderr.flush()
-    os._exit(128 + int(signum))
-
-
-def _worker_signal(signum: int, frame: Any) -> None:
-    # In a worker: interrupt the running task, or end an idle worker at once.
-    if _task_running:
-        raise Terminated(signum)
-    _exit_worker(signum)
-
-
-def _end_with_parent() -> None:
-    # Linux: SIGTERM when the parent dies, however it dies (SIGKILL too).
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    with contextlib.suppress(OSError, AttributeError):
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM))
-        if os.getppid() == 1:  # the parent died before this line
-            _exit_worker(signal.SIGTERM)
-
-
-def _stop_workers(pool: ProcessPoolExecutor) -> None:
-    # Cancel what has not started and end every worker: SIGTERM (a training
-    # saves and ends), SIGKILL for one still alive after WORKER_STOP_S.
-    pool.shutdown(wait=False, cancel_futures=True)
-    workers = mp.active_children()
-    for proc in workers:
-        with contextlib.suppress(OSError):
-            proc.terminate()
-    deadline = time.monotonic() + WORKER_STOP_S
-    for proc in workers:
-        proc.join(max(0.0, deadline - time.monotonic()))
-        if proc.is_alive():
-            proc.kill()
-            proc.join(5.0)
-
-
-def _one_thread_per_worker() -> None:
-    # Every worker owns one core: torch's and the BLAS's own thread pools
-    # would only fight the other worker (a batch of 20 observations through a
-    # 64-unit MLP gains nothing from a second thread, and loses a lot when
-    # the other core is busy).
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    torch.set_num_threads(1)
-    threadpool_limits(1)
-    # Ctrl-C in the terminal reaches every worker, SIGTERM comes from the parent
-    # stopping the pool (or from the kernel when the parent died).
-    for sig in INTERRUPT_SIGNALS:
-        signal.signal(sig, _worker_signal)
-    _end_with_parent()
-
-
 def run_bench(config: BenchConfig | None = None) -> Path:
     """Run the benchmark and write its report.
 
@@ -297,12 +210,12 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     timings: dict[str, float] = {}
     cpu: dict[str, float] = {}
     pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=_one_thread_per_worker
+        max_workers=workers, mp_context=ctx, initializer=init_worker
     )
     try:
 
         def submit(kind: str, name: str, fn: Any, *args: Any) -> None:
-            tasks[pool.submit(_cpu_timed, fn, *args)] = (kind, name)
+            tasks[pool.submit(run_task, fn, *args)] = (kind, name)
 
         for job in config.jobs:
             submit("train", job.label, _train_task, config, job)
@@ -332,7 +245,7 @@ def run_bench(config: BenchConfig | None = None) -> Path:
             bar.set_postfix_str(", ".join(running)[:60])
         bar.close()
     except BaseException:  # Ctrl-C, SIGTERM, SIGHUP, a failed task: no worker outlives us
-        _stop_workers(pool)
+        stop_workers(pool)
         raise
     pool.shutdown(wait=True)
     timings["work_s"] = time.perf_counter() - t_start

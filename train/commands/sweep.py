@@ -71,10 +71,14 @@ def build_parser() -> ArgumentParser:
     g.add_argument("--max-retries", type=int, metavar="N", help="extra attempts of a failing cell")
     r = p.add_argument_group("where the cells run")
     r.add_argument(
-        "--backend", default="auto", choices=BACKENDS, help="auto (default): Ray if installed"
+        "--backend", default="auto", choices=BACKENDS,
+        help="auto (default): Ray if installed; pool: --num-cpus processes here"
     )
     r.add_argument("--address", help="Ray cluster: auto, host:port or ray://host:port")
-    r.add_argument("--num-cpus", type=int, help="CPUs of a local Ray (default: all)")
+    r.add_argument(
+        "--num-cpus", type=int,
+        help="CPUs of a local Ray, processes of --backend pool (default: all)",
+    )  # fmt: skip
     r.add_argument("--num-gpus", type=int, help="GPUs of a local Ray (default: detected)")
     r.add_argument(
         "--code", default="auto", choices=CODE_MODES, help="how Ray workers get the project code"

@@ -16,6 +16,16 @@ and offer the same three calls to the scheduler (:mod:`train.sweep.schedule`):
     (``code="upload"``; ``"auto"``: upload when joining a cluster from a
     source checkout). Ray's own task retries are off: the scheduler retries,
     so a worker that dies counts as a failed attempt like a cell that raises.
+:class:`PoolBackend`
+    No Ray: a pool of ``jobs`` worker processes on this machine (spawned,
+    one torch thread each). A cell takes as many slots as the CPUs it asks
+    for (``ceil(num_cpus)``, at least 1: a training cell asking 2 CPUs takes
+    2 of the ``jobs``), cells start in the order they were submitted, and
+    one that does not fit waits for slots to free. Ctrl-C, SIGTERM and
+    SIGHUP stop every worker (a training in progress saves and records
+    itself ``interrupted``) and no worker outlives the sweep
+    (:mod:`train.sweep.workers`); a worker that dies counts as a failed
+    attempt and the pool is started afresh.
 :class:`LocalBackend`
     No Ray: each ``wait`` runs the next submitted cell here, to completion.
 """
@@ -25,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import itertools
+import math
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -33,7 +44,7 @@ from irs_gym.validation import ParameterError
 from train.common.versions import PROJECT_ROOT
 from train.sweep.cells import Cell, execute_cell
 
-__all__ = ["CODE_MODES", "LocalBackend", "RayBackend", "ray_available"]
+__all__ = ["CODE_MODES", "LocalBackend", "PoolBackend", "RayBackend", "ray_available"]
 
 CODE_MODES = ("auto", "upload", "installed")
 """How Ray workers get the project code."""
@@ -128,6 +139,166 @@ class LocalBackend:
     def shutdown(self) -> None:
         """Nothing to stop."""
         self._queue.clear()
+
+
+def _crash_outcome(exc: BaseException) -> dict[str, Any]:
+    # The outcome of an attempt whose worker died or could not return.
+    text = str(exc).strip().splitlines()
+    return {
+        "status": "error",
+        "error": f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": "),
+        "traceback": str(exc),
+        "wall_s": float("nan"),
+        "host": None,
+        "crashed": True,
+    }
+
+
+class PoolBackend:
+    """Run cells in a pool of worker processes on this machine.
+
+    Parameters
+    ----------
+    root : str
+        Output folder.
+    invocation : str
+        Id of this sweep invocation.
+    jobs : int
+        Worker processes, and the CPU slots the cells share [-], at least 1.
+
+    Attributes
+    ----------
+    cpu_s : dict
+        Cell id -> CPU time [s] its worker spent on its last attempt.
+    """
+
+    name = "pool"
+
+    def __init__(self, root: str, invocation: str, jobs: int) -> None:
+        from train.common.cli import check_count
+        from train.sweep.spec import MAX_CELL_RESOURCES
+
+        self.root = root
+        self.invocation = invocation
+        self.jobs = check_count(jobs, "jobs", MAX_CELL_RESOURCES, 1)
+        self.notes: list[str] = []
+        self.cpu_s: dict[str, float] = {}
+        self._ids = itertools.count()
+        self._queue: deque[tuple[int, Cell, int]] = deque()
+        self._running: dict[int, tuple[Any, Cell, int]] = {}
+        self._gpu = _cuda_available()
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> Any:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        from train.sweep.workers import init_worker
+
+        return ProcessPoolExecutor(
+            max_workers=self.jobs, mp_context=mp.get_context("spawn"), initializer=init_worker
+        )
+
+    def describe(self) -> str:
+        """One line: where the cells run."""
+        return f"in a pool of {self.jobs} worker process(es) on this machine"
+
+    def device(self, cell: Cell) -> str:
+        """Torch device of a cell: ``cuda`` if it asks for a GPU and one is visible."""
+        return "cuda" if cell.resources.num_gpus > 0 and self._gpu else "cpu"
+
+    def slots(self, cell: Cell) -> int:
+        """CPU slots a cell takes: ``ceil(num_cpus)``, at least 1."""
+        return max(1, math.ceil(cell.resources.num_cpus))
+
+    def check(self, cells: Sequence[Cell]) -> None:
+        """Refuse cells the pool can never run (more CPUs than it has processes).
+
+        Raises
+        ------
+        ParameterError
+            If a cell asks for more CPUs than ``jobs``.
+        """
+        for cell in cells:
+            if self.slots(cell) > self.jobs:
+                raise ParameterError(
+                    f"cell {cell.id} asks for {cell.resources.num_cpus:g} CPUs, the pool has "
+                    f"{self.jobs} processes: lower its num_cpus or give more jobs"
+                )
+
+    def submit(self, cell: Cell, attempt: int) -> int:
+        """Queue a cell (it starts when slots are free); returns its handle."""
+        handle = next(self._ids)
+        self._queue.append((handle, cell, attempt))
+        self._start()
+        return handle
+
+    def _free(self) -> int:
+        return self.jobs - sum(self.slots(cell) for _, cell, _ in self._running.values())
+
+    def _start(self) -> None:
+        # Start queued cells in submission order while the first one fits.
+        from train.sweep.workers import run_task
+
+        while self._queue and min(self.slots(self._queue[0][1]), self.jobs) <= self._free():
+            handle, cell, attempt = self._queue.popleft()
+            args = (cell, self.root, self.invocation, attempt, self.device(cell))
+            future = self._pool.submit(run_task, execute_cell, *args)
+            self._running[handle] = (future, cell, attempt)
+
+    def wait(self, handles: Sequence[int], timeout: float) -> list[tuple[int, dict[str, Any]]]:
+        """Return the cells that ended within ``timeout`` [s], with their outcomes."""
+        from concurrent.futures import FIRST_COMPLETED
+        from concurrent.futures import wait as wait_futures
+        from concurrent.futures.process import BrokenProcessPool
+
+        if not self._running:
+            return []
+        by_future = {future: handle for handle, (future, _, _) in self._running.items()}
+        done, _ = wait_futures(list(by_future), timeout=timeout, return_when=FIRST_COMPLETED)
+        out = []
+        broken = False
+        for future in sorted(done, key=lambda f: by_future[f]):
+            handle = by_future[future]
+            _, cell, _ = self._running.pop(handle)
+            try:
+                outcome, cpu = future.result()
+                self.cpu_s[cell.id] = cpu
+            except BrokenProcessPool as exc:
+                broken = True
+                outcome = _crash_outcome(exc)
+            except Exception as exc:  # the result could not come back (pickling...)
+                outcome = _crash_outcome(exc)
+            out.append((handle, outcome))
+        if broken:  # a worker died: every attempt of that pool is lost; start afresh
+            from train.sweep.workers import stop_workers
+
+            lost = RuntimeError("the worker pool broke")
+            out += [(handle, _crash_outcome(lost)) for handle in self._running]
+            self._running.clear()
+            stop_workers(self._pool)
+            self._pool = self._new_pool()
+        self._start()
+        return out
+
+    def cancel(self, handles: Sequence[int] = ()) -> None:
+        """Drop the queued cells and stop every worker (on interrupt); none is left alive."""
+        from train.sweep.workers import stop_workers
+
+        self._queue.clear()
+        self._running.clear()
+        stop_workers(self._pool)
+
+    def shutdown(self) -> None:
+        """Stop the pool (its workers end)."""
+        from train.sweep.workers import stop_workers
+
+        self._queue.clear()
+        if self._running:
+            self._running.clear()
+            stop_workers(self._pool)
+        else:
+            self._pool.shutdown(wait=True)
 
 
 class RayBackend:
@@ -265,15 +436,7 @@ class RayBackend:
                 outcome = ray.get(ref)
             except ray.exceptions.RayError as exc:
                 # The worker died (killed, out of memory, node lost) or Ray failed.
-                text = str(exc).strip().splitlines()
-                outcome = {
-                    "status": "error",
-                    "error": f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": "),
-                    "traceback": str(exc),
-                    "wall_s": float("nan"),
-                    "host": None,
-                    "crashed": True,
-                }
+                outcome = _crash_outcome(exc)
             out.append((ref, outcome))
         return out
 

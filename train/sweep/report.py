@@ -36,7 +36,7 @@ CELL_COLUMNS: dict[str, str] = {
     "device": "torch device it ran on",
     "host": "machine it ran on",
     "invocation": "irs-sweep invocation that recorded it",
-    "error": "last error of a failed cell (one line)",
+    "error": "last error of a failed cell, or why a blocked cell was skipped (one line)",
 }
 """Columns of ``cells.csv``."""
 
@@ -83,7 +83,9 @@ def cell_rows(
                 "device": record.get("device", "") if current else "",
                 "host": record.get("host", "") if current else "",
                 "invocation": record.get("invocation", "") if current else "",
-                "error": (record.get("error") or "") if current and state == "failed" else "",
+                "error": (record.get("error") or "")
+                if current and state in ("failed", "blocked")
+                else "",
             }
         )
     return rows

@@ -10,7 +10,10 @@ run, which waits for its training cell, and one per scripted baseline. The
 cells run as Ray tasks with their declared resources
 (:mod:`train.sweep.backends`, scheduled by
 :mod:`train.sweep.schedule`), or one after another in this process when Ray
-is not installed (``irs-gym[sweep]``) or ``--backend local`` is given.
+is not installed (``irs-gym[sweep]``) or ``--backend local`` is given, or
+in a pool of ``--num-cpus`` worker processes on this machine (``--backend
+pool``, what ``irs-bench`` uses: a cell takes as many processes as the CPUs
+it asks for).
 
 Every cell writes its run folder and its record atomically into the output
 folder (:mod:`train.sweep.store`). Running the same command again skips the
@@ -48,7 +51,7 @@ import yaml
 from irs_gym.validation import ParameterError
 from train.common.cli import check_count, status
 from train.common.files import atomic_write_text
-from train.sweep.backends import CODE_MODES, LocalBackend, RayBackend, ray_available
+from train.sweep.backends import CODE_MODES, LocalBackend, PoolBackend, RayBackend, ray_available
 from train.sweep.cells import TRAIN, Cell, expand_cells
 from train.sweep.load import load_spec
 from train.sweep.report import cell_rows, write_cells_csv, write_sweep_report
@@ -58,8 +61,8 @@ from train.sweep.store import SweepStore
 
 __all__ = ["BACKENDS", "DEFAULT_OUT_DIR", "BackendOptions", "SweepOutcome", "run_sweep"]
 
-BACKENDS = ("auto", "ray", "local")
-"""``--backend`` choices: Ray when installed, Ray, or in this process."""
+BACKENDS = ("auto", "ray", "local", "pool")
+"""``--backend`` choices: Ray when installed, Ray, in this process, or a local process pool."""
 
 DEFAULT_OUT_DIR = Path("runs") / "sweeps"
 """Parent of the default output folders (``runs/sweeps/<spec name>``)."""
@@ -152,6 +155,11 @@ class BackendOptions:
 
     def make(self, store: SweepStore, invocation: str) -> tuple[Any, str | None]:
         """Start the backend; returns it and a note for the user (or None)."""
+        if self.backend == "pool":
+            import os
+
+            jobs = self.num_cpus if self.num_cpus is not None else os.cpu_count() or 1
+            return PoolBackend(str(store.root), invocation, jobs), None
         if self.backend == "local" or (self.backend == "auto" and not ray_available()):
             note = (
                 "--backend local: running the cells one after another in this process"
@@ -199,11 +207,13 @@ def run_sweep(
     out : str or Path, optional
         Output folder (a path every Ray node sees); default ``runs/sweeps/<name>``.
     backend : str, optional
-        ``"auto"`` (Ray when installed), ``"ray"`` or ``"local"`` (this process).
+        ``"auto"`` (Ray when installed), ``"ray"``, ``"local"`` (this process) or
+        ``"pool"`` (``num_cpus`` worker processes here).
     address : str, optional
         Ray cluster to join (``"auto"``, ``"ray://host:port"``); None: a local Ray.
     num_cpus, num_gpus : int, optional
-        CPUs and GPUs of a local Ray (default: this machine's).
+        CPUs and GPUs of a local Ray, ``num_cpus`` the processes of the pool
+        (default: this machine's).
     code : str, optional
         How Ray workers get the project: ``"auto"``, ``"upload"``, ``"installed"``.
     force : bool, optional
@@ -304,7 +314,7 @@ def _run_cells(
         if note:
             say(f"irs-sweep: {note}")
             outcome.notes.append(note)
-        if isinstance(runner, RayBackend):
+        if isinstance(runner, RayBackend | PoolBackend):
             runner.check([c for c in cells if status_[c.id] == "pending"])
         where = runner.describe()
         say(f"irs-sweep: cells run {where}")

@@ -3,7 +3,8 @@
 :func:`schedule` submits every pending cell whose dependencies have
 finished, waits for outcomes, retries a cell that failed up to
 ``max_retries`` more times, records a cell that failed on every attempt
-(:func:`failed_record`) and skips the cells that need it. :class:`Progress`
+(:func:`failed_record`) and skips the cells that need it, each with a
+record that names the cell it needed (:func:`skipped_record`). :class:`Progress`
 shows the running, queued, finished and failed counts.
 """
 
@@ -17,7 +18,7 @@ from train.sweep.backends import LocalBackend
 from train.sweep.cells import Cell
 from train.sweep.store import SweepStore, now
 
-__all__ = ["POLL_S", "Progress", "failed_record", "schedule"]
+__all__ = ["POLL_S", "Progress", "failed_record", "schedule", "skipped_record"]
 
 POLL_S = 0.5
 """How long one wait for cell outcomes lasts [s]."""
@@ -114,6 +115,37 @@ def failed_record(
     }
 
 
+def skipped_record(cell: Cell, invocation: str, reason: str) -> dict[str, Any]:
+    """Return the record of a cell not run because a cell it needs failed.
+
+    Parameters
+    ----------
+    cell : Cell
+        The cell.
+    invocation : str
+        Id of the sweep invocation.
+    reason : str
+        Why (``"skipped: it needs train-..., which failed"``).
+
+    Returns
+    -------
+    dict
+        The record (``status`` ``"skipped"``; never taken for a finished cell).
+    """
+    return {
+        "cell": cell.id,
+        "kind": cell.kind,
+        "label": cell.label,
+        "status": "skipped",
+        "fingerprint": cell.fingerprint,
+        "invocation": invocation,
+        "depends": list(cell.depends),
+        "error": reason,
+        "finished": now(),
+        "resources": dataclasses.asdict(cell.resources),
+    }
+
+
 class _Scheduler:
     # The state of one schedule() call: what is in flight, attempts, errors.
     def __init__(
@@ -168,10 +200,15 @@ class _Scheduler:
             if self.status[cell.id] != "pending":
                 continue
             needs = [self.status[d] for d in cell.depends]
-            if any(s in ("failed", "blocked") for s in needs):
+            lost = [d for d in cell.depends if self.status[d] in ("failed", "blocked")]
+            if lost:
                 self.status[cell.id] = "blocked"
+                reason = f"skipped: it needs {lost[0]}, which " + (
+                    "failed" if self.status[lost[0]] == "failed" else "was skipped"
+                )
+                self.store.write_record(skipped_record(cell, self.invocation, reason))
                 self.display.advance()
-                self.display.line(f"irs-sweep: {cell.id} skipped: a cell it needs failed")
+                self.display.line(f"irs-sweep: {cell.id} {reason}")
                 continue
             if all(s in ("ok", "done") for s in needs):
                 self.attempts[cell.id] += 1
