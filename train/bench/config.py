@@ -10,7 +10,9 @@ algorithm, 5 training seeds, the full grid and the budget where learning
 competes: PPO, its residuals and PPO with an asymmetric critic on the big-batch file
 (``train/hyperparams/ppo_big_batch.yml``: 256 native envs, minibatches of
 4096, 10M steps, 2 torch threads), residuals on both the paper's DAC and
-``robust_dac``, an evaluation every :data:`FULL_EVAL_EVERY` steps for the
+``robust_dac``, the teacher-student contender (a teacher on
+``ppo_teacher.yml``, then its student distilled from it, per seed; the student
+alone evaluated), an evaluation every :data:`FULL_EVAL_EVERY` steps for the
 learning curves. :mod:`train.bench.run` runs them.
 """
 
@@ -34,6 +36,7 @@ __all__ = [
     "FULL_TRAIN_SEEDS",
     "QUICK_TIMESTEPS",
     "QUICK_TRAIN_SEEDS",
+    "TEACHER_FILE",
     "TRAIN_ENV_KWARGS",
     "BenchConfig",
     "TrainJob",
@@ -64,6 +67,9 @@ BIG_BATCH_FILE = "ppo_big_batch.yml"
 ASYMMETRIC_FILE = "ppo_asymmetric.yml"
 """The big-batch PPO with an asymmetric critic (its value network sees the true car)."""
 
+TEACHER_FILE = "ppo_teacher.yml"
+"""The teacher of the teacher-student contender (its policy and value see the true car)."""
+
 BIG_BATCH_THREADS = 2
 """Torch threads of a big-batch PPO run (faster than 1 on an idle 2-core machine)."""
 
@@ -89,6 +95,7 @@ def learned_jobs(
     residual_bases: Sequence[str] = ("ppo_residual",),
     big_batch: bool = False,
     asymmetric: bool = False,
+    teacher_student: bool = False,
 ) -> tuple[TrainJob, ...]:
     """Return the training jobs: each algorithm, and PPO as a residual on the DAC, per seed.
 
@@ -112,6 +119,12 @@ def learned_jobs(
     asymmetric : bool, optional
         Also ``ppo_asymmetric``: the big-batch PPO with an asymmetric critic
         (:data:`ASYMMETRIC_FILE`: the value network sees the true car, the policy does not).
+    teacher_student : bool, optional
+        Also the teacher-student contender (RMA, :mod:`train.training.distill`):
+        per seed a teacher ``ppo_teacher_s<seed>`` on :data:`TEACHER_FILE`
+        (:data:`BIG_BATCH_THREADS` threads; trained, never evaluated: it needs
+        the true car), then ``ppo_student_s<seed>`` distilled from it (its
+        budget ``timesteps``, None: the distillation's default), evaluated.
 
     Returns
     -------
@@ -143,6 +156,16 @@ def learned_jobs(
     if asymmetric:
         file = _shipped(ASYMMETRIC_FILE)
         jobs += [job("ppo_asymmetric", "ppo", s, file=file) for s in range(seeds)]
+    if teacher_student:
+        file = _shipped(TEACHER_FILE)
+        for s in range(seeds):
+            teacher = job("ppo_teacher", "ppo", s, file=file)
+            jobs.append(dataclasses.replace(teacher, threads=BIG_BATCH_THREADS, evaluate=False))
+        jobs += [
+            TrainJob(f"ppo_student_s{s}", "distill", s, timesteps, group="ppo_student",
+                     teacher=f"ppo_teacher_s{s}")
+            for s in range(seeds)
+        ]  # fmt: skip
     return tuple(jobs)
 
 
@@ -182,6 +205,10 @@ class TrainJob:
         Hyperparameter file instead of the shipped ``<algo>.yml``.
     threads : int
         Torch threads of the run (the full benchmark; the quick one trains on 1).
+    teacher : str or None
+        ``algo="distill"``: the label of the job whose run is the teacher.
+    evaluate : bool
+        Evaluate the run (False: trained only, e.g. a teacher).
     """
 
     label: str
@@ -192,9 +219,16 @@ class TrainJob:
     group: str = ""
     hyperparams_file: str | None = None
     threads: int = 1
+    teacher: str | None = None
+    evaluate: bool = True
 
     def __post_init__(self) -> None:
         check_positive_int(self.threads, "threads")
+        if (self.algo == "distill") != (self.teacher is not None):
+            raise ParameterError(
+                f"job {self.label}: algo distill and teacher go together, got algo "
+                f"{self.algo!r} and teacher {self.teacher!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -278,6 +312,10 @@ class BenchConfig:
         if len(set(labels)) != len(labels):
             raise ParameterError(f"training labels must be unique, got {labels}")
         for job in self.jobs:
+            if job.teacher is not None and job.teacher not in labels:
+                raise ParameterError(
+                    f"the teacher {job.teacher!r} of {job.label} is not one of the jobs {labels}"
+                )
             if not 0 <= job.seed < TRAINING_SEED_LIMIT:
                 raise ParameterError(
                     f"training seed of {job.label} must be in [0, {TRAINING_SEED_LIMIT}) "
@@ -309,12 +347,15 @@ def full_config(
     timesteps: int | None = None,
     residual: bool = True,
     asymmetric: bool = True,
+    teacher_student: bool = True,
     **changes: Any,
 ) -> BenchConfig:
     """Return the multi-seed benchmark's configuration: every contender to its plateau.
 
-    PPO, the residuals and the asymmetric-critic PPO (``ppo_asymmetric``,
-    :data:`ASYMMETRIC_FILE`) train on the big-batch settings (10M steps: the
+    PPO, the residuals, the asymmetric-critic PPO (``ppo_asymmetric``,
+    :data:`ASYMMETRIC_FILE`) and the teacher of the teacher-student contender
+    (:data:`TEACHER_FILE`; its student ``ppo_student`` is distilled from it once
+    it has trained, and evaluated alone) train on the big-batch settings (10M steps: the
     big-batch PPO's evaluation return still rose at 8M on one seed; each
     seed's learning curve in the report shows whether it flattened; the
     shipped ``ppo.yml`` plateaus within its budget already), the other algorithms on their own
@@ -337,6 +378,10 @@ def full_config(
     asymmetric : bool, optional
         Also train PPO with an asymmetric critic (``ppo_asymmetric``) when PPO is
         among ``algos``.
+    teacher_student : bool, optional
+        Also the teacher-student contender when PPO is among ``algos``: per
+        seed a teacher on :data:`TEACHER_FILE`, then the student distilled
+        from it (``ppo_student``, the one evaluated).
     **changes
         Other :class:`BenchConfig` fields.
 
@@ -361,6 +406,7 @@ def full_config(
             tuple(RESIDUAL_BASES),
             big_batch=True,
             asymmetric=asymmetric and "ppo" in algos,
+            teacher_student=teacher_student and "ppo" in algos,
         ),
         "eval_freq": FULL_EVAL_EVERY,
         "speeds": grid.speeds,

@@ -383,8 +383,12 @@ def _run_full(config: BenchConfig) -> Path:
         return outcome.report
     from train.evaluation.scale_transfer import evaluate_scale_transfer, write_scale_transfer
 
+    # The evaluated runs (a teacher needs the true car: only its student transfers).
     runs = Path(config.out) / "runs"
-    learned = sorted(f"{d.name}={d}" for d in runs.iterdir() if d.is_dir() and d.name[0] != ".")
+    evaluated = {c.run for c in outcome.cells if c.kind == "eval" and c.run is not None}
+    learned = sorted(
+        f"{d.name}={d}" for d in runs.iterdir() if d.is_dir() and d.name in evaluated
+    )
     status("irs-bench: scale transfer of every controller to the full-size twins")
     transfer = evaluate_scale_transfer(
         resolve_policies([*config.baselines, *learned]), config.scale_transfer
@@ -399,7 +403,8 @@ def spec_from_bench(config: Any, condition: str = "randomized") -> SweepSpec:
     Parameters
     ----------
     config : BenchConfig
-        Its ``jobs`` (label, algo, seed, timesteps, residual, group),
+        Its ``jobs`` (label, algo, seed, timesteps, residual, group, teacher,
+        evaluate: a student's entry names its teacher's group),
         ``env_id``, ``train_env_kwargs``, ``baselines`` and
         ``eval_settings()`` are used.
     condition : str, optional
@@ -417,14 +422,17 @@ def spec_from_bench(config: Any, condition: str = "randomized") -> SweepSpec:
     """
     entries: dict[str, AlgorithmEntry] = {}
     seeds: dict[str, list[int]] = {}
+    group_of = {job.label: job.group or job.label for job in config.jobs}
     for job in config.jobs:
-        group = job.group or job.label
+        group = group_of[job.label]
         resources = Resources(num_cpus=job.threads) if job.threads > 1 else None
+        teacher = None if job.teacher is None else group_of[job.teacher]
         entries.setdefault(
             group,
             AlgorithmEntry(
                 group, job.algo, residual=job.residual, timesteps=job.timesteps,
                 hyperparams_file=job.hyperparams_file, resources=resources,
+                teacher=teacher, evaluate=job.evaluate,
             ),
         )  # fmt: skip
         seeds.setdefault(group, []).append(int(job.seed))

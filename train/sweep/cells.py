@@ -1,13 +1,17 @@
 """The cells of a sweep, and what one cell does where it runs.
 
 :func:`expand_cells` turns a :class:`~train.sweep.spec.SweepSpec` into
-independent cells:
+cells, each naming the cells it needs (``Cell.depends``: the scheduler runs a
+cell when they have finished, and skips it when one failed):
 
 - ``train-<algorithm>-<condition>-s<seed>``: one ``irs-train`` run
   (:func:`train.training.session.run_training`), its run folder
-  ``runs/<algorithm>-<condition>-s<seed>/`` in the output folder;
+  ``runs/<algorithm>-<condition>-s<seed>/`` in the output folder; a
+  distilled student's (``algo: distill``, :func:`train.training.distill.distill`)
+  needs its teacher's training cell of the same condition and seed;
 - ``eval-<algorithm>-<condition>-s<seed>``: the evaluation grid of that run
-  (:func:`train.evaluation.grid.evaluate_grid`); it depends on the training cell;
+  (:func:`train.evaluation.grid.evaluate_grid`); it needs the training cell
+  (none for an entry with ``evaluate: false``, such as a teacher);
 - ``eval-baseline-<name>``: the evaluation grid of a scripted controller.
 
 A learned policy is labelled ``<algorithm>/<condition>/s<seed>`` in the
@@ -22,7 +26,8 @@ an ``error`` outcome with the message, never a crash of the sweep.
 
 Each cell has a fingerprint: a hash of everything its result depends on (the
 resolved ``irs-train`` settings and hyperparameter entry; the evaluation grid
-and, for a learned policy, its training cell's fingerprint). A finished
+and, for a learned policy, its training cell's fingerprint; for a student,
+its teacher's). A finished
 cell whose fingerprint still matches is skipped when the sweep runs again;
 a changed one runs again, and so do the cells that depend on it.
 """
@@ -123,6 +128,19 @@ def _train_payload(spec: SweepSpec, entry: Any, condition: str, seed: int) -> di
     }
 
 
+def _student_payload(spec: SweepSpec, entry: Any, seed: int, teacher_run: str) -> dict[str, Any]:
+    # A distilled student: its teacher's run folder (under runs/), its budget
+    # (None: DistillConfig's), seed and the other DistillConfig fields.
+    return {
+        "algo": "distill",
+        "env_id": spec.env_id,
+        "timesteps": entry.timesteps or spec.timesteps,
+        "seed": seed,
+        "teacher_run": teacher_run,
+        "distill": dict(entry.hyperparams),
+    }
+
+
 def _hyperparams_entry(payload: dict[str, Any]) -> dict[str, Any]:
     from train.training.hyperparams import load_hyperparams
 
@@ -144,58 +162,73 @@ def expand_cells(spec: SweepSpec) -> list[Cell]:
         evaluation cells, then the learned policies' evaluation cells.
     """
     settings = dataclasses.asdict(spec.evaluation)
-    train_cells: list[Cell] = []
-    eval_cells: list[Cell] = []
     entries: dict[str, dict[str, Any]] = {}
-    for entry in spec.algorithms:
+    fingerprints: dict[str, str] = {}  # run -> its training cell's fingerprint
+    # Teachers first: a student's fingerprint holds its teacher's.
+    order = sorted(spec.algorithms, key=lambda a: a.teacher is not None)
+    runs: dict[tuple[str, str, int], Cell] = {}
+    evals: dict[tuple[str, str, int], Cell] = {}
+    for entry in order:
         for condition in spec.training_conditions:
             for seed in spec.seeds:
                 run = f"{entry.name}-{condition}-s{seed}"
-                payload = _train_payload(spec, entry, condition, seed)
-                key = f"{entry.algo}|{entry.hyperparams_file}"
-                if key not in entries:
-                    entries[key] = _hyperparams_entry(payload)
+                depends: tuple[str, ...] = ()
+                if entry.teacher is not None:
+                    teacher_run = f"{entry.teacher}-{condition}-s{seed}"
+                    payload = _student_payload(spec, entry, seed, teacher_run)
+                    depends = (f"train-{teacher_run}",)
+                    identity = {"teacher": fingerprints[teacher_run]}
+                else:
+                    payload = _train_payload(spec, entry, condition, seed)
+                    key = f"{entry.algo}|{entry.hyperparams_file}"
+                    if key not in entries:
+                        entries[key] = _hyperparams_entry(payload)
+                    identity = {"hyperparams_entry": entries[key]}
                 skip = ("verbose", "tensorboard")
                 train_fp = fingerprint(
                     {
                         "kind": TRAIN,
                         "config": {k: v for k, v in payload.items() if k not in skip},
-                        "hyperparams_entry": entries[key],
+                        **identity,
                     }
                 )
+                fingerprints[run] = train_fp
                 meta = {"algorithm": entry.name, "condition": condition, "seed": seed}
                 label = f"{entry.name}/{condition}/s{seed}"
                 group = f"{entry.name}/{condition}"
-                train_cells.append(
-                    Cell(
-                        id=f"train-{run}",
-                        kind=TRAIN,
-                        label=label,
-                        group=group,
-                        run=run,
-                        payload=payload,
-                        depends=(),
-                        resources=entry.resources or spec.train_resources,
-                        fingerprint=train_fp,
-                        meta=meta,
-                    )
+                runs[(entry.name, condition, seed)] = Cell(
+                    id=f"train-{run}",
+                    kind=TRAIN,
+                    label=label,
+                    group=group,
+                    run=run,
+                    payload=payload,
+                    depends=depends,
+                    resources=entry.resources or spec.train_resources,
+                    fingerprint=train_fp,
+                    meta=meta,
                 )
-                eval_cells.append(
-                    Cell(
-                        id=f"eval-{run}",
-                        kind=EVAL,
-                        label=label,
-                        group=group,
-                        run=run,
-                        payload={"settings": settings, "baseline": None},
-                        depends=(f"train-{run}",),
-                        resources=spec.eval_resources,
-                        fingerprint=fingerprint(
-                            {"kind": EVAL, "settings": settings, "label": label, "run": train_fp}
-                        ),
-                        meta=meta,
-                    )
+                if not entry.evaluate:
+                    continue
+                evals[(entry.name, condition, seed)] = Cell(
+                    id=f"eval-{run}",
+                    kind=EVAL,
+                    label=label,
+                    group=group,
+                    run=run,
+                    payload={"settings": settings, "baseline": None},
+                    depends=(f"train-{run}",),
+                    resources=spec.eval_resources,
+                    fingerprint=fingerprint(
+                        {"kind": EVAL, "settings": settings, "label": label, "run": train_fp}
+                    ),
+                    meta=meta,
                 )
+    # The cells in the spec's order of entries, conditions and seeds.
+    keys = [(a.name, c, s) for a in spec.algorithms for c in spec.training_conditions
+            for s in spec.seeds]  # fmt: skip
+    train_cells = [runs[k] for k in keys]
+    eval_cells = [evals[k] for k in keys if k in evals]
     baseline_cells = [
         Cell(
             id=f"eval-baseline-{name}",
@@ -230,6 +263,26 @@ def _set_threads(n: int) -> int:
     return previous
 
 
+def _run_distill(cell: Cell, store: SweepStore, partial: Any) -> None:
+    # The student of a teacher-student cell, distilled from its teacher's
+    # finished run folder (train.training.distill).
+    from train.training.distill import distill
+    from train.training.distill_config import DistillConfig
+
+    payload = cell.payload
+    budget = {} if payload["timesteps"] is None else {"timesteps": payload["timesteps"]}
+    distill(
+        DistillConfig(
+            teacher=str(store.run_dir(payload["teacher_run"])),
+            out=str(partial),
+            seed=payload["seed"],
+            torch_threads=cell.resources.threads,
+            **budget,
+            **payload["distill"],
+        )
+    )
+
+
 def _run_train(cell: Cell, store: SweepStore, token: str, device: str) -> dict[str, Any]:
     import shutil
 
@@ -242,15 +295,18 @@ def _run_train(cell: Cell, store: SweepStore, token: str, device: str) -> dict[s
     partial = store.partial_dir(cell.run, token)
     if partial.exists():
         shutil.rmtree(partial)
-    config = TrainConfig(
-        **cell.payload,
-        out=str(partial),
-        device=device,
-        torch_threads=cell.resources.threads,
-        progress_bar=False,
-    )
     try:
-        run_training(config)
+        if cell.payload["algo"] == "distill":
+            _run_distill(cell, store, partial)
+        else:
+            config = TrainConfig(
+                **cell.payload,
+                out=str(partial),
+                device=device,
+                torch_threads=cell.resources.threads,
+                progress_bar=False,
+            )
+            run_training(config)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
@@ -270,7 +326,8 @@ def _run_train(cell: Cell, store: SweepStore, token: str, device: str) -> dict[s
         "algorithm": cell.meta.get("algorithm"),
         "condition": cell.meta.get("condition"),
         "seed": cell.payload["seed"],
-        "residual": cell.payload["residual"],
+        "residual": cell.payload.get("residual"),
+        "teacher": cell.payload.get("teacher_run"),
         "env_kwargs": run.get("env_kwargs", {}),
         "run_dir": str(final),
         "timesteps": timesteps,

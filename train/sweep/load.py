@@ -29,6 +29,8 @@ def _check_algorithm(spec: SweepSpec, entry: AlgorithmEntry) -> tuple[Any, str |
     from train.training.algos import algo_class
     from train.training.hyperparams import load_hyperparams, resolve_hyperparams
 
+    if entry.algo == "distill":
+        return _check_student(entry), None
     try:
         algo_class(entry.algo)
     except ParameterError as exc:
@@ -37,6 +39,42 @@ def _check_algorithm(spec: SweepSpec, entry: AlgorithmEntry) -> tuple[Any, str |
         raise ParameterError(f"algorithms.{entry.name}: {exc}") from None
     raw = load_hyperparams(entry.algo, spec.env_id, entry.hyperparams_file)
     return resolve_hyperparams(raw, n_actions=1, overrides=entry.hyperparams), None
+
+
+def _check_student(entry: AlgorithmEntry) -> Any:
+    # A distilled student: its hyperparams are DistillConfig fields; its env
+    # options and hyperparameter file are its teacher's.
+    from train.training.distill_config import DistillConfig
+
+    where = f"algorithms.{entry.name}"
+    for key in ("hyperparams_file", "env_kwargs"):
+        if getattr(entry, key):
+            raise ParameterError(f"{where}.{key}: a distilled student takes its teacher's")
+    fields = {f.name for f in dataclasses.fields(DistillConfig)}
+    unknown = sorted(set(entry.hyperparams) - (fields - {"teacher", "out", "seed", "timesteps"}))
+    if unknown:
+        raise ParameterError(
+            f"{where}.hyperparams: unknown distillation setting(s) {unknown}; allowed: "
+            f"{sorted(fields - {'teacher', 'out', 'seed', 'timesteps'})}"
+        )
+    try:
+        return DistillConfig(teacher="-", out="-", **entry.hyperparams)
+    except (TypeError, ParameterError) as exc:
+        raise ParameterError(f"{where}.hyperparams: {exc}") from None
+
+
+def _check_teachers(algorithms: tuple[AlgorithmEntry, ...]) -> None:
+    # Every student's teacher is another entry of the spec, itself no student.
+    by_name = {a.name: a for a in algorithms}
+    for entry in algorithms:
+        if entry.teacher is None:
+            continue
+        teacher = by_name.get(entry.teacher)
+        if teacher is None or teacher.algo == "distill":
+            raise ParameterError(
+                f"algorithms.{entry.name}.teacher must name another (non-distill) entry of the "
+                f"spec, got {entry.teacher!r}; entries: {sorted(by_name)}"
+            )
 
 
 def validate_spec(spec: SweepSpec) -> SweepSpec:
@@ -89,7 +127,8 @@ def validate_spec(spec: SweepSpec) -> SweepSpec:
     names = [a.name for a in algorithms]
     if len(set(names)) != len(names):
         raise ParameterError(f"algorithm names must be unique, got {names}")
-    _check_runs(spec, kept)
+    _check_teachers(algorithms)
+    _check_runs(spec, [(entry, hp) for entry, hp in kept if entry.algo != "distill"])
     _check_evaluation(spec)
     return dataclasses.replace(spec, algorithms=algorithms, notes=tuple(notes))
 

@@ -21,11 +21,21 @@ A spec is a YAML mapping (``train/sweep/specs/paper.yml`` is the shipped one)::
     max_retries: 2                      # extra attempts of a cell that raises
 
 Keys of an ``algorithms`` entry: ``algo`` (``ppo``, ``sac``, ``td3``, ``a2c``,
-``recurrentppo``; default the entry's name), ``residual``, ``residual_scale``,
+``recurrentppo``, ``distill``; default the entry's name), ``residual``, ``residual_scale``,
 ``hyperparams`` (overrides), ``hyperparams_file``, ``env_kwargs`` (on top of
 the file's), ``timesteps``, ``resources`` (``num_cpus``, ``num_gpus``: this
 entry's training cells), ``optional`` (drop the entry with a note when its
-algorithm is not installed, e.g. ``recurrentppo`` without sb3-contrib).
+algorithm is not installed, e.g. ``recurrentppo`` without sb3-contrib),
+``teacher`` (``algo: distill`` only: the entry whose run of the same condition
+and seed the student is distilled from, :mod:`train.training.distill`; the
+student's training cell waits for that run's; its ``hyperparams`` are
+:class:`~train.training.distill_config.DistillConfig` fields), ``evaluate``
+(default true; false: the entry's runs are trained, never evaluated, e.g. a
+teacher that needs the true car)::
+
+    algorithms:
+      ppo_teacher: {algo: ppo, hyperparams_file: ppo_teacher.yml, evaluate: false}
+      ppo_student: {algo: distill, teacher: ppo_teacher}
 ``evaluation`` takes the fields of :class:`train.evaluation.grid.EvalSettings`;
 ``train`` the :class:`train.training.config.TrainConfig` fields the sweep does not set
 itself (``n_envs``, ``vec``, ``eval_maneuver``, ``eval_freq``,
@@ -90,6 +100,8 @@ _ALGORITHM_KEYS = (
     "timesteps",
     "resources",
     "optional",
+    "teacher",
+    "evaluate",
 )
 _TRAIN_KEYS = (
     "n_envs",
@@ -172,6 +184,11 @@ class AlgorithmEntry:
         Resources of this entry's training cells; None: the spec's.
     optional : bool
         Drop the entry (with a note) when its algorithm is not installed.
+    teacher : str or None
+        ``algo="distill"``: the entry whose run (same condition and seed) is
+        the student's teacher.
+    evaluate : bool
+        Evaluate the entry's runs (False: trained only, e.g. a teacher).
     """
 
     name: str
@@ -184,6 +201,8 @@ class AlgorithmEntry:
     timesteps: int | None = None
     resources: Resources | None = None
     optional: bool = False
+    teacher: str | None = None
+    evaluate: bool = True
 
 
 @dataclass(frozen=True)
@@ -353,9 +372,23 @@ def _algorithm(name: str, value: Any, base_dir: Path | None) -> AlgorithmEntry:
     optional = data.get("optional", False)
     if not isinstance(optional, bool):
         raise ParameterError(f"{where}.optional must be true or false, got {optional!r}")
+    evaluate = data.get("evaluate", True)
+    if not isinstance(evaluate, bool):
+        raise ParameterError(f"{where}.evaluate must be true or false, got {evaluate!r}")
+    algo = str(data.get("algo", name))
+    teacher = data.get("teacher")
+    if (algo == "distill") != (teacher is not None):
+        raise ParameterError(
+            f"{where}: algo distill and teacher go together (a student names the entry it is "
+            f"distilled from), got algo {algo!r} and teacher {teacher!r}"
+        )
+    if teacher is not None and data.get("residual") is not None:
+        raise ParameterError(f"{where}: a distilled student cannot be a residual policy")
     return AlgorithmEntry(
         name=name,
-        algo=str(data.get("algo", name)),
+        algo=algo,
+        teacher=None if teacher is None else _check_name(teacher, f"{where}.teacher"),
+        evaluate=evaluate,
         residual=data.get("residual"),
         residual_scale=float(scale),
         hyperparams=_mapping(data.get("hyperparams"), f"{where}.hyperparams"),

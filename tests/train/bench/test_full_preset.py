@@ -12,6 +12,7 @@ from train.bench.config import (
     ASYMMETRIC_FILE,
     BIG_BATCH_FILE,
     FULL_EVAL_EVERY,
+    TEACHER_FILE,
     BenchConfig,
     TrainJob,
     full_config,
@@ -28,7 +29,8 @@ from train.training.hyperparams import load_hyperparams, resolve_hyperparams
 def test_full_preset_trains_every_contender_on_at_least_three_seeds() -> None:
     config = full_config()
     seeds = Counter(j.group for j in config.jobs)
-    assert {"ppo", "ppo_residual", "ppo_residual_robust", "ppo_asymmetric"} <= set(seeds)
+    contenders = {"ppo", "ppo_residual", "ppo_residual_robust", "ppo_asymmetric", "ppo_student"}
+    assert contenders <= set(seeds)
     assert min(seeds.values()) >= 3
     for group in seeds:  # the same seeds for every contender (a full grid)
         assert sorted(j.seed for j in config.jobs if j.group == group) == list(range(seeds[group]))
@@ -40,7 +42,8 @@ def test_full_preset_trains_ppo_and_its_residuals_to_the_big_batch_plateau() -> 
     assert ppo
     for job in ppo:
         assert job.hyperparams_file is not None
-        wanted = ASYMMETRIC_FILE if job.group == "ppo_asymmetric" else BIG_BATCH_FILE
+        files = {"ppo_asymmetric": ASYMMETRIC_FILE, "ppo_teacher": TEACHER_FILE}
+        wanted = files.get(job.group, BIG_BATCH_FILE)
         assert Path(job.hyperparams_file).name == wanted
         assert job.threads == 2
         assert job.timesteps is None  # the file's budget
@@ -62,11 +65,22 @@ def test_full_preset_becomes_a_sweep_with_its_files_threads_and_evaluations() ->
     assert entries["ppo"].resources is not None
     assert entries["ppo"].resources.threads == 2
     assert spec.seeds == (0, 1, 2)
-    cells = [c for c in expand_cells(spec) if c.kind == "train"]
-    assert {c.payload["eval_freq"] for c in cells} == {FULL_EVAL_EVERY}
+    every = expand_cells(spec)
+    cells = [c for c in every if c.kind == "train"]
+    trained = [c for c in cells if c.payload["algo"] != "distill"]
+    assert {c.payload["eval_freq"] for c in trained} == {FULL_EVAL_EVERY}
     big = [c for c in cells if c.payload["algo"] == "ppo"]
     files = {Path(c.payload["hyperparams_file"]).name for c in big}
-    assert files == {BIG_BATCH_FILE, ASYMMETRIC_FILE}
+    assert files == {BIG_BATCH_FILE, ASYMMETRIC_FILE, TEACHER_FILE}
+    # The teacher-student contender: per seed the student waits for its teacher,
+    # and only the student is evaluated.
+    students = [c for c in cells if c.payload["algo"] == "distill"]
+    assert [c.depends for c in students] == [
+        (f"train-ppo_teacher-randomized-s{s}",) for s in range(3)
+    ]
+    evaluated = {c.run for c in every if c.kind == "eval" and c.run}
+    assert {f"ppo_student-randomized-s{s}" for s in range(3)} <= evaluated
+    assert not any(run.startswith("ppo_teacher") for run in evaluated)
 
 
 def test_cli_full_keeps_three_seeds_or_more() -> None:
@@ -78,6 +92,8 @@ def test_cli_full_keeps_three_seeds_or_more() -> None:
         "ppo_residual": 3,
         "ppo_residual_robust": 3,
         "ppo_asymmetric": 3,
+        "ppo_teacher": 3,
+        "ppo_student": 3,
     }
 
 

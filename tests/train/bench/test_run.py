@@ -56,7 +56,8 @@ def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> N
 
     config = full_config()
     algos = [a for a in ("ppo", "sac", "td3", "a2c", "recurrentppo") if a in ALGOS]
-    residuals = ("ppo_residual", "ppo_residual_robust", "ppo_asymmetric")
+    residuals = ("ppo_residual", "ppo_residual_robust", "ppo_asymmetric", "ppo_teacher",
+                 "ppo_student")  # fmt: skip
     expected = {f"{a}_s{s}" for a in (*algos, *residuals) for s in range(5)}
     assert {j.label for j in config.jobs} == expected
     assert all(j.timesteps is None for j in config.jobs)  # each file's n_timesteps
@@ -79,6 +80,7 @@ def test_full_bench_runs_its_cells_on_the_sweep_and_reports(tmp_path: Path) -> N
         timesteps=256,
         residual=False,
         asymmetric=False,
+        teacher_student=False,
         speeds=(3.0,),
         maneuvers=("sine",),
         seeds=1,
@@ -110,7 +112,11 @@ def test_bench_configuration_becomes_a_one_condition_sweep() -> None:
         ("ppo_residual", "ppo", "dac"),
         ("ppo_residual_robust", "ppo", "robust_dac"),
         ("ppo_asymmetric", "ppo", None),
+        ("ppo_teacher", "ppo", None),
+        ("ppo_student", "distill", None),
     ]
+    assert spec.algorithms[-1].teacher == "ppo_teacher"
+    assert not spec.algorithms[-2].evaluate
     assert spec.seeds == (0, 1)
     assert spec.training_conditions == {"randomized": dict(TRAIN_ENV_KWARGS)}
     assert spec.evaluation == config.eval_settings()

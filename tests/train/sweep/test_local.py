@@ -170,7 +170,8 @@ def test_failing_cell_is_retried_then_recorded_without_stopping_the_others(
     markers = attempt_markers(out, "train-broken-speed_rand-s0")
     assert [m["attempt"] for m in markers] == [1, 2]
     assert all("batch_size" in m["error"] for m in markers)
-    assert "eval-broken-speed_rand-s0" not in records(out)  # never started
+    assert records(out)["eval-broken-speed_rand-s0"]["status"] == "skipped"  # with its reason
+    assert not (out / "attempts" / "eval-broken-speed_rand-s0").exists()  # never started
     assert not any((out / "runs" / ".partial").iterdir())
     err = capsys.readouterr().out
     assert "one after another in this process" in err
