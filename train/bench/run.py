@@ -56,21 +56,18 @@ on :mod:`train.sweep.run`).
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 from irs_gym.validation import ParameterError
 from train.bench.config import BenchConfig, TrainJob, quick_config
 from train.common.cli import status
-from train.common.files import write_json, yaml_safe
+from train.common.files import write_json
+from train.sweep.cells import EVAL, TASK, TRAIN, Cell, fingerprint, train_fingerprint
 from train.sweep.spec import AlgorithmEntry, Resources, SweepSpec
-from train.sweep.workers import init_worker, run_task, stop_workers
-from train.training.runs import is_run_dir, lock_run_folder, read_run_config, run_totals
 
-__all__ = ["run_bench", "spec_from_bench"]
+__all__ = ["adaptation_task", "quick_cells", "run_bench", "spec_from_bench", "transfer_task"]
 
 
 def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
@@ -91,86 +88,142 @@ def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
     )
 
 
-def _check_reusable(run_dir: Path, wanted: Any) -> None:
-    found = read_run_config(run_dir)["irs_train"]
-    want = yaml_safe(wanted.to_dict())
-    keys = ("algo", "env_id", "timesteps", "seed", "env_kwargs", "residual", "hyperparams_file")
-    for key in keys:
-        if yaml_safe(found.get(key)) != want.get(key):
+def _train_payload(config: BenchConfig, job: TrainJob) -> dict[str, Any]:
+    # A quick training cell's TrainConfig fields, without what the cell sets
+    # where it runs (folder, device, threads, progress bar).
+    train = dataclasses.asdict(_train_config(config, job, progress=False))
+    return {k: v for k, v in train.items() if k not in _CELL_SETS}
+
+
+_CELL_SETS = ("out", "device", "torch_threads", "progress_bar")
+
+
+def adaptation_task(root: str, seeds: int) -> dict[str, Any]:
+    """Run the adaptive DAC's identification study (a task cell of ``irs-bench``).
+
+    Parameters
+    ----------
+    root : str
+        Output folder (``adaptation.csv`` is written there).
+    seeds : int
+        Test cars.
+
+    Returns
+    -------
+    dict
+        ``files``: what it wrote.
+    """
+    from train.evaluation.adaptation import (
+        AdaptationSettings,
+        evaluate_adaptation,
+        write_adaptation,
+    )
+
+    write_adaptation(evaluate_adaptation(AdaptationSettings(cars=seeds)), Path(root))
+    return {"files": ["adaptation.csv"]}
+
+
+def transfer_task(root: str, specs: list[str], settings: Any) -> dict[str, Any]:
+    """Run every controller on the full-size twins (a task cell of ``irs-bench``).
+
+    Parameters
+    ----------
+    root : str
+        Output folder (``scale_transfer.csv`` and ``.json`` are written there).
+    specs : list of str
+        The controllers (``irs-eval`` policy specs).
+    settings : ScaleTransferSettings
+        The study.
+
+    Returns
+    -------
+    dict
+        ``files``: what it wrote.
+    """
+    from train.evaluation.policies import resolve_policies
+    from train.evaluation.scale_transfer import evaluate_scale_transfer, write_scale_transfer
+
+    write_scale_transfer(evaluate_scale_transfer(resolve_policies(specs), settings), Path(root))
+    return {"files": ["scale_transfer.csv", "scale_transfer.json"]}
+
+
+def quick_cells(config: BenchConfig) -> list[Cell]:
+    """Return the quick benchmark's cells, each naming the cells it needs.
+
+    Parameters
+    ----------
+    config : BenchConfig
+        The benchmark.
+
+    Returns
+    -------
+    list of Cell
+        One training cell per job (``train-<label>``, run folder
+        ``runs/<label>``, as many CPUs as its threads), the baselines'
+        evaluation cells (``eval-baseline-<name>``), the adaptation study,
+        each run's evaluation (``eval-<label>``, after its training) and the
+        scale transfer (after every training), in that order.
+    """
+    settings = dataclasses.asdict(config.eval_settings())
+    trains: list[Cell] = []
+    evals: list[Cell] = []
+    for job in config.jobs:
+        if job.teacher is not None:
             raise ParameterError(
-                f"{str(run_dir)!r} was trained with {key}={found.get(key)!r}, the benchmark "
-                f"wants {want.get(key)!r}: pass --retrain or another --out"
+                f"job {job.label}: the quick benchmark trains no distilled student (--full does)"
             )
+        payload = _train_payload(config, job)
+        train_fp = train_fingerprint(payload)
+        meta = {"algorithm": job.group or job.label, "seed": job.seed}
+        trains.append(
+            Cell(
+                f"train-{job.label}", TRAIN, job.label, job.group or None, job.label, payload,
+                (), Resources(num_cpus=job.threads), train_fp, meta,
+            )
+        )  # fmt: skip
+        if job.evaluate:
+            evals.append(
+                Cell(
+                    f"eval-{job.label}", EVAL, job.label, job.group or None, job.label,
+                    {"settings": settings, "baseline": None}, (f"train-{job.label}",),
+                    Resources(), fingerprint(
+                        {"kind": EVAL, "settings": settings, "label": job.label, "run": train_fp}
+                    ), meta,
+                )
+            )  # fmt: skip
+    baselines = [
+        Cell(
+            f"eval-baseline-{name}", EVAL, name, None, None,
+            {"settings": settings, "baseline": name}, (), Resources(),
+            fingerprint({"kind": EVAL, "settings": settings, "baseline": name}),
+        )
+        for name in config.baselines
+    ]
+    studies: list[Cell] = []
+    if config.adaptation and "adaptive_dac" in config.baselines:
+        kwargs: dict[str, Any] = {"seeds": config.seeds}
+        studies.append(_task_cell("adaptation", "adaptation_task", kwargs, ()))
+    if config.scale_transfer is not None:
+        learned = sorted(f"{j.label}={Path(config.out) / 'runs' / j.label}" for j in config.jobs
+                         if j.evaluate)  # fmt: skip
+        kwargs = {"specs": [*config.baselines, *learned], "settings": config.scale_transfer}
+        needs = tuple(c.id for c in trains)
+        transfer = _task_cell("scale_transfer", "transfer_task", kwargs, needs)
+        # Its fingerprint holds the trained runs'.
+        transfer = dataclasses.replace(
+            transfer,
+            fingerprint=fingerprint([transfer.fingerprint, *(c.fingerprint for c in trains)]),
+        )
+        return [*trains, *baselines, *studies, *evals, transfer]
+    return [*trains, *baselines, *studies, *evals]
 
 
-def _train_job(config: BenchConfig, job: TrainJob, progress: bool) -> dict[str, Any]:
-    import shutil
-
-    from train.training.session import run_training
-
-    train_config = _train_config(config, job, progress)
-    run_dir = Path(train_config.out)
-    record = {
-        "label": job.label,
-        "algo": job.algo,
-        "seed": job.seed,
-        "residual": job.residual,
-        "env_kwargs": dict(config.train_env_kwargs),
-        "run_dir": str(run_dir),
-    }
-    if is_run_dir(run_dir) and not config.retrain:
-        _check_reusable(run_dir, train_config)
-        record["reused"] = True
-    else:
-        if run_dir.exists():
-            with lock_run_folder(run_dir):  # not a run another process is training
-                shutil.rmtree(run_dir)
-        run_training(train_config)
-        record["reused"] = False
-    record["timesteps"], record["wall_s"] = run_totals(read_run_config(run_dir))
-    return record
-
-
-def _evaluate_task(specs: list[str], settings: Any) -> Any:
-    # A pool task: evaluate some controllers on the grid.
-    import torch
-
-    from train.evaluation.grid import evaluate_grid
-    from train.evaluation.policies import resolve_policies
-
-    torch.set_num_threads(1)
-    return evaluate_grid(resolve_policies(specs), settings, progress=False)
-
-
-def _train_task(config: BenchConfig, job: TrainJob) -> dict[str, Any]:
-    # A pool task: one training run (reused when the folder holds it).
-    import torch
-
-    torch.set_num_threads(1)
-    return _train_job(config, job, progress=False)
-
-
-def _adaptation_task(seeds: int) -> Any:
-    # A pool task: the adaptive DAC's identification study on the test cars.
-    from train.evaluation.adaptation import AdaptationSettings, evaluate_adaptation
-
-    return evaluate_adaptation(AdaptationSettings(cars=seeds))
-
-
-def _transfer_task(specs: list[str], settings: Any) -> Any:
-    # A pool task: every controller on the full-size twins.
-    import torch
-
-    from train.evaluation.policies import resolve_policies
-    from train.evaluation.scale_transfer import evaluate_scale_transfer
-
-    torch.set_num_threads(1)
-    return evaluate_scale_transfer(resolve_policies(specs), settings)
-
-
-def _chunks(items: list[str], n: int) -> list[list[str]]:
-    # n interleaved chunks (the slow controllers spread over them).
-    return [c for c in (items[i::n] for i in range(n)) if c]
+def _task_cell(name: str, function: str, kwargs: dict[str, Any], needs: tuple[str, ...]) -> Cell:
+    payload = {"function": f"{__name__}:{function}", "kwargs": kwargs}
+    return Cell(
+        f"task-{name}", TASK, name, None, None, payload, needs, Resources(),
+        fingerprint({"kind": TASK, **payload}),
+    )  # fmt: skip
 
 
 def run_bench(config: BenchConfig | None = None) -> Path:
@@ -185,10 +238,16 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     -------
     Path
         ``report.md`` in the output folder.
-    """
-    from tqdm.auto import tqdm
 
+    Raises
+    ------
+    RuntimeError
+        If a cell of the quick benchmark failed (its error is in ``cells.csv``).
+    """
     from train.evaluation.policies import resolve_policies
+    from train.sweep.report import cell_rows, write_cells_csv
+    from train.sweep.run import BackendOptions, SweepOutcome, run_cells
+    from train.sweep.store import SweepStore
 
     config = config or quick_config()
     if config.full:
@@ -199,71 +258,80 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     settings = config.eval_settings()
     resolve_policies(list(config.baselines))  # bad names fail before any work
     workers = max(1, config.workers)
+    cells = quick_cells(config)
     status(
         f"irs-bench (quick): {len(config.jobs)} training runs, {len(config.baselines)} scripted "
         f"controllers, {len(settings.maneuvers)} maneuvers x {len(settings.conditions)} "
         f"conditions ({settings.seeds} test cars per as-built cell), {workers} processes -> {out}/"
     )
-    ctx = mp.get_context("spawn")
-    tasks: dict[Future[Any], tuple[str, str]] = {}
-    results: dict[tuple[str, str], Any] = {}
-    timings: dict[str, float] = {}
-    cpu: dict[str, float] = {}
-    pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=init_worker
-    )
-    try:
-
-        def submit(kind: str, name: str, fn: Any, *args: Any) -> None:
-            tasks[pool.submit(run_task, fn, *args)] = (kind, name)
-
-        for job in config.jobs:
-            submit("train", job.label, _train_task, config, job)
-        for i, chunk in enumerate(_chunks(list(config.baselines), workers)):
-            submit("eval", f"baselines_{i}", _evaluate_task, chunk, settings)
-        if config.adaptation and "adaptive_dac" in config.baselines:
-            submit("adaptation", "adaptive_dac", _adaptation_task, settings.seeds)
-        total = len(tasks) + len(config.jobs) + (config.scale_transfer is not None)
-        bar = tqdm(total=total, desc="irs-bench", unit="task", disable=not config.progress)
-        learned: list[str] = []
-        while tasks:
-            done, _ = wait(list(tasks), return_when=FIRST_COMPLETED)
-            for future in done:
-                kind, name = tasks.pop(future)
-                results[(kind, name)], cpu[f"{kind}_{name}"] = future.result()
-                timings[f"{kind}_{name}_done_s"] = time.perf_counter() - t_start
-                bar.update(1)
-                status(f"irs-bench: {kind} {name} done ({time.perf_counter() - t_start:.0f} s)")
-                if kind == "train":
-                    spec = f"{name}={results[(kind, name)]['run_dir']}"
-                    learned.append(spec)
-                    submit("eval", name, _evaluate_task, [spec], settings)
-                    if len(learned) == len(config.jobs) and config.scale_transfer is not None:
-                        specs = [*config.baselines, *sorted(learned)]
-                        submit("transfer", "all", _transfer_task, specs, config.scale_transfer)
-            running = sorted(f"{k} {n}" for k, n in tasks.values())
-            bar.set_postfix_str(", ".join(running)[:60])
-        bar.close()
-    except BaseException:  # Ctrl-C, SIGTERM, SIGHUP, a failed task: no worker outlives us
-        stop_workers(pool)
-        raise
-    pool.shutdown(wait=True)
-    timings["work_s"] = time.perf_counter() - t_start
-    timings.update({f"{task}_cpu_s": seconds for task, seconds in cpu.items()})
-    timings["tasks_cpu_s"] = sum(cpu.values())
-    training = [results[("train", j.label)] for j in config.jobs]
+    store = SweepStore(out)
+    outcome = SweepOutcome(out=store.root, cells=cells, status={})
+    with store.lock():
+        state = run_cells(
+            cells, store, BackendOptions("pool", num_cpus=workers), outcome, max_retries=0,
+            force=config.retrain, progress=config.progress, verbose=True, name="irs-bench",
+        )  # fmt: skip
+        write_cells_csv(out / "cells.csv", cell_rows(cells, store, state))
+    lost = [c for c in cells if state[c.id] not in ("ok", "done")]
+    if lost:
+        first = store.read_record(lost[0].id) or {}
+        raise RuntimeError(
+            f"irs-bench: {len(lost)} cell(s) did not finish ({', '.join(c.id for c in lost)}); "
+            f"{lost[0].id}: {first.get('error')} (see {out / 'cells.csv'})"
+        )
+    timings: dict[str, float] = {"work_s": time.perf_counter() - t_start}
+    records = {c.id: store.finished_record(c.id, c.fingerprint) or {} for c in cells}
+    timings.update({f"{c.id}_s": float(records[c.id].get("wall_s", 0.0)) for c in cells})
+    training = [
+        _training_record(config, job, records[f"train-{job.label}"], state) for job in config.jobs
+    ]
     # Baselines first, then the trained runs in job order: a fixed order.
-    order = [f"baselines_{i}" for i in range(workers)] + [j.label for j in config.jobs]
-    by_name = {n: results[("eval", n)] for kind, n in results if kind == "eval"}
-    evals = [by_name[n] for n in order if n in by_name]
+    order = [f"eval-baseline-{b}" for b in config.baselines]
+    order += [f"eval-{j.label}" for j in config.jobs if j.evaluate]
+    evals = [_evaluation(records[c]["result"], settings) for c in order]
     result = evals[0]
     for more in evals[1:]:
         result = result.merged(more)
     result = _reorder(result, [*config.baselines, *(j.label for j in config.jobs)])
     result = _sources_relative_to(result, Path(config.out))
-    adaptation = results.get(("adaptation", "adaptive_dac"))
-    transfer = results.get(("transfer", "all"))
+    adaptation = "task-adaptation" in records
+    transfer = "task-scale_transfer" in records
     return _write_quick(config, result, transfer, adaptation, training, timings, t_start)
+
+
+def _training_record(
+    config: BenchConfig, job: TrainJob, record: dict[str, Any], state: dict[str, str]
+) -> dict[str, Any]:
+    # A training run in bench.json (and the report's training table).
+    run = record["result"]
+    return {
+        "label": job.label,
+        "algo": job.algo,
+        "seed": job.seed,
+        "residual": job.residual,
+        "env_kwargs": dict(config.train_env_kwargs),
+        "run_dir": str(Path(config.out) / "runs" / job.label),
+        "reused": state[f"train-{job.label}"] == "done",
+        "timesteps": run["timesteps"],
+        "wall_s": run["wall_s"],
+    }
+
+
+def _evaluation(result: dict[str, Any], settings: Any) -> Any:
+    # An evaluation cell's tables as an EvaluationResult.
+    from train.evaluation.grid import EvaluationResult
+
+    return EvaluationResult(
+        rows=result["rows"],
+        frequency=result["frequency"],
+        responses=result["responses"],
+        traces=result["traces"],
+        cars=result["cars"],
+        settings=settings,
+        policies=result["policies"],
+        wall_s=float(result["wall_s"]),
+        skipped=list(result.get("skipped", [])),
+    )
 
 
 def _reorder(result: Any, labels: list[str]) -> Any:
@@ -309,27 +377,23 @@ def _sources_relative_to(result: Any, out: Path) -> Any:
 def _write_quick(
     config: BenchConfig,
     result: Any,
-    transfer: Any,
-    adaptation: Any,
+    transfer: bool,
+    adaptation: bool,
     training: list[dict[str, Any]],
     timings: dict[str, float],
     t_start: float,
 ) -> Path:
     # The output folder of the quick benchmark: tables, bench.json, report.
-    from train.evaluation.adaptation import write_adaptation
     from train.evaluation.results import write_results
-    from train.evaluation.scale_transfer import write_scale_transfer
     from train.report.build import build_report
 
     out = Path(config.out)
     write_results(result, out)
-    if adaptation is not None:
-        write_adaptation(adaptation, out)
-    else:
+    # The study cells wrote their own tables; no stale section from an earlier
+    # run in this folder.
+    if not adaptation:
         (out / "adaptation.csv").unlink(missing_ok=True)
-    if transfer is not None:
-        write_scale_transfer(transfer, out)
-    else:  # no stale section from an earlier run in this folder
+    if not transfer:
         for name in ("scale_transfer.csv", "scale_transfer.json"):
             (out / name).unlink(missing_ok=True)
     groups = {j.label: j.group for j in config.jobs if j.group and j.group != j.label}

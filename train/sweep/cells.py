@@ -14,6 +14,9 @@ cell when they have finished, and skips it when one failed):
   (none for an entry with ``evaluate: false``, such as a teacher);
 - ``eval-baseline-<name>``: the evaluation grid of a scripted controller.
 
+``irs-bench`` builds its own cells of these kinds, and ``task`` cells for its
+studies (:mod:`train.bench.run`).
+
 A learned policy is labelled ``<algorithm>/<condition>/s<seed>`` in the
 results; the report groups the seeds of ``<algorithm>/<condition>`` (mean and
 95 % interval across training seeds).
@@ -51,10 +54,12 @@ __all__ = [
     "execute_cell",
     "expand_cells",
     "fingerprint",
+    "train_fingerprint",
 ]
 
 TRAIN = "train"
 EVAL = "eval"
+TASK = "task"
 
 
 @dataclass(frozen=True)
@@ -66,7 +71,9 @@ class Cell:
     id : str
         Unique, filesystem-safe id (``train-ppo-fixed_speed-s0``).
     kind : str
-        ``"train"`` or ``"eval"``.
+        ``"train"``, ``"eval"`` or ``"task"`` (a study: ``payload`` names a
+        function ``"module:name"`` and its keyword arguments; it is called
+        with ``root=`` the output folder and returns a JSON-able dict).
     label : str
         Policy label (``ppo/fixed_speed/s0`` or the baseline's name).
     group : str or None
@@ -145,6 +152,30 @@ def _hyperparams_entry(payload: dict[str, Any]) -> dict[str, Any]:
     from train.training.hyperparams import load_hyperparams
 
     return load_hyperparams(payload["algo"], payload["env_id"], payload["hyperparams_file"])
+
+
+def train_fingerprint(payload: dict[str, Any]) -> str:
+    """Fingerprint of an ``irs-train`` training cell: its settings and hyperparameter entry.
+
+    Parameters
+    ----------
+    payload : dict
+        The cell's :class:`~train.training.config.TrainConfig` fields.
+
+    Returns
+    -------
+    str
+        :func:`fingerprint` of the settings (``verbose`` and ``tensorboard``
+        aside) and the file's entry as it is now.
+    """
+    skip = ("verbose", "tensorboard")
+    return fingerprint(
+        {
+            "kind": TRAIN,
+            "config": {k: v for k, v in payload.items() if k not in skip},
+            "hyperparams_entry": _hyperparams_entry(payload),
+        }
+    )
 
 
 def expand_cells(spec: SweepSpec) -> list[Cell]:
@@ -356,8 +387,21 @@ def _run_eval(cell: Cell, store: SweepStore, device: str) -> dict[str, Any]:
         "traces": result.traces,
         "cars": result.cars,
         "policies": yaml_safe(result.policies),
+        "skipped": list(result.skipped),
         "wall_s": result.wall_s,
     }
+
+
+def _run_task(cell: Cell, store: SweepStore) -> dict[str, Any]:
+    # A study cell: an importable function, called with the output folder.
+    import importlib
+
+    module, _, name = str(cell.payload["function"]).partition(":")
+    function = getattr(importlib.import_module(module), name)
+    result = function(root=str(store.root), **cell.payload.get("kwargs", {}))
+    if not isinstance(result, dict):
+        raise TypeError(f"task {cell.id!r} returned {type(result).__name__}, not a dict")
+    return result
 
 
 def execute_cell(
@@ -398,6 +442,8 @@ def execute_cell(
     try:
         if cell.kind == TRAIN:
             result = _run_train(cell, store, f"{invocation}-{attempt}", device)
+        elif cell.kind == TASK:
+            result = _run_task(cell, store)
         else:
             result = _run_eval(cell, store, device)
     except Exception as exc:

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from train.common.files import atomic_write_text
-from train.sweep.cells import TRAIN, Cell, evaluation_settings
+from train.sweep.cells import EVAL, TRAIN, Cell, evaluation_settings
 from train.sweep.spec import SweepSpec
 from train.sweep.store import SweepStore
 
@@ -114,6 +114,7 @@ def _collect(
     tables: dict[str, list[dict[str, Any]]] = {"frequency": [], "responses": [], "traces": []}
     cars: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
+    skipped: list[str] = []
     training: list[dict[str, Any]] = []
     groups: dict[str, str] = {}
     wall = 0.0
@@ -126,12 +127,15 @@ def _collect(
         if cell.kind == TRAIN:
             training.append(result)
             continue
+        if cell.kind != EVAL:
+            continue
         settings = settings or evaluation_settings(cell.payload["settings"])
         rows += result["rows"]
         for key, values in tables.items():
             values += result[key]
         cars = cars or result["cars"]
         policies += result["policies"]
+        skipped += result.get("skipped", [])
         wall += float(result["wall_s"])
         if cell.group is not None:
             groups[cell.label] = cell.group
@@ -146,6 +150,7 @@ def _collect(
         settings=settings,
         policies=policies,
         wall_s=wall,
+        skipped=skipped,
     )
     return merged, training, groups
 
@@ -159,6 +164,8 @@ def _timings(cells: Sequence[Cell], store: SweepStore) -> dict[str, Any]:
             continue
         if cell.kind == TRAIN:
             key = f"train {cell.meta.get('algorithm')}"
+        elif cell.kind != EVAL:
+            key = cell.kind
         else:
             key = "eval baseline" if cell.run is None else "eval learned"
         per.setdefault(key, []).append(float(record["wall_s"]))

@@ -59,7 +59,14 @@ from train.sweep.schedule import Progress, schedule
 from train.sweep.spec import MAX_CELL_RESOURCES, SweepSpec
 from train.sweep.store import SweepStore
 
-__all__ = ["BACKENDS", "DEFAULT_OUT_DIR", "BackendOptions", "SweepOutcome", "run_sweep"]
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_OUT_DIR",
+    "BackendOptions",
+    "SweepOutcome",
+    "run_cells",
+    "run_sweep",
+]
 
 BACKENDS = ("auto", "ray", "local", "pool")
 """``--backend`` choices: Ray when installed, Ray, in this process, or a local process pool."""
@@ -254,24 +261,17 @@ def run_sweep(
     outcome = SweepOutcome(out=store.root, cells=cells, status={}, notes=list(spec.notes))
     with store.lock():
         atomic_write_text(store.root / "sweep.yml", yaml.safe_dump(spec.to_dict(), sort_keys=False))
-        store.clean_partial()
-        status_: dict[str, str] = {}
-        for cell in cells:
-            done = not force and store.is_finished(cell.id, cell.fingerprint)
-            status_[cell.id] = "done" if done else "pending"
-        n_done = sum(1 for s in status_.values() if s == "done")
-        n_train = sum(1 for c in cells if c.kind == TRAIN)
-        say(
-            f"irs-sweep: {spec.name}: {n_train} training + {len(cells) - n_train} evaluation "
-            f"cells, {n_done} already finished, {len(cells) - n_done} to run -> {store.root}/"
+        status_ = run_cells(
+            cells,
+            store,
+            options,
+            outcome,
+            max_retries=spec.max_retries,
+            force=force,
+            progress=progress,
+            verbose=verbose,
+            name=spec.name,
         )
-        where = "nothing to run"
-        if n_done < len(cells):
-            where = _run_cells(
-                spec, cells, store, status_, options, outcome, say, progress, verbose
-            )
-        outcome.status = status_
-        outcome.backend = where
         outcome.wall_s = time.perf_counter() - t0
         if report:
             outcome.report = write_sweep_report(
@@ -281,7 +281,7 @@ def run_sweep(
                 status_,
                 title=title,
                 command=command,
-                backend=where,
+                backend=outcome.backend,
                 wall_s=outcome.wall_s,
             )
         else:
@@ -295,8 +295,74 @@ def run_sweep(
     return outcome
 
 
+def run_cells(
+    cells: list[Cell],
+    store: SweepStore,
+    options: BackendOptions,
+    outcome: SweepOutcome,
+    *,
+    max_retries: int,
+    force: bool = False,
+    progress: bool = True,
+    verbose: bool = True,
+    name: str = "sweep",
+) -> dict[str, str]:
+    """Run the cells not finished yet on a backend (the caller holds the store's lock).
+
+    What :func:`run_sweep` and ``irs-bench`` share: the finished cells of
+    the store (their fingerprint unchanged) are reused, the others run on
+    the backend, dependencies first, and the cells that need a failed cell
+    are skipped.
+
+    Parameters
+    ----------
+    cells : list of Cell
+        Every cell, in scheduling order.
+    store : SweepStore
+        The output folder (locked by the caller).
+    options : BackendOptions
+        Where the cells run.
+    outcome : SweepOutcome
+        Filled in: ``status``, ``ran``, ``backend``, ``notes``.
+    max_retries : int
+        Extra attempts of a cell that fails.
+    force : bool, optional
+        Run every cell again, finished or not.
+    progress : bool, optional
+        Progress bar.
+    verbose : bool, optional
+        Status lines.
+    name : str, optional
+        Name in the first status line.
+
+    Returns
+    -------
+    dict
+        Cell id -> ``"done"`` (finished before), ``"ok"``, ``"failed"`` or ``"blocked"``.
+    """
+    say = (lambda text: status(text)) if verbose else (lambda text: None)
+    store.clean_partial()
+    status_: dict[str, str] = {}
+    for cell in cells:
+        done = not force and store.is_finished(cell.id, cell.fingerprint)
+        status_[cell.id] = "done" if done else "pending"
+    n_done = sum(1 for s in status_.values() if s == "done")
+    n_train = sum(1 for c in cells if c.kind == TRAIN)
+    say(
+        f"irs-sweep: {name}: {n_train} training + {len(cells) - n_train} other "
+        f"cells, {n_done} already finished, {len(cells) - n_done} to run -> {store.root}/"
+    )
+    where = "nothing to run"
+    if n_done < len(cells):
+        where = _run_cells(
+            cells, store, status_, options, outcome, say, progress, verbose, max_retries
+        )
+    outcome.status = status_
+    outcome.backend = where
+    return status_
+
+
 def _run_cells(
-    spec: SweepSpec,
     cells: list[Cell],
     store: SweepStore,
     status_: dict[str, str],
@@ -305,6 +371,7 @@ def _run_cells(
     say: Callable[[str], None],
     progress: bool,
     verbose: bool,
+    max_retries: int,
 ) -> str:
     # Start the backend, run the pending cells on it, stop it. Fills
     # outcome.ran and outcome.notes; returns where the cells ran.
@@ -327,7 +394,7 @@ def _run_cells(
                 runner,
                 status_,
                 invocation=invocation,
-                max_retries=spec.max_retries,
+                max_retries=max_retries,
                 display=display,
             )
         finally:
