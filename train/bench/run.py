@@ -56,6 +56,7 @@ on :mod:`train.sweep.run`).
 from __future__ import annotations
 
 import dataclasses
+import datetime as dt
 import time
 from pathlib import Path
 from typing import Any
@@ -253,6 +254,7 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     if config.full:
         return _run_full(config)
     t_start = time.perf_counter()
+    started = dt.datetime.now()
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     settings = config.eval_settings()
@@ -281,7 +283,11 @@ def run_bench(config: BenchConfig | None = None) -> Path:
         )
     timings: dict[str, float] = {"work_s": time.perf_counter() - t_start}
     records = {c.id: store.finished_record(c.id, c.fingerprint) or {} for c in cells}
-    timings.update({f"{c.id}_s": float(records[c.id].get("wall_s", 0.0)) for c in cells})
+    for cell in cells:  # this invocation's cells: wall time, and when they finished
+        if state[cell.id] == "ok":
+            finished = dt.datetime.fromisoformat(records[cell.id]["finished"])
+            timings[f"{cell.id}_s"] = float(records[cell.id]["wall_s"])
+            timings[f"{cell.id}_done_s"] = (finished - started).total_seconds()
     training = [
         _training_record(config, job, records[f"train-{job.label}"], state) for job in config.jobs
     ]

@@ -36,7 +36,10 @@ def test_tiny_bench_trains_evaluates_reports_and_reuses_the_run(tmp_path: Path) 
     bench = json.loads((out / "bench.json").read_text())
     assert bench["training"][0]["reused"] is False
     assert bench["training"][0]["timesteps"] >= 512
-    assert {"train_ppo_done_s", "work_s", "total_s"} <= set(bench["timings_s"])
+    assert {"train-ppo_done_s", "work_s", "total_s"} <= set(bench["timings_s"])
+    # The cells of the sweep store: the quick benchmark schedules and reuses as irs-sweep does.
+    cells = (out / "cells.csv").read_text()
+    assert all(f"{c}," in cells for c in ("train-ppo", "eval-ppo", "eval-baseline-dac"))
     md = report.read_text()
     for label in ("dac", "p", "ppo"):
         assert f"| {label} |" in md
@@ -44,10 +47,12 @@ def test_tiny_bench_trains_evaluates_reports_and_reuses_the_run(tmp_path: Path) 
     config2 = quick_config(**{**config.__dict__, "workers": 1, "progress": False})
     run_bench(config2)
     assert json.loads((out / "bench.json").read_text())["training"][0]["reused"] is True
-    # Asking for another budget is refused instead of silently reusing.
+    # Another budget is another cell (its fingerprint changed): trained anew, as irs-sweep does.
     bigger = quick_config(**{**config2.__dict__, "jobs": (TrainJob("ppo", "ppo", 0, 1024),)})
-    with pytest.raises(ValueError, match="--retrain"):
-        run_bench(bigger)
+    run_bench(bigger)
+    training = json.loads((out / "bench.json").read_text())["training"][0]
+    assert training["reused"] is False
+    assert training["timesteps"] >= 1024
 
 
 def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> None:
