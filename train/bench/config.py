@@ -264,7 +264,8 @@ class BenchConfig:
     eval_freq : int
         Env steps between a training run's evaluations (its learning curve's points).
     workers : int
-        Processes (2: the baselines are evaluated while the policy trains).
+        Processes (2: the baselines are evaluated while the policy trains); a
+        training cell takes as many as its ``threads``.
     retrain : bool
         Train anew even if the output folder holds the runs.
     progress : bool
@@ -273,7 +274,8 @@ class BenchConfig:
         The multi-seed benchmark: its cells run on :mod:`train.sweep.run` (Ray
         when installed, else in-process).
     backend : str
-        Sweep backend of ``--full``: ``"auto"``, ``"ray"`` or ``"local"``.
+        Sweep backend of ``--full``: ``"auto"``, ``"ray"``, ``"local"`` or ``"pool"``
+        (the quick benchmark runs on the pool of ``workers`` processes).
     address : str or None
         Ray cluster address of ``--full`` (``"auto"``, ``"host:port"``,
         ``"ray://host:port"``); None starts a local Ray.

@@ -30,18 +30,30 @@ benchmark (``irs-bench``, a few minutes on 2 CPU cores):
    (:mod:`train.report.build`): ``report.md`` and the self-contained
    ``report.html``.
 
-Every piece of work is a task of one process pool (``--jobs`` processes, 2 by
-default): the trainings, the baselines' evaluation in chunks, each trained
-run's evaluation as soon as it has trained, the studies; the results are put
-together in a fixed order, so two runs of the same command write the same
-tables. Ctrl-C, SIGTERM or SIGHUP stop every worker (a training in progress
-saves its model and records itself ``interrupted``; a worker still alive
-after :data:`train.sweep.workers.WORKER_STOP_S` is killed) and the command ends; a worker whose
-parent dies without that (SIGKILL) gets SIGTERM from the kernel (Linux).
+Every piece of work is a cell of the sweep machinery (:func:`quick_cells`,
+:mod:`train.sweep.cells`): a training cell per run, an evaluation cell per
+scripted controller, each trained run's evaluation cell (it needs the run's
+training cell, so it starts as soon as that run has trained), and task cells
+for the studies (the scale transfer needs every training). They run on the
+sweep's process-pool backend (``--jobs`` processes, 2 by default;
+:class:`train.sweep.backends.PoolBackend`), scheduled, recorded and reused
+as ``irs-sweep`` does (:func:`train.sweep.run.run_cells`): the output folder
+holds ``cells/`` and ``cells.csv``, a second run reuses every finished cell
+whose settings did not change, a changed one runs again (``--retrain`` runs
+everything again). The results are put together in a fixed order, so two
+runs of the same command write the same tables. Ctrl-C, SIGTERM or SIGHUP
+stop every worker (a training in progress saves its model and records itself
+``interrupted``; a worker still alive after
+:data:`train.sweep.workers.WORKER_STOP_S` is killed) and the command ends; a
+worker whose parent dies without that (SIGKILL) gets SIGTERM from the kernel
+(Linux).
 
 ``--full`` runs the same protocol with every algorithm (PPO, SAC, TD3, A2C,
 RecurrentPPO when sb3-contrib is installed), the residuals on ``dac`` and
-``robust_dac`` and PPO with an asymmetric critic, 5 training seeds, PPO and
+``robust_dac``, PPO with an asymmetric critic and the teacher-student
+contender (per seed a teacher on ``ppo_teacher.yml``, then the student
+distilled from it once the teacher has trained; the student alone is
+evaluated), 5 training seeds, PPO and
 its variants on the big-batch file (10M steps, an evaluation every 100k for
 the learning curves), the other algorithms on their files' budgets, and the
 full ``irs-eval`` grid on the sweep engine (hours on 2 cores; an interrupted

@@ -64,12 +64,16 @@ def build_parser() -> ArgumentParser:
     p.add_argument(
         "--no-scale-transfer", action="store_true", help="skip the full-size twin evaluation"
     )
-    p.add_argument("--jobs", type=int, default=2, help="processes (default 2; --full: Ray CPUs)")
+    p.add_argument(
+        "--jobs", type=int, default=2,
+        help="processes (default 2; --full: the CPUs of a local Ray or the pool)",
+    )  # fmt: skip
     p.add_argument(
         "--backend",
-        choices=("auto", "ray", "local"),
+        choices=("auto", "ray", "local", "pool"),
         default="auto",
-        help="--full: run the cells on Ray (auto: when installed) or in-process",
+        help="--full: run the cells on Ray (auto: when installed), in-process, or in a pool "
+        "of --jobs processes (the quick benchmark always runs on the pool)",
     )
     p.add_argument(
         "--address", help="--full: join this Ray cluster (auto, host:port, ray://host:port)"
