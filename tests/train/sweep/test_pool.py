@@ -156,3 +156,58 @@ def test_teacher_trains_then_its_student_is_distilled_and_evaluated(tmp_path: Pa
     assert str(out.resolve() / "runs" / "teacher-speed_rand-s0") in config
     assert "privileged" not in json.dumps(records(out)["eval-student-speed_rand-s0"]["result"])
     assert {r["policy"] for r in metric_rows(out)} == {"student/speed_rand/s0"}
+
+
+def die(root: str) -> dict[str, Any]:
+    """A task cell whose worker process dies (as one killed for memory would)."""
+    import os
+
+    os._exit(9)
+
+
+def note(root: str, says: str) -> dict[str, Any]:
+    """A task cell that succeeds and says so."""
+    return {"says": says}
+
+
+def _task(name: str, function: str, needs: tuple[str, ...] = (), **kwargs: Any) -> Any:
+    from train.sweep.cells import TASK, Cell, fingerprint
+
+    payload = {"function": f"{__name__}:{function}", "kwargs": kwargs}
+    return Cell(f"task-{name}", TASK, name, None, None, payload, needs, Resources(),
+                fingerprint(payload))  # fmt: skip
+
+
+@pytest.mark.slow
+def test_a_dead_worker_fails_its_cell_skips_its_dependents_and_the_pool_goes_on(
+    tmp_path: Path,
+) -> None:
+    from train.sweep.run import BackendOptions, SweepOutcome, run_cells
+    from train.sweep.store import SweepStore
+
+    cells = [
+        _task("dies", "die"),
+        _task("after", "note", needs=("task-dies",), says="after"),
+        _task("fine", "note", says="fine"),
+        _task("next", "note", needs=("task-fine",), says="next"),
+    ]
+    store = SweepStore(tmp_path)
+    outcome = SweepOutcome(out=store.root, cells=cells, status={})
+    with store.lock():
+        state = run_cells(
+            cells, store, BackendOptions("pool", num_cpus=2), outcome, max_retries=1,
+            progress=False, verbose=False,
+        )  # fmt: skip
+    assert state == {
+        "task-dies": "failed", "task-after": "blocked", "task-fine": "ok", "task-next": "ok",
+    }  # fmt: skip
+    failed = store.read_record("task-dies")
+    assert failed is not None
+    assert failed["attempts"] == 2
+    assert "BrokenProcessPool" in failed["error"]
+    skipped = store.read_record("task-after")
+    assert skipped is not None
+    assert skipped["error"] == "skipped: it needs task-dies, which failed"
+    finished = store.read_record("task-next")
+    assert finished is not None
+    assert finished["result"] == {"says": "next"}
