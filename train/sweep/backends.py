@@ -1,9 +1,10 @@
-"""Where the cells of a sweep run: Ray tasks, or one after another in this process.
+"""Where the cells of a sweep run: Ray tasks, a local process pool, or this process.
 
-Both backends run the same function, :func:`train.sweep.cells.execute_cell`,
-and offer the same three calls to the scheduler (:mod:`train.sweep.schedule`):
+The backends run the same function, :func:`train.sweep.cells.execute_cell`,
+and offer the same calls to the scheduler (:mod:`train.sweep.schedule`):
 ``submit(cell, attempt)`` -> handle, ``wait(handles, timeout)`` -> the
-``(handle, outcome)`` pairs that ended, ``shutdown()``.
+``(handle, outcome)`` pairs that ended, ``cancel(handles)`` (on interrupt),
+``shutdown()``.
 
 :class:`RayBackend`
     One Ray task per cell, with the cell's declared resources (``num_cpus``,
