@@ -30,18 +30,30 @@ benchmark (``irs-bench``, a few minutes on 2 CPU cores):
    (:mod:`train.report.build`): ``report.md`` and the self-contained
    ``report.html``.
 
-Every piece of work is a task of one process pool (``--jobs`` processes, 2 by
-default): the trainings, the baselines' evaluation in chunks, each trained
-run's evaluation as soon as it has trained, the studies; the results are put
-together in a fixed order, so two runs of the same command write the same
-tables. Ctrl-C, SIGTERM or SIGHUP stop every worker (a training in progress
-saves its model and records itself ``interrupted``; a worker still alive
-after :data:`WORKER_STOP_S` is killed) and the command ends; a worker whose
-parent dies without that (SIGKILL) gets SIGTERM from the kernel (Linux).
+Every piece of work is a cell of the sweep machinery (:func:`quick_cells`,
+:mod:`train.sweep.cells`): a training cell per run, an evaluation cell per
+scripted controller, each trained run's evaluation cell (it needs the run's
+training cell, so it starts as soon as that run has trained), and task cells
+for the studies (the scale transfer needs every training). They run on the
+sweep's process-pool backend (``--jobs`` processes, 2 by default;
+:class:`train.sweep.backends.PoolBackend`), scheduled, recorded and reused
+as ``irs-sweep`` does (:func:`train.sweep.run.run_cells`): the output folder
+holds ``cells/`` and ``cells.csv``, a second run reuses every finished cell
+whose settings did not change, a changed one runs again (``--retrain`` runs
+everything again). The results are put together in a fixed order, so two
+runs of the same command write the same tables. Ctrl-C, SIGTERM or SIGHUP
+stop every worker (a training in progress saves its model and records itself
+``interrupted``; a worker still alive after
+:data:`train.sweep.workers.WORKER_STOP_S` is killed) and the command ends; a
+worker whose parent dies without that (SIGKILL) gets SIGTERM from the kernel
+(Linux).
 
 ``--full`` runs the same protocol with every algorithm (PPO, SAC, TD3, A2C,
 RecurrentPPO when sb3-contrib is installed), the residuals on ``dac`` and
-``robust_dac`` and PPO with an asymmetric critic, 5 training seeds, PPO and
+``robust_dac``, PPO with an asymmetric critic and the teacher-student
+contender (per seed a teacher on ``ppo_teacher.yml``, then the student
+distilled from it once the teacher has trained; the student alone is
+evaluated), 5 training seeds, PPO and
 its variants on the big-batch file (10M steps, an evaluation every 100k for
 the learning curves), the other algorithms on their files' budgets, and the
 full ``irs-eval`` grid on the sweep engine (hours on 2 cores; an interrupted
@@ -55,32 +67,20 @@ on :mod:`train.sweep.run`).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import multiprocessing as mp
-import os
-import signal
-import sys
+import datetime as dt
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 from irs_gym.validation import ParameterError
 from train.bench.config import BenchConfig, TrainJob, quick_config
 from train.common.cli import status
-from train.common.files import write_json, yaml_safe
-from train.common.signals import INTERRUPT_SIGNALS, Terminated
+from train.common.files import write_json
+from train.sweep.cells import EVAL, TASK, TRAIN, Cell, fingerprint, train_fingerprint
 from train.sweep.spec import AlgorithmEntry, Resources, SweepSpec
-from train.training.runs import is_run_dir, lock_run_folder, read_run_config, run_totals
 
-__all__ = ["run_bench", "spec_from_bench"]
-
-
-WORKER_STOP_S = 20.0
-"""Seconds a stopped worker has to end (a training saves its model) before it is killed."""
-
-_task_running = False  # in a worker: whether a task is running (its signals interrupt it)
+__all__ = ["adaptation_task", "quick_cells", "run_bench", "spec_from_bench", "transfer_task"]
 
 
 def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
@@ -101,163 +101,142 @@ def _train_config(config: BenchConfig, job: TrainJob, progress: bool) -> Any:
     )
 
 
-def _check_reusable(run_dir: Path, wanted: Any) -> None:
-    found = read_run_config(run_dir)["irs_train"]
-    want = yaml_safe(wanted.to_dict())
-    keys = ("algo", "env_id", "timesteps", "seed", "env_kwargs", "residual", "hyperparams_file")
-    for key in keys:
-        if yaml_safe(found.get(key)) != want.get(key):
+def _train_payload(config: BenchConfig, job: TrainJob) -> dict[str, Any]:
+    # A quick training cell's TrainConfig fields, without what the cell sets
+    # where it runs (folder, device, threads, progress bar).
+    train = dataclasses.asdict(_train_config(config, job, progress=False))
+    return {k: v for k, v in train.items() if k not in _CELL_SETS}
+
+
+_CELL_SETS = ("out", "device", "torch_threads", "progress_bar")
+
+
+def adaptation_task(root: str, seeds: int) -> dict[str, Any]:
+    """Run the adaptive DAC's identification study (a task cell of ``irs-bench``).
+
+    Parameters
+    ----------
+    root : str
+        Output folder (``adaptation.csv`` is written there).
+    seeds : int
+        Test cars.
+
+    Returns
+    -------
+    dict
+        ``files``: what it wrote.
+    """
+    from train.evaluation.adaptation import (
+        AdaptationSettings,
+        evaluate_adaptation,
+        write_adaptation,
+    )
+
+    write_adaptation(evaluate_adaptation(AdaptationSettings(cars=seeds)), Path(root))
+    return {"files": ["adaptation.csv"]}
+
+
+def transfer_task(root: str, specs: list[str], settings: Any) -> dict[str, Any]:
+    """Run every controller on the full-size twins (a task cell of ``irs-bench``).
+
+    Parameters
+    ----------
+    root : str
+        Output folder (``scale_transfer.csv`` and ``.json`` are written there).
+    specs : list of str
+        The controllers (``irs-eval`` policy specs).
+    settings : ScaleTransferSettings
+        The study.
+
+    Returns
+    -------
+    dict
+        ``files``: what it wrote.
+    """
+    from train.evaluation.policies import resolve_policies
+    from train.evaluation.scale_transfer import evaluate_scale_transfer, write_scale_transfer
+
+    write_scale_transfer(evaluate_scale_transfer(resolve_policies(specs), settings), Path(root))
+    return {"files": ["scale_transfer.csv", "scale_transfer.json"]}
+
+
+def quick_cells(config: BenchConfig) -> list[Cell]:
+    """Return the quick benchmark's cells, each naming the cells it needs.
+
+    Parameters
+    ----------
+    config : BenchConfig
+        The benchmark.
+
+    Returns
+    -------
+    list of Cell
+        One training cell per job (``train-<label>``, run folder
+        ``runs/<label>``, as many CPUs as its threads), the baselines'
+        evaluation cells (``eval-baseline-<name>``), the adaptation study,
+        each run's evaluation (``eval-<label>``, after its training) and the
+        scale transfer (after every training), in that order.
+    """
+    settings = dataclasses.asdict(config.eval_settings())
+    trains: list[Cell] = []
+    evals: list[Cell] = []
+    for job in config.jobs:
+        if job.teacher is not None:
             raise ParameterError(
-                f"{str(run_dir)!r} was trained with {key}={found.get(key)!r}, the benchmark "
-                f"wants {want.get(key)!r}: pass --retrain or another --out"
+                f"job {job.label}: the quick benchmark trains no distilled student (--full does)"
             )
+        payload = _train_payload(config, job)
+        train_fp = train_fingerprint(payload)
+        meta = {"algorithm": job.group or job.label, "seed": job.seed}
+        trains.append(
+            Cell(
+                f"train-{job.label}", TRAIN, job.label, job.group or None, job.label, payload,
+                (), Resources(num_cpus=job.threads), train_fp, meta,
+            )
+        )  # fmt: skip
+        if job.evaluate:
+            evals.append(
+                Cell(
+                    f"eval-{job.label}", EVAL, job.label, job.group or None, job.label,
+                    {"settings": settings, "baseline": None}, (f"train-{job.label}",),
+                    Resources(), fingerprint(
+                        {"kind": EVAL, "settings": settings, "label": job.label, "run": train_fp}
+                    ), meta,
+                )
+            )  # fmt: skip
+    baselines = [
+        Cell(
+            f"eval-baseline-{name}", EVAL, name, None, None,
+            {"settings": settings, "baseline": name}, (), Resources(),
+            fingerprint({"kind": EVAL, "settings": settings, "baseline": name}),
+        )
+        for name in config.baselines
+    ]
+    studies: list[Cell] = []
+    if config.adaptation and "adaptive_dac" in config.baselines:
+        kwargs: dict[str, Any] = {"seeds": config.seeds}
+        studies.append(_task_cell("adaptation", "adaptation_task", kwargs, ()))
+    if config.scale_transfer is not None:
+        learned = sorted(f"{j.label}={Path(config.out) / 'runs' / j.label}" for j in config.jobs
+                         if j.evaluate)  # fmt: skip
+        kwargs = {"specs": [*config.baselines, *learned], "settings": config.scale_transfer}
+        needs = tuple(c.id for c in trains)
+        transfer = _task_cell("scale_transfer", "transfer_task", kwargs, needs)
+        # Its fingerprint holds the trained runs'.
+        transfer = dataclasses.replace(
+            transfer,
+            fingerprint=fingerprint([transfer.fingerprint, *(c.fingerprint for c in trains)]),
+        )
+        return [*trains, *baselines, *studies, *evals, transfer]
+    return [*trains, *baselines, *studies, *evals]
 
 
-def _train_job(config: BenchConfig, job: TrainJob, progress: bool) -> dict[str, Any]:
-    import shutil
-
-    from train.training.session import run_training
-
-    train_config = _train_config(config, job, progress)
-    run_dir = Path(train_config.out)
-    record = {
-        "label": job.label,
-        "algo": job.algo,
-        "seed": job.seed,
-        "residual": job.residual,
-        "env_kwargs": dict(config.train_env_kwargs),
-        "run_dir": str(run_dir),
-    }
-    if is_run_dir(run_dir) and not config.retrain:
-        _check_reusable(run_dir, train_config)
-        record["reused"] = True
-    else:
-        if run_dir.exists():
-            with lock_run_folder(run_dir):  # not a run another process is training
-                shutil.rmtree(run_dir)
-        run_training(train_config)
-        record["reused"] = False
-    record["timesteps"], record["wall_s"] = run_totals(read_run_config(run_dir))
-    return record
-
-
-def _evaluate_task(specs: list[str], settings: Any) -> Any:
-    # A pool task: evaluate some controllers on the grid.
-    import torch
-
-    from train.evaluation.grid import evaluate_grid
-    from train.evaluation.policies import resolve_policies
-
-    torch.set_num_threads(1)
-    return evaluate_grid(resolve_policies(specs), settings, progress=False)
-
-
-def _train_task(config: BenchConfig, job: TrainJob) -> dict[str, Any]:
-    # A pool task: one training run (reused when the folder holds it).
-    import torch
-
-    torch.set_num_threads(1)
-    return _train_job(config, job, progress=False)
-
-
-def _adaptation_task(seeds: int) -> Any:
-    # A pool task: the adaptive DAC's identification study on the test cars.
-    from train.evaluation.adaptation import AdaptationSettings, evaluate_adaptation
-
-    return evaluate_adaptation(AdaptationSettings(cars=seeds))
-
-
-def _transfer_task(specs: list[str], settings: Any) -> Any:
-    # A pool task: every controller on the full-size twins.
-    import torch
-
-    from train.evaluation.policies import resolve_policies
-    from train.evaluation.scale_transfer import evaluate_scale_transfer
-
-    torch.set_num_threads(1)
-    return evaluate_scale_transfer(resolve_policies(specs), settings)
-
-
-def _chunks(items: list[str], n: int) -> list[list[str]]:
-    # n interleaved chunks (the slow controllers spread over them).
-    return [c for c in (items[i::n] for i in range(n)) if c]
-
-
-def _cpu_timed(fn: Any, *args: Any) -> tuple[Any, float]:
-    # A pool task's result and the CPU time [s] its worker spent on it. An
-    # interrupt (the pool being stopped) ends the task as Ctrl-C would (a
-    # training saves), then the worker process.
-    global _task_running
-    _task_running = True
-    try:
-        start = time.process_time()
-        result = fn(*args)
-        return result, time.process_time() - start
-    except KeyboardInterrupt as exc:
-        _exit_worker(getattr(exc, "signum", signal.SIGINT))
-        raise  # pragma: no cover - _exit_worker does not return
-    finally:
-        _task_running = False
-
-
-def _exit_worker(signum: int) -> None:
-    with contextlib.suppress(Exception):
-        sys.stdout.flush()
-        sys.stderr.flush()
-    os._exit(128 + int(signum))
-
-
-def _worker_signal(signum: int, frame: Any) -> None:
-    # In a worker: interrupt the running task, or end an idle worker at once.
-    if _task_running:
-        raise Terminated(signum)
-    _exit_worker(signum)
-
-
-def _end_with_parent() -> None:
-    # Linux: SIGTERM when the parent dies, however it dies (SIGKILL too).
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    with contextlib.suppress(OSError, AttributeError):
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM))
-        if os.getppid() == 1:  # the parent died before this line
-            _exit_worker(signal.SIGTERM)
-
-
-def _stop_workers(pool: ProcessPoolExecutor) -> None:
-    # Cancel what has not started and end every worker: SIGTERM (a training
-    # saves and ends), SIGKILL for one still alive after WORKER_STOP_S.
-    pool.shutdown(wait=False, cancel_futures=True)
-    workers = mp.active_children()
-    for proc in workers:
-        with contextlib.suppress(OSError):
-            proc.terminate()
-    deadline = time.monotonic() + WORKER_STOP_S
-    for proc in workers:
-        proc.join(max(0.0, deadline - time.monotonic()))
-        if proc.is_alive():
-            proc.kill()
-            proc.join(5.0)
-
-
-def _one_thread_per_worker() -> None:
-    # Every worker owns one core: torch's and the BLAS's own thread pools
-    # would only fight the other worker (a batch of 20 observations through a
-    # 64-unit MLP gains nothing from a second thread, and loses a lot when
-    # the other core is busy).
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    torch.set_num_threads(1)
-    threadpool_limits(1)
-    # Ctrl-C in the terminal reaches every worker, SIGTERM comes from the parent
-    # stopping the pool (or from the kernel when the parent died).
-    for sig in INTERRUPT_SIGNALS:
-        signal.signal(sig, _worker_signal)
-    _end_with_parent()
+def _task_cell(name: str, function: str, kwargs: dict[str, Any], needs: tuple[str, ...]) -> Cell:
+    payload = {"function": f"{__name__}:{function}", "kwargs": kwargs}
+    return Cell(
+        f"task-{name}", TASK, name, None, None, payload, needs, Resources(),
+        fingerprint({"kind": TASK, **payload}),
+    )  # fmt: skip
 
 
 def run_bench(config: BenchConfig | None = None) -> Path:
@@ -272,85 +251,105 @@ def run_bench(config: BenchConfig | None = None) -> Path:
     -------
     Path
         ``report.md`` in the output folder.
-    """
-    from tqdm.auto import tqdm
 
+    Raises
+    ------
+    RuntimeError
+        If a cell of the quick benchmark failed (its error is in ``cells.csv``).
+    """
     from train.evaluation.policies import resolve_policies
+    from train.sweep.report import cell_rows, write_cells_csv
+    from train.sweep.run import BackendOptions, SweepOutcome, run_cells
+    from train.sweep.store import SweepStore
 
     config = config or quick_config()
     if config.full:
         return _run_full(config)
     t_start = time.perf_counter()
+    started = dt.datetime.now()
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     settings = config.eval_settings()
     resolve_policies(list(config.baselines))  # bad names fail before any work
     workers = max(1, config.workers)
+    cells = quick_cells(config)
     status(
         f"irs-bench (quick): {len(config.jobs)} training runs, {len(config.baselines)} scripted "
         f"controllers, {len(settings.maneuvers)} maneuvers x {len(settings.conditions)} "
         f"conditions ({settings.seeds} test cars per as-built cell), {workers} processes -> {out}/"
     )
-    ctx = mp.get_context("spawn")
-    tasks: dict[Future[Any], tuple[str, str]] = {}
-    results: dict[tuple[str, str], Any] = {}
-    timings: dict[str, float] = {}
-    cpu: dict[str, float] = {}
-    pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=_one_thread_per_worker
-    )
-    try:
-
-        def submit(kind: str, name: str, fn: Any, *args: Any) -> None:
-            tasks[pool.submit(_cpu_timed, fn, *args)] = (kind, name)
-
-        for job in config.jobs:
-            submit("train", job.label, _train_task, config, job)
-        for i, chunk in enumerate(_chunks(list(config.baselines), workers)):
-            submit("eval", f"baselines_{i}", _evaluate_task, chunk, settings)
-        if config.adaptation and "adaptive_dac" in config.baselines:
-            submit("adaptation", "adaptive_dac", _adaptation_task, settings.seeds)
-        total = len(tasks) + len(config.jobs) + (config.scale_transfer is not None)
-        bar = tqdm(total=total, desc="irs-bench", unit="task", disable=not config.progress)
-        learned: list[str] = []
-        while tasks:
-            done, _ = wait(list(tasks), return_when=FIRST_COMPLETED)
-            for future in done:
-                kind, name = tasks.pop(future)
-                results[(kind, name)], cpu[f"{kind}_{name}"] = future.result()
-                timings[f"{kind}_{name}_done_s"] = time.perf_counter() - t_start
-                bar.update(1)
-                status(f"irs-bench: {kind} {name} done ({time.perf_counter() - t_start:.0f} s)")
-                if kind == "train":
-                    spec = f"{name}={results[(kind, name)]['run_dir']}"
-                    learned.append(spec)
-                    submit("eval", name, _evaluate_task, [spec], settings)
-                    if len(learned) == len(config.jobs) and config.scale_transfer is not None:
-                        specs = [*config.baselines, *sorted(learned)]
-                        submit("transfer", "all", _transfer_task, specs, config.scale_transfer)
-            running = sorted(f"{k} {n}" for k, n in tasks.values())
-            bar.set_postfix_str(", ".join(running)[:60])
-        bar.close()
-    except BaseException:  # Ctrl-C, SIGTERM, SIGHUP, a failed task: no worker outlives us
-        _stop_workers(pool)
-        raise
-    pool.shutdown(wait=True)
-    timings["work_s"] = time.perf_counter() - t_start
-    timings.update({f"{task}_cpu_s": seconds for task, seconds in cpu.items()})
-    timings["tasks_cpu_s"] = sum(cpu.values())
-    training = [results[("train", j.label)] for j in config.jobs]
+    store = SweepStore(out)
+    outcome = SweepOutcome(out=store.root, cells=cells, status={})
+    with store.lock():
+        state = run_cells(
+            cells, store, BackendOptions("pool", num_cpus=workers), outcome, max_retries=0,
+            force=config.retrain, progress=config.progress, verbose=True, name="irs-bench",
+        )  # fmt: skip
+        write_cells_csv(out / "cells.csv", cell_rows(cells, store, state))
+    lost = [c for c in cells if state[c.id] not in ("ok", "done")]
+    if lost:
+        first = store.read_record(lost[0].id) or {}
+        raise RuntimeError(
+            f"irs-bench: {len(lost)} cell(s) did not finish ({', '.join(c.id for c in lost)}); "
+            f"{lost[0].id}: {first.get('error')} (see {out / 'cells.csv'})"
+        )
+    timings: dict[str, float] = {"work_s": time.perf_counter() - t_start}
+    records = {c.id: store.finished_record(c.id, c.fingerprint) or {} for c in cells}
+    for cell in cells:  # this invocation's cells: wall time, and when they finished
+        if state[cell.id] == "ok":
+            finished = dt.datetime.fromisoformat(records[cell.id]["finished"])
+            timings[f"{cell.id}_s"] = float(records[cell.id]["wall_s"])
+            timings[f"{cell.id}_done_s"] = (finished - started).total_seconds()
+    training = [
+        _training_record(config, job, records[f"train-{job.label}"], state) for job in config.jobs
+    ]
     # Baselines first, then the trained runs in job order: a fixed order.
-    order = [f"baselines_{i}" for i in range(workers)] + [j.label for j in config.jobs]
-    by_name = {n: results[("eval", n)] for kind, n in results if kind == "eval"}
-    evals = [by_name[n] for n in order if n in by_name]
+    order = [f"eval-baseline-{b}" for b in config.baselines]
+    order += [f"eval-{j.label}" for j in config.jobs if j.evaluate]
+    evals = [_evaluation(records[c]["result"], settings) for c in order]
     result = evals[0]
     for more in evals[1:]:
         result = result.merged(more)
     result = _reorder(result, [*config.baselines, *(j.label for j in config.jobs)])
     result = _sources_relative_to(result, Path(config.out))
-    adaptation = results.get(("adaptation", "adaptive_dac"))
-    transfer = results.get(("transfer", "all"))
+    adaptation = "task-adaptation" in records
+    transfer = "task-scale_transfer" in records
     return _write_quick(config, result, transfer, adaptation, training, timings, t_start)
+
+
+def _training_record(
+    config: BenchConfig, job: TrainJob, record: dict[str, Any], state: dict[str, str]
+) -> dict[str, Any]:
+    # A training run in bench.json (and the report's training table).
+    run = record["result"]
+    return {
+        "label": job.label,
+        "algo": job.algo,
+        "seed": job.seed,
+        "residual": job.residual,
+        "env_kwargs": dict(config.train_env_kwargs),
+        "run_dir": str(Path(config.out) / "runs" / job.label),
+        "reused": state[f"train-{job.label}"] == "done",
+        "timesteps": run["timesteps"],
+        "wall_s": run["wall_s"],
+    }
+
+
+def _evaluation(result: dict[str, Any], settings: Any) -> Any:
+    # An evaluation cell's tables as an EvaluationResult.
+    from train.evaluation.grid import EvaluationResult
+
+    return EvaluationResult(
+        rows=result["rows"],
+        frequency=result["frequency"],
+        responses=result["responses"],
+        traces=result["traces"],
+        cars=result["cars"],
+        settings=settings,
+        policies=result["policies"],
+        wall_s=float(result["wall_s"]),
+        skipped=list(result.get("skipped", [])),
+    )
 
 
 def _reorder(result: Any, labels: list[str]) -> Any:
@@ -396,27 +395,23 @@ def _sources_relative_to(result: Any, out: Path) -> Any:
 def _write_quick(
     config: BenchConfig,
     result: Any,
-    transfer: Any,
-    adaptation: Any,
+    transfer: bool,
+    adaptation: bool,
     training: list[dict[str, Any]],
     timings: dict[str, float],
     t_start: float,
 ) -> Path:
     # The output folder of the quick benchmark: tables, bench.json, report.
-    from train.evaluation.adaptation import write_adaptation
     from train.evaluation.results import write_results
-    from train.evaluation.scale_transfer import write_scale_transfer
     from train.report.build import build_report
 
     out = Path(config.out)
     write_results(result, out)
-    if adaptation is not None:
-        write_adaptation(adaptation, out)
-    else:
+    # The study cells wrote their own tables; no stale section from an earlier
+    # run in this folder.
+    if not adaptation:
         (out / "adaptation.csv").unlink(missing_ok=True)
-    if transfer is not None:
-        write_scale_transfer(transfer, out)
-    else:  # no stale section from an earlier run in this folder
+    if not transfer:
         for name in ("scale_transfer.csv", "scale_transfer.json"):
             (out / name).unlink(missing_ok=True)
     groups = {j.label: j.group for j in config.jobs if j.group and j.group != j.label}
@@ -470,8 +465,12 @@ def _run_full(config: BenchConfig) -> Path:
         return outcome.report
     from train.evaluation.scale_transfer import evaluate_scale_transfer, write_scale_transfer
 
+    # The evaluated runs (a teacher needs the true car: only its student transfers).
     runs = Path(config.out) / "runs"
-    learned = sorted(f"{d.name}={d}" for d in runs.iterdir() if d.is_dir() and d.name[0] != ".")
+    evaluated = {c.run for c in outcome.cells if c.kind == "eval" and c.run is not None}
+    learned = sorted(
+        f"{d.name}={d}" for d in runs.iterdir() if d.is_dir() and d.name in evaluated
+    )
     status("irs-bench: scale transfer of every controller to the full-size twins")
     transfer = evaluate_scale_transfer(
         resolve_policies([*config.baselines, *learned]), config.scale_transfer
@@ -486,7 +485,8 @@ def spec_from_bench(config: Any, condition: str = "randomized") -> SweepSpec:
     Parameters
     ----------
     config : BenchConfig
-        Its ``jobs`` (label, algo, seed, timesteps, residual, group),
+        Its ``jobs`` (label, algo, seed, timesteps, residual, group, teacher,
+        evaluate: a student's entry names its teacher's group),
         ``env_id``, ``train_env_kwargs``, ``baselines`` and
         ``eval_settings()`` are used.
     condition : str, optional
@@ -504,14 +504,17 @@ def spec_from_bench(config: Any, condition: str = "randomized") -> SweepSpec:
     """
     entries: dict[str, AlgorithmEntry] = {}
     seeds: dict[str, list[int]] = {}
+    group_of = {job.label: job.group or job.label for job in config.jobs}
     for job in config.jobs:
-        group = job.group or job.label
+        group = group_of[job.label]
         resources = Resources(num_cpus=job.threads) if job.threads > 1 else None
+        teacher = None if job.teacher is None else group_of[job.teacher]
         entries.setdefault(
             group,
             AlgorithmEntry(
                 group, job.algo, residual=job.residual, timesteps=job.timesteps,
                 hyperparams_file=job.hyperparams_file, resources=resources,
+                teacher=teacher, evaluate=job.evaluate,
             ),
         )  # fmt: skip
         seeds.setdefault(group, []).append(int(job.seed))

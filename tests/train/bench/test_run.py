@@ -36,7 +36,10 @@ def test_tiny_bench_trains_evaluates_reports_and_reuses_the_run(tmp_path: Path) 
     bench = json.loads((out / "bench.json").read_text())
     assert bench["training"][0]["reused"] is False
     assert bench["training"][0]["timesteps"] >= 512
-    assert {"train_ppo_done_s", "work_s", "total_s"} <= set(bench["timings_s"])
+    assert {"train-ppo_done_s", "work_s", "total_s"} <= set(bench["timings_s"])
+    # The cells of the sweep store: the quick benchmark schedules and reuses as irs-sweep does.
+    cells = (out / "cells.csv").read_text()
+    assert all(f"{c}," in cells for c in ("train-ppo", "eval-ppo", "eval-baseline-dac"))
     md = report.read_text()
     for label in ("dac", "p", "ppo"):
         assert f"| {label} |" in md
@@ -44,10 +47,12 @@ def test_tiny_bench_trains_evaluates_reports_and_reuses_the_run(tmp_path: Path) 
     config2 = quick_config(**{**config.__dict__, "workers": 1, "progress": False})
     run_bench(config2)
     assert json.loads((out / "bench.json").read_text())["training"][0]["reused"] is True
-    # Asking for another budget is refused instead of silently reusing.
+    # Another budget is another cell (its fingerprint changed): trained anew, as irs-sweep does.
     bigger = quick_config(**{**config2.__dict__, "jobs": (TrainJob("ppo", "ppo", 0, 1024),)})
-    with pytest.raises(ValueError, match="--retrain"):
-        run_bench(bigger)
+    run_bench(bigger)
+    training = json.loads((out / "bench.json").read_text())["training"][0]
+    assert training["reused"] is False
+    assert training["timesteps"] >= 1024
 
 
 def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> None:
@@ -56,7 +61,8 @@ def test_full_config_trains_every_algorithm_on_five_seeds_and_groups_them() -> N
 
     config = full_config()
     algos = [a for a in ("ppo", "sac", "td3", "a2c", "recurrentppo") if a in ALGOS]
-    residuals = ("ppo_residual", "ppo_residual_robust", "ppo_asymmetric")
+    residuals = ("ppo_residual", "ppo_residual_robust", "ppo_asymmetric", "ppo_teacher",
+                 "ppo_student")  # fmt: skip
     expected = {f"{a}_s{s}" for a in (*algos, *residuals) for s in range(5)}
     assert {j.label for j in config.jobs} == expected
     assert all(j.timesteps is None for j in config.jobs)  # each file's n_timesteps
@@ -79,6 +85,7 @@ def test_full_bench_runs_its_cells_on_the_sweep_and_reports(tmp_path: Path) -> N
         timesteps=256,
         residual=False,
         asymmetric=False,
+        teacher_student=False,
         speeds=(3.0,),
         maneuvers=("sine",),
         seeds=1,
@@ -110,7 +117,11 @@ def test_bench_configuration_becomes_a_one_condition_sweep() -> None:
         ("ppo_residual", "ppo", "dac"),
         ("ppo_residual_robust", "ppo", "robust_dac"),
         ("ppo_asymmetric", "ppo", None),
+        ("ppo_teacher", "ppo", None),
+        ("ppo_student", "distill", None),
     ]
+    assert spec.algorithms[-1].teacher == "ppo_teacher"
+    assert not spec.algorithms[-2].evaluate
     assert spec.seeds == (0, 1)
     assert spec.training_conditions == {"randomized": dict(TRAIN_ENV_KWARGS)}
     assert spec.evaluation == config.eval_settings()
