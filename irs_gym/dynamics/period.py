@@ -248,7 +248,7 @@ def begin_periods(
         history[e, 0, COMMAND.rear] = sr
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _lanes_step(work: NDArray, j: float, plant_step: float, rate_limit: bool) -> None:
     # One plant step of the LANES envs in work: the exact map on the blocks
     # that can be nonzero (servo rows see only their own servo and command;
@@ -257,6 +257,8 @@ def _lanes_step(work: NDArray, j: float, plant_step: float, rate_limit: bool) ->
     # apart), then its inputs, in this order. The loop over the lanes is the
     # innermost (the compiler runs it in SIMD registers); the loops inside it
     # have constant bounds and are unrolled.
+    # Inlined into its caller (at numba's level): a call per plant step would
+    # update the reference count of ``work`` twice per call, atomically.
     for lane in range(LANES):
         second = j >= work[(_INPUTS + 4) * LANES + lane]
         first0, first1 = work[_INPUTS * LANES + lane], work[(_INPUTS + 1) * LANES + lane]

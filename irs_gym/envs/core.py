@@ -572,6 +572,11 @@ class YawTrackingCore:
         for name, j in self._bool_items:
             out[name] = rows[j] != 0.0
         c = self._pair_columns
+        if c == tuple(range(c[0], c[0] + 4)):
+            # The pairs' rows are adjacent: (n_envs, 2) transposed views, one pass each.
+            out["saturated"] = values[c[0] : c[0] + 2].T != 0.0
+            out["rate_limited"] = values[c[2] : c[2] + 2].T
+            return out
         saturated = np.empty((self.n_envs, 2), bool)
         np.not_equal(values[c[0]], 0.0, out=saturated[:, 0])
         np.not_equal(values[c[1]], 0.0, out=saturated[:, 1])
