@@ -76,8 +76,8 @@ class YawTrackingVectorEnv(VectorEnv):
     entry of the single env's info (``(N,)``, or ``(N, 2)`` for
     ``saturated``/``rate_limited``) and, as ``SyncVectorEnv`` does, a
     boolean mask ``"_" + name`` per entry (all true: every env reports every
-    entry; after ``reset(options={"reset_mask": m})`` the mask is ``m`` and
-    the other envs' values are 0). Actions ``(N, 1)`` or ``(N,)``; NaN or
+    entry, one read-only array; after ``reset(options={"reset_mask": m})``
+    the mask is ``m`` and the other envs' values are 0). Actions ``(N, 1)`` or ``(N,)``; NaN or
     infinite actions of envs that are not autoresetting raise ``ValueError``.
     """
 
@@ -158,6 +158,7 @@ class YawTrackingVectorEnv(VectorEnv):
         self._all_started = False
         self._renderer = None
         self._mask_names: dict[str, str] = {}  # "_" + name of each info entry
+        self._every_mask: dict[str, NDArray[np.bool_]] | None = None  # (see _infos)
 
     # ------------------------------------------------------------ properties
     @property
@@ -280,12 +281,20 @@ class YawTrackingVectorEnv(VectorEnv):
         # Every entry with its mask, as SyncVectorEnv gathers them; with rows,
         # only those envs report (the others' values are zero, as there).
         info = self.core.info_batch()
-        mask = np.ones(self.num_envs, bool) if rows is None else rows.copy()
+        if rows is None:
+            # Every env reports every entry: one read-only all-true mask, shared
+            # by the entries and the steps (it never changes, so it can be shared).
+            if self._every_mask is None:
+                every = np.ones(self.num_envs, bool)
+                every.flags.writeable = False
+                self._every_mask = {"_" + name: every for name in info}
+            info.update(self._every_mask)
+            return info
+        mask = rows.copy()
         out: dict[str, Any] = {}
         masks = self._mask_names
         for name, value in info.items():
-            if rows is not None:
-                value[~rows] = 0
+            value[~rows] = 0
             out[name] = value
             out[masks.get(name) or masks.setdefault(name, "_" + name)] = mask
         return out
