@@ -88,6 +88,7 @@ __all__ = [
     "begin_periods",
     "chain_parameter_rows",
     "delay_source",
+    "workspace",
 ]
 
 N_STATES = len(PLANT_STATE)
@@ -138,6 +139,28 @@ _X, _XN, _P = LANE_WORK.state, LANE_WORK.next_state, LANE_WORK.parameters
 _INPUTS, _HITS = LANE_WORK.inputs, LANE_WORK.hits
 WORK_SIZE = LANE_WORK.end * LANES
 """Length of :func:`advance_linear`'s float workspace."""
+
+_ALIGN = 64
+"""Byte alignment of the workspace: a cache line, so no SIMD load of a lane row straddles two."""
+
+
+def workspace() -> NDArray[np.float64]:
+    """Return a zeroed workspace for :func:`advance_linear`, 64-byte aligned.
+
+    Each row of the workspace is :data:`LANES` float64 (64 bytes), read with
+    one SIMD load per row and plant step; a row that straddles two cache lines
+    costs two (numpy aligns a small array to 16 bytes only), which makes the
+    period up to a quarter slower.
+
+    Returns
+    -------
+    ndarray, shape (WORK_SIZE,)
+        Zeros, a view of a slightly larger array, its data 64-byte aligned.
+    """
+    itemsize = np.dtype(np.float64).itemsize
+    buffer = np.zeros(WORK_SIZE + _ALIGN // itemsize)
+    start = (-buffer.ctypes.data % _ALIGN) // itemsize
+    return buffer[start : start + WORK_SIZE]
 
 
 class PlantArrays(NamedTuple):
@@ -248,59 +271,68 @@ def begin_periods(
         history[e, 0, COMMAND.rear] = sr
 
 
-@numba.njit(cache=True, inline="always")
-def _lanes_step(work: NDArray, j: float, plant_step: float, rate_limit: bool) -> None:
-    # One plant step of the LANES envs in work: the exact map on the blocks
+@numba.njit(cache=True)
+def _lanes_steps(work: NDArray, substeps: int, plant_step: float, rate_limit: bool) -> None:
+    # The period's plant steps of the LANES envs in work (one call per group:
+    # a call updates the reference count of ``work`` atomically, so not one
+    # per plant step), each the exact map on the blocks
     # that can be nonzero (servo rows see only their own servo and command;
     # v and r do not see psi and y; psi does not see y), then the rate clamp.
     # Each output row sums its chassis terms, then its servo terms (summed
     # apart), then its inputs, in this order. The loop over the lanes is the
     # innermost (the compiler runs it in SIMD registers); the loops inside it
     # have constant bounds and are unrolled.
-    # Inlined into its caller (at numba's level): a call per plant step would
-    # update the reference count of ``work`` twice per call, atomically.
-    for lane in range(LANES):
-        second = j >= work[(_INPUTS + 4) * LANES + lane]
-        first0, first1 = work[_INPUTS * LANES + lane], work[(_INPUTS + 1) * LANES + lane]
-        second0, second1 = work[(_INPUTS + 2) * LANES + lane], work[(_INPUTS + 3) * LANES + lane]
-        u0 = second0 if second else first0
-        u1 = second1 if second else first1
-        for i in range(4):
-            acc = work[(_P + 8 * i) * LANES + lane] * work[_X * LANES + lane]
-            for k in range(1, 2 if i < 2 else i + 1):
-                acc = acc + work[(_P + 8 * i + k) * LANES + lane] * work[(_X + k) * LANES + lane]
-            servos = work[(_P + 8 * i + 4) * LANES + lane] * work[(_X + 4) * LANES + lane]
-            for k in range(5, 8):
-                servos = servos + (
-                    work[(_P + 8 * i + k) * LANES + lane] * work[(_X + k) * LANES + lane]
-                )
-            acc = acc + servos
-            acc = acc + work[(_P + GAMMA + 2 * i) * LANES + lane] * u0
-            acc = acc + work[(_P + GAMMA + 2 * i + 1) * LANES + lane] * u1
-            work[(_XN + i) * LANES + lane] = acc
-        for i in range(4, 8):
-            a = 4 if i < 6 else 6  # the servo's angle row; its rate row is a + 1
-            c = 0 if i < 6 else 1  # its command
-            acc = work[(_P + 8 * i + a) * LANES + lane] * work[(_X + a) * LANES + lane] + (
-                work[(_P + 8 * i + a + 1) * LANES + lane] * work[(_X + a + 1) * LANES + lane]
+    for step in range(substeps):
+        j = float(step)
+        for lane in range(LANES):
+            second = j >= work[(_INPUTS + 4) * LANES + lane]
+            first0, first1 = work[_INPUTS * LANES + lane], work[(_INPUTS + 1) * LANES + lane]
+            second0, second1 = (
+                work[(_INPUTS + 2) * LANES + lane],
+                work[(_INPUTS + 3) * LANES + lane],
             )
-            u = u0 if c == 0 else u1
-            work[(_XN + i) * LANES + lane] = acc + work[(_P + GAMMA + 2 * i + c) * LANES + lane] * u
-        if rate_limit:
-            for servo in range(2):
-                a = 4 + 2 * servo
-                angle, rate, hit = clamp_servo(
-                    work[(_X + a) * LANES + lane],
-                    work[(_XN + a) * LANES + lane],
-                    work[(_XN + a + 1) * LANES + lane],
-                    work[(_P + RATE_LIMIT + servo) * LANES + lane],
-                    plant_step,
+            u0 = second0 if second else first0
+            u1 = second1 if second else first1
+            for i in range(4):
+                acc = work[(_P + 8 * i) * LANES + lane] * work[_X * LANES + lane]
+                for k in range(1, 2 if i < 2 else i + 1):
+                    acc = (
+                        acc + work[(_P + 8 * i + k) * LANES + lane] * work[(_X + k) * LANES + lane]
+                    )
+                servos = work[(_P + 8 * i + 4) * LANES + lane] * work[(_X + 4) * LANES + lane]
+                for k in range(5, 8):
+                    servos = servos + (
+                        work[(_P + 8 * i + k) * LANES + lane] * work[(_X + k) * LANES + lane]
+                    )
+                acc = acc + servos
+                acc = acc + work[(_P + GAMMA + 2 * i) * LANES + lane] * u0
+                acc = acc + work[(_P + GAMMA + 2 * i + 1) * LANES + lane] * u1
+                work[(_XN + i) * LANES + lane] = acc
+            for i in range(4, 8):
+                a = 4 if i < 6 else 6  # the servo's angle row; its rate row is a + 1
+                c = 0 if i < 6 else 1  # its command
+                acc = work[(_P + 8 * i + a) * LANES + lane] * work[(_X + a) * LANES + lane] + (
+                    work[(_P + 8 * i + a + 1) * LANES + lane] * work[(_X + a + 1) * LANES + lane]
                 )
-                work[(_XN + a) * LANES + lane] = angle
-                work[(_XN + a + 1) * LANES + lane] = rate
-                work[(_HITS + servo) * LANES + lane] += 1.0 if hit else 0.0
-        for k in range(N_STATES):
-            work[(_X + k) * LANES + lane] = work[(_XN + k) * LANES + lane]
+                u = u0 if c == 0 else u1
+                work[(_XN + i) * LANES + lane] = (
+                    acc + work[(_P + GAMMA + 2 * i + c) * LANES + lane] * u
+                )
+            if rate_limit:
+                for servo in range(2):
+                    a = 4 + 2 * servo
+                    angle, rate, hit = clamp_servo(
+                        work[(_X + a) * LANES + lane],
+                        work[(_XN + a) * LANES + lane],
+                        work[(_XN + a + 1) * LANES + lane],
+                        work[(_P + RATE_LIMIT + servo) * LANES + lane],
+                        plant_step,
+                    )
+                    work[(_XN + a) * LANES + lane] = angle
+                    work[(_XN + a + 1) * LANES + lane] = rate
+                    work[(_HITS + servo) * LANES + lane] += 1.0 if hit else 0.0
+            for k in range(N_STATES):
+                work[(_X + k) * LANES + lane] = work[(_XN + k) * LANES + lane]
 
 
 @numba.njit(cache=True)
@@ -389,8 +421,7 @@ def advance_linear(
                 work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
             work[(_INPUTS + 4) * LANES + lane] = switch
             work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
-        for j in range(substeps):
-            _lanes_step(work, float(j), plant_step, rate_limit)
+        _lanes_steps(work, substeps, plant_step, rate_limit)
         for lane in range(count):
             # The state, the rate-limited fractions, the last inputs and a_y.
             e = base + lane

@@ -140,7 +140,7 @@ class Plant(BatchedModel):
         )
         self._vehicles: list[Vehicle] = vehicles
         self._speeds = np.full(n, np.nan)
-        self._work = np.zeros(period.WORK_SIZE)  # the linear period's lanes
+        self._work = period.workspace()  # the linear period's lanes (64-byte aligned)
         self._lane_rows = np.zeros(2 * period.LANES, np.int64)  # (set by _load)
         self.arrays = PlantArrays(
             state=np.zeros((n, period.N_STATES)),
