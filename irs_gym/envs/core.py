@@ -571,18 +571,10 @@ class YawTrackingCore:
         out: dict[str, NDArray] = {name: rows[j] for name, j in self._float_items}
         for name, j in self._bool_items:
             out[name] = rows[j] != 0.0
-        c = self._pair_columns
-        if c == tuple(range(c[0], c[0] + 4)):
-            # The pairs' rows are adjacent: (n_envs, 2) transposed views, one pass each.
-            out["saturated"] = values[c[0] : c[0] + 2].T != 0.0
-            out["rate_limited"] = values[c[2] : c[2] + 2].T
-            return out
-        saturated = np.empty((self.n_envs, 2), bool)
-        np.not_equal(values[c[0]], 0.0, out=saturated[:, 0])
-        np.not_equal(values[c[1]], 0.0, out=saturated[:, 1])
-        rate_limited = np.empty((self.n_envs, 2))
-        rate_limited[:, 0], rate_limited[:, 1] = values[c[2]], values[c[3]]
-        out["saturated"], out["rate_limited"] = saturated, rate_limited
+        c = self._pair_columns  # (front, rear) rows as (n_envs, 2) transposes, views if adjacent
+        sat = values[c[0] : c[0] + 2] if c[1] == c[0] + 1 else values[[c[0], c[1]]]
+        rate = values[c[2] : c[2] + 2] if c[3] == c[2] + 1 else values[[c[2], c[3]]]
+        out["saturated"], out["rate_limited"] = sat.T != 0.0, rate.T
         return out
 
     def info_single(self, i: int = 0) -> dict[str, object]:
