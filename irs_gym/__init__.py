@@ -117,6 +117,7 @@ API_NAMES: tuple[str, ...] = (
     "run_training",
     "resume_training",
     "load_run",
+    "list_pretrained",
     "run_evaluation",
     "build_report",
     "irs_train",

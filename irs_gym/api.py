@@ -47,6 +47,7 @@ NAMES: dict[str, tuple[str, str]] = {
     "run_training": ("train.training.session", "run_training"),
     "resume_training": ("train.training.session", "resume_training"),
     "load_run": ("train.evaluation.learned", "load_run"),
+    "list_pretrained": ("train.evaluation.learned", "list_pretrained"),
     "run_evaluation": ("train.evaluation.results", "run_evaluation"),
     "build_report": ("train.report.build", "build_report"),
     # the console programs: ``irs_gym.irs_train(argv)`` is ``irs-train ARGV``
