@@ -171,6 +171,15 @@ class PoolBackend:
     ----------
     cpu_s : dict
         Cell id -> CPU time [s] its worker spent on its last attempt.
+
+    Notes
+    -----
+    A worker that dies (killed for memory, say) breaks the whole
+    ``ProcessPoolExecutor``: every cell in flight loses its attempt, and the
+    pool cannot say whose worker died. The backend starts a new pool and runs
+    those cells again one at a time, none beside them: the one whose worker
+    dies alone is the one that fails (its attempt counted); the others finish
+    as if nothing happened. Then the cells share the pool again.
     """
 
     name = "pool"
@@ -187,6 +196,7 @@ class PoolBackend:
         self._ids = itertools.count()
         self._queue: deque[tuple[int, Cell, int]] = deque()
         self._running: dict[int, tuple[Any, Cell, int]] = {}
+        self._suspects: set[int] = set()  # in flight when the pool broke: run alone
         self._gpu = _cuda_available()
         self._pool = self._new_pool()
 
@@ -242,6 +252,8 @@ class PoolBackend:
         from train.sweep.workers import run_task
 
         while self._queue and min(self.slots(self._queue[0][1]), self.jobs) <= self._free():
+            if self._suspects and (self._running or self._queue[0][0] not in self._suspects):
+                break  # (after a broken pool: its cells run one at a time, first)
             handle, cell, attempt = self._queue.popleft()
             args = (cell, self.root, self.invocation, attempt, self.device(cell))
             future = self._pool.submit(run_task, execute_cell, *args)
@@ -258,27 +270,36 @@ class PoolBackend:
         by_future = {future: handle for handle, (future, _, _) in self._running.items()}
         done, _ = wait_futures(list(by_future), timeout=timeout, return_when=FIRST_COMPLETED)
         out = []
-        broken = False
+        broken: BaseException | None = None
         for future in sorted(done, key=lambda f: by_future[f]):
             handle = by_future[future]
-            _, cell, _ = self._running.pop(handle)
             try:
                 outcome, cpu = future.result()
-                self.cpu_s[cell.id] = cpu
             except BrokenProcessPool as exc:
-                broken = True
-                outcome = _crash_outcome(exc)
+                broken = exc  # (the cell stays in _running: lost with the pool, below)
+                continue
             except Exception as exc:  # the result could not come back (pickling...)
                 outcome = _crash_outcome(exc)
+            else:
+                self.cpu_s[self._running[handle][1].id] = cpu
+            self._running.pop(handle)
+            self._suspects.discard(handle)
             out.append((handle, outcome))
-        if broken:  # a worker died: every attempt of that pool is lost; start afresh
+        if broken is not None:  # a worker died: every attempt in flight is lost
             from train.sweep.workers import stop_workers
 
-            lost = RuntimeError("the worker pool broke")
-            out += [(handle, _crash_outcome(lost)) for handle in self._running]
+            lost = sorted(self._running.items())
             self._running.clear()
             stop_workers(self._pool)
             self._pool = self._new_pool()
+            if len(lost) == 1:  # it ran alone: its worker is the one that died
+                handle = lost[0][0]
+                self._suspects.discard(handle)
+                out.append((handle, _crash_outcome(broken)))
+            else:  # whose worker died is unknown: each runs again, alone, first
+                for handle, (_, cell, attempt) in reversed(lost):
+                    self._queue.appendleft((handle, cell, attempt))
+                    self._suspects.add(handle)
         self._start()
         return out
 
@@ -288,6 +309,7 @@ class PoolBackend:
 
         self._queue.clear()
         self._running.clear()
+        self._suspects.clear()
         stop_workers(self._pool)
 
     def shutdown(self) -> None:
