@@ -145,6 +145,15 @@ class LearnedPolicy:
         # An asymmetric-critic model (train.training.asymmetric) observes a Dict; its
         # actor reads only "observation", so it runs on the documented observation.
         self.privileged = isinstance(model.observation_space, spaces.Dict)
+        if self.privileged:
+            from train.training.asymmetric import AsymmetricActorCriticPolicy
+
+            if not isinstance(model.policy, AsymmetricActorCriticPolicy):
+                raise ParameterError(
+                    f"the run's {type(model.policy).__name__} acts on the privileged entry "
+                    "(the true car: a teacher), which no testbed controller observes; evaluate "
+                    "its distilled student (irs-train --algo distill) or an asymmetric-critic run"
+                )
         # The deterministic action without SB3's per-call overhead, where it
         # is the same to the bit (train.evaluation.actor).
         self.actor = None if recurrent else deterministic_actor(model)

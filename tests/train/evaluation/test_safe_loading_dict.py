@@ -315,6 +315,13 @@ def test_a_distilled_student_of_a_teacher_run_loads_from_safe_files_to_the_bit(
         full = load_model(algo_class("ppo"), run_dir / "model.zip")
         stats = load_normalizer(run_dir / "vecnormalize.pkl")
         obs = (np.random.default_rng(5).normal(size=(8, run.layout.size)) * 3).astype(np.float32)
+        if run_dir == teacher:  # its actor reads the true car: not evaluated as a controller
+            with pytest.raises(ParameterError, match="distilled student"):
+                LearnedPolicy(run.model, run.normalizer)
+            mine, theirs = run.model.policy.state_dict(), full.policy.state_dict()
+            assert mine.keys() == theirs.keys()
+            assert all(mine[k].equal(theirs[k]) for k in mine)  # the same weights, to the bit
+            continue
         a, _ = LearnedPolicy(run.model, run.normalizer).predict(obs)
         b, _ = LearnedPolicy(full, stats).predict(obs)
         np.testing.assert_array_equal(a, b)
