@@ -22,9 +22,10 @@ and the info); the stages then run in that order, and
 :func:`irs_gym.envs.kernel.observe` forms the observation, with stages or
 without (``docs/architecture.md`` walks through one step). Last,
 :func:`irs_gym.envs.kernel.bound` checks the observations against the
-observation space: an env whose observation left it (a diverging car, or
-one driven far beyond the bounds) terminates, with ``info["diverged"]``,
-and its observation is clipped into the space. The single env is a core of
+observation space (:func:`irs_gym.envs.bounds.observation_bounds`): an env
+whose observation left it (a diverging car, or one driven far beyond the
+bounds) terminates, with ``info["diverged"]``, and its observation is
+clipped into the space. The single env is a core of
 one env, the native vector env a core of N: the same code.
 
 Randomness: counter-based (:mod:`irs_gym.envs.signals`). Each env has a
@@ -42,7 +43,6 @@ the compiled period evaluates the step's signals.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 
@@ -50,26 +50,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import random_stream
-from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.random_stream import Streams
-from irs_gym.dynamics.reference import ReferenceConfig, ReferenceModel
+from irs_gym.dynamics.reference import ReferenceModel
 from irs_gym.envs import kernel, signals
+from irs_gym.envs.bounds import observation_bounds, yaw_rate_scale
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.info import InfoLayout, entry_major
 from irs_gym.envs.lateral_driver import PATH_ROW
 from irs_gym.envs.stages import ArmSensor, SideslipRule, Stages
 from irs_gym.observation import SIGNALS, ObservationLayout
 from irs_gym.validation import ParameterError, check_size
-from irs_gym.vehicles import Vehicle
 
 __all__ = [
     "DIVERGED_PENALTY",
-    "YAW_RATE_BOUND",
     "YawTrackingCore",
     "build_stages",
-    "yaw_rate_scale",
 ]
 
 MAX_ENVS = 65536
@@ -80,41 +77,8 @@ DIVERGED_PENALTY = 10.0
 as the sideslip rule's default ``sideslip_penalty``, ending an episode early never pays for
 a policy whose tracking cost is below 10 per step."""
 
-YAW_RATE_BOUND = 50.0
-"""Observation-space bound on yaw rates [rad/s] (far beyond what the cars reach)."""
-
 _KEY_BOUND = 2**63
 """Keys are drawn from ``[0, 2**63)``."""
-
-
-@functools.lru_cache(maxsize=4096)
-def yaw_rate_scale(vehicle: Vehicle, speed: float, reference: ReferenceConfig) -> float:
-    """Return the reference DC gain times the front command limit [rad/s].
-
-    ``|dc_gain_scale * U / (L + K_us U^2) * front gain| * command_limit`` at
-    the reference speed (``reference.speed`` when frozen, else ``speed``):
-    the steady reference yaw rate of a full front command.
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        Nominal vehicle.
-    speed : float
-        Current forward speed [m/s].
-    reference : ReferenceConfig
-        Reference settings.
-
-    Returns
-    -------
-    float
-        The scale [rad/s].
-    """
-    front = vehicle.front_steer
-    if front is None:
-        raise ParameterError(f"vehicle {vehicle.name!r} has no front steer actuator")
-    at = reference.speed if reference.speed is not None else speed
-    gain = BicycleModel(vehicle, at).steady_state_yaw_gain("front")
-    return abs(reference.dc_gain_scale * gain * front.gain) * front.command_limit
 
 
 def build_stages(config: YawTrackingConfig, n_envs: int) -> Stages:
@@ -273,7 +237,9 @@ class YawTrackingCore:
         if self.keep_traces:
             # yaw_rate, yaw_rate_ref, front_cmd, rear_cmd; newest last.
             self.traces = np.full((n, 4, self.keep_traces), np.nan)
-        self.observation_bounds = self._bounds()
+        self.observation_bounds = observation_bounds(
+            config, self.layout, self.stages.observation_bounds(), self.front_limit, self.rear_scale
+        )
         # The bounds as float64 (2, size), for the compiled check after each period
         # (kernel.bound), and the info row of its flag.
         self._limits = np.array(self.observation_bounds, np.float64)
@@ -353,40 +319,6 @@ class YawTrackingCore:
         """Lateral velocity [m/s], yaw angle [rad] and speed [m/s] at the last period's start."""
         s, col = self.scalars, kernel.SCALARS
         return s[:, col.v_start], s[:, col.psi_start], s[:, col.period_speed]
-
-    # ----------------------------------------------------------- bounds
-    def _bounds(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        cfg = self.config
-        low_speed, high_speed = cfg.speed_range
-        scales = [yaw_rate_scale(cfg.vehicle, u, cfg.reference) for u in (low_speed, high_speed)]
-        # The DC yaw gain U / (L + K U^2) is unimodal in U: its minimum on a
-        # range is at an end.
-        error_bound = 2.0 * YAW_RATE_BOUND / min(scales)
-        front_limit = cfg.plant_vehicle.front_steer.command_limit  # type: ignore[union-attr]
-        front_bound = self.front_limit if math.isfinite(self.front_limit) else 10.0 * front_limit
-        rear = cfg.plant_vehicle.rear_steer
-        rear_limit = rear.command_limit if cfg.chain.saturation and rear else math.inf
-        rear_bound = min(self.rear_scale, rear_limit)
-        bounds = {
-            "yaw_rate": YAW_RATE_BOUND,
-            "yaw_rate_ref": YAW_RATE_BOUND,
-            "tracking_error": error_bound,
-            "front_cmd": front_bound,
-            "rear_cmd_history": rear_bound,
-            "front_cmd_history": front_bound,
-            "yaw_rate_history": YAW_RATE_BOUND,
-        }
-        high = np.zeros(self.layout.size)
-        low = np.zeros(self.layout.size)
-        for name, sl in self.layout.slices.items():
-            if name == "speed":
-                # [0, highest speed]: a fixed speed must not give an empty range.
-                low[sl], high[sl] = 0.0, high_speed
-            elif name in bounds:
-                low[sl], high[sl] = -bounds[name], bounds[name]
-        for name, (lo, hi) in self.stages.observation_bounds().items():
-            low[self.layout.slices[name]], high[self.layout.slices[name]] = lo, hi
-        return low.astype(np.float32), high.astype(np.float32)
 
     # ------------------------------------------------------------ reset
     def reset(self, envs: Sequence[int] | NDArray[np.intp]) -> None:

@@ -21,7 +21,8 @@ import baselines
 import irs_gym  # noqa: F401  (registration)
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.envs import kernel
-from irs_gym.envs.core import DIVERGED_PENALTY, YAW_RATE_BOUND
+from irs_gym.envs.bounds import YAW_RATE_BOUND
+from irs_gym.envs.core import DIVERGED_PENALTY
 
 ENV_ID = "IRS/YawTracking-v1"
 TOP_SPEED = 100.0
