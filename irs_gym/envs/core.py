@@ -269,6 +269,11 @@ class YawTrackingCore:
             program = signals.driver_program(self.config.driver)
         self._table_driver = program.driver
         self._drawn = int(program.spec[0]) in (signals.DRAW_MULTISINE, signals.DRAW_RANDOM)
+        # The order the open-loop driver evaluates the envs in after a period: grouped by
+        # driver kind where the envs draw theirs (the kind's branch then mostly predicted;
+        # each env's command is its own, so any order gives the same commands).
+        self._mixed_kinds = int(program.spec[0]) == signals.DRAW_RANDOM and n > 1
+        self._driver_order = np.arange(n, dtype=np.int64)
         params = np.zeros((n, program.width))
         if int(program.spec[0]) == signals.FIXED:
             params[:] = program.spec[1:]
@@ -373,6 +378,8 @@ class YawTrackingCore:
         signals.start_episodes(rows, st)
         if self._drawn:
             signals.draw_drivers(rows, st)
+        if self._mixed_kinds:  # (a stable radix sort of the small kind codes)
+            self._driver_order = np.argsort(st.params[:, 0].astype(np.int8), kind="stable")
         if self._table_driver is not None and self._table_driver.randomized:
             for i in envs:
                 seed = int(random_stream.bits(keys[i], episodes[i], random_stream.STREAM_TABLE, 0))
@@ -506,8 +513,9 @@ class YawTrackingCore:
             self.stages.sense_and_drive(self, rows, reset=not histories)
         if self._open_loop:
             self._fronts_kernel(
-                rows, self.steps, self.dt, self.streams, self.scalars, kernel.SCALARS.front_raw
-            )
+                self._driver_order if histories else rows, self.steps, self.dt, self.streams,
+                self.scalars, kernel.SCALARS.front_raw,
+            )  # fmt: skip
         flagged = self._observe_kernel(
             rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
             self.options, self._sensed, histories, self._limits, histories and not staged,
