@@ -20,7 +20,7 @@ irs_train:
   eval_freq: 20000
   eval_episodes: 4
   checkpoint_freq: 100000
-  out: irs_bench_output/runs/ppo_residual_s2
+  out: .
   runs_dir: runs
   torch_threads: 1
   device: cpu
@@ -30,7 +30,7 @@ irs_train:
 resolved:
   timesteps: 100000
   n_envs: 8
-  run_dir: irs_bench_output/runs/ppo_residual_s2
+  run_dir: .
   num_timesteps: 100352
 hyperparams:
   n_timesteps: 300000.0
@@ -108,9 +108,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 28447
+  pid: 8746
   host: vm
-  started: '2026-12-24T02:26:54'
+  started: '2026-12-24T02:51:47'
   seed: 2
   start_timesteps: 0
   resumed_from: null
@@ -119,4 +119,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 100352
-  wall_s: 26.67
+  wall_s: 11.57

@@ -20,7 +20,7 @@ irs_train:
   eval_freq: 20000
   eval_episodes: 4
   checkpoint_freq: 100000
-  out: irs_bench_output/runs/ppo_s2
+  out: .
   runs_dir: runs
   torch_threads: 1
   device: cpu
@@ -30,7 +30,7 @@ irs_train:
 resolved:
   timesteps: 100000
   n_envs: 8
-  run_dir: irs_bench_output/runs/ppo_s2
+  run_dir: .
   num_timesteps: 100352
 hyperparams:
   n_timesteps: 300000.0
@@ -106,9 +106,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 28444
+  pid: 8743
   host: vm
-  started: '2026-12-24T02:26:18'
+  started: '2026-12-24T02:51:32'
   seed: 2
   start_timesteps: 0
   resumed_from: null
@@ -117,4 +117,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 100352
-  wall_s: 25.16
+  wall_s: 10.64
