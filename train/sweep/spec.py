@@ -36,6 +36,7 @@ teacher that needs the true car)::
     algorithms:
       ppo_teacher: {algo: ppo, hyperparams_file: ppo_teacher.yml, evaluate: false}
       ppo_student: {algo: distill, teacher: ppo_teacher}
+
 ``evaluation`` takes the fields of :class:`train.evaluation.grid.EvalSettings`;
 ``train`` the :class:`train.training.config.TrainConfig` fields the sweep does not set
 itself (``n_envs``, ``vec``, ``eval_maneuver``, ``eval_freq``,
