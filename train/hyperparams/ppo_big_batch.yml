@@ -8,10 +8,11 @@
 # keeps improving where ppo.yml is flat from ~75k steps: 4.7 % at 10M, its evaluation
 # return still rising at 8M. Hence the 10M budget. The other values are ppo.yml's
 # (small initial std, history 8, short discount).
-# Threads: env.step is 1-2 % of the wall time, the networks are the rest; on an idle
-# 2-core machine 2 torch threads train faster than 1 (about 50k vs 38k env-steps/s), so
-# run it with --threads 2 on a machine where nothing else runs (with the other core
-# busy, 1 thread; benchmarks/train_throughput.py measures both).
+# Threads: env.step is about 5 % of the wall time, the networks are the rest. On an idle
+# 2-core machine 2 torch threads train faster than 1 (108k vs 79k env-steps/s); with the
+# other core busy 2 threads are three times slower than 1 (30k vs 90k). So --threads 2
+# only where nothing else runs (irs-bench --full gives such a run both cores), else 1
+# (python benchmarks/train_throughput.py [--busy] measures both on your machine).
 IRS/YawTracking-v1:
   n_timesteps: !!float 1e7
   policy: MlpPolicy
