@@ -218,6 +218,7 @@ def _distill(args: Any) -> None:
         out=args.out,
         seed=args.seed,
         torch_threads=args.threads,
+        progress_bar=not args.no_progress,
         **{k: v for k, v in given.items() if v is not None},
     )
     distill(config)

@@ -17,7 +17,8 @@ et al., AISTATS 2011):
    the teacher's is its prefix of history
    :func:`~train.training.teacher.history_prefix_index`);
 3. add the pairs to the dataset (the newest ``dataset_size``), regress the
-   student's action mean on the teacher's action (mean squared error), repeat.
+   student's action mean on the teacher's action (mean squared error) for
+   ``gradient_steps`` minibatches drawn from it, repeat.
 
 The student is saved as a standard PPO run folder (``model.zip``: an SB3
 ``MlpPolicy`` on the student's observation; ``vecnormalize.pkl``: the
@@ -48,6 +49,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from tqdm.auto import tqdm
 
 from irs_gym.validation import ParameterError
 from train.evaluation.protocol import TRAINING_SEED_LIMIT
@@ -102,33 +104,50 @@ def _student_actions(student: Any, obs: NDArray) -> NDArray[np.float32]:
     return np.asarray(action, dtype=np.float32)
 
 
+class _PairBuffer:
+    """The newest ``size`` (observation, teacher action) pairs, kept in a ring."""
+
+    def __init__(self, size: int, obs_dim: int, act_dim: int) -> None:
+        self.inputs = np.zeros((size, obs_dim), dtype=np.float32)
+        self.targets = np.zeros((size, act_dim), dtype=np.float32)
+        self.filled = 0
+        self._next = 0
+
+    def add(self, inputs: NDArray[np.float32], targets: NDArray[np.float32]) -> None:
+        size = len(self.inputs)
+        inputs, targets = inputs[-size:], targets[-size:]
+        index = (self._next + np.arange(len(inputs))) % size
+        self.inputs[index] = inputs
+        self.targets[index] = targets
+        self._next = int((self._next + len(inputs)) % size)
+        self.filled = min(size, self.filled + len(inputs))
+
+
 def _regress(
     student: Any,
+    normalizer: Any,
     optimizer: Any,
-    inputs: NDArray[np.float32],
-    targets: NDArray[np.float32],
+    data: _PairBuffer,
     config: DistillConfig,
     rng: np.random.Generator,
 ) -> float:
-    # Minibatch MSE of the student's action mean on the teacher's action; mean loss.
+    # gradient_steps minibatches of the student's action mean regressed on the
+    # teacher's action (MSE), drawn from the dataset; the mean loss.
     import torch
 
     policy = student.policy
-    x_all = torch.as_tensor(inputs)
-    y_all = torch.as_tensor(targets)
     losses = []
-    n = len(inputs)
-    for _ in range(config.epochs):
-        order = rng.permutation(n)
-        for start in range(0, n, config.batch_size):
-            idx = torch.as_tensor(order[start : start + config.batch_size])
-            mean = policy.get_distribution(x_all[idx]).distribution.mean
-            loss = torch.mean((mean - y_all[idx]) ** 2)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            losses.append(float(loss.detach()))
-    return float(np.mean(losses)) if losses else float("nan")
+    for _ in range(config.gradient_steps):
+        idx = rng.integers(0, data.filled, size=min(config.batch_size, data.filled))
+        x = torch.as_tensor(normalizer.normalize_obs(data.inputs[idx]).astype(np.float32))
+        y = torch.as_tensor(data.targets[idx])
+        mean = policy.get_distribution(x).distribution.mean
+        loss = torch.mean((mean - y) ** 2)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(float(loss.detach()))
+    return float(np.mean(losses))
 
 
 def distill(config: DistillConfig) -> Path:
@@ -176,13 +195,17 @@ def distill(config: DistillConfig) -> Path:
         env_id, config.n_envs, {**student_kwargs, "privileged": True}, same_step=True
     )
     obs, _ = envs.reset(seed=[config.seed + i for i in range(config.n_envs)])
-    inputs: list[NDArray[np.float32]] = []
-    targets: list[NDArray[np.float32]] = []
+    data = _PairBuffer(
+        config.dataset_size,
+        envs.single_observation_space["observation"].shape[0],
+        envs.single_action_space.shape[0],
+    )
     history: list[dict[str, Any]] = []
     started = _dt.datetime.now()
     t0 = time.perf_counter()
     steps = 0
     iteration = 0
+    bar = tqdm(total=config.timesteps, unit="step", desc="distill", disable=not config.progress_bar)
     while steps < config.timesteps:
         raw, labels, errors = [], [], []
         for _ in range(config.rollout_steps):
@@ -198,20 +221,16 @@ def distill(config: DistillConfig) -> Path:
             labels.append(label)
             obs, *_ = envs.step(action)
         steps += config.rollout_steps * config.n_envs
-        inputs.append(np.concatenate(raw))
-        targets.append(np.concatenate(labels))
-        while sum(len(x) for x in inputs) - len(inputs[0]) >= config.dataset_size:
-            inputs.pop(0)
-            targets.pop(0)
-        data_in = np.concatenate(inputs)[-config.dataset_size :]
-        data_out = np.concatenate(targets)[-config.dataset_size :]
-        x = normalizer.normalize_obs(data_in).astype(np.float32)
-        loss = _regress(student, optimizer, x, data_out, config, rng)
+        data.add(np.concatenate(raw), np.concatenate(labels))
+        loss = _regress(student, normalizer, optimizer, data, config, rng)
         error = float(np.sqrt(np.mean(np.square(errors)))) if errors else float("nan")
         history.append(
             {"iteration": iteration, "timesteps": steps, "action_rmse": error, "loss": loss}
         )
         iteration += 1
+        bar.update(config.rollout_steps * config.n_envs)
+        bar.set_postfix(action_rmse=f"{error:.4f}", loss=f"{loss:.2e}")
+    bar.close()
     envs.close()
     final_error = on_policy_action_error(
         student, normalizer, teacher, teacher_index, env_id, student_kwargs, config
@@ -290,9 +309,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--history", type=int, default=d.history, help="student history [periods]")
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="native envs of the rollouts")
     p.add_argument("--rollout-steps", type=int, default=d.rollout_steps, help="steps per env")
-    p.add_argument("--epochs", type=int, default=d.epochs, help="regression passes per iteration")
+    p.add_argument(
+        "--gradient-steps",
+        type=int,
+        default=d.gradient_steps,
+        help="regression minibatches per iteration",
+    )
     p.add_argument("--seed", type=int, default=d.seed, help="seed (default 0)")
     p.add_argument("--threads", type=int, default=d.torch_threads, help="torch threads")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
@@ -307,9 +332,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             history=args.history,
             n_envs=args.n_envs,
             rollout_steps=args.rollout_steps,
-            epochs=args.epochs,
+            gradient_steps=args.gradient_steps,
             seed=args.seed,
             torch_threads=args.threads,
+            progress_bar=not args.no_progress,
         )
         out = distill(config)
     except ParameterError as exc:

@@ -31,8 +31,9 @@ class DistillConfig:
         Native envs of the rollouts.
     rollout_steps : int
         Steps per env per DAgger iteration.
-    epochs : int
-        Passes over the dataset per iteration.
+    gradient_steps : int
+        Regression minibatches per iteration, each drawn uniformly from the
+        dataset (a fixed cost per iteration, as the dataset grows).
     batch_size : int
         Regression minibatch [samples].
     dataset_size : int
@@ -45,25 +46,28 @@ class DistillConfig:
         Seed of the envs and the student's initialization (below the test cars' seeds).
     torch_threads : int
         ``torch.set_num_threads``.
+    progress_bar : bool
+        Show a tqdm bar of the rollout steps and the on-policy action error.
     """
 
     teacher: str
     out: str
     timesteps: int = 2_000_000
     history: int = DEFAULT_HISTORY
-    n_envs: int = 64
-    rollout_steps: int = 250
-    epochs: int = 4
+    n_envs: int = 256
+    rollout_steps: int = 64
+    gradient_steps: int = 64
     batch_size: int = 4096
     dataset_size: int = 500_000
     learning_rate: float = 1e-3
     net_arch: tuple[int, ...] = (256, 256)
     seed: int = 0
     torch_threads: int = 1
+    progress_bar: bool = False
 
     def __post_init__(self) -> None:
         for name in (
-            "timesteps", "history", "n_envs", "rollout_steps", "epochs", "batch_size",
+            "timesteps", "history", "n_envs", "rollout_steps", "gradient_steps", "batch_size",
             "dataset_size", "torch_threads",
         ):  # fmt: skip
             check_positive_int(getattr(self, name), name)

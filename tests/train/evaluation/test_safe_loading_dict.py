@@ -304,7 +304,7 @@ def test_a_distilled_student_of_a_teacher_run_loads_from_safe_files_to_the_bit(
     )
     assert json.loads((teacher / POLICY_META_FILE).read_text())["policy"] == "MultiInputPolicy"
     config = DistillConfig(teacher=str(teacher), out=str(tmp_path / "student"), timesteps=64,
-                           history=8, n_envs=2, rollout_steps=16, epochs=1, batch_size=16,
+                           history=8, n_envs=2, rollout_steps=16, gradient_steps=1, batch_size=16,
                            net_arch=(8,))  # fmt: skip
     student = Path(distill(config))
     capsys.readouterr()

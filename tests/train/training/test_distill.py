@@ -62,7 +62,7 @@ def test_distillation_reduces_the_students_action_error(teacher: Path, tmp_path:
         history=50,
         n_envs=8,
         rollout_steps=150,
-        epochs=10,
+        gradient_steps=100,
         batch_size=256,
         net_arch=(64, 64),
     )
