@@ -286,9 +286,11 @@ def _verdict(runs: Runs, iqms: dict) -> list[str]:
                 continue
             poi = probability_of_improvement(runs.tasks(c, k), runs.tasks(best_classical, k))
             verdict = "better" if poi.low > 0.5 else "worse" if poi.high < 0.5 else "not resolved"
+            mine, theirs = iqms[(c, k)].value, iqms[(best_classical, k)].value
+            ratio = f" ({mine / theirs:.2f}x)" if theirs > 0 else ""
             lines.append(
                 f"`{k}`: `{c}` against the best classical controller `{best_classical}`: "
-                f"IQM {_pct(iqms[(c, k)].value)} % vs {_pct(iqms[(best_classical, k)].value)} %, "
+                f"IQM {_pct(mine)} % vs {_pct(theirs)} %{ratio}, "
                 f"P(`{c}` < `{best_classical}`) = {poi.value:.2f} [{poi.low:.2f}, "
                 f"{poi.high:.2f}]: {verdict}."
             )
@@ -363,6 +365,18 @@ def _checks(runs: Runs, iqms: dict) -> list[str]:
             + ("reproduced." if holds else "NOT reproduced in median and worst case.")
         )
     for c in runs.learned:
+        if "dac" not in have:
+            break
+        nominal_c = runs.strata(c, "nominal").get(("sine", DESIGN_SPEED))
+        nominal_dac = runs.strata("dac", "nominal").get(("sine", DESIGN_SPEED))
+        if nominal_c and nominal_dac:
+            gap = 100 * (np.mean(nominal_c) - np.mean(nominal_dac))
+            out.append(
+                f"`{c}` on the nominal car at {DESIGN_SPEED:g} m/s (sine): "
+                f"{_pct(np.mean(nominal_c))} % against `dac` {_pct(np.mean(nominal_dac))} % "
+                f"({gap:+.3f} points; the protocol asks for at most +0.1)."
+            )
+    for c in runs.learned:
         if "residual" not in c or "dac" not in have:
             continue
         worse = []
@@ -373,15 +387,6 @@ def _checks(runs: Runs, iqms: dict) -> list[str]:
             for key, vals in mine.items():
                 if key in base and np.mean(vals) > np.mean(base[key]) + 1e-12:
                     worse.append(f"{k} {key[0]} {key[1]:g} m/s")
-        nominal_res = runs.strata(c, "nominal").get(("sine", DESIGN_SPEED))
-        nominal_dac = runs.strata("dac", "nominal").get(("sine", DESIGN_SPEED))
-        if nominal_res and nominal_dac:
-            gap = 100 * (np.mean(nominal_res) - np.mean(nominal_dac))
-            out.append(
-                f"`{c}` on the nominal car at {DESIGN_SPEED:g} m/s: {_pct(np.mean(nominal_res))} % "
-                f"against its base `dac` {_pct(np.mean(nominal_dac))} % ({gap:+.3f} points; "
-                "the protocol asks for at most +0.1)."
-            )
         out.append(
             f"`{c}` against its base `dac` in the in-distribution cells (mean over cars and "
             "seeds): "

@@ -133,3 +133,17 @@ def test_report_has_an_oracle_row_in_every_table(report: Path):
     assert "grey and dashed" in md
     traces = read_csv(report / "traces.csv")
     assert "dac_oracle" in {t["policy"] for t in traces}
+
+
+def test_verdict_states_each_learned_ratio_and_its_nominal_gap_to_dac():
+    md = to_markdown(benchmark_blocks(_rows(), {}))
+    # ppo's level is 0.0225 against robust_dac's 0.04: about 0.56x.
+    ratio = re.findall(r"`as_built`: `ppo` against the best classical controller `robust_dac`: "
+                       r"IQM [\d.]+ % vs [\d.]+ % \(([\d.]+)x\)", md)  # fmt: skip
+    assert ratio
+    assert float(ratio[0]) == pytest.approx(0.5625, abs=0.05)
+    # Every learned contender (not only a residual) is checked against dac on the nominal car.
+    gap = re.findall(r"`ppo` on the nominal car at 3 m/s \(sine\): [\d.]+ % against `dac` "
+                     r"[\d.]+ % \(([-+][\d.]+) points", md)  # fmt: skip
+    assert gap
+    assert float(gap[0]) == pytest.approx(100 * (0.0225 - 0.08), abs=0.5)
