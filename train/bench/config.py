@@ -44,6 +44,7 @@ __all__ = [
     "full_config",
     "learned_jobs",
     "quick_config",
+    "quick_jobs",
     "quick_scale_transfer",
 ]
 
@@ -54,6 +55,11 @@ TRAIN_ENV_KWARGS: dict[str, Any] = {"speed": (2.0, 4.5), **CONDITIONS["as_built"
 
 QUICK_TIMESTEPS = 100_000
 """Budget of each quick-benchmark training run [env steps]."""
+
+QUICK_ASYMMETRIC_TIMESTEPS = 1_000_000
+"""Budget of each quick-benchmark asymmetric-critic PPO run [env steps]: its big batch
+(:data:`ASYMMETRIC_FILE`) trains many times faster per env step than ``ppo.yml``
+(``benchmarks/train_throughput.py``), so it gets ten times the steps of the others."""
 
 QUICK_TRAIN_SEEDS = 3
 """Training seeds per learned policy in the quick benchmark."""
@@ -96,6 +102,7 @@ def learned_jobs(
     big_batch: bool = False,
     asymmetric: bool = False,
     teacher_student: bool = False,
+    asymmetric_timesteps: int | None = None,
 ) -> tuple[TrainJob, ...]:
     """Return the training jobs: each algorithm, and PPO as a residual on the DAC, per seed.
 
@@ -125,6 +132,8 @@ def learned_jobs(
         (:data:`BIG_BATCH_THREADS` threads; trained, never evaluated: it needs
         the true car), then ``ppo_student_s<seed>`` distilled from it (its
         budget ``timesteps``, None: the distillation's default), evaluated.
+    asymmetric_timesteps : int or None, optional
+        Budget of the asymmetric-critic runs (default ``timesteps``).
 
     Returns
     -------
@@ -142,11 +151,16 @@ def learned_jobs(
     big, threads = (_shipped(BIG_BATCH_FILE), BIG_BATCH_THREADS) if big_batch else (None, 1)
 
     def job(
-        label: str, algo: str, seed: int, base: str | None = None, file: str | None = big
+        label: str,
+        algo: str,
+        seed: int,
+        base: str | None = None,
+        file: str | None = big,
+        budget: int | None = timesteps,
     ) -> TrainJob:
         ppo = algo == "ppo"
         return TrainJob(
-            f"{label}_s{seed}", algo, seed, timesteps, base, group=label,
+            f"{label}_s{seed}", algo, seed, budget, base, group=label,
             hyperparams_file=file if ppo else None, threads=threads if ppo else 1,
         )  # fmt: skip
 
@@ -155,7 +169,8 @@ def learned_jobs(
         jobs += [job(g, "ppo", s, RESIDUAL_BASES[g]) for g in residual_bases for s in range(seeds)]
     if asymmetric:
         file = _shipped(ASYMMETRIC_FILE)
-        jobs += [job("ppo_asymmetric", "ppo", s, file=file) for s in range(seeds)]
+        budget = timesteps if asymmetric_timesteps is None else asymmetric_timesteps
+        jobs += [job("ppo_asymmetric", "ppo", s, file=file, budget=budget) for s in range(seeds)]
     if teacher_student:
         file = _shipped(TEACHER_FILE)
         for s in range(seeds):
@@ -167,6 +182,43 @@ def learned_jobs(
             for s in range(seeds)
         ]  # fmt: skip
     return tuple(jobs)
+
+
+def quick_jobs(
+    algos: Sequence[str] = ("ppo",),
+    seeds: int = QUICK_TRAIN_SEEDS,
+    timesteps: int | None = None,
+    residual: bool = True,
+) -> tuple[TrainJob, ...]:
+    """Return the quick benchmark's training jobs: short-budget runs and one adaptive contender.
+
+    Parameters
+    ----------
+    algos : sequence of str, optional
+        Algorithms.
+    seeds : int, optional
+        Training seeds per learned policy.
+    timesteps : int or None, optional
+        Budget of every run (default :data:`QUICK_TIMESTEPS`, and
+        :data:`QUICK_ASYMMETRIC_TIMESTEPS` for the asymmetric-critic PPO).
+    residual : bool, optional
+        Also PPO as a residual on the DAC.
+
+    Returns
+    -------
+    tuple of TrainJob
+        :func:`learned_jobs`, with ``ppo_asymmetric`` (the policy sees what a
+        deployed controller sees, its value network the true car) when PPO is
+        among ``algos``.
+    """
+    return learned_jobs(
+        algos,
+        seeds,
+        QUICK_TIMESTEPS if timesteps is None else timesteps,
+        residual,
+        asymmetric="ppo" in algos,
+        asymmetric_timesteps=QUICK_ASYMMETRIC_TIMESTEPS if timesteps is None else timesteps,
+    )
 
 
 def _shipped(name: str) -> str:
@@ -284,7 +336,7 @@ class BenchConfig:
     """
 
     out: str = "irs_bench_output"
-    jobs: tuple[TrainJob, ...] = field(default_factory=learned_jobs)
+    jobs: tuple[TrainJob, ...] = field(default_factory=quick_jobs)
     baselines: tuple[str, ...] = field(default_factory=every_baseline)
     env_id: str = "IRS/YawTracking-v1"
     train_env_kwargs: dict[str, Any] = field(default_factory=lambda: dict(TRAIN_ENV_KWARGS))

@@ -1,7 +1,8 @@
 """``irs-bench``: train, evaluate against the scripted baselines, write the report.
 
-With no arguments, the quick benchmark: PPO and PPO as a residual on the DAC,
-3 training seeds each, against every scripted controller on the nominal car,
+With no arguments, the quick benchmark: PPO, PPO as a residual on the DAC and
+PPO with an asymmetric critic (its value network sees the true car; the
+adaptive contender), 3 training seeds each, against every scripted controller on the nominal car,
 20 as-built test cars and 20 held-out (out-of-distribution) cars, with
 bootstrap statistics, the adaptive DAC's identification study, the scale
 transfer to the full-size twins, and the report. ``--full`` runs the same
@@ -20,12 +21,11 @@ from typing import Any
 
 from train.bench.config import (
     FULL_TRAIN_SEEDS,
-    QUICK_TIMESTEPS,
     QUICK_TRAIN_SEEDS,
     BenchConfig,
     full_config,
-    learned_jobs,
     quick_config,
+    quick_jobs,
 )
 from train.bench.run import run_bench
 from train.common.cli import ArgumentParser, command_line, float_list, run_cli
@@ -118,11 +118,10 @@ def config_from_args(args: Any, command: str) -> BenchConfig:
             residual=not args.no_residual,
             **changes,
         )
-    timesteps = args.timesteps if args.timesteps is not None else QUICK_TIMESTEPS
-    changes["jobs"] = learned_jobs(
+    changes["jobs"] = quick_jobs(
         args.algos or ["ppo"],
         QUICK_TRAIN_SEEDS if args.train_seeds is None else args.train_seeds,
-        timesteps,
+        args.timesteps,
         residual=not args.no_residual,
     )
     return quick_config(**changes)

@@ -97,11 +97,17 @@ def test_cli_full_keeps_three_seeds_or_more() -> None:
     }
 
 
-def test_quick_preset_is_unchanged_short_budget() -> None:
+def test_quick_preset_is_short_budget_with_one_adaptive_contender() -> None:
     config = quick_config()
-    assert {j.group for j in config.jobs} == {"ppo", "ppo_residual"}
-    assert all(j.timesteps == 100_000 for j in config.jobs)
-    assert all(j.hyperparams_file is None and j.threads == 1 for j in config.jobs)
+    assert Counter(j.group for j in config.jobs) == {
+        "ppo": 3, "ppo_residual": 3, "ppo_asymmetric": 3,
+    }  # fmt: skip
+    assert all(j.threads == 1 for j in config.jobs)
+    short = [j for j in config.jobs if j.group != "ppo_asymmetric"]
+    assert all(j.timesteps == 100_000 and j.hyperparams_file is None for j in short)
+    adaptive = [j for j in config.jobs if j.group == "ppo_asymmetric"]
+    assert all(j.timesteps == 1_000_000 for j in adaptive)
+    assert all(Path(j.hyperparams_file).name == "ppo_asymmetric.yml" for j in adaptive)
     assert config.eval_freq == 20_000
     job = config.jobs[0]
     train = _train_config(config, job, progress=False)
