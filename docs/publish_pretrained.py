@@ -5,8 +5,9 @@ Run from the repository root after ``irs-bench`` (and after
 
     python docs/publish_pretrained.py irs_bench_output
 
-It copies each trained run of the output folder (``runs/<label>/``: ``ppo_s0``,
-``ppo_residual_s1``...) into ``irs_gym/pretrained/<label>/``, keeping only the
+It copies each evaluated run of the output folder (``runs/<label>/``: ``ppo_s0``,
+``ppo_residual_s1``...; ``--full``'s ``ppo_student-randomized-s0`` as ``ppo_student_s0``)
+into ``irs_gym/pretrained/<name>/``, keeping only the
 files that load with no code run (:mod:`train.training.policy_files`):
 
 - ``config.yaml`` (the run's configuration, written by
@@ -17,9 +18,9 @@ files that load with no code run (:mod:`train.training.policy_files`):
 - ``metrics.csv``: the run's rows of the benchmark's ``metrics.csv`` (those
   labelled ``<label>``, or whose ``source`` is ``runs/<label>``: ``--full``
   labels the rows of ``runs/ppo-randomized-s0`` ``ppo/randomized/s0``),
-  their ``policy`` given as ``<label>`` and their ``source`` (the run
-  folder's path) as ``pretrained:<label>``, so that
-  ``irs-eval --policies pretrained:<label>`` can be checked against them.
+  their ``policy`` given as ``<name>`` and their ``source`` (the run
+  folder's path) as ``pretrained:<name>``, so that
+  ``irs-eval --policies pretrained:<name>`` can be checked against them.
 
 It writes ``irs_gym/pretrained/index.json`` (name -> algorithm, seed,
 residual base, the benchmark's label of its rows, steps, the benchmark's
@@ -69,7 +70,9 @@ from train.training.runs import (  # noqa: E402
     write_run_config,
 )
 
-__all__ = ["DOCS_METRICS", "SHIPPED_FILES", "portable_config", "publish_pretrained"]
+__all__ = [
+    "DOCS_METRICS", "SHIPPED_FILES", "portable_config", "publish_pretrained", "shipped_name",
+]  # fmt: skip
 
 SHIPPED_FILES: tuple[str, ...] = (
     CONFIG_FILE, POLICY_META_FILE, POLICY_WEIGHTS_FILE, SAFE_NORMALIZER_FILE, AUTHORITY_FILE,
@@ -81,6 +84,28 @@ DOCS_METRICS = ROOT / "docs" / "benchmark" / "latest" / "metrics.csv"
 """Where the benchmark's ``metrics.csv`` is published beside its report."""
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+_SWEEP_RUN = re.compile(r"(?P<group>[A-Za-z0-9_]+)-[A-Za-z0-9_]+-s(?P<seed>[0-9]+)")
+
+
+def shipped_name(label: str) -> str:
+    """Return the name a run folder is shipped as: ``<group>_s<seed>``.
+
+    ``irs-bench`` names its runs ``ppo_s0``; ``--full`` (the sweep) names them
+    ``<group>-<condition>-s<seed>``, ``ppo_student-randomized-s0``, shipped as
+    ``ppo_student_s0``.
+
+    Parameters
+    ----------
+    label : str
+        The run folder's name under ``runs/``.
+
+    Returns
+    -------
+    str
+        The shipped name (``label`` itself when it is not a sweep's name).
+    """
+    match = _SWEEP_RUN.fullmatch(label)
+    return f"{match['group']}_s{match['seed']}" if match else label
 
 
 def _portable_path(value: str, folders: tuple[Path, ...]) -> str | None:
@@ -179,7 +204,9 @@ def publish_pretrained(
     dest : str or Path, optional
         The pretrained folder (default the package's, :data:`PRETRAINED_DIR`).
     labels : list of str, optional
-        The runs to publish (default every run under ``runs/``).
+        The runs to publish (default every run under ``runs/`` with rows in
+        ``metrics.csv``: a teacher, trained only, is left out). Each is
+        shipped as :func:`shipped_name` names it.
     docs_metrics : str or Path or None, optional
         Where to copy the benchmark's ``metrics.csv`` (None: nowhere).
 
@@ -202,7 +229,10 @@ def publish_pretrained(
             f"{str(bench_out)!r} is not a finished irs-bench output (no runs/ or metrics.csv)"
         )
     found = sorted(d.name for d in runs_dir.iterdir() if (d / CONFIG_FILE).is_file())
-    chosen = found if labels is None else list(labels)
+    if labels is None:
+        chosen = [label for label in found if _metric_rows(metrics, label)[1]]
+    else:
+        chosen = list(labels)
     missing = sorted(set(chosen) - set(found))
     if not chosen or missing:
         raise ParameterError(
@@ -226,7 +256,9 @@ def publish_pretrained(
         columns, rows = _metric_rows(metrics, label)
         if not rows:
             raise ParameterError(f"{str(metrics)!r} has no row of policy {label!r}")
-        prepared[label] = (run, config, columns, rows)
+        prepared[shipped_name(label)] = (run, config, columns, rows)
+    if len(prepared) < len(chosen):
+        raise ParameterError(f"two runs of {chosen} would be shipped under one name")
     dest.mkdir(parents=True, exist_ok=True)
     for old in dest.iterdir():  # what an earlier publication shipped
         if old.is_dir() and (old / CONFIG_FILE).is_file():

@@ -94,6 +94,33 @@ def test_publishing_refuses_a_run_without_its_safe_files(tiny_run: Path, tmp_pat
     assert not (tmp_path / "pkg").exists()
 
 
+def test_shipped_names_of_quick_and_full_runs() -> None:
+    assert publish_pretrained.shipped_name("ppo_s0") == "ppo_s0"
+    assert publish_pretrained.shipped_name("ppo_student-randomized-s2") == "ppo_student_s2"
+    assert publish_pretrained.shipped_name("ppo-randomized-s10") == "ppo_s10"
+
+
+def test_a_full_runs_folders_ship_under_short_names_and_its_teacher_stays(
+    tiny_run: Path, tmp_path: Path
+) -> None:
+    bench = tmp_path / "bench"
+    shutil.copytree(tiny_run, bench / "runs" / "ppo_student-randomized-s0")
+    shutil.copytree(tiny_run, bench / "runs" / "ppo_teacher-randomized-s0")  # trained only
+    source = bench / "runs" / "ppo_student-randomized-s0"
+    (bench / "metrics.csv").write_text(
+        f"policy,kind,source,nrmse\nppo_student/randomized/s0,learned,{source},0.01\n"
+    )
+    index = publish_pretrained.publish_pretrained(bench, tmp_path / "pkg", docs_metrics=None)
+    assert list(index["runs"]) == ["ppo_student_s0"]
+    assert index["runs"]["ppo_student_s0"]["bench_label"] == "ppo_student/randomized/s0"
+    text = (tmp_path / "pkg" / "ppo_student_s0" / "metrics.csv").read_text()
+    rows = list(csv.DictReader(text.splitlines()))
+    assert [(r["policy"], r["source"]) for r in rows] == [
+        ("ppo_student_s0", "pretrained:ppo_student_s0")
+    ]
+    assert not (tmp_path / "pkg" / "ppo_teacher_s0").exists()
+
+
 SHIPPED = list_pretrained()
 
 
