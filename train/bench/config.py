@@ -1,8 +1,9 @@
 """What ``irs-bench`` runs: ``BenchConfig``, its training jobs and the two presets.
 
 :func:`quick_config` is the quick benchmark: PPO and PPO as a residual on the
-paper's DAC, 3 training seeds each, 100k steps (a short budget: its learning
-curves have not flattened), against every scripted controller the suite
+paper's DAC (100k steps each) and PPO with an asymmetric critic (1M steps on
+its big batch: the adaptive contender), 3 training seeds each (a short budget:
+its learning curves have not flattened), against every scripted controller the suite
 ships, on the three plant conditions (``nominal``, ``as_built``,
 ``as_built_ood``: :mod:`train.evaluation.protocol`) with 20 test cars per
 as-built condition; :func:`full_config` the same protocol with every

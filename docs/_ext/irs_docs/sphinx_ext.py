@@ -9,7 +9,7 @@ At ``builder-inited`` it writes, before Sphinx reads the sources:
 - ``_generated/*.md``: the vehicle catalogue and its sources, the similitude
   table, the controllers' table, the benchmark protocol
   (:mod:`irs_docs.tables`), included by the hand-written pages;
-- ``benchmark/report.md``: the committed quick-benchmark report of
+- ``benchmark/report.md``: the committed benchmark report of
   ``benchmark/latest/`` when it is there, else a page that says it is not.
 
 It also adds the ``program-help`` directive (a program's ``--help``, from its
@@ -46,7 +46,7 @@ GENERATED_DIR = "_generated"
 """Folder of the generated includes (excluded from the sources)."""
 
 REPORT_DIR = "benchmark/latest"
-"""The committed quick-benchmark report (``report.md`` and ``figures/``)."""
+"""The committed benchmark report (``report.md`` and ``figures/``)."""
 
 
 def _write(path: Path, text: str) -> None:
@@ -74,21 +74,28 @@ def _env_pages(src: Path) -> None:
 
 def _report_page(src: Path) -> None:
     report = src / REPORT_DIR / "report.md"
+    # The preset is the report's title's: "# irs-gym benchmark (full ..." or "(quick ...".
+    text = report.read_text() if report.exists() else ""
+    title = re.match(r"# irs-gym benchmark \((\w+)", text)
+    full = title is not None and title.group(1) == "full"
+    preset, command = ("full", "irs-bench --full") if full else ("quick", "irs-bench")
+    out = "irs_bench_output/full" if full else "irs_bench_output"
     head = [
         "(benchmark-report)=",
         "",
-        "# The latest quick-benchmark report",
+        f"# The latest {preset}-benchmark report",
         "",
     ]
     if report.exists():
         body = [
-            "The report below is the committed output of a run of `irs-bench` (the quick "
+            f"The report below is the committed output of a run of `{command}` (the {preset} "
             f"benchmark): `docs/{REPORT_DIR}/report.md` and its `figures/`, as the program "
             "wrote them; its first section gives the command that made it, its last the "
-            "settings, seeds, versions and git commit. To refresh it, run `time irs-bench`, "
-            "then `python docs/publish_benchmark.py irs_bench_output --wall TIME` (it "
+            f"settings, seeds, versions and git commit. To refresh it, run `time {command}`, "
+            f"then `python docs/publish_benchmark.py {out} --wall TIME` (it "
             f"copies the report and its figures into `docs/{REPORT_DIR}/` and the lead table "
-            "into the README), and commit both.",
+            f"into the README) and `python docs/publish_pretrained.py {out}` (the shipped "
+            "runs), and commit them.",
             "",
             "```{include} latest/report.md",
             ":relative-images:",
