@@ -26,6 +26,11 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "docs") not in sys.path:  # run as a script from anywhere: its sibling script
+    sys.path.insert(0, str(ROOT / "docs"))
+
+from publish_pretrained import portable_command  # noqa: E402
+
 LATEST = ROOT / "docs" / "benchmark" / "latest"
 README = ROOT / "README.md"
 START, END = "<!-- results:start -->", "<!-- results:end -->"
@@ -139,7 +144,13 @@ def main(argv: list[str] | None = None) -> int:
     tail = rest.split(END, 1)[1]
     new_readme = (
         head
-        + results_section(report, bench["command"], args.wall, commit.group(1), args.machine)
+        + results_section(
+            report,
+            portable_command(bench["command"], args.run.resolve()),
+            args.wall,
+            commit.group(1),
+            args.machine,
+        )
         + tail
     )
     if LATEST.exists():

@@ -71,7 +71,8 @@ from train.training.runs import (  # noqa: E402
 )
 
 __all__ = [
-    "DOCS_METRICS", "SHIPPED_FILES", "portable_config", "publish_pretrained", "shipped_name",
+    "DOCS_METRICS", "SHIPPED_FILES", "portable_command", "portable_config", "publish_pretrained",
+    "shipped_name",
 ]  # fmt: skip
 
 SHIPPED_FILES: tuple[str, ...] = (
@@ -159,9 +160,22 @@ def portable_config(config: dict[str, Any], run: str | Path) -> dict[str, Any]:
     return _portable(config, tuple(folders))
 
 
-def _portable_command(command: Any, bench_out: Path) -> Any:
-    # The benchmark's command line with no absolute path: its output folder by name,
-    # a path inside this checkout relative to its root, any other by name.
+def portable_command(command: Any, bench_out: Path) -> Any:
+    """Return a benchmark's command line with no absolute path of the machine that ran it.
+
+    Parameters
+    ----------
+    command : str or Any
+        The command (anything else is returned as it is).
+    bench_out : Path
+        The benchmark's output folder: given by its name.
+
+    Returns
+    -------
+    str or Any
+        The command, a path inside this checkout relative to its root, any
+        other path by its name.
+    """
     if not isinstance(command, str):
         return command
     words = []
@@ -240,7 +254,7 @@ def publish_pretrained(
         )
     bench, tables = bench_out / "bench.json", bench_out / "metrics.json"
     command = json.loads(bench.read_text()).get("command") if bench.is_file() else None
-    command = _portable_command(command, bench_out)
+    command = portable_command(command, bench_out)
     built = json.loads(tables.read_text()).get("versions") if tables.is_file() else None
     prepared: dict[str, tuple[Path, dict[str, Any], list[str], list[dict[str, str]]]] = {}
     for label in chosen:

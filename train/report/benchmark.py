@@ -19,7 +19,8 @@ and learned controllers without it, states the oracle's IQM as the bound, and
 says for each learned controller what fraction of the gap between the best
 classical controller and the best oracle it closes,
 ``(IQM_classical - IQM_learned) / (IQM_classical - IQM_oracle)`` (1: the
-oracle's level; 0: no better than the best classical; negative: worse).
+oracle's level; 0: no better than the best classical; a learned controller
+worse than the best classical closes none of it, and the report says so).
 """
 
 from __future__ import annotations
@@ -274,12 +275,18 @@ def _verdict(runs: Runs, iqms: dict) -> list[str]:
                 if (c, k) not in iqms:
                     continue
                 frac = gap_closed(vc, iqms[(c, k)].value, vo)
-                closed = (
-                    "no gap to close (the oracle is not better)"
-                    if not math.isfinite(frac)
-                    else f"closes {100 * frac:.0f} % of the gap between `{best_classical}` and "
-                    f"`{co}`"
-                )
+                if not math.isfinite(frac):
+                    closed = "no gap to close (the oracle is not better)"
+                elif frac < 0:
+                    closed = (
+                        f"closes none of the gap between `{best_classical}` and `{co}` (it is "
+                        f"worse than `{best_classical}`)"
+                    )
+                else:
+                    closed = (
+                        f"closes {100 * frac:.0f} % of the gap between `{best_classical}` and "
+                        f"`{co}`"
+                    )
                 lines.append(f"`{k}`: `{c}` (IQM {_pct(iqms[(c, k)].value)} %) {closed}.")
         for c in runs.learned:
             if (c, k) not in iqms or best_classical is None:

@@ -1,7 +1,7 @@
 irs_train:
   algo: ppo
   env_id: IRS/YawTracking-v1
-  timesteps: 100000
+  timesteps: null
   seed: 0
   n_envs: null
   vec: native
@@ -17,29 +17,29 @@ irs_train:
   residual: null
   residual_scale: 0.3
   eval_maneuver: sine
-  eval_freq: 20000
+  eval_freq: 100000
   eval_episodes: 4
   checkpoint_freq: 100000
   out: .
   runs_dir: runs
-  torch_threads: 1
+  torch_threads: 2
   device: cpu
   progress_bar: false
   tensorboard: true
   verbose: 0
 resolved:
-  timesteps: 100000
-  n_envs: 8
+  timesteps: 10000000
+  n_envs: 256
   run_dir: .
-  num_timesteps: 100352
+  num_timesteps: 10010624
 hyperparams:
-  n_timesteps: 300000.0
+  n_timesteps: 10000000.0
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 256
   normalize: '{''norm_obs'': True, ''norm_reward'': True}'
-  n_steps: 256
-  batch_size: 256
-  n_epochs: 10
+  n_steps: 64
+  batch_size: 4096
+  n_epochs: 5
   gamma: 0.95
   gae_lambda: 0.9
   learning_rate: lin_1e-3
@@ -106,9 +106,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 8746
+  pid: 19598
   host: vm
-  started: '2026-12-24T02:51:21'
+  started: '2026-12-24T03:55:55'
   seed: 0
   start_timesteps: 0
   resumed_from: null
@@ -116,5 +116,5 @@ sessions:
     monitor: monitor.csv
     progress: progress.csv
     evaluations: evaluations.npz
-  end_timesteps: 100352
-  wall_s: 10.48
+  end_timesteps: 10010624
+  wall_s: 120.87

@@ -259,6 +259,7 @@ def test_publishing_a_full_benchmark_finds_its_rows_by_source_and_ships_no_absol
     command = f"irs-bench --full --out {trained_at} --hyperparams-file {ROOT}/train/x.yml"
     (bench / "bench.json").write_text(json.dumps({"command": command}))
     index = publish_pretrained.publish_pretrained(bench, tmp_path / "pkg", docs_metrics=None)
+    name = "ppo_asymmetric_s0"  # (shipped under the short name)
     assert index["runs"][name]["bench_label"] == "ppo_asymmetric/randomized/s0"
     assert index["source"]["command"] == (
         "irs-bench --full --out out --hyperparams-file train/x.yml"

@@ -147,3 +147,13 @@ def test_verdict_states_each_learned_ratio_and_its_nominal_gap_to_dac():
                      r"[\d.]+ % \(([-+][\d.]+) points", md)  # fmt: skip
     assert gap
     assert float(gap[0]) == pytest.approx(100 * (0.0225 - 0.08), abs=0.5)
+
+
+def test_a_learned_controller_worse_than_the_best_classical_closes_none_of_the_gap():
+    rows = [r for r in _rows() if r["policy"] != "ppo"]
+    rows += [{**r, "policy": "ppo", "kind": "learned", "nrmse": 2 * r["nrmse"]}
+             for r in _rows() if r["policy"] == "robust_dac"]  # fmt: skip
+    md = to_markdown(benchmark_blocks(rows, {}))
+    assert "`as_built`: `ppo` (IQM" in md
+    assert "closes none of the gap between `robust_dac` and `dac_oracle` (it is worse" in md
+    assert not re.search(r"closes -\d+ %", md)
