@@ -4,6 +4,7 @@ as a process."""
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -52,12 +53,19 @@ TINY_ARGV = [
 """irs-train flags of a tiny run (2 envs, 1 s episodes, tiny PPO rollouts)."""
 
 
+def _default_hangup() -> None:
+    # In the child: SIGHUP as a terminal's shell leaves it, even when the tests
+    # run under nohup (which ignores SIGHUP, and irs-train keeps it ignored).
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
 def start_irs_train(argv: list[str]) -> subprocess.Popen:
     """Start ``irs-train argv`` in a new process (output discarded, errors kept)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
     return subprocess.Popen(
         [sys.executable, "-m", "train.commands.train", *argv], cwd=ROOT, env=env,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_default_hangup,
     )  # fmt: skip
 
 

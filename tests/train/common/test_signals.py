@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import os
 import signal
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -12,13 +13,29 @@ from train.common.files import atomic_replace, atomic_write_text
 from train.common.signals import Terminated, deferred_interrupts, terminate_as_interrupt
 
 
+@pytest.fixture(autouse=True)
+def default_hangup() -> Iterator[None]:
+    """SIGHUP's default action for the test, as a terminal's shell gives it.
+
+    Under ``nohup`` (CI's runner, a background job) the process inherits an
+    ignored SIGHUP, which :func:`terminate_as_interrupt` keeps ignored.
+    """
+    before = signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGHUP, before)
+
+
 def _busy() -> None:
     for _ in range(10_000):  # a pending signal is handled between these bytecodes
         pass
 
 
 def _signal_self(sig: int) -> None:
-    os.kill(os.getpid(), sig)
+    # To this thread: delivered before pthread_kill returns (os.kill to the process
+    # may reach another thread, pytest-xdist's for one, later than the loop ends).
+    signal.pthread_kill(threading.get_ident(), sig)
     _busy()
 
 
@@ -35,6 +52,14 @@ def test_terminate_as_interrupt_raises_a_keyboard_interrupt(sig: signal.Signals)
     assert isinstance(info.value, Terminated)
     assert info.value.signum == sig
     assert signal.getsignal(sig) == before  # restored
+
+
+def test_an_ignored_hangup_stays_ignored() -> None:
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as nohup leaves it
+    with terminate_as_interrupt():
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        _signal_self(signal.SIGHUP)  # nothing happens
+    assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
 
 
 def test_an_interrupt_during_a_deferred_block_arrives_after_it() -> None:
