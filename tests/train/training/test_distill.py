@@ -124,3 +124,18 @@ def test_irs_train_algo_distill_writes_a_student(teacher: Path, tmp_path: Path) 
     assert record["env_kwargs"]["history"] == 16
     assert record["distill"]["n_envs"] == 4
     assert irs_train(["--algo", "distill", "--out", str(tmp_path / "x")]) == 2  # no teacher
+
+
+def test_the_validation_study_scores_a_teacher_on_the_validation_cars(teacher: Path) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[3] / "benchmarks" / "teacher_validation.py"
+    spec = importlib.util.spec_from_file_location("teacher_validation", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    source = study.teacher_source(str(teacher))
+    assert source.kind == "oracle"  # it reads the car: never a contender
+    assert source.env_kwargs == {"history": 8, "privileged": True}
+    iqm = study.validation_iqm(source, cars=1)
+    assert np.isfinite(iqm)
+    assert iqm > 0
