@@ -84,29 +84,37 @@ def test_needs_the_privileged_dict_observation():
         AsymmetricActorCriticPolicy(wrong, action, get_schedule_fn(1e-3))
 
 
-def test_selectable_by_name_in_irs_train(tmp_path: Path):
-    from train.evaluation.learned import load_model
-    from train.training.algos import ALGOS
+def _train_asymmetric(tmp_path: Path, timesteps: int, seed: int) -> Path:
+    """A tiny irs-train run of the asymmetric-critic policy, chosen by name."""
     from train.training.config import TrainConfig
     from train.training.session import run_training
 
-    assert policy_class("AsymmetricMultiInputPolicy") is AsymmetricActorCriticPolicy
-    assert policy_class("MlpPolicy") == "MlpPolicy"
-    run = run_training(
-        TrainConfig(
-            algo="ppo",
-            timesteps=256,
-            n_envs=2,
-            seed=0,
-            env_kwargs=ENV,
-            hyperparams={**TINY_PPO, "policy": "AsymmetricMultiInputPolicy"},
-            eval_freq=0,
-            checkpoint_freq=0,
-            out=str(tmp_path / "run"),
-            progress_bar=False,
+    return Path(
+        run_training(
+            TrainConfig(
+                algo="ppo",
+                timesteps=timesteps,
+                n_envs=2,
+                seed=seed,
+                env_kwargs=ENV,
+                hyperparams={**TINY_PPO, "policy": "AsymmetricMultiInputPolicy"},
+                eval_freq=0,
+                checkpoint_freq=0,
+                out=str(tmp_path / "run"),
+                progress_bar=False,
+            )
         )
     )
-    loaded = load_model(ALGOS["ppo"], Path(run) / "model.zip")
+
+
+def test_selectable_by_name_in_irs_train(tmp_path: Path):
+    from train.evaluation.learned import load_model
+    from train.training.algos import ALGOS
+
+    assert policy_class("AsymmetricMultiInputPolicy") is AsymmetricActorCriticPolicy
+    assert policy_class("MlpPolicy") == "MlpPolicy"
+    run = _train_asymmetric(tmp_path, timesteps=256, seed=0)
+    loaded = load_model(ALGOS["ppo"], run / "model.zip")
     assert isinstance(loaded.policy, AsymmetricActorCriticPolicy)
     assert isinstance(loaded.observation_space, spaces.Dict)
 
@@ -115,23 +123,8 @@ def test_a_run_is_evaluated_on_the_documented_observation(tmp_path: Path):
     import gymnasium as gym
 
     from train.evaluation.learned import load_run
-    from train.training.config import TrainConfig
-    from train.training.session import run_training
 
-    run = run_training(
-        TrainConfig(
-            algo="ppo",
-            timesteps=128,
-            n_envs=2,
-            seed=1,
-            env_kwargs=ENV,
-            hyperparams={**TINY_PPO, "policy": "AsymmetricMultiInputPolicy"},
-            eval_freq=0,
-            checkpoint_freq=0,
-            out=str(tmp_path / "run"),
-            progress_bar=False,
-        )
-    )
+    run = _train_asymmetric(tmp_path, timesteps=128, seed=1)
     loaded = load_run(run)
     assert "privileged" not in loaded.policy_env_kwargs
     env = gym.make("IRS/YawTracking-v1", **loaded.policy_env_kwargs)
