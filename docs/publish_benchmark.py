@@ -31,6 +31,8 @@ if str(ROOT / "docs") not in sys.path:  # run as a script from anywhere: its sib
 
 from publish_pretrained import portable_command  # noqa: E402
 
+from train.report.build import benchmark_preset  # noqa: E402
+
 LATEST = ROOT / "docs" / "benchmark" / "latest"
 README = ROOT / "README.md"
 START, END = "<!-- results:start -->", "<!-- results:end -->"
@@ -89,8 +91,7 @@ def results_section(
     str
         Markdown, between the two markers.
     """
-    title = re.match(r"# irs-gym benchmark \((\w+)", report)
-    preset = "full" if title is not None and title.group(1) == "full" else "quick"
+    preset = benchmark_preset(report)
     lead = section(report, LEAD_HEADING)
     verdict = section(report, VERDICT_HEADING)
     checks = section(report, CHECKS_HEADING)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,10 +51,28 @@ from train.report.figures import figure_bode, figure_frequency, figure_nrmse
 from train.report.scale_transfer import scale_transfer_blocks
 from train.report.tables import aggregate, format_ci, format_number, read_csv
 
-__all__ = ["build_report"]
+__all__ = ["benchmark_preset", "build_report"]
 
 
 METRIC_COLUMNS = 4
+
+
+def benchmark_preset(report: str) -> str:
+    """Return the preset of an ``irs-bench`` report, read from its title.
+
+    Parameters
+    ----------
+    report : str
+        The report's Markdown (its first line ``# irs-gym benchmark (full, ...)``
+        or ``# irs-gym benchmark (quick)``).
+
+    Returns
+    -------
+    str
+        ``"full"`` or ``"quick"`` (anything that is not a full report).
+    """
+    title = re.match(r"# irs-gym benchmark \((\w+)", report)
+    return "full" if title is not None and title.group(1) == "full" else "quick"
 """Most metric columns in one table of the report (more are split over several tables)."""
 
 

@@ -74,10 +74,9 @@ def _env_pages(src: Path) -> None:
 
 def _report_page(src: Path) -> None:
     report = src / REPORT_DIR / "report.md"
-    # The preset is the report's title's: "# irs-gym benchmark (full ..." or "(quick ...".
-    text = report.read_text() if report.exists() else ""
-    title = re.match(r"# irs-gym benchmark \((\w+)", text)
-    full = title is not None and title.group(1) == "full"
+    from train.report.build import benchmark_preset
+
+    full = report.exists() and benchmark_preset(report.read_text()) == "full"
     preset, command = ("full", "irs-bench --full") if full else ("quick", "irs-bench")
     out = "irs_bench_output/full" if full else "irs_bench_output"
     head = [
