@@ -51,11 +51,9 @@ def _derivative(
         steer_f, steer_r = x[_S.front_angle], x[_S.rear_angle]
     else:
         steer_f, steer_r = row[GAIN] * u0, row[GAIN + 1] * u1
-    c = CHASSIS
     dv, dr, dpsi, dy = tires.chassis_rates(
-        x[_S.lateral_velocity], x[_S.yaw_rate], x[_S.yaw_angle], steer_f, steer_r,
-        row[c], row[c + 1], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
-        row[c + 6], row[c + 7], row[c + 8], law, shape,
+        x[_S.lateral_velocity], x[_S.yaw_rate], x[_S.yaw_angle], steer_f, steer_r, row,
+        CHASSIS, law, shape,
     )  # fmt: skip
     out[_S.lateral_velocity], out[_S.yaw_rate] = dv, dr
     out[_S.yaw_angle], out[_S.lateral_position] = dpsi, dy
@@ -154,9 +152,7 @@ def advance_tires(
         flags[e, PLANT_FLAGS.rear_rate_limited] = hits_r / substeps
         readouts[e, PLANT_READOUTS.front_input] = u0
         readouts[e, PLANT_READOUTS.rear_input] = u1
-        c = CHASSIS
         readouts[e, PLANT_READOUTS.lateral_acceleration] = tires.lateral_acceleration_scalar(
-            x[_S.lateral_velocity], x[_S.yaw_rate], x[_S.front_angle], x[_S.rear_angle],
-            row[c], row[c + 2], row[c + 3], row[c + 4], row[c + 5],
-            row[c + 6], row[c + 7], row[c + 8], law, shape,
+            x[_S.lateral_velocity], x[_S.yaw_rate], x[_S.front_angle], x[_S.rear_angle], row,
+            CHASSIS, law, shape,
         )  # fmt: skip

@@ -52,6 +52,7 @@ from irs_gym.validation import ParameterError, check_choice, check_in_range
 from irs_gym.vehicles import GRAVITY, Chassis, Vehicle, chassis_of
 
 __all__ = [
+    "CHASSIS_COLUMN",
     "CHASSIS_PARAMETERS",
     "DEFAULT_SHAPE",
     "TIRE_LAW",
@@ -93,6 +94,9 @@ CHASSIS_PARAMETERS: tuple[str, ...] = (
     "speed",
 )
 """Columns of :func:`chassis_parameter_row` [kg, kg m^2, m, m, N/rad, N/rad, N, N, m/s]."""
+
+CHASSIS_COLUMN = columns("ChassisColumn", CHASSIS_PARAMETERS)
+"""Index of each :data:`CHASSIS_PARAMETERS` column in a chassis parameter row."""
 
 
 # --------------------------------------------------------------------------
@@ -337,23 +341,24 @@ def _slips(
 
 @numba.njit(cache=True)
 def _wheel_forces(
-    v: float, r: float, steer_f: float, steer_r: float,
-    a: float, b: float, cf: float, cr: float, peak_f: float, peak_r: float, speed: float,
-    law: int, shape: float,
+    v: float, r: float, steer_f: float, steer_r: float, p: NDArray, at: int, law: int,
+    shape: float,
 ) -> tuple[float, float]:  # fmt: skip
-    # Axle forces in the wheel frames [N].
-    alpha_f, alpha_r = _slips(v, r, steer_f, steer_r, a, b, speed)
+    # Axle forces in the wheel frames [N]; the chassis row p[at:at + 9].
+    c = CHASSIS_COLUMN
+    alpha_f, alpha_r = _slips(
+        v, r, steer_f, steer_r, p[at + c.cg_to_front], p[at + c.cg_to_rear], p[at + c.speed]
+    )
     return (
-        _force_scalar(alpha_f, cf, peak_f, law, shape),
-        _force_scalar(alpha_r, cr, peak_r, law, shape),
+        _force_scalar(alpha_f, p[at + c.stiffness_front], p[at + c.peak_front], law, shape),
+        _force_scalar(alpha_r, p[at + c.stiffness_rear], p[at + c.peak_rear], law, shape),
     )
 
 
 @numba.njit(cache=True)
 def chassis_rates(
-    v: float, r: float, psi: float, steer_f: float, steer_r: float,
-    mass: float, inertia: float, a: float, b: float, cf: float, cr: float,
-    peak_f: float, peak_r: float, speed: float, law: int, shape: float,
+    v: float, r: float, psi: float, steer_f: float, steer_r: float, p: NDArray, at: int,
+    law: int, shape: float,
 ) -> tuple[float, float, float, float]:  # fmt: skip
     """Time derivative of ``[v, r, psi, y]`` of the nonlinear chassis, one env (compiled).
 
@@ -363,8 +368,11 @@ def chassis_rates(
         Lateral velocity [m/s], yaw rate [rad/s], yaw angle [rad].
     steer_f, steer_r : float
         Steer angles [rad].
-    mass, inertia, a, b, cf, cr, peak_f, peak_r, speed : float
-        The columns of :func:`chassis_parameter_row`.
+    p : ndarray
+        Holds the env's :func:`chassis_parameter_row` at ``p[at : at + 9]``
+        (columns :data:`CHASSIS_COLUMN`).
+    at : int
+        Its first column.
     law : int
         Tire law: its code in :data:`TIRE_LAW`.
     shape : float
@@ -375,21 +383,20 @@ def chassis_rates(
     tuple of 4 float
         ``v', r', psi', y'`` (see the module docstring).
     """
-    f_f, f_r = _wheel_forces(
-        v, r, steer_f, steer_r, a, b, cf, cr, peak_f, peak_r, speed, law, shape
-    )
+    c = CHASSIS_COLUMN
+    speed = p[at + c.speed]
+    f_f, f_r = _wheel_forces(v, r, steer_f, steer_r, p, at, law, shape)
     f_f *= math.cos(steer_f)
     f_r *= math.cos(steer_r)
-    dv = (f_f + f_r) / mass - speed * r
-    dr = (f_f * a + f_r * (-b)) / inertia
+    dv = (f_f + f_r) / p[at + c.mass] - speed * r
+    dr = (f_f * p[at + c.cg_to_front] + f_r * (-p[at + c.cg_to_rear])) / p[at + c.yaw_inertia]
     return dv, dr, r, speed * math.sin(psi) + v * math.cos(psi)
 
 
 @numba.njit(cache=True)
 def lateral_acceleration_scalar(
-    v: float, r: float, steer_f: float, steer_r: float,
-    mass: float, a: float, b: float, cf: float, cr: float,
-    peak_f: float, peak_r: float, speed: float, law: int, shape: float,
+    v: float, r: float, steer_f: float, steer_r: float, p: NDArray, at: int, law: int,
+    shape: float,
 ) -> float:  # fmt: skip
     """``a_y = (F_f cos delta_f + F_r cos delta_r) / m`` of one env [m/s^2] (compiled).
 
@@ -400,10 +407,8 @@ def lateral_acceleration_scalar(
     float
         Lateral acceleration [m/s^2].
     """
-    f_f, f_r = _wheel_forces(
-        v, r, steer_f, steer_r, a, b, cf, cr, peak_f, peak_r, speed, law, shape
-    )
-    return (f_f * math.cos(steer_f) + f_r * math.cos(steer_r)) / mass
+    f_f, f_r = _wheel_forces(v, r, steer_f, steer_r, p, at, law, shape)
+    return (f_f * math.cos(steer_f) + f_r * math.cos(steer_r)) / p[at + CHASSIS_COLUMN.mass]
 
 
 @numba.njit(cache=True)
@@ -415,22 +420,18 @@ def _rows(
         v, r = x[i, 0], x[i, 1]
         sf, sr = steer[i, 0], steer[i, 1]
         if what == 0:
-            out[i, 0], out[i, 1] = _slips(v, r, sf, sr, p[i, 2], p[i, 3], p[i, 8])
+            c = CHASSIS_COLUMN
+            out[i, 0], out[i, 1] = _slips(
+                v, r, sf, sr, p[i, c.cg_to_front], p[i, c.cg_to_rear], p[i, c.speed]
+            )
         elif what == 1:
-            out[i, 0], out[i, 1] = _wheel_forces(
-                v, r, sf, sr, p[i, 2], p[i, 3], p[i, 4], p[i, 5], p[i, 6], p[i, 7], p[i, 8],
-                law, shape,
-            )  # fmt: skip
+            out[i, 0], out[i, 1] = _wheel_forces(v, r, sf, sr, p[i], 0, law, shape)
         elif what == 2:
             out[i, 0], out[i, 1], out[i, 2], out[i, 3] = chassis_rates(
-                v, r, x[i, 2], sf, sr, p[i, 0], p[i, 1], p[i, 2], p[i, 3], p[i, 4], p[i, 5],
-                p[i, 6], p[i, 7], p[i, 8], law, shape,
-            )  # fmt: skip
+                v, r, x[i, 2], sf, sr, p[i], 0, law, shape
+            )
         else:
-            out[i, 0] = lateral_acceleration_scalar(
-                v, r, sf, sr, p[i, 0], p[i, 2], p[i, 3], p[i, 4], p[i, 5], p[i, 6], p[i, 7],
-                p[i, 8], law, shape,
-            )  # fmt: skip
+            out[i, 0] = lateral_acceleration_scalar(v, r, sf, sr, p[i], 0, law, shape)
 
 
 def _apply(

@@ -161,6 +161,24 @@ def _observe_world(
         info[info_rows[6], i] = 1.0 if world.off[i] else 0.0
 
 
+class DriverArrays(NamedTuple):
+    """The lateral driver's per-env arrays (a record its kernel takes).
+
+    Attributes
+    ----------
+    gain : ndarray, shape (n_envs,)
+        Accel gain of each env's speed (:func:`lateral_accel_gain`).
+    gain_speed : ndarray, shape (n_envs,)
+        The speed each gain is for [m/s] (NaN: none yet).
+    paths : ndarray, shape (n_envs, 3)
+        Target, rate and acceleration of each env's path [m, m/s, m/s^2].
+    """
+
+    gain: NDArray[np.float64]
+    gain_speed: NDArray[np.float64]
+    paths: NDArray[np.float64]
+
+
 @numba.njit(cache=True)
 def _drive(
     rows: NDArray,
@@ -168,16 +186,15 @@ def _drive(
     streams: Streams,
     dt: float,
     seen: NDArray,
-    gain: NDArray,
-    gain_speed: NDArray,
+    driver: DriverArrays,
     natural_frequency: float,
     damping: float,
     target: NDArray,
-    paths: NDArray,
 ) -> int:
     # The listed envs' target and front command before saturation; returns
     # how many envs' accel gain is not yet the one of their speed (those are
     # left: recompute their gains and call again).
+    gain, gain_speed, paths = driver.gain, driver.gain_speed, driver.paths
     lane_paths(rows, env.steps, dt, streams, paths)
     stale = 0
     for j in range(rows.shape[0]):
@@ -370,18 +387,17 @@ class LateralDriver(Stage):
         self.driver = config.driver
         self.vehicle = config.vehicle
         self.world = world
-        self._gain = np.zeros(n_envs)
-        self._gain_speed = np.full(n_envs, np.nan)
-        self._paths = np.zeros((n_envs, 3))  # target, rate, acceleration of the path
+        self.arrays = DriverArrays(
+            gain=np.zeros(n_envs), gain_speed=np.full(n_envs, np.nan), paths=np.zeros((n_envs, 3))
+        )
         self._drive: Any = None  # the compiled kernel, bound at first use
 
     def command(self, core: CoreView, rows: NDArray[np.int64], pose: NDArray[np.float64]) -> None:
         """Write the coming period's front command (before saturation) of the listed envs."""
         drv = self.driver
         args = (
-            rows, core.arrays, core.streams, self.world.dt, pose, self._gain,
-            self._gain_speed, drv.natural_frequency, drv.damping, self.world.target,
-            self._paths,
+            rows, core.arrays, core.streams, self.world.dt, pose, self.arrays,
+            drv.natural_frequency, drv.damping, self.world.target,
         )  # fmt: skip
         if self._drive is None:
             self._drive = bind(_drive, *args)
@@ -393,9 +409,9 @@ class LateralDriver(Stage):
         # The accel gain of each listed env's speed (once per distinct speed: the
         # envs of a profile share theirs).
         speed = core.speed[rows]
-        changed = speed != self._gain_speed[rows]
+        changed = speed != self.arrays.gain_speed[rows]
         values, which = np.unique(speed[changed], return_inverse=True)
         gains = np.array([lateral_accel_gain(self.vehicle, u) for u in values.tolist()])
         envs = rows[changed]
-        self._gain[envs] = gains[which]
-        self._gain_speed[envs] = speed[changed]
+        self.arrays.gain[envs] = gains[which]
+        self.arrays.gain_speed[envs] = speed[changed]
