@@ -8,7 +8,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -54,9 +54,26 @@ TINY_ARGV = [
 
 
 def _default_hangup() -> None:
-    # In the child: SIGHUP as a terminal's shell leaves it, even when the tests
-    # run under nohup (which ignores SIGHUP, and irs-train keeps it ignored).
+    # In the child: SIGHUP and SIGINT as a terminal's shell leaves them, even when
+    # the tests run under nohup (which ignores SIGHUP, and irs-train keeps it
+    # ignored) or as a background job (which ignores SIGINT: Python then installs
+    # no KeyboardInterrupt handler).
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture(autouse=True)
+def python_interrupt_handler() -> Iterator[None]:
+    """Python's SIGINT handler (KeyboardInterrupt) for each test, as in a terminal.
+
+    A shell's background job (``pytest &``) starts with SIGINT ignored, and
+    Python then installs no handler of its own.
+    """
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 def start_irs_train(argv: list[str]) -> subprocess.Popen:

@@ -18,7 +18,8 @@ def default_hangup() -> Iterator[None]:
     """SIGHUP's default action for the test, as a terminal's shell gives it.
 
     Under ``nohup`` (CI's runner, a background job) the process inherits an
-    ignored SIGHUP, which :func:`terminate_as_interrupt` keeps ignored.
+    ignored SIGHUP, which :func:`terminate_as_interrupt` keeps ignored
+    (SIGINT: ``tests/train/conftest.py``).
     """
     before = signal.signal(signal.SIGHUP, signal.SIG_DFL)
     try:
