@@ -264,7 +264,8 @@ def _draw_driver(key: np.uint64, ep: int, spec: NDArray, row: NDArray) -> None:
     kind = int(spec[r.kinds + pick])
     amplitude = a_lo + (a_hi - a_lo) * uniform(key, ep, STREAM_DRIVER, 1)
     if kind == 0:  # multisine
-        _draw_sum_of_sines(key, ep, 4, a_lo, a_hi, f_lo, f_hi, row)
+        # (np.int64: a literal 4 would compile a second specialization)
+        _draw_sum_of_sines(key, ep, np.int64(4), a_lo, a_hi, f_lo, f_hi, row)
     elif kind == 1:  # steps
         q = RANDOM_STEPS_ROW
         row[q.kind], row[q.hold_low], row[q.hold_high] = (

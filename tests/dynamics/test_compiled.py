@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -40,15 +41,30 @@ for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):  
 kernels = (kernel.begin, kernel.finish, kernel.observe, period.advance_linear,
            reference.advance, signals.start_episodes, signals.draw_drivers)
 print([len(k.signatures) for k in kernels])
+# Every compiled function of the package, the helpers the kernels call included
+# (compiled here, from an empty cache: a helper loaded from the cache lists none).
+import sys
+from numba.core.registry import CPUDispatcher
+twice = sorted(
+    f"{name}.{attr}" for name, module in list(sys.modules.items())
+    if name.startswith("irs_gym.")
+    for attr, value in vars(module).items()
+    if isinstance(value, CPUDispatcher) and len(value.signatures) > 1
+)
+print(twice)
 """
 
 
-def test_every_env_kernel_compiles_once_for_all_envs_and_batch_sizes():
+def test_every_env_kernel_compiles_once_for_all_envs_and_batch_sizes(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     out = subprocess.run(
-        [sys.executable, "-c", _ONE_SIGNATURE], capture_output=True, text=True, timeout=600
-    )
+        [sys.executable, "-c", _ONE_SIGNATURE], capture_output=True, text=True, timeout=600,
+        env=env,
+    )  # fmt: skip
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == "[1, 1, 1, 1, 1, 1, 1]"
+    kernels, twice = out.stdout.strip().splitlines()[-2:]
+    assert kernels == "[1, 1, 1, 1, 1, 1, 1]"
+    assert twice == "[]"  # no function compiled for two signatures
 
 
 _FIXED_DRIVER = """
