@@ -222,6 +222,7 @@ class YawTrackingCore:
         self.steps = np.zeros(n, np.int64)
         self.obs = np.zeros((n, self.layout.size))
         self.info = entry_major(len(self.info_names), n)  # one row per entry
+        self._info_shared = False  # info_batch handed out views of self.info (see _own_info)
         self.reward = np.zeros(n)
         self._commands = np.zeros((n, 2))
         self._fronts = np.zeros(n)
@@ -337,6 +338,7 @@ class YawTrackingCore:
         envs = [int(i) for i in envs]
         if not envs:
             return
+        self._own_info(fresh=False)
         cfg = self.config
         st = self.streams
         keys, episodes = st.keys, st.episodes
@@ -482,6 +484,7 @@ class YawTrackingCore:
         # periods, reward and info; then the stages and the observation.
         # Returns the terminated flags (None: no stage can terminate and no
         # observation left the observation space).
+        self._own_info(fresh=True)
         self._begin(actions, self.arrays, self.plant.arrays, self.options)
         self.plant.advance(self._commands)
         self.reference.advance(self._fronts)
@@ -501,6 +504,21 @@ class YawTrackingCore:
         if self.keep_traces:
             self._record_traces()
         return terminated
+
+    def _own_info(self, fresh: bool) -> None:
+        # After info_batch handed out views of the info array, the next write
+        # goes to a new one, so the dicts a caller keeps never change. A period
+        # writes every entry of every env (fresh: the new array starts unset;
+        # tests/envs/test_info_handout.py checks it for every stage); a reset
+        # writes only its envs' entries, so it starts from a copy.
+        if not self._info_shared:
+            return
+        old = self.info
+        self.info = entry_major(old.shape[0], self.n_envs, fill=False)
+        if not fresh:
+            self.info[:] = old
+        self.arrays = self.arrays._replace(info=self.info)
+        self._info_shared = False
 
     def _observe(self, rows: NDArray[np.int64], histories: bool) -> int:
         # The one place the observation is made: the stages' measurement and
@@ -543,8 +561,14 @@ class YawTrackingCore:
         return self.obs[0].astype(np.float32)
 
     def info_batch(self) -> dict[str, NDArray]:
-        """Return the info as per-env arrays (views of one new copy), without masks."""
-        values = self.info.copy()
+        """Return the info as per-env arrays, without masks.
+
+        The float entries are views of the core's info array, which the core
+        never writes again: its next period or reset writes a new one. So the
+        arrays are the caller's, as copies would be, without the copy.
+        """
+        values = self.info
+        self._info_shared = True
         rows = list(values)  # (row views)
         out: dict[str, NDArray] = {name: rows[j] for name, j in self._float_items}
         for name, j in self._bool_items:

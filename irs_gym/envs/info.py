@@ -86,7 +86,7 @@ class InfoLayout:
         )
 
 
-def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
+def entry_major(entries: int, n_envs: int, fill: bool = True) -> NDArray[np.float64]:
     """Return zeros ``(entries, n_envs)`` whose rows lie an odd number of cache lines apart.
 
     A kernel that writes every entry of one env touches one element of each
@@ -101,6 +101,9 @@ def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
         Number of rows.
     n_envs : int
         Number of columns.
+    fill : bool, optional
+        False: leave the values unset (``numpy.empty``), for an array whose
+        every entry is written before it is read.
 
     Returns
     -------
@@ -108,4 +111,4 @@ def entry_major(entries: int, n_envs: int) -> NDArray[np.float64]:
         Zeros (a non-contiguous view).
     """
     width = n_envs + 1 + (7 - n_envs) % 16  # the smallest > n_envs that is 8 (mod 16)
-    return np.zeros((entries, width))[:, :n_envs]
+    return (np.zeros if fill else np.empty)((entries, width))[:, :n_envs]

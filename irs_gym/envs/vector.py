@@ -294,8 +294,10 @@ class YawTrackingVectorEnv(VectorEnv):
         out: dict[str, Any] = {}
         masks = self._mask_names
         for name, value in info.items():
-            value[~rows] = 0
-            out[name] = value
+            # (new arrays: the float entries are views of the core's info array)
+            out[name] = np.where(
+                rows if value.ndim == 1 else rows[:, None], value, value.dtype.type(0)
+            )
             out[masks.get(name) or masks.setdefault(name, "_" + name)] = mask
         return out
 

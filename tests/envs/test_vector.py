@@ -8,6 +8,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import irs_gym
+from irs_gym.envs import core as core_module
+from irs_gym.envs import info as info_module
 from irs_gym.envs.drivers import StepSequenceDriver, SumOfSinesDriver
 
 N = 4
@@ -90,6 +92,23 @@ def test_vector_env_equals_single_envs_to_the_bit_with_autoreset(env_id, options
     # A list of seeds, then unseeded resets that continue each generator.
     _compare(vec, sync, 10, seed=[5, 9, 2, 7])
     _compare(vec, sync, 10, seed=None)
+
+
+@pytest.mark.parametrize(("env_id", "options"), CASES)
+def test_a_period_writes_every_info_entry_of_every_env(env_id, options, monkeypatch):
+    # After a step hands out its info, the core's next period writes a new,
+    # unset info array (irs_gym.envs.core._own_info): NaN-filled here, the
+    # vector env must still equal the single envs (which keep one array).
+    def nan_filled(entries, n_envs, fill=True):
+        out = info_module.entry_major(entries, n_envs)
+        if not fill:
+            out[:] = np.nan
+        return out
+
+    monkeypatch.setattr(core_module, "entry_major", nan_filled)
+    vec = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", **options)
+    sync = gym.make_vec(env_id, num_envs=N, vectorization_mode="sync", **options)
+    assert _compare(vec, sync, 40, seed=3) >= 1
 
 
 def test_vector_env_spaces_layout_and_properties():
