@@ -80,8 +80,7 @@ def test_the_alias_bomb_is_refused_in_a_sweep_training_condition(tmp_path: Path)
 
     spec = tmp_path / "spec.yml"
     spec.write_text(
-        "name: bomb\nseeds: [0]\nalgorithms: {ppo: {}}\n"
-        f"training_conditions: {{c: {BOMB}}}\n"
+        f"name: bomb\nseeds: [0]\nalgorithms: {{ppo: {{}}}}\ntraining_conditions: {{c: {BOMB}}}\n"
     )
     t0 = time.perf_counter()
     with pytest.raises(ParameterError, match=r"is not valid YAML: .*aliases"):

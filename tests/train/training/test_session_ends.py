@@ -151,9 +151,7 @@ def test_out_and_resume_in_the_current_folder_with_evaluation_on(
     assert [s["status"] for s in session_records(Path())] == ["finished", "finished"]
 
 
-@pytest.mark.parametrize(
-    "flags", [["--n-envs", "100000000"], ["--eval-episodes", "100000000"]]
-)
+@pytest.mark.parametrize("flags", [["--n-envs", "100000000"], ["--eval-episodes", "100000000"]])
 def test_env_counts_are_bounded_before_anything_is_allocated(
     flags: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
