@@ -135,13 +135,14 @@ class Plant(BatchedModel):
         self._table = ParameterTable(
             n,
             period.TABLE_COLUMNS,
-            functools.partial(period.chain_parameter_rows, config=self.config),
-            key=("chain", self.config),
+            functools.partial(
+                period.chain_parameter_rows, config=self.config, substeps=self.substeps
+            ),
+            key=("chain", self.config, self.substeps),
         )
         self._vehicles: list[Vehicle] = vehicles
         self._speeds = np.full(n, np.nan)
-        self._work = period.workspace()  # the linear period's lanes (64-byte aligned)
-        self._lane_rows = np.zeros(2 * period.LANES, np.int64)  # (set by _load)
+        self._lanes = period.Lanes.new(n)  # the linear period's workspace
         self.arrays = PlantArrays(
             state=np.zeros((n, period.N_STATES)),
             history=np.zeros((n, self.history + 1, 2)),
@@ -156,7 +157,7 @@ class Plant(BatchedModel):
         if self._law == TIRE_LAW.linear:
             self._period = bind(
                 period.advance_linear, self.arrays, np.zeros((n, 2)), self.substeps,
-                c.plant_step, c.saturation, self._clamp, self._work, self._lane_rows,
+                c.plant_step, c.saturation, self._clamp, self._lanes,
             )  # fmt: skip
         else:
             self._period = bind(
@@ -289,8 +290,7 @@ class Plant(BatchedModel):
 
     def _rows_moved(self) -> None:
         # The lanes of the linear period forget the rows they hold: rows move.
-        self._lane_rows[: period.LANES] = -1
-        self._lane_rows[period.LANES :] = 0
+        self._lanes.rows[:] = period.lane_rows()
 
     def _gains(self) -> NDArray[np.float64]:
         table, rows = self.arrays.table, self.arrays.rows
@@ -354,7 +354,7 @@ class Plant(BatchedModel):
         if self._law == TIRE_LAW.linear:
             self._period(
                 self.arrays, commands, self.substeps, c.plant_step, c.saturation, self._clamp,
-                self._work, self._lane_rows,
+                self._lanes,
             )  # fmt: skip
         else:
             self._period(

@@ -26,16 +26,14 @@ def test_period_results_do_not_depend_on_the_workspace_offset():
     offset = np.zeros(period.WORK_SIZE + 16)
     offset = offset[(-offset.ctypes.data % 64) // 8 + 1 :][: period.WORK_SIZE]
     assert offset.ctypes.data % 64 != 0
-    works = [period.workspace(), offset]
-    lane_rows = [np.r_[np.full(period.LANES, -1), np.zeros(period.LANES)].astype(np.int64)] * 2
-    lane_rows = [rows.copy() for rows in lane_rows]
+    lanes = [period.Lanes.new(11), period.Lanes.new(11)._replace(work=offset)]
     c = plants[0].config
     rng = np.random.default_rng(3)
     for _ in range(40):
         commands = rng.uniform(-4.0, 4.0, (11, 2))
-        for plant, work, rows in zip(plants, works, lane_rows, strict=True):
+        for plant, workspace in zip(plants, lanes, strict=True):
             period.advance_linear(
-                plant.arrays, commands, plant.substeps, c.plant_step, c.saturation, True, work, rows
+                plant.arrays, commands, plant.substeps, c.plant_step, c.saturation, True, workspace
             )
     np.testing.assert_array_equal(plants[0].state, plants[1].state)
     np.testing.assert_array_equal(plants[0].arrays.flags, plants[1].arrays.flags)
