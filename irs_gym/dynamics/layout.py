@@ -10,7 +10,7 @@ named tuple as a compile-time constant, so a kernel that writes
 The plant's layouts are here (they are the contract between
 :mod:`irs_gym.dynamics` and the envs that read the plant after its period);
 the parameter rows' layouts are beside the code that builds them
-(:data:`irs_gym.dynamics.period.PLANT_ROW`,
+(:data:`irs_gym.dynamics.plant_row.PLANT_ROW`,
 :data:`irs_gym.dynamics.reference.REFERENCE_ROW`) and the envs' own in
 :mod:`irs_gym.envs.kernel`.
 """

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from irs_gym.dynamics import period, tire_period
+from irs_gym.dynamics import period, plant_row, tire_period
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.compiled import bind
@@ -136,7 +136,7 @@ class Plant(BatchedModel):
             n,
             period.TABLE_COLUMNS,
             functools.partial(
-                period.chain_parameter_rows, config=self.config, substeps=self.substeps
+                plant_row.chain_parameter_rows, config=self.config, substeps=self.substeps
             ),
             key=("chain", self.config, self.substeps),
         )

@@ -6,7 +6,7 @@ commands of each plant step by :func:`~irs_gym.dynamics.period.delay_source`,
 the rate limit by :func:`~irs_gym.dynamics.actuator.clamp_servo`) with the
 nonlinear chassis of :func:`irs_gym.dynamics.tires.chassis_rates` integrated
 by one classical RK4 step per plant step, one env at a time. The parameter
-rows are :func:`~irs_gym.dynamics.period.chain_parameter_rows`'.
+rows are :func:`~irs_gym.dynamics.plant_row.chain_parameter_rows`'.
 """
 
 from __future__ import annotations

@@ -226,10 +226,7 @@ class YawTrackingCore:
         self.reward = np.zeros(n)
         self._commands = np.zeros((n, 2))
         self._fronts = np.zeros(n)
-        self.arrays = kernel.EnvArrays(
-            self.scalars, self.steps, self.obs, self.info, self.reward, self._commands,
-            self._fronts,
-        )  # fmt: skip
+        self.arrays = self._env_arrays()
         self.nominal_speed = np.full(n, speed0)
         self._all = np.arange(n, dtype=np.int64)
         self._action = np.zeros(1)
@@ -505,6 +502,14 @@ class YawTrackingCore:
             self._record_traces()
         return terminated
 
+    def _env_arrays(self) -> kernel.EnvArrays:
+        # The record of the core's arrays the kernels take (built again when
+        # the info array is replaced).
+        return kernel.EnvArrays(
+            self.scalars, self.steps, self.obs, self.info, self.reward, self._commands,
+            self._fronts,
+        )  # fmt: skip
+
     def _own_info(self, fresh: bool) -> None:
         # After info_batch handed out views of the info array, the next write
         # goes to a new one, so the dicts a caller keeps never change. A period
@@ -517,7 +522,7 @@ class YawTrackingCore:
         self.info = entry_major(old.shape[0], self.n_envs, fill=False)
         if not fresh:
             self.info[:] = old
-        self.arrays = self.arrays._replace(info=self.info)
+        self.arrays = self._env_arrays()
         self._info_shared = False
 
     def _observe(self, rows: NDArray[np.int64], histories: bool) -> int:

@@ -8,7 +8,7 @@ import pytest
 
 import irs_gym  # noqa: F401  (registers the envs)
 from irs_gym.catalogue import get_vehicle
-from irs_gym.dynamics import ChainConfig
+from irs_gym.dynamics import ChainConfig, plant_row
 from irs_gym.dynamics import period as kernel
 
 
@@ -17,15 +17,15 @@ def test_rounding_outside_the_structure_is_zeroed_and_real_entries_raise() -> No
     phi = rows[:, kernel.PHI : kernel.PHI + 64].reshape(1, 8, 8).copy()
     gamma = rows[:, kernel.GAMMA : kernel.GAMMA + 16].reshape(1, 8, 2).copy()
     rounded = phi.copy()
-    assert kernel._PHI_ZERO[4, 6]  # front servo row, rear servo column: structurally zero
+    assert plant_row._PHI_ZERO[4, 6]  # front servo row, rear servo column: structurally zero
     rounded[0, 4, 6] = 3e-17
-    kernel._check_structure(rounded, gamma.copy())
+    plant_row._check_structure(rounded, gamma.copy())
     assert rounded[0, 4, 6] == 0.0
-    np.testing.assert_array_equal(rounded[:, ~kernel._PHI_ZERO], phi[:, ~kernel._PHI_ZERO])
+    np.testing.assert_array_equal(rounded[:, ~plant_row._PHI_ZERO], phi[:, ~plant_row._PHI_ZERO])
     wrong = phi.copy()
     wrong[0, 4, 6] = 1e-3
     with pytest.raises(RuntimeError, match="block structure"):
-        kernel._check_structure(wrong, gamma.copy())
+        plant_row._check_structure(wrong, gamma.copy())
 
 
 def test_randomize_0_9_resets_at_seed_189() -> None:

@@ -26,7 +26,11 @@ def test_period_results_do_not_depend_on_the_workspace_offset():
     offset = np.zeros(period.WORK_SIZE + 16)
     offset = offset[(-offset.ctypes.data % 64) // 8 + 1 :][: period.WORK_SIZE]
     assert offset.ctypes.data % 64 != 0
-    lanes = [period.Lanes.new(11), period.Lanes.new(11)._replace(work=offset)]
+    aligned = period.Lanes.new(11)
+    lanes = [
+        aligned,
+        period.Lanes(offset, period.lane_rows(), aligned.lifting.copy(), aligned.stepping.copy()),
+    ]
     c = plants[0].config
     rng = np.random.default_rng(3)
     for _ in range(40):
