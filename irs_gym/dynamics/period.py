@@ -102,6 +102,7 @@ from irs_gym.dynamics.plant_row import (
     SERVO,
     TABLE_COLUMNS,
     chain_parameter_rows,
+    delay_inputs,
     delay_source,
     delay_switch,
     period_maps,
@@ -129,6 +130,7 @@ __all__ = [
     "begin_periods",
     "chain_parameter_rows",
     "clamp_servo",
+    "delay_inputs",
     "delay_source",
     "delay_switch",
     "lane_rows",
@@ -284,6 +286,7 @@ def advance_linear(
             n_lifting += 1
     for stepped in range(2):  # 0: the lifted map where it can be; 1: the plant steps
         count = n_lifting if stepped == 0 else n_pending
+        order = lifting if stepped == 0 else pending
         last_delay = -1
         first = second = switch = 0
         for base in range(0, count, LANES):
@@ -300,7 +303,7 @@ def advance_linear(
                         work[(_INPUTS + 4) * LANES + lane] = substeps
                     continue
                 lane_rows[LANES + lane] = 0
-                e = lifting[base + lane] if stepped == 0 else pending[base + lane]
+                e = order[base + lane]
                 ri = rows[e]
                 # (each block's lanes remember their row: 0 .. LANES the lifted block's,
                 # 2 LANES .. 3 LANES the plant-step block's)
@@ -317,15 +320,8 @@ def advance_linear(
                 for k in range(N_STATES):
                     work[(_X + k) * LANES + lane] = state[e, k]
                 if delays[e] != last_delay:
-                    # The commands a period's plant steps see: those of delay_source(0)
-                    # up to plant step `switch`, then those of delay_source(switch).
                     last_delay = delays[e]
-                    first = second = delay_source(last_delay, substeps, 0)
-                    switch = substeps
-                    for j in range(1, substeps):
-                        if delay_source(last_delay, substeps, j) != first:
-                            second, switch = delay_source(last_delay, substeps, j), j
-                            break
+                    first, second, switch = delay_inputs(last_delay, substeps)
                 for c in range(2):
                     work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
                     work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
@@ -340,7 +336,7 @@ def advance_linear(
                 lanes_steps(work, substeps, plant_step, rate_limit)
             for lane in range(group):
                 # The state, the rate-limited fractions, the last inputs and a_y.
-                e = lifting[base + lane] if stepped == 0 else pending[base + lane]
+                e = order[base + lane]
                 if stepped == 0 and work[_LIFTED * LANES + lane] == 0.0:
                     pending[n_pending] = e
                     n_pending += 1

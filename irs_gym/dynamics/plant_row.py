@@ -30,6 +30,7 @@ __all__ = [
     "RATE_BOUND_ROW",
     "TABLE_COLUMNS",
     "chain_parameter_rows",
+    "delay_inputs",
     "delay_source",
     "delay_switch",
     "period_maps",
@@ -194,6 +195,31 @@ def chain_parameter_rows(
         put(row.rate_bound, rate_bound_rows(full_phi, full_gamma, substeps, switches))
     out.flags.writeable = False
     return out
+
+
+@numba.njit(cache=True)
+def delay_inputs(delay: int, substeps: int) -> tuple[int, int, int]:
+    """Return which stacked commands feed a period's plant steps, and from which step.
+
+    Parameters
+    ----------
+    delay : int
+        Delay ``D`` [plant steps].
+    substeps : int
+        Plant steps per period ``P``.
+
+    Returns
+    -------
+    first, second, switch : int
+        Plant steps ``0 .. switch - 1`` get the command of ``first`` periods
+        ago, the others that of ``second`` (:func:`delay_source`); ``switch
+        = P`` (and ``second = first``) when one command feeds the whole period.
+    """
+    first = delay_source(delay, substeps, 0)
+    for j in range(1, substeps):
+        if delay_source(delay, substeps, j) != first:
+            return first, delay_source(delay, substeps, j), j
+    return first, first, substeps
 
 
 def delay_switch(delay: int, substeps: int) -> int:
