@@ -6,13 +6,14 @@ delay. Per control period the caller gives one front and one rear command
 per env [V]; the plant holds them for ``substeps`` plant steps of
 ``config.plant_step``. The period itself is the compiled kernel of
 :mod:`irs_gym.dynamics.period` (see there for the order of the signal path
-and why it is written as a compiled loop); the envs run the same kernel,
+and where the period is one lifted map); the envs run the same kernel,
 through :meth:`Plant.advance`, and read its arrays (``Plant.arrays``, a
 :class:`~irs_gym.dynamics.period.PlantArrays`).
 
 Each (vehicle, speed) pair's parameter row (the exact one-plant-step ZOH
-maps and the limits) is computed once, many pairs in one stacked matrix
-exponential, and cached for the process.
+maps, the period maps and the limits, :mod:`irs_gym.dynamics.plant_row`) is
+computed once, many pairs in one stacked matrix exponential, and cached for
+the process.
 """
 
 from __future__ import annotations
