@@ -109,9 +109,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 19598
+  pid: 11614
   host: vm
-  started: '2026-12-24T04:24:21'
+  started: '2026-12-24T06:41:22'
   seed: 0
   start_timesteps: 0
   resumed_from: null
@@ -120,4 +120,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 10010624
-  wall_s: 153.73
+  wall_s: 123.76

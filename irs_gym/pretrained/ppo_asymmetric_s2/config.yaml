@@ -109,9 +109,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 19598
+  pid: 11614
   host: vm
-  started: '2026-12-24T04:29:04'
+  started: '2026-12-24T06:45:38'
   seed: 2
   start_timesteps: 0
   resumed_from: null
@@ -120,4 +120,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 10010624
-  wall_s: 125.73
+  wall_s: 122.65

@@ -108,9 +108,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 19598
+  pid: 11614
   host: vm
-  started: '2026-12-24T04:14:04'
+  started: '2026-12-24T06:37:07'
   seed: 1
   start_timesteps: 0
   resumed_from: null
@@ -119,4 +119,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 10010624
-  wall_s: 467.79
+  wall_s: 122.81

@@ -106,9 +106,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 19598
+  pid: 11614
   host: vm
-  started: '2026-12-24T03:55:55'
+  started: '2026-12-24T06:19:25'
   seed: 0
   start_timesteps: 0
   resumed_from: null
@@ -117,4 +117,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 10010624
-  wall_s: 120.87
+  wall_s: 137.41

@@ -106,9 +106,9 @@ normalize:
 sessions:
 - session: 0
   status: finished
-  pid: 19598
+  pid: 11614
   host: vm
-  started: '2026-12-24T03:57:57'
+  started: '2026-12-24T06:21:43'
   seed: 1
   start_timesteps: 0
   resumed_from: null
@@ -117,4 +117,4 @@ sessions:
     progress: progress.csv
     evaluations: evaluations.npz
   end_timesteps: 10010624
-  wall_s: 205.96
+  wall_s: 221.86

@@ -206,10 +206,10 @@ distill:
 sessions:
 - session: 0
   status: finished
-  pid: 21858
+  pid: 13879
   host: vm
-  started: '2026-12-24T04:40:34'
+  started: '2026-12-24T06:57:25'
   seed: 1
   start_timesteps: 0
   end_timesteps: 2015232
-  wall_s: 261.47
+  wall_s: 261.29

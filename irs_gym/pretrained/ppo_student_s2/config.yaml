@@ -206,10 +206,10 @@ distill:
 sessions:
 - session: 0
   status: finished
-  pid: 19598
+  pid: 11614
   host: vm
-  started: '2026-12-24T04:44:37'
+  started: '2026-12-24T07:01:27'
   seed: 2
   start_timesteps: 0
   end_timesteps: 2015232
-  wall_s: 256.77
+  wall_s: 261.6
