@@ -134,8 +134,10 @@ __all__ = [
     "delay_source",
     "delay_switch",
     "lane_rows",
+    "lifted_periods",
     "period_maps",
     "rate_bound_rows",
+    "stepped_periods",
     "workspace",
 ]
 
@@ -226,6 +228,178 @@ def begin_periods(
 
 
 @numba.njit(cache=True)
+def lifted_periods(
+    plant: PlantArrays,
+    commands: NDArray,
+    substeps: int,
+    plant_step: float,
+    saturate: bool,
+    rate_limit: bool,
+    lanes: Lanes,
+) -> int:
+    """Start every env's period; take it lifted where the rate limit cannot act.
+
+    The first half of :func:`advance_linear`: every env's saturation and
+    delay line, then the lifted map of every env whose rate limit cannot act
+    in the period (nor acted in its last one). The others are listed in
+    ``lanes.stepping``, their state left at the period's start, for
+    :func:`stepped_periods`.
+
+    Parameters
+    ----------
+    plant, commands, substeps, plant_step, saturate, rate_limit, lanes
+        As in :func:`advance_linear`.
+
+    Returns
+    -------
+    int
+        How many envs ``lanes.stepping`` lists (their periods not run yet).
+    """
+    state, history, table, rows = plant.state, plant.history, plant.table, plant.rows
+    delays, flags, readouts = plant.delays, plant.flags, plant.readouts
+    work, lane_rows, lifting, pending = lanes.work, lanes.rows, lanes.lifting, lanes.stepping
+    begin_periods(history, commands, table, rows, saturate, flags)
+    n_lifting = n_pending = 0
+    for e in range(state.shape[0]):
+        limited = flags[e, PLANT_FLAGS.front_rate_limited] + flags[e, PLANT_FLAGS.rear_rate_limited]
+        if limited > 0.0:  # (the last period's)
+            pending[n_pending] = e
+            n_pending += 1
+        else:
+            lifting[n_lifting] = e
+            n_lifting += 1
+    last_delay = -1
+    first = second = switch = 0
+    for base in range(0, n_lifting, LANES):
+        group = min(LANES, n_lifting - base)
+        for lane in range(LANES):
+            if lane >= group:
+                # An idle lane runs from rest on any (finite) parameters: it stays
+                # at zero, so it is zeroed only when an env used it last.
+                if lane_rows[LANES + lane] == 0:
+                    lane_rows[LANES + lane] = 1
+                    for k in range(_LIFTED + 1):
+                        if k < _P or k >= _INPUTS:
+                            work[k * LANES + lane] = 0.0
+                    work[(_INPUTS + 4) * LANES + lane] = substeps
+                continue
+            lane_rows[LANES + lane] = 0
+            e = lifting[base + lane]
+            ri = rows[e]
+            if ri != lane_rows[lane]:  # (lanes 0 .. LANES: the row of the lifted block)
+                lane_rows[lane] = ri
+                for c in range(LIFTED_COLUMNS[1] - LIFTED_COLUMNS[0]):
+                    work[(_PERIOD + c) * LANES + lane] = table[ri, LIFTED_COLUMNS[0] + c]
+            for k in range(N_STATES):
+                work[(_X + k) * LANES + lane] = state[e, k]
+            if delays[e] != last_delay:
+                last_delay = delays[e]
+                first, second, switch = delay_inputs(last_delay, substeps)
+            for c in range(2):
+                work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
+                work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
+            work[(_INPUTS + 4) * LANES + lane] = switch
+            work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
+            # (the lifted maps are for the row's delay)
+            work[_LIFTED * LANES + lane] = 1.0 if table[ri, PERIOD_DELAY] == last_delay else 0.0
+        lanes_period(work, plant_step, rate_limit)
+        for lane in range(group):
+            e = lifting[base + lane]
+            if work[_LIFTED * LANES + lane] == 0.0:
+                pending[n_pending] = e
+                n_pending += 1
+                continue
+            # The state, the last inputs and a_y (rate-limited fractions: none).
+            ri = rows[e]
+            last = 2 if substeps - 1 >= work[(_INPUTS + 4) * LANES + lane] else 0
+            u0 = work[(_INPUTS + last) * LANES + lane]
+            u1 = work[(_INPUTS + last + 1) * LANES + lane]
+            accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
+            for k in range(N_STATES):
+                x = work[(_X + k) * LANES + lane]
+                state[e, k] = x
+                accel += table[ri, ACCEL_STATE + k] * x
+            flags[e, PLANT_FLAGS.front_rate_limited] = 0.0
+            flags[e, PLANT_FLAGS.rear_rate_limited] = 0.0
+            readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
+            readouts[e, PLANT_READOUTS.front_input] = u0
+            readouts[e, PLANT_READOUTS.rear_input] = u1
+    return n_pending
+
+
+@numba.njit(cache=True)
+def stepped_periods(
+    plant: PlantArrays, substeps: int, plant_step: float, rate_limit: bool, lanes: Lanes, count: int
+) -> None:
+    """Run the plant steps of the periods :func:`lifted_periods` left (the second half).
+
+    The same group loop as :func:`lifted_periods`' (each kernel's per-env work
+    is written out in its own loop: a compiled helper per env would update
+    the reference counts of its arrays), over the listed envs, with the
+    plant-step block of each row and :func:`~irs_gym.dynamics.lanes.lanes_steps`.
+
+    Parameters
+    ----------
+    plant, substeps, plant_step, rate_limit, lanes
+        As in :func:`advance_linear`.
+    count : int
+        How many envs ``lanes.stepping`` lists (:func:`lifted_periods`' result).
+    """
+    state, history, table, rows = plant.state, plant.history, plant.table, plant.rows
+    delays, flags, readouts = plant.delays, plant.flags, plant.readouts
+    work, lane_rows, pending = lanes.work, lanes.rows, lanes.stepping
+    last_delay = -1
+    first = second = switch = 0
+    for base in range(0, count, LANES):
+        group = min(LANES, count - base)
+        for lane in range(LANES):
+            if lane >= group:
+                if lane_rows[LANES + lane] == 0:
+                    lane_rows[LANES + lane] = 1
+                    for k in range(_LIFTED + 1):
+                        if k < _P or k >= _INPUTS:
+                            work[k * LANES + lane] = 0.0
+                    work[(_INPUTS + 4) * LANES + lane] = substeps
+                continue
+            lane_rows[LANES + lane] = 0
+            e = pending[base + lane]
+            ri = rows[e]
+            if ri != lane_rows[2 * LANES + lane]:  # (the row of the plant-step block)
+                lane_rows[2 * LANES + lane] = ri
+                for c in range(STEPPED_COLUMNS[1] - STEPPED_COLUMNS[0]):
+                    work[(_P + c) * LANES + lane] = table[ri, STEPPED_COLUMNS[0] + c]
+            for k in range(N_STATES):
+                work[(_X + k) * LANES + lane] = state[e, k]
+            if delays[e] != last_delay:
+                last_delay = delays[e]
+                first, second, switch = delay_inputs(last_delay, substeps)
+            for c in range(2):
+                work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
+                work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
+            work[(_INPUTS + 4) * LANES + lane] = switch
+            work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
+        lanes_steps(work, substeps, plant_step, rate_limit)
+        for lane in range(group):
+            # The state, the rate-limited fractions, the last inputs and a_y.
+            e = pending[base + lane]
+            ri = rows[e]
+            last = 2 if substeps - 1 >= work[(_INPUTS + 4) * LANES + lane] else 0
+            u0 = work[(_INPUTS + last) * LANES + lane]
+            u1 = work[(_INPUTS + last + 1) * LANES + lane]
+            accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
+            for k in range(N_STATES):
+                x = work[(_X + k) * LANES + lane]
+                state[e, k] = x
+                accel += table[ri, ACCEL_STATE + k] * x
+            front_hits, rear_hits = work[_HITS * LANES + lane], work[(_HITS + 1) * LANES + lane]
+            flags[e, PLANT_FLAGS.front_rate_limited] = front_hits / substeps
+            flags[e, PLANT_FLAGS.rear_rate_limited] = rear_hits / substeps
+            readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
+            readouts[e, PLANT_READOUTS.front_input] = u0
+            readouts[e, PLANT_READOUTS.rear_input] = u1
+
+
+@numba.njit(cache=True)
 def advance_linear(
     plant: PlantArrays,
     commands: NDArray,
@@ -270,90 +444,15 @@ def advance_linear(
     -------
     int
         How many envs ran their plant steps (the others took the lifted map).
+
+    Notes
+    -----
+    Its two halves are compiled functions of their own, :func:`lifted_periods`
+    and :func:`stepped_periods`: :meth:`~irs_gym.dynamics.plant.Plant.advance`
+    calls the second only when an env needs it, so an env whose rate limit
+    never acts never compiles the plant-step loop.
     """
-    state, history, table, rows = plant.state, plant.history, plant.table, plant.rows
-    delays, flags, readouts = plant.delays, plant.flags, plant.readouts
-    work, lane_rows, lifting, pending = lanes.work, lanes.rows, lanes.lifting, lanes.stepping
-    begin_periods(history, commands, table, rows, saturate, flags)
-    n_lifting = n_pending = 0
-    for e in range(state.shape[0]):
-        limited = flags[e, PLANT_FLAGS.front_rate_limited] + flags[e, PLANT_FLAGS.rear_rate_limited]
-        if limited > 0.0:  # (the last period's)
-            pending[n_pending] = e
-            n_pending += 1
-        else:
-            lifting[n_lifting] = e
-            n_lifting += 1
-    for stepped in range(2):  # 0: the lifted map where it can be; 1: the plant steps
-        count = n_lifting if stepped == 0 else n_pending
-        order = lifting if stepped == 0 else pending
-        last_delay = -1
-        first = second = switch = 0
-        for base in range(0, count, LANES):
-            group = min(LANES, count - base)
-            for lane in range(LANES):
-                if lane >= group:
-                    # An idle lane runs from rest on any (finite) parameters: it stays
-                    # at zero, so it is zeroed only when an env used it last.
-                    if lane_rows[LANES + lane] == 0:
-                        lane_rows[LANES + lane] = 1
-                        for k in range(_LIFTED + 1):
-                            if k < _P or k >= _INPUTS:
-                                work[k * LANES + lane] = 0.0
-                        work[(_INPUTS + 4) * LANES + lane] = substeps
-                    continue
-                lane_rows[LANES + lane] = 0
-                e = order[base + lane]
-                ri = rows[e]
-                # (each block's lanes remember their row: 0 .. LANES the lifted block's,
-                # 2 LANES .. 3 LANES the plant-step block's)
-                cache = lane if stepped == 0 else 2 * LANES + lane
-                if ri != lane_rows[cache]:
-                    lane_rows[cache] = ri
-                    if stepped == 0:
-                        first_column = LIFTED_COLUMNS[0]
-                        for c in range(LIFTED_COLUMNS[1] - first_column):
-                            work[(_PERIOD + c) * LANES + lane] = table[ri, first_column + c]
-                    else:
-                        for c in range(STEPPED_COLUMNS[1] - STEPPED_COLUMNS[0]):
-                            work[(_P + c) * LANES + lane] = table[ri, STEPPED_COLUMNS[0] + c]
-                for k in range(N_STATES):
-                    work[(_X + k) * LANES + lane] = state[e, k]
-                if delays[e] != last_delay:
-                    last_delay = delays[e]
-                    first, second, switch = delay_inputs(last_delay, substeps)
-                for c in range(2):
-                    work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
-                    work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
-                work[(_INPUTS + 4) * LANES + lane] = switch
-                work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
-                # (the lifted maps are for the row's delay)
-                lifted = stepped == 0 and table[ri, PERIOD_DELAY] == last_delay
-                work[_LIFTED * LANES + lane] = 1.0 if lifted else 0.0
-            if stepped == 0:
-                lanes_period(work, plant_step, rate_limit)
-            else:
-                lanes_steps(work, substeps, plant_step, rate_limit)
-            for lane in range(group):
-                # The state, the rate-limited fractions, the last inputs and a_y.
-                e = order[base + lane]
-                if stepped == 0 and work[_LIFTED * LANES + lane] == 0.0:
-                    pending[n_pending] = e
-                    n_pending += 1
-                    continue
-                ri = rows[e]
-                last = 2 if substeps - 1 >= work[(_INPUTS + 4) * LANES + lane] else 0
-                u0 = work[(_INPUTS + last) * LANES + lane]
-                u1 = work[(_INPUTS + last + 1) * LANES + lane]
-                accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
-                for k in range(N_STATES):
-                    x = work[(_X + k) * LANES + lane]
-                    state[e, k] = x
-                    accel += table[ri, ACCEL_STATE + k] * x
-                front_hits, rear_hits = work[_HITS * LANES + lane], work[(_HITS + 1) * LANES + lane]
-                flags[e, PLANT_FLAGS.front_rate_limited] = front_hits / substeps
-                flags[e, PLANT_FLAGS.rear_rate_limited] = rear_hits / substeps
-                readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
-                readouts[e, PLANT_READOUTS.front_input] = u0
-                readouts[e, PLANT_READOUTS.rear_input] = u1
-    return n_pending
+    count = lifted_periods(plant, commands, substeps, plant_step, saturate, rate_limit, lanes)
+    if count:
+        stepped_periods(plant, substeps, plant_step, rate_limit, lanes, count)
+    return count

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,9 +155,12 @@ class Plant(BatchedModel):
         )
         self.set_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (n,)))
         c = self.config
+        self._stepped: Callable[..., None] | None = None  # (bound when an env first needs it)
         if self._law == TIRE_LAW.linear:
+            # The period's first half; its second (stepped_periods) compiles only
+            # when an env's rate limit first acts.
             self._period = bind(
-                period.advance_linear, self.arrays, np.zeros((n, 2)), self.substeps,
+                period.lifted_periods, self.arrays, np.zeros((n, 2)), self.substeps,
                 c.plant_step, c.saturation, self._clamp, self._lanes,
             )  # fmt: skip
         else:
@@ -353,10 +356,19 @@ class Plant(BatchedModel):
         """
         c = self.config
         if self._law == TIRE_LAW.linear:
-            self._period(
+            count = self._period(
                 self.arrays, commands, self.substeps, c.plant_step, c.saturation, self._clamp,
                 self._lanes,
             )  # fmt: skip
+            if count:
+                if self._stepped is None:
+                    self._stepped = bind(
+                        period.stepped_periods, self.arrays, self.substeps, c.plant_step,
+                        self._clamp, self._lanes, count,
+                    )  # fmt: skip
+                self._stepped(
+                    self.arrays, self.substeps, c.plant_step, self._clamp, self._lanes, count
+                )
         else:
             self._period(
                 self.arrays, commands, self.substeps, c.plant_step, c.saturation, self._clamp,

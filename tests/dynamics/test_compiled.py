@@ -38,7 +38,7 @@ for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):  
     vec.reset(seed=0)
     for _ in range(3):
         vec.step(np.zeros((3, 1), np.float32))
-kernels = (kernel.begin, kernel.finish, kernel.observe, period.advance_linear,
+kernels = (kernel.begin, kernel.finish, kernel.observe, period.lifted_periods,
            reference.advance, signals.start_episodes, signals.draw_drivers)
 print([len(k.signatures) for k in kernels])
 # Every compiled function of the package, the helpers the kernels call included
@@ -70,18 +70,32 @@ def test_every_env_kernel_compiles_once_for_all_envs_and_batch_sizes(tmp_path):
 _FIXED_DRIVER = """
 import gymnasium as gym, numpy as np, irs_gym
 from irs_gym.envs import signals
-from irs_gym.dynamics import tire_period
+from irs_gym.dynamics import period, tire_period
 env = gym.make("IRS/YawTracking-v1", driver="sine")
 env.reset(seed=0)
 env.step(np.zeros(1, np.float32))
-print(len(signals.draw_drivers.signatures), len(tire_period.advance_tires.signatures))
+print(len(signals.draw_drivers.signatures), len(tire_period.advance_tires.signatures),
+      len(period.stepped_periods.signatures))
+ideal = gym.make("IRS/BicycleYaw-v1", driver="step")  # (no rate limit: every period lifted)
+ideal.reset(seed=0)
+for _ in range(300):
+    ideal.step(np.ones(1, np.float32))
+print(len(period.stepped_periods.signatures))
+env = gym.make("IRS/YawTracking-v1", driver="step")  # a step of the front servo: rate-limited
+env.reset(seed=0)
+for _ in range(300):
+    env.step(np.ones(1, np.float32))
+print(len(period.stepped_periods.signatures))
 """
 
 
-def test_an_env_compiles_only_the_kernels_it_calls():
-    # A fixed driver draws nothing; linear tires run no tire period.
+def test_an_env_compiles_only_the_kernels_it_calls(tmp_path):
+    # A fixed driver draws nothing; linear tires run no tire period; the plant-step
+    # loop compiles when a rate limit first acts, never on the ideal chain.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}  # (compiled here, not loaded)
     out = subprocess.run(
-        [sys.executable, "-c", _FIXED_DRIVER], capture_output=True, text=True, timeout=600
-    )
+        [sys.executable, "-c", _FIXED_DRIVER], capture_output=True, text=True, timeout=600,
+        env=env,
+    )  # fmt: skip
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == "0 0"
+    assert out.stdout.strip().splitlines()[-3:] == ["0 0 0", "0", "1"]
