@@ -1,4 +1,4 @@
-"""The linear period's lanes: :data:`LANES` envs side by side, one per SIMD lane.
+"""The linear period's lanes: a group of envs side by side, one per SIMD lane.
 
 :func:`irs_gym.dynamics.period.advance_linear` loads a group of envs into a
 workspace laid out lane by lane (:data:`LANE_WORK`, :data:`LANES` values per
@@ -48,7 +48,7 @@ BOUND_MARGIN = 1e-6
 bound is below ``(1 - BOUND_MARGIN)`` times each limit, far above rounding."""
 
 LANES = 8
-"""Envs :func:`advance_linear` advances side by side (two AVX2 registers of float64)."""
+"""Envs the linear period advances side by side (a 512-bit register of float64)."""
 
 STEPPED_COLUMNS = (PHI, RATE_LIMIT + 2)
 """The table columns (start, stop) a lane copies for an env that runs its plant steps."""
@@ -66,7 +66,7 @@ LANE_WORK = blocks(
         ("lifted", 1),  # 1.0 where the lane's period may take the lifted map (then: took it)
     ),
 )
-"""Rows of :func:`advance_linear`'s workspace, :data:`LANES` values each."""
+"""Rows of the linear period's workspace, :data:`LANES` values each."""
 _X, _XN, _P = LANE_WORK.state, LANE_WORK.next_state, LANE_WORK.parameters
 _INPUTS, _HITS, _LIFTED = LANE_WORK.inputs, LANE_WORK.hits, LANE_WORK.lifted
 # The lifted block's rows in the workspace (each: the table column's offset in the block).
@@ -77,14 +77,14 @@ _SECOND = _CHASSIS_MAP + PLANT_ROW.period_second - PLANT_ROW.period_chassis
 _BOUND = _CHASSIS_MAP + PLANT_ROW.rate_bound - PLANT_ROW.period_chassis
 _LIMIT = _CHASSIS_MAP + PLANT_ROW.period_rate_limit - PLANT_ROW.period_chassis
 WORK_SIZE = LANE_WORK.end * LANES
-"""Length of :func:`advance_linear`'s float workspace."""
+"""Length of :func:`~irs_gym.dynamics.period.advance_linear`'s float workspace."""
 
 _ALIGN = 64
 """Byte alignment of the workspace: a cache line, so no SIMD load of a lane row straddles two."""
 
 
 def workspace() -> NDArray[np.float64]:
-    """Return a zeroed workspace for :func:`advance_linear`, 64-byte aligned.
+    """Return a zeroed workspace for the linear period, 64-byte aligned.
 
     Each row of the workspace is :data:`LANES` float64 (64 bytes), read with
     one SIMD load per row and plant step; a row that straddles two cache lines
@@ -103,7 +103,7 @@ def workspace() -> NDArray[np.float64]:
 
 
 def lane_rows() -> NDArray[np.int64]:
-    """Return a new lane record for :func:`advance_linear`: no rows held, no lane at rest.
+    """Return a new lane record for the linear period: no rows held, no lane at rest.
 
     Returns
     -------
@@ -115,7 +115,7 @@ def lane_rows() -> NDArray[np.int64]:
 
 
 class Lanes(NamedTuple):
-    """The workspace of :func:`advance_linear` (one record, kept between calls).
+    """The linear period's workspace (one record, kept between calls).
 
     Attributes
     ----------

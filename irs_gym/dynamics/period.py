@@ -34,7 +34,7 @@ linear map, ``x_P = Phi^P x_0 + G_1 u_1 + G_2 u_2`` (:func:`period_maps`).
 Each servo's rate and angle change over the period are linear in its
 distance from rest and in ``u_2 - u_1``, and :func:`rate_bound_rows` bounds
 them; when both bounds are within the limits (with a margin far above
-rounding, :data:`BOUND_MARGIN`), the limit cannot act and the env's period
+rounding, :data:`~irs_gym.dynamics.lanes.BOUND_MARGIN`), the limit cannot act and the env's period
 is the lifted map. Every other env's period runs its plant steps as listed
 above. Both give the model's result; they differ by rounding only (the
 lifted map sums the same terms in another order, ~1e-14 of the state). The
@@ -44,7 +44,7 @@ The arithmetic is laid out for the machine: the joint map is block
 triangular (the servos do not see the chassis; ``v`` and ``r`` do not see
 ``psi`` and ``y``) and both paths multiply only the blocks that can be
 nonzero (:func:`chain_parameter_rows` checks that the others are exactly
-zero); :data:`LANES` envs run side by side, one per SIMD lane (the loop over
+zero); :data:`~irs_gym.dynamics.lanes.LANES` envs run side by side, one per SIMD lane (the loop over
 the lanes is the innermost, over a workspace laid out lane by lane), each
 lane doing exactly its env's scalar arithmetic in the same order
 (``benchmarks/plant_throughput.py`` measures what the lanes and the lifted
@@ -411,7 +411,7 @@ def advance_linear(
 ) -> int:
     """Advance every env of the linear chain by one control period (see the module docs).
 
-    The envs go :data:`LANES` at a time through the period, side by side in
+    The envs go :data:`~irs_gym.dynamics.lanes.LANES` at a time through the period, side by side in
     ``lanes.work`` (the last group's idle lanes run from rest); each env's
     arithmetic is its own, in the same order in any group. An env whose rate
     limit cannot act in the period (its rate bounds, :func:`rate_bound_rows`)

@@ -235,7 +235,7 @@ def delay_switch(delay: int, substeps: int) -> int:
     Returns
     -------
     int
-        The switch step of :func:`advance_linear` (see :func:`delay_source`);
+        The switch step of the linear period (see :func:`delay_source`);
         ``substeps`` when one command feeds the whole period.
     """
     first = delay_source.py_func(delay, substeps, 0)
@@ -309,7 +309,7 @@ def rate_bound_rows(
 
     with each coefficient the largest magnitude over the period's plant
     steps. When both bounds are within the limits, the rate limit cannot act
-    in the period (:func:`advance_linear` then takes the lifted map).
+    in the period (:func:`~irs_gym.dynamics.period.advance_linear` then takes the lifted map).
 
     Parameters
     ----------
