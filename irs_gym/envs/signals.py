@@ -290,9 +290,11 @@ def _draw_driver(key: np.uint64, ep: int, spec: NDArray, row: NDArray) -> None:
         row[q.start] = 0.0
 
 
-@numba.njit(cache=True)
 def start_episodes(rows: NDArray, streams: Streams) -> None:
     """Start the listed envs' signals: reset their cursors to the episode start.
+
+    Plain numpy (a reset's few assignments; not worth a compiled kernel's
+    compile time at start-up).
 
     Parameters
     ----------
@@ -301,14 +303,12 @@ def start_episodes(rows: NDArray, streams: Streams) -> None:
     streams : Streams
         The record; ``cursor`` of ``rows`` is written.
     """
-    c, first_change = streams.cursor, streams.path[PATH_ROW.first_change]
-    for i in range(rows.shape[0]):
-        e = rows[i]
-        c[e, CURSOR_SEGMENT] = -1.0
-        c[e, CURSOR_END] = 0.0
-        c[e, CURSOR_CHANGES] = 0.0
-        c[e, CURSOR_NEXT] = first_change
-        c[e, CURSOR_LAST] = -1.0
+    c = streams.cursor
+    c[rows, CURSOR_SEGMENT] = -1.0
+    c[rows, CURSOR_END] = 0.0
+    c[rows, CURSOR_CHANGES] = 0.0
+    c[rows, CURSOR_NEXT] = streams.path[PATH_ROW.first_change]
+    c[rows, CURSOR_LAST] = -1.0
 
 
 @numba.njit(cache=True)

@@ -39,7 +39,7 @@ for env_id in ("IRS/YawTracking-v1", "IRS/BicycleYaw-v1", "IRS/Treadmill-v1"):  
     for _ in range(3):
         vec.step(np.zeros((3, 1), np.float32))
 kernels = (kernel.begin, kernel.finish, kernel.observe, period.lifted_periods,
-           reference.advance, signals.start_episodes, signals.draw_drivers)
+           reference.advance, signals.draw_drivers)
 print([len(k.signatures) for k in kernels])
 # Every compiled function of the package, the helpers the kernels call included
 # (compiled here, from an empty cache: a helper loaded from the cache lists none).
@@ -63,7 +63,7 @@ def test_every_env_kernel_compiles_once_for_all_envs_and_batch_sizes(tmp_path):
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     kernels, twice = out.stdout.strip().splitlines()[-2:]
-    assert kernels == "[1, 1, 1, 1, 1, 1, 1]"
+    assert kernels == "[1, 1, 1, 1, 1, 1]"
     assert twice == "[]"  # no function compiled for two signatures
 
 
