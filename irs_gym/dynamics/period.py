@@ -333,10 +333,12 @@ def stepped_periods(
 ) -> None:
     """Run the plant steps of the periods :func:`lifted_periods` left (the second half).
 
-    The same group loop as :func:`lifted_periods`' (each kernel's per-env work
-    is written out in its own loop: a compiled helper per env would update
-    the reference counts of its arrays), over the listed envs, with the
-    plant-step block of each row and :func:`~irs_gym.dynamics.lanes.lanes_steps`.
+    The same group loop as :func:`lifted_periods`', over the listed envs,
+    with the plant-step block of each row and
+    :func:`~irs_gym.dynamics.lanes.lanes_steps`. It is written out twice on
+    purpose: a shared load and unload, as inlined helpers per env or per
+    group, updates the reference counts of the arrays they take at every
+    call, which ``benchmarks/env_throughput.py`` shows as a slower vector env.
 
     Parameters
     ----------
