@@ -24,16 +24,19 @@ core busy (a pure-Python loop, as a training process or a test run would).
 - Start-up: seconds from ``import irs_gym`` done to the first step done in a
   new process, with numba's cache empty (cold: the kernels compile) and
   filled (cached). Goals: <= 3 s cold (floor 4 s), <= 0.3 s cached (floor
-  0.5 s). ``--compile-times``
-  also lists the cold run's compile time of each kernel.
+  0.5 s). A start-up is mostly numba's compile, and its time varies from run
+  to run by a few tenths of a second, so it is taken ``--start-ups`` times
+  (each with a new empty cache): the figure is the median, printed with the
+  range and the number of runs within the floor. ``--compile-times`` also
+  lists the first cold run's compile time of each kernel.
 
 Each timing alternates the pair and keeps the best of ``--repeats`` runs, so
 a loaded machine penalizes both sides alike.
 
 Usage::
 
-    python benchmarks/env_throughput.py [--steps 20000] [--repeats 3] [--no-busy]
-                                        [--compile-times]
+    python benchmarks/env_throughput.py [--steps 20000] [--repeats 3] [--start-ups 3]
+                                        [--no-busy] [--compile-times]
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -224,13 +228,42 @@ def first_step_seconds() -> tuple[float, float, list[tuple[str, float]]]:
     return times[0], times[1], compiles
 
 
+def start_up_rows(runs: int) -> tuple[list[float], list[float], list[tuple[str, float]]]:
+    """Take :func:`first_step_seconds` ``runs`` times.
+
+    Returns
+    -------
+    cold, cached : list of float
+        Each run's two start-up times [s].
+    compiles : list of (str, float)
+        The first run's compile time of each kernel [s].
+    """
+    cold, cached, compiles = [], [], []
+    for run in range(runs):
+        t_cold, t_cached, kernels = first_step_seconds()
+        cold.append(t_cold)
+        cached.append(t_cached)
+        if run == 0:
+            compiles = kernels
+    return cold, cached, compiles
+
+
+def _spread(seconds: list[float], floor: float) -> str:
+    # "median s (range lo-hi, k of n within the floor)"
+    within = sum(t <= floor for t in seconds)
+    return (
+        f"{statistics.median(seconds):.2f} s (range {min(seconds):.2f}-{max(seconds):.2f},"
+        f" {within} of {len(seconds)} within {floor:g} s)"
+    )
+
+
 def report(busy: bool, args: argparse.Namespace) -> None:
     """Measure and print every table in one machine state."""
     state = "another core busy" if busy else "idle"
     with other_core_busy(busy):
         singles = single_rows(args.steps, args.repeats)
         vectors = vector_rows(args.steps, args.vector_env_steps, args.repeats)
-        cold, cached, compiles = first_step_seconds()
+        cold, cached, compiles = start_up_rows(args.start_ups)
     print(f"\n== {state} ==")
     print(f"Single env, gymnasium.make, steps/s (best of {args.repeats})")
     print(f"  {'env':24s} {'steps/s':>10s} {'Pendulum-v1':>12s} {'cost ratio':>11s}")
@@ -251,10 +284,12 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     print("  (ratio = IRS env-steps/s / CartPole env-steps/s over whole episodes, the autoresets")
     print("  in them; goal at N = 1024 and 4096: >= 1.0, floor 0.6. Between resets: without the")
     print("  IRS timing's slowest step, its one autoreset of every env)")
-    print(f"First step after import in a new process: {cold:.2f} s cold, {cached:.2f} s cached")
+    print(f"First step after import in a new process, median of {len(cold)} runs:")
+    print(f"  cold cache   {_spread(cold, 4.0)}")
+    print(f"  cached       {_spread(cached, 0.5)}")
     print("  (goals: <= 3 s cold, floor 4 s; <= 0.3 s cached, floor 0.5 s)")
     if args.compile_times:
-        print("  cold run, compile time of each kernel (nested compiles in their caller's):")
+        print("  first cold run, compile time of each kernel (nested compiles in their caller's):")
         for name, seconds in compiles:
             if name.startswith("irs_gym"):
                 print(f"    {name:48s} {seconds:6.2f} s")
@@ -271,6 +306,9 @@ def main(argv: list[str] | None = None) -> int:
         help="env-steps per vector timing (at most --steps steps, at least one episode)",
     )
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--start-ups", type=int, default=3, help="new processes timed to their first step (median)"
+    )
     parser.add_argument("--no-busy", action="store_true", help="skip the other-core-busy run")
     parser.add_argument(
         "--compile-times", action="store_true", help="list each kernel's compile time (cold run)"
