@@ -126,6 +126,7 @@ __all__ = [
     "WORK_SIZE",
     "Lanes",
     "PlantArrays",
+    "PlantOutputs",
     "advance_linear",
     "begin_periods",
     "chain_parameter_rows",
@@ -177,6 +178,25 @@ class PlantArrays(NamedTuple):
     table: NDArray[np.float64]
     rows: NDArray[np.int64]
     delays: NDArray[np.int64]
+    flags: NDArray[np.float64]
+    readouts: NDArray[np.float64]
+
+
+class PlantOutputs(NamedTuple):
+    """What the envs' kernels read of the plant: four of :class:`PlantArrays`' arrays (the same).
+
+    A compiled function called from Python unboxes every array of its
+    records at every call, so the envs' kernels take this record, without
+    the parameter table, its rows and the delays.
+
+    Attributes
+    ----------
+    state, history, flags, readouts : ndarray
+        As in :class:`PlantArrays`.
+    """
+
+    state: NDArray[np.float64]
+    history: NDArray[np.float64]
     flags: NDArray[np.float64]
     readouts: NDArray[np.float64]
 

@@ -32,7 +32,7 @@ from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.compiled import bind
 from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS, PLANT_STATE
 from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
-from irs_gym.dynamics.period import PlantArrays
+from irs_gym.dynamics.period import PlantArrays, PlantOutputs
 from irs_gym.dynamics.tires import TIRE_LAW
 from irs_gym.dynamics.zoh import history_length
 from irs_gym.validation import ParameterError, check_positive_int
@@ -95,6 +95,9 @@ class Plant(BatchedModel):
     arrays : PlantArrays
         The plant's storage as the compiled period takes it, updated in place
         (a new record when the parameter table grows).
+    outputs : PlantOutputs
+        Its state, delay line, flags and readouts (the same arrays), as the
+        envs' compiled kernels take them.
 
     Examples
     --------
@@ -153,6 +156,8 @@ class Plant(BatchedModel):
             flags=np.zeros((n, 4)),
             readouts=np.zeros((n, 3)),
         )
+        a = self.arrays
+        self.outputs = PlantOutputs(a.state, a.history, a.flags, a.readouts)
         self.set_speeds(np.broadcast_to(np.asarray(speeds, dtype=float), (n,)))
         c = self.config
         self._stepped: Callable[..., None] | None = None  # (bound when an env first needs it)

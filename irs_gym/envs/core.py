@@ -244,7 +244,10 @@ class YawTrackingCore:
         self._diverged = self.info_columns["diverged"]
         self._reward_diverged = self.info_columns["reward_diverged"]
         # The kernels, compiled once for this core's argument types (dynamics.compiled).
-        plant, ref, opt = self.plant.arrays, self.reference.arrays, self.options
+        # They take the plant's outputs and the reference's output array, not
+        # the whole records: a call unboxes every array it is passed.
+        plant, ref, opt = self.plant.outputs, self.reference.arrays.output, self.options
+        self._plant_outputs, self._ref_output = plant, ref
         self._begin = bind(kernel.begin, np.zeros(n), self.arrays, plant, opt)
         self._finish = bind(kernel.finish, self.arrays, plant, ref, opt)
         self._observe_kernel = bind(
@@ -482,10 +485,10 @@ class YawTrackingCore:
         # Returns the terminated flags (None: no stage can terminate and no
         # observation left the observation space).
         self._own_info(fresh=True)
-        self._begin(actions, self.arrays, self.plant.arrays, self.options)
+        self._begin(actions, self.arrays, self._plant_outputs, self.options)
         self.plant.advance(self._commands)
         self.reference.advance(self._fronts)
-        self._finish(self.arrays, self.plant.arrays, self.reference.arrays, self.options)
+        self._finish(self.arrays, self._plant_outputs, self._ref_output, self.options)
         terminated = None
         if self._staged:
             terminated = np.zeros(self.n_envs, bool)
@@ -540,7 +543,7 @@ class YawTrackingCore:
                 self.scalars, kernel.SCALARS.front_raw,
             )  # fmt: skip
         flagged = self._observe_kernel(
-            rows, self.arrays, self.plant.arrays, self.reference.arrays, self.streams,
+            rows, self.arrays, self._plant_outputs, self._ref_output, self.streams,
             self.options, self._sensed, histories, self._limits, histories and not staged,
         )  # fmt: skip
         if staged:

@@ -15,8 +15,8 @@ into the observation space every observation that left it.
 
 Records, not positional arrays: the kernels take the env's arrays as one
 :class:`EnvArrays`, the plant's as its
-:class:`~irs_gym.dynamics.period.PlantArrays`, the reference's as its
-:class:`~irs_gym.dynamics.reference.ReferenceArrays`, the random streams as
+:class:`~irs_gym.dynamics.period.PlantOutputs` (what the envs read of it),
+the reference's yaw rates as its ``output`` array, the random streams as
 :class:`~irs_gym.dynamics.random_stream.Streams` and the settings as
 :class:`KernelOptions`. Their columns have names: :data:`SCALARS` (the
 per-env floats), :data:`INFO` (the info entries every env writes),
@@ -45,9 +45,8 @@ from irs_gym.dynamics.layout import (
     columns,
     names,
 )
-from irs_gym.dynamics.period import PlantArrays
+from irs_gym.dynamics.period import PlantOutputs
 from irs_gym.dynamics.random_stream import STREAM_NOISE, Streams, normal
-from irs_gym.dynamics.reference import ReferenceArrays
 from irs_gym.observation import SIGNALS
 
 __all__ = [
@@ -217,7 +216,7 @@ class KernelOptions(NamedTuple):
 
 
 @numba.njit(cache=True)
-def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelOptions) -> None:
+def begin(actions: NDArray, env: EnvArrays, plant: PlantOutputs, options: KernelOptions) -> None:
     """Turn every env's action into the period's commands (front from the last observation).
 
     Parameters
@@ -227,7 +226,7 @@ def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelO
     env : EnvArrays
         ``action``, ``action_clipped``, ``v_start`` and ``psi_start`` of
         ``scalars``, the ``commands`` and the ``fronts`` are written.
-    plant : PlantArrays
+    plant : PlantOutputs
         The plant at the period's start.
     options : KernelOptions
         The settings.
@@ -248,7 +247,7 @@ def begin(actions: NDArray, env: EnvArrays, plant: PlantArrays, options: KernelO
 
 @numba.njit(cache=True)
 def finish(
-    env: EnvArrays, plant: PlantArrays, ref: ReferenceArrays, options: KernelOptions
+    env: EnvArrays, plant: PlantOutputs, ref_output: NDArray, options: KernelOptions
 ) -> None:
     """Write every env's reward terms, step count and :data:`INFO` after the periods.
 
@@ -256,10 +255,11 @@ def finish(
     ----------
     env : EnvArrays
         The env's arrays; ``reward``, ``steps``, ``info`` and ``scalars`` written.
-    plant : PlantArrays
+    plant : PlantOutputs
         The plant after its period.
-    ref : ReferenceArrays
-        The reference after its period (``output``: the reference yaw rates).
+    ref_output : ndarray, shape (n_envs,)
+        The reference yaw rates after the reference's period
+        (``ReferenceArrays.output``) [rad/s].
     options : KernelOptions
         The settings.
     """
@@ -269,7 +269,7 @@ def finish(
     s, info, steps, reward = env.scalars, env.info, env.steps, env.reward
     state, flags, readouts, history = plant.state, plant.flags, plant.readouts, plant.history
     for e in range(s.shape[0]):
-        r_ref = ref.output[e]
+        r_ref = ref_output[e]
         u = s[e, SCALARS.action]
         error = (state[e, PLANT_STATE.yaw_rate] - r_ref) * s[e, SCALARS.inv_scale]
         du = u - s[e, SCALARS.u_prev]
@@ -315,8 +315,8 @@ def finish(
 def observe(
     rows: NDArray,
     env: EnvArrays,
-    plant: PlantArrays,
-    ref: ReferenceArrays,
+    plant: PlantOutputs,
+    ref_output: NDArray,
     streams: Streams,
     options: KernelOptions,
     sensor_stage: bool,
@@ -333,10 +333,10 @@ def observe(
     env : EnvArrays
         The env's arrays (``obs``, ``scalars`` and the ``yaw_rate_measured``
         info written).
-    plant : PlantArrays
+    plant : PlantOutputs
         The plant (true yaw rate, the last commands).
-    ref : ReferenceArrays
-        The reference (``output``).
+    ref_output : ndarray, shape (n_envs,)
+        The reference yaw rates (``ReferenceArrays.output``) [rad/s].
     streams : Streams
         The episodes' streams (the sensor noise).
     options : KernelOptions
@@ -390,7 +390,7 @@ def observe(
                     for q in range(start + length - 1, start, -1):
                         obs[e, q] = obs[e, q - 1]
                     obs[e, start] = newest
-        r_ref = ref.output[e]
+        r_ref = ref_output[e]
         obs[e, SIGNALS.yaw_rate] = measured
         obs[e, SIGNALS.yaw_rate_ref] = r_ref
         obs[e, SIGNALS.tracking_error] = (r_ref - measured) * s[e, SCALARS.inv_scale]
