@@ -14,10 +14,10 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.validation import check_nonnegative, check_positive_int
 from irs_gym.vehicles import SteerActuator
 
@@ -131,7 +131,7 @@ def delay_steps(delay: float, plant_step: float) -> int:
     return int(steps)
 
 
-@numba.njit(cache=True, inline="always")
+@jit(inline="always")
 def clamp_servo(
     angle_before: float, angle_after: float, rate_after: float, rate_limit: float, plant_step: float
 ) -> tuple[float, float, bool]:
@@ -215,7 +215,7 @@ def clamp_rate(
     return angle, clamped, engaged
 
 
-@numba.njit(cache=True)
+@jit()
 def _clamp_each(before, after, rate, limit, plant_step, angle, clamped, engaged):
     # clamp_servo element by element (the compiled period's own clamp).
     for i in range(before.size):

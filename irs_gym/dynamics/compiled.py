@@ -1,4 +1,18 @@
-"""Calling the compiled kernels without numba's per-call type dispatch.
+"""The project's numba kernels: how they compile (:func:`jit`) and are called (:func:`bind`).
+
+Every compiled function of ``irs_gym`` is decorated with :func:`jit`: numba's
+``njit`` with the disk cache on and without numba's runtime (NRT). The kernels
+work in the arrays they are given and never allocate one, so they need no
+runtime, and without it numba neither reference-counts their arrays nor
+wraps each array argument of a call from Python in a new runtime record.
+That shortens both a single env's step and its first, compiling step
+(``benchmarks/env_throughput.py`` measures them). A function that allocates
+an array does not compile without the runtime (numba's typing error: no
+implementation of ``np.empty``, "Only accept returning of array passed into
+the function as argument") and asks for it: ``jit(runtime=True)``.
+
+Calling without numba's per-call type dispatch
+----------------------------------------------
 
 A numba dispatcher works out the numba type of every argument at every call,
 to pick (or compile) the machine code for them. For a record (a named tuple of
@@ -13,11 +27,42 @@ cache), when the object that calls them is built.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numba
 
-__all__ = ["bind"]
+__all__ = ["bind", "jit"]
+
+
+def jit(
+    signature: str | None = None,
+    *,
+    inline: Literal["never", "always"] = "never",
+    runtime: bool = False,
+) -> Any:
+    """Compile a function with numba as every kernel of the project is (a decorator).
+
+    ``numba.njit(signature, cache=True, inline=inline, _nrt=runtime)``: cached
+    on disk and, unless asked for, without numba's runtime (see the module
+    docs).
+
+    Parameters
+    ----------
+    signature : str, optional
+        An explicit signature (then the function compiles when decorated);
+        else it compiles per argument types at its first call (or
+        :func:`bind`).
+    inline : {"never", "always"}
+        numba's inlining at the IR level, for small helpers with one caller.
+    runtime : bool
+        Compile with numba's runtime: for a function that allocates arrays.
+
+    Returns
+    -------
+    callable
+        The decorator, which returns numba's dispatcher.
+    """
+    return numba.njit(signature, cache=True, inline=inline, _nrt=runtime)
 
 
 def bind(kernel: Any, *args: Any) -> Callable[..., Any]:

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.actuator import clamp_servo
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import blocks
 from irs_gym.dynamics.plant_row import (
     GAMMA,
@@ -150,7 +150,7 @@ class Lanes(NamedTuple):
         return cls(workspace(), lane_rows(), order, order.copy())
 
 
-@numba.njit(cache=True)
+@jit()
 def lanes_steps(work: NDArray, substeps: int, plant_step: float, rate_limit: bool) -> None:
     """Run the period's plant steps of the :data:`LANES` envs in ``work``.
 
@@ -158,9 +158,8 @@ def lanes_steps(work: NDArray, substeps: int, plant_step: float, rate_limit: boo
     nonzero (servo rows see only their own servo and command; ``v`` and ``r``
     do not see ``psi`` and ``y``; ``psi`` does not see ``y``), then the rate
     clamp. Each output row sums its chassis terms, then its servo terms
-    (summed apart), then its inputs, in this order. One call per group: a call
-    updates the reference count of ``work`` atomically, so not one per plant
-    step.
+    (summed apart), then its inputs, in this order. One call per group and
+    period, not one per plant step.
 
     Parameters
     ----------
@@ -226,7 +225,7 @@ def lanes_steps(work: NDArray, substeps: int, plant_step: float, rate_limit: boo
                 work[(_X + k) * LANES + lane] = work[(_XN + k) * LANES + lane]
 
 
-@numba.njit(cache=True)
+@jit()
 def lanes_period(work: NDArray, plant_step: float, rate_limit: bool) -> None:
     """Take the lifted period of the envs in ``work`` whose rate limit cannot act.
 

@@ -68,11 +68,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics.actuator import clamp_servo
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.lanes import (
     LANE_WORK,
     LANES,
@@ -201,7 +201,7 @@ class PlantOutputs(NamedTuple):
     readouts: NDArray[np.float64]
 
 
-@numba.njit(cache=True, inline="always")
+@jit(inline="always")
 def begin_periods(
     history: NDArray,
     commands: NDArray,
@@ -247,7 +247,7 @@ def begin_periods(
         history[e, 0, COMMAND.rear] = sr
 
 
-@numba.njit(cache=True)
+@jit()
 def lifted_periods(
     plant: PlantArrays,
     commands: NDArray,
@@ -347,7 +347,7 @@ def lifted_periods(
     return n_pending
 
 
-@numba.njit(cache=True)
+@jit()
 def stepped_periods(
     plant: PlantArrays, substeps: int, plant_step: float, rate_limit: bool, lanes: Lanes, count: int
 ) -> None:
@@ -355,10 +355,13 @@ def stepped_periods(
 
     The same group loop as :func:`lifted_periods`', over the listed envs,
     with the plant-step block of each row and
-    :func:`~irs_gym.dynamics.lanes.lanes_steps`. It is written out twice on
-    purpose: a shared load and unload, as inlined helpers per env or per
-    group, updates the reference counts of the arrays they take at every
-    call, which ``benchmarks/env_throughput.py`` shows as a slower vector env.
+    :func:`~irs_gym.dynamics.lanes.lanes_steps`. It is written out twice: a
+    shared load and unload, as inlined helpers per env or per group, made
+    the vector env slower in ``benchmarks/env_throughput.py`` when the
+    kernels ran with numba's runtime (every call updated the reference
+    counts of its arrays); the kernels now run without it
+    (:func:`~irs_gym.dynamics.compiled.jit`), and that has not been measured
+    again.
 
     Parameters
     ----------
@@ -421,7 +424,7 @@ def stepped_periods(
             readouts[e, PLANT_READOUTS.rear_input] = u1
 
 
-@numba.njit(cache=True)
+@jit()
 def advance_linear(
     plant: PlantArrays,
     commands: NDArray,

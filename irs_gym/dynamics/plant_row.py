@@ -13,13 +13,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import delay_steps
 from irs_gym.dynamics.chain import ChainConfig, chain_matrices
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import PLANT_STATE, blocks, columns
 from irs_gym.dynamics.zoh import zoh
 from irs_gym.vehicles import Vehicle
@@ -93,7 +93,7 @@ RATE_BOUND_ROW = columns(
 """One servo's columns of the ``rate_bound`` block (front servo first, then rear)."""
 
 
-@numba.njit(cache=True, inline="always")
+@jit(inline="always")
 def delay_source(delay: int, substeps: int, j: int) -> int:
     """Which stacked command feeds plant step ``j``: ``ceil((D - j) / P)``, 0 once ``j >= D``.
 
@@ -197,7 +197,7 @@ def chain_parameter_rows(
     return out
 
 
-@numba.njit(cache=True)
+@jit()
 def delay_inputs(delay: int, substeps: int) -> tuple[int, int, int]:
     """Return which stacked commands feed a period's plant steps, and from which step.
 

@@ -21,10 +21,10 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import columns
 
 __all__ = [
@@ -63,7 +63,7 @@ STREAM_TABLE = 10  # a user's randomized driver: the seed of its generator
 # combination of integer types at their call sites).
 
 
-@numba.njit("uint64(uint64)", cache=True)
+@jit("uint64(uint64)")
 def _mix(x: np.uint64) -> np.uint64:
     # SplitMix64: the golden-ratio increment and the finalizer.
     z = x + _GOLDEN
@@ -72,7 +72,7 @@ def _mix(x: np.uint64) -> np.uint64:
     return z ^ (z >> _S31)
 
 
-@numba.njit("uint64(uint64, int64, int64, int64)", cache=True)
+@jit("uint64(uint64, int64, int64, int64)")
 def bits(key: np.uint64, episode: int, stream: int, index: int) -> np.uint64:
     """Return 64 random bits of ``(key, episode, stream, index)`` (compiled).
 
@@ -95,13 +95,13 @@ def bits(key: np.uint64, episode: int, stream: int, index: int) -> np.uint64:
     return _mix(x ^ (np.uint64(stream) << _S56) ^ np.uint64(index))
 
 
-@numba.njit("float64(uint64, int64, int64, int64)", cache=True)
+@jit("float64(uint64, int64, int64, int64)")
 def uniform(key: np.uint64, episode: int, stream: int, index: int) -> float:
     """Return a uniform draw in ``[0, 1)`` of ``(key, episode, stream, index)`` (53 bits)."""
     return float(bits(key, episode, stream, index) >> _S11) * _UNIT
 
 
-@numba.njit("float64(uint64, int64, int64, int64)", cache=True)
+@jit("float64(uint64, int64, int64, int64)")
 def normal(key: np.uint64, episode: int, stream: int, index: int) -> float:
     """Return a standard normal draw of ``(key, episode, stream, index)`` (Box-Muller)."""
     u1 = uniform(key, episode, stream, 2 * index)
@@ -109,7 +109,7 @@ def normal(key: np.uint64, episode: int, stream: int, index: int) -> float:
     return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@numba.njit(cache=True)
+@jit()
 def uniforms(
     keys: NDArray, episodes: NDArray, rows: NDArray, stream: int, first: int, out: NDArray
 ) -> None:

@@ -26,7 +26,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,7 +36,7 @@ from irs_gym.dynamics.actuator import (
     servo_transfer_function,
 )
 from irs_gym.dynamics.bicycle import BicycleModel, yaw_rate_polynomials
-from irs_gym.dynamics.compiled import bind
+from irs_gym.dynamics.compiled import bind, jit
 from irs_gym.dynamics.layout import blocks
 from irs_gym.dynamics.parameter_table import BatchedModel, ParameterTable
 from irs_gym.dynamics.zoh import history_length, lift
@@ -274,7 +273,7 @@ def reference_parameter_rows(
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@jit(inline="always")
 def advance_env(
     e: int,
     state: NDArray,
@@ -329,7 +328,7 @@ def advance_env(
     return output(state, e, table, ri)
 
 
-@numba.njit(cache=True, inline="always")
+@jit(inline="always")
 def output(state: NDArray, e: int, table: NDArray, ri: int) -> float:
     """Return env ``e``'s reference yaw rate ``C x`` [rad/s] (compiled).
 
@@ -383,7 +382,7 @@ class ReferenceArrays(NamedTuple):
     output: NDArray[np.float64]
 
 
-@numba.njit(cache=True)
+@jit()
 def advance(ref: ReferenceArrays, fronts: NDArray) -> None:
     """Advance every env's reference model by one control period (compiled).
 
@@ -400,7 +399,7 @@ def advance(ref: ReferenceArrays, fronts: NDArray) -> None:
         out[e] = advance_env(e, state, history, fronts[e], table, rows[e])
 
 
-@numba.njit(cache=True)
+@jit()
 def _outputs(state: NDArray, table: NDArray, rows: NDArray, out: NDArray) -> None:
     for e in range(state.shape[0]):
         out[e] = output(state, e, table, rows[e])

@@ -11,12 +11,12 @@ rows are :func:`~irs_gym.dynamics.plant_row.chain_parameter_rows`'.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import tires
 from irs_gym.dynamics.actuator import clamp_servo
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import PLANT_FLAGS, PLANT_READOUTS
 from irs_gym.dynamics.layout import PLANT_STATE as _S
 from irs_gym.dynamics.period import (
@@ -33,7 +33,7 @@ from irs_gym.dynamics.period import (
 __all__ = ["advance_tires"]
 
 
-@numba.njit(cache=True)
+@jit()
 def _derivative(
     x: NDArray,
     u0: float,
@@ -68,7 +68,7 @@ def _derivative(
         out[fa] = out[fr] = out[ra] = out[rr] = 0.0
 
 
-@numba.njit(cache=True)
+@jit()
 def _rk4_step(
     x: NDArray,
     u0: float,
@@ -99,7 +99,7 @@ def _rk4_step(
         x[_S.rear_angle], x[_S.rear_rate] = row[GAIN + 1] * u1, 0.0
 
 
-@numba.njit(cache=True)
+@jit(runtime=True)  # (it allocates its RK4 workspace)
 def advance_tires(
     plant: PlantArrays,
     commands: NDArray,

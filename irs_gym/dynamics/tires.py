@@ -47,6 +47,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import columns
 from irs_gym.validation import ParameterError, check_choice, check_in_range
 from irs_gym.vehicles import GRAVITY, Chassis, Vehicle, chassis_of
@@ -104,7 +105,7 @@ CHASSIS_COLUMN = columns("ChassisColumn", CHASSIS_PARAMETERS)
 # --------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@jit()
 def _brush_scalar(alpha: float, stiffness: float, peak: float) -> float:
     # With r = tan(alpha) / z_sl clipped to [-1, 1]:
     # C z - C^2/(3 F) z|z| + C^3/(27 F^2) z^3 = 3 F r (1 - |r| + r^2 / 3), = F at |r| = 1.
@@ -115,7 +116,7 @@ def _brush_scalar(alpha: float, stiffness: float, peak: float) -> float:
     return 3.0 * peak * r * (1.0 - abs(r) + r * r / 3.0)
 
 
-@numba.njit(cache=True)
+@jit()
 def _pacejka_scalar(alpha: float, stiffness: float, peak: float, shape: float, e: float) -> float:
     bx = stiffness / (shape * peak) * alpha
     if e != 0.0:
@@ -123,7 +124,7 @@ def _pacejka_scalar(alpha: float, stiffness: float, peak: float, shape: float, e
     return peak * math.sin(shape * math.atan(bx))
 
 
-@numba.njit(cache=True)
+@jit()
 def _force_scalar(alpha: float, stiffness: float, peak: float, law: int, shape: float) -> float:
     if law == TIRE_LAW.linear:
         return stiffness * alpha
@@ -332,14 +333,14 @@ def chassis_parameter_row(
     )
 
 
-@numba.njit(cache=True)
+@jit()
 def _slips(
     v: float, r: float, steer_f: float, steer_r: float, a: float, b: float, speed: float
 ) -> tuple[float, float]:
     return steer_f - math.atan((v + a * r) / speed), steer_r - math.atan((v + (-b) * r) / speed)
 
 
-@numba.njit(cache=True)
+@jit()
 def _wheel_forces(
     v: float, r: float, steer_f: float, steer_r: float, p: NDArray, at: int, law: int,
     shape: float,
@@ -355,7 +356,7 @@ def _wheel_forces(
     )
 
 
-@numba.njit(cache=True)
+@jit()
 def chassis_rates(
     v: float, r: float, psi: float, steer_f: float, steer_r: float, p: NDArray, at: int,
     law: int, shape: float,
@@ -393,7 +394,7 @@ def chassis_rates(
     return dv, dr, r, speed * math.sin(psi) + v * math.cos(psi)
 
 
-@numba.njit(cache=True)
+@jit()
 def lateral_acceleration_scalar(
     v: float, r: float, steer_f: float, steer_r: float, p: NDArray, at: int, law: int,
     shape: float,
@@ -411,7 +412,7 @@ def lateral_acceleration_scalar(
     return (f_f * math.cos(steer_f) + f_r * math.cos(steer_r)) / p[at + CHASSIS_COLUMN.mass]
 
 
-@numba.njit(cache=True)
+@jit()
 def _rows(
     x: NDArray, steer: NDArray, p: NDArray, law: int, shape: float, what: int, out: NDArray
 ) -> None:

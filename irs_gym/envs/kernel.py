@@ -33,10 +33,10 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import (
     COMMAND,
     PLANT_FLAGS,
@@ -215,7 +215,7 @@ class KernelOptions(NamedTuple):
         return cls(ints=ints, floats=floats)
 
 
-@numba.njit(cache=True)
+@jit()
 def begin(actions: NDArray, env: EnvArrays, plant: PlantOutputs, options: KernelOptions) -> None:
     """Turn every env's action into the period's commands (front from the last observation).
 
@@ -245,7 +245,7 @@ def begin(actions: NDArray, env: EnvArrays, plant: PlantOutputs, options: Kernel
         commands[e, COMMAND.rear] = u * rear_scale
 
 
-@numba.njit(cache=True)
+@jit()
 def finish(
     env: EnvArrays, plant: PlantOutputs, ref_output: NDArray, options: KernelOptions
 ) -> None:
@@ -311,7 +311,7 @@ def finish(
         info[INFO.rear_rate_limited, e] = flags[e, PLANT_FLAGS.rear_rate_limited]
 
 
-@numba.njit(cache=True)
+@jit()
 def observe(
     rows: NDArray,
     env: EnvArrays,
@@ -403,7 +403,7 @@ def observe(
     return 0
 
 
-@numba.njit(cache=True)
+@jit()
 def bound(obs: NDArray, bounds: NDArray, info: NDArray) -> int:
     """Flag and clip every observation outside ``[low, high]`` (the observation space).
 

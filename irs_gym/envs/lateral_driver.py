@@ -13,10 +13,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import columns, pack, replace
 from irs_gym.dynamics.random_stream import (
     CURSOR_CHANGES,
@@ -334,7 +334,7 @@ class LateralPositionDriver(Driver):
         return out.reshape(shape) if shape else out[0]
 
 
-@numba.njit(cache=True)
+@jit()
 def lateral_command(
     target: float,
     target_rate: float,
@@ -375,7 +375,7 @@ def lateral_command(
     return a_des / accel_gain
 
 
-@numba.njit(cache=True)
+@jit()
 def _lateral_commands(
     target: NDArray,
     target_rate: NDArray,
@@ -452,7 +452,7 @@ def path_program(path: Any) -> NDArray[np.float64]:
     raise ParameterError(f"path must be a LaneChangePath or a RandomLanePath, got {path!r}")
 
 
-@numba.njit(cache=True)
+@jit()
 def _path_level(random: bool, offset: float, key: np.uint64, ep: int, i: int) -> float:
     # The target of change i (0 before the first).
     if i < 0:
@@ -462,13 +462,13 @@ def _path_level(random: bool, offset: float, key: np.uint64, ep: int, i: int) ->
     return offset * (2.0 * uniform(key, ep, STREAM_PATH_LEVEL, i) - 1.0)
 
 
-@numba.njit(cache=True)
+@jit()
 def _path_gap(low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
     # The time from change i to change i + 1 of a random path.
     return low + (high - low) * uniform(key, ep, STREAM_PATH_GAP, i)
 
 
-@numba.njit(cache=True)
+@jit()
 def _path_time(random: bool, low: float, high: float, key: np.uint64, ep: int, i: int) -> float:
     # The duration of change i.
     if not random:
@@ -476,7 +476,7 @@ def _path_time(random: bool, low: float, high: float, key: np.uint64, ep: int, i
     return low + (high - low) * uniform(key, ep, STREAM_PATH_TIME, i)
 
 
-@numba.njit(cache=True)
+@jit()
 def lane_paths(rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: NDArray) -> None:
     """Write the listed envs' target lateral position, rate and acceleration at their steps.
 

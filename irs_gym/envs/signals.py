@@ -35,10 +35,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.layout import columns, pack
 from irs_gym.dynamics.random_stream import (
     CURSOR_CHANGES,
@@ -213,12 +213,12 @@ def driver_program(driver: Driver) -> DriverProgram:
     return DriverProgram(np.array([float(DRAW_TABLE)]), 1, driver)
 
 
-@numba.njit("float64(float64, float64, float64)", cache=True)
+@jit("float64(float64, float64, float64)")
 def _log_uniform(u: float, low: float, high: float) -> float:
     return math.exp(math.log(low) + (math.log(high) - math.log(low)) * u)
 
 
-@numba.njit(cache=True)
+@jit()
 def _draw_sum_of_sines(
     key: np.uint64,
     ep: int,
@@ -246,7 +246,7 @@ def _draw_sum_of_sines(
         row[first + 2 * n + i] = _TWO_PI * uniform(key, ep, STREAM_DRIVER, 2 + 2 * n + i)
 
 
-@numba.njit(cache=True)
+@jit()
 def _draw_driver(key: np.uint64, ep: int, spec: NDArray, row: NDArray) -> None:
     # One env's parameter row of the episode from the spec (draw 0 picks a kind).
     if int(spec[0]) == DRAW_MULTISINE:
@@ -311,7 +311,7 @@ def start_episodes(rows: NDArray, streams: Streams) -> None:
     c[rows, CURSOR_LAST] = -1.0
 
 
-@numba.njit(cache=True)
+@jit()
 def draw_drivers(rows: NDArray, streams: Streams) -> None:
     """Draw the listed envs' driver parameters of the episode (a randomized driver's spec).
 
@@ -330,7 +330,7 @@ def draw_drivers(rows: NDArray, streams: Streams) -> None:
         _draw_driver(streams.keys[e], streams.episodes[e], streams.spec, streams.params[e])
 
 
-@numba.njit(cache=True)
+@jit()
 def open_loop_fronts(
     rows: NDArray, steps: NDArray, dt: float, streams: Streams, out: NDArray, column: int
 ) -> None:
@@ -339,8 +339,7 @@ def open_loop_fronts(
     The command of env ``e`` at control step ``k = steps[e]``, time ``t = k
     dt``, before the command limit [V]. Steps of an episode are evaluated in
     order (the step sequences' cursors move on). The envs' evaluation is
-    written out in the one loop (a compiled helper called per env with the
-    record would update the reference counts of its arrays per env).
+    written out in the one loop.
 
     Parameters
     ----------

@@ -8,6 +8,7 @@ import sys
 
 import numba
 import numpy as np
+import pytest
 
 from irs_gym.dynamics.compiled import bind
 
@@ -99,3 +100,50 @@ def test_an_env_compiles_only_the_kernels_it_calls(tmp_path):
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-3:] == ["0 0 0", "0", "1"]
+
+
+def _package_dispatchers() -> dict[str, numba.core.registry.CPUDispatcher]:
+    # Every numba function defined in irs_gym (all of its modules imported).
+    import importlib
+    import pkgutil
+
+    import irs_gym
+
+    for info in pkgutil.walk_packages(irs_gym.__path__, "irs_gym."):
+        importlib.import_module(info.name)
+    return {
+        f"{name}.{attr}": value
+        for name, module in list(sys.modules.items())
+        if name.startswith("irs_gym.")
+        for attr, value in vars(module).items()
+        if isinstance(value, numba.core.registry.CPUDispatcher) and value.py_func.__module__ == name
+    }
+
+
+def test_every_kernel_is_cached_and_runs_without_numbas_runtime_unless_it_allocates():
+    dispatchers = _package_dispatchers()
+    assert len(dispatchers) > 40
+    uncached = sorted(name for name, d in dispatchers.items() if d._cache.__class__.__name__
+                      != "FunctionCache")  # fmt: skip
+    assert uncached == []
+    with_runtime = sorted(name for name, d in dispatchers.items() if d.targetoptions["_nrt"])
+    assert with_runtime == ["irs_gym.dynamics.tire_period.advance_tires"]
+
+
+def test_jit_compiles_without_the_runtime_so_an_allocation_fails_clearly():
+    from irs_gym.dynamics.compiled import jit
+
+    @jit()
+    def allocates(n):
+        return np.zeros(n)
+
+    with pytest.raises(
+        numba.core.errors.TypingError, match="Only accept returning of array passed"
+    ):
+        allocates(3)
+
+    @jit(runtime=True)
+    def allocates_with_runtime(n):
+        return np.zeros(n)
+
+    assert allocates_with_runtime(3).shape == (3,)

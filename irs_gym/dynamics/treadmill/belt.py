@@ -107,10 +107,10 @@ import functools
 import math
 from dataclasses import dataclass, fields
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.treadmill.params import BeltParams, PositionServoParams
 from irs_gym.validation import (
     ParameterError,
@@ -370,7 +370,7 @@ def step(
     return TreadmillState(*out)
 
 
-@numba.njit(cache=True)
+@jit()
 def advance_belts(
     position: NDArray,
     belt_speed: NDArray,
@@ -434,7 +434,7 @@ def belt_constants_of(belt: BeltParams, servo: PositionServoParams) -> NDArray[n
     return out
 
 
-@numba.njit(cache=True)
+@jit()
 def advance_belt(
     x: float,
     v: float,

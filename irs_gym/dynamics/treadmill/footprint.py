@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irs_gym.dynamics.compiled import jit
 from irs_gym.dynamics.treadmill.params import BeltParams
 from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Body
@@ -30,7 +30,7 @@ __all__ = [
 ]
 
 
-@numba.njit(cache=True)
+@jit()
 def corner(x: float, y: float, psi: float, along: float, across: float) -> tuple[float, float]:
     """Return a footprint corner in the belt frame (compiled).
 
@@ -50,7 +50,7 @@ def corner(x: float, y: float, psi: float, along: float, across: float) -> tuple
     return x + c * along - s * across, y + s * along + c * across
 
 
-@numba.njit(cache=True)
+@jit()
 def edge_distance(cx: float, cy: float, half_length: float, half_width: float) -> float:
     """Signed distance of a point to the nearest belt edge, ``min(L/2 - |x|, W/2 - |y|)`` [m]."""
     return min(half_length - abs(cx), half_width - abs(cy))
@@ -60,7 +60,7 @@ _CORNER_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
 """Front-left, front-right, rear-right, rear-left corners in half lengths and widths."""
 
 
-@numba.njit(cache=True)
+@jit()
 def footprint_margin(
     x: float, y: float, psi: float, half_l: float, half_w: float, belt_l: float, belt_w: float
 ) -> float:
@@ -87,7 +87,7 @@ def footprint_margin(
     return margin
 
 
-@numba.njit(cache=True)
+@jit()
 def _corners(pose: NDArray, half_l: float, half_w: float, out: NDArray) -> None:
     for i in range(pose.shape[0]):
         for k in range(4):
@@ -97,7 +97,7 @@ def _corners(pose: NDArray, half_l: float, half_w: float, out: NDArray) -> None:
             )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@jit()
 def _margins(corners: NDArray, half_length: float, half_width: float, out: NDArray) -> None:
     for i in range(corners.shape[0]):
         m = math.inf

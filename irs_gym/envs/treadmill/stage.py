@@ -21,11 +21,10 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from irs_gym.dynamics.compiled import bind
+from irs_gym.dynamics.compiled import bind, jit
 from irs_gym.dynamics.layout import PLANT_STATE, columns
 from irs_gym.dynamics.random_stream import Streams
 from irs_gym.dynamics.treadmill import belt as belt_model
@@ -89,7 +88,7 @@ class BeltArrays(NamedTuple):
     footprint: NDArray[np.float64]
 
 
-@numba.njit(cache=True)
+@jit()
 def _advance_world(
     env: EnvArrays,
     plant_state: NDArray,
@@ -133,7 +132,7 @@ def _advance_world(
         env.reward[i] = env.reward[i] + penalty
 
 
-@numba.njit(cache=True)
+@jit()
 def _observe_world(
     rows: NDArray,
     seen: NDArray,
@@ -179,7 +178,7 @@ class DriverArrays(NamedTuple):
     paths: NDArray[np.float64]
 
 
-@numba.njit(cache=True)
+@jit()
 def _drive(
     rows: NDArray,
     env: EnvArrays,
