@@ -1,7 +1,8 @@
 """The project's numba kernels: how they compile (:func:`jit`) and are called (:func:`bind`).
 
 Every compiled function of ``irs_gym`` is decorated with :func:`jit`: numba's
-``njit`` with the disk cache on and without numba's runtime (NRT). The kernels
+``njit`` with the disk cache on, without the C-callable wrapper (``cfunc``)
+that nothing here calls, and without numba's runtime (NRT). The kernels
 work in the arrays they are given and never allocate one, so they need no
 runtime, and without it numba neither reference-counts their arrays nor
 wraps each array argument of a call from Python in a new runtime record.
@@ -42,9 +43,9 @@ def jit(
 ) -> Any:
     """Compile a function with numba as every kernel of the project is (a decorator).
 
-    ``numba.njit(signature, cache=True, inline=inline, _nrt=runtime)``: cached
-    on disk and, unless asked for, without numba's runtime (see the module
-    docs).
+    ``numba.njit(signature, cache=True, inline=inline, no_cfunc_wrapper=True,
+    _nrt=runtime)``: cached on disk, without a C-callable wrapper and, unless
+    asked for, without numba's runtime (see the module docs).
 
     Parameters
     ----------
@@ -62,7 +63,7 @@ def jit(
     callable
         The decorator, which returns numba's dispatcher.
     """
-    return numba.njit(signature, cache=True, inline=inline, _nrt=runtime)
+    return numba.njit(signature, cache=True, inline=inline, no_cfunc_wrapper=True, _nrt=runtime)
 
 
 def bind(kernel: Any, *args: Any) -> Callable[..., Any]:

@@ -126,6 +126,7 @@ def test_every_kernel_is_cached_and_runs_without_numbas_runtime_unless_it_alloca
     uncached = sorted(name for name, d in dispatchers.items() if d._cache.__class__.__name__
                       != "FunctionCache")  # fmt: skip
     assert uncached == []
+    assert all(d.targetoptions["no_cfunc_wrapper"] for d in dispatchers.values())
     with_runtime = sorted(name for name, d in dispatchers.items() if d.targetoptions["_nrt"])
     assert with_runtime == ["irs_gym.dynamics.tire_period.advance_tires"]
 
