@@ -1,4 +1,4 @@
-"""The project's numba kernels: how they compile (:func:`jit`) and are called (:func:`bind`).
+"""The project's numba kernels: how they compile (``jit``) and how they are called (``bind``).
 
 Every compiled function of ``irs_gym`` is decorated with :func:`jit`: numba's
 ``njit`` with the disk cache on, without the C-callable wrapper (``cfunc``)
