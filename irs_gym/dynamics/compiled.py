@@ -62,6 +62,15 @@ def jit(
     -------
     callable
         The decorator, which returns numba's dispatcher.
+
+    Notes
+    -----
+    numba's disk cache does not key on these options: its index entries are
+    keyed on the signature, the machine and the function's bytecode, and an
+    index is dropped only when its own source file changes. After changing
+    the options here, delete the ``*.nbi`` and ``*.nbc`` files under the
+    package's ``__pycache__`` folders (in an editable checkout; an installed
+    release has new files, so new caches).
     """
     return numba.njit(signature, cache=True, inline=inline, no_cfunc_wrapper=True, _nrt=runtime)
 
