@@ -247,6 +247,64 @@ def begin_periods(
         history[e, 0, COMMAND.rear] = sr
 
 
+@jit(inline="always")
+def _idle_lane(work: NDArray, lane_rows: NDArray, lane: int, substeps: int) -> None:
+    # An idle lane runs from rest on any (finite) parameters: it stays at zero,
+    # so it is zeroed only when an env used it last.
+    if lane_rows[LANES + lane] == 0:
+        lane_rows[LANES + lane] = 1
+        for k in range(_LIFTED + 1):
+            if k < _P or k >= _INPUTS:
+                work[k * LANES + lane] = 0.0
+        work[(_INPUTS + 4) * LANES + lane] = substeps
+
+
+@jit(inline="always")
+def _load_lane(
+    work: NDArray,
+    lane: int,
+    state: NDArray,
+    history: NDArray,
+    e: int,
+    first: int,
+    second: int,
+    switch: int,
+) -> None:
+    # Env e's state and its period's inputs (delay_inputs) into the lane; its hit counts zeroed.
+    for k in range(N_STATES):
+        work[(_X + k) * LANES + lane] = state[e, k]
+    for c in range(2):
+        work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
+        work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
+    work[(_INPUTS + 4) * LANES + lane] = switch
+    work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
+
+
+@jit(inline="always")
+def _unload_lane(
+    work: NDArray,
+    lane: int,
+    substeps: int,
+    state: NDArray,
+    e: int,
+    table: NDArray,
+    ri: int,
+    readouts: NDArray,
+) -> None:
+    # The lane's state back into env e's; its last inputs and a_y into the readouts.
+    last = 2 if substeps - 1 >= work[(_INPUTS + 4) * LANES + lane] else 0
+    u0 = work[(_INPUTS + last) * LANES + lane]
+    u1 = work[(_INPUTS + last + 1) * LANES + lane]
+    accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
+    for k in range(N_STATES):
+        x = work[(_X + k) * LANES + lane]
+        state[e, k] = x
+        accel += table[ri, ACCEL_STATE + k] * x
+    readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
+    readouts[e, PLANT_READOUTS.front_input] = u0
+    readouts[e, PLANT_READOUTS.rear_input] = u1
+
+
 @jit()
 def lifted_periods(
     plant: PlantArrays,
@@ -294,14 +352,7 @@ def lifted_periods(
         group = min(LANES, n_lifting - base)
         for lane in range(LANES):
             if lane >= group:
-                # An idle lane runs from rest on any (finite) parameters: it stays
-                # at zero, so it is zeroed only when an env used it last.
-                if lane_rows[LANES + lane] == 0:
-                    lane_rows[LANES + lane] = 1
-                    for k in range(_LIFTED + 1):
-                        if k < _P or k >= _INPUTS:
-                            work[k * LANES + lane] = 0.0
-                    work[(_INPUTS + 4) * LANES + lane] = substeps
+                _idle_lane(work, lane_rows, lane, substeps)
                 continue
             lane_rows[LANES + lane] = 0
             e = lifting[base + lane]
@@ -310,16 +361,10 @@ def lifted_periods(
                 lane_rows[lane] = ri
                 for c in range(LIFTED_COLUMNS[1] - LIFTED_COLUMNS[0]):
                     work[(_PERIOD + c) * LANES + lane] = table[ri, LIFTED_COLUMNS[0] + c]
-            for k in range(N_STATES):
-                work[(_X + k) * LANES + lane] = state[e, k]
             if delays[e] != last_delay:
                 last_delay = delays[e]
                 first, second, switch = delay_inputs(last_delay, substeps)
-            for c in range(2):
-                work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
-                work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
-            work[(_INPUTS + 4) * LANES + lane] = switch
-            work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
+            _load_lane(work, lane, state, history, e, first, second, switch)
             # (the lifted maps are for the row's delay)
             work[_LIFTED * LANES + lane] = 1.0 if table[ri, PERIOD_DELAY] == last_delay else 0.0
         lanes_period(work, plant_step, rate_limit)
@@ -330,20 +375,9 @@ def lifted_periods(
                 n_pending += 1
                 continue
             # The state, the last inputs and a_y (rate-limited fractions: none).
-            ri = rows[e]
-            last = 2 if substeps - 1 >= work[(_INPUTS + 4) * LANES + lane] else 0
-            u0 = work[(_INPUTS + last) * LANES + lane]
-            u1 = work[(_INPUTS + last + 1) * LANES + lane]
-            accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
-            for k in range(N_STATES):
-                x = work[(_X + k) * LANES + lane]
-                state[e, k] = x
-                accel += table[ri, ACCEL_STATE + k] * x
+            _unload_lane(work, lane, substeps, state, e, table, rows[e], readouts)
             flags[e, PLANT_FLAGS.front_rate_limited] = 0.0
             flags[e, PLANT_FLAGS.rear_rate_limited] = 0.0
-            readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
-            readouts[e, PLANT_READOUTS.front_input] = u0
-            readouts[e, PLANT_READOUTS.rear_input] = u1
     return n_pending
 
 
@@ -355,13 +389,8 @@ def stepped_periods(
 
     The same group loop as :func:`lifted_periods`', over the listed envs,
     with the plant-step block of each row and
-    :func:`~irs_gym.dynamics.lanes.lanes_steps`. It is written out twice: a
-    shared load and unload, as inlined helpers per env or per group, made
-    the vector env slower in ``benchmarks/env_throughput.py`` when the
-    kernels ran with numba's runtime (every call updated the reference
-    counts of its arrays); the kernels now run without it
-    (:func:`~irs_gym.dynamics.compiled.jit`), and that has not been measured
-    again.
+    :func:`~irs_gym.dynamics.lanes.lanes_steps`; a lane is loaded, idled and
+    unloaded by the same inlined helpers.
 
     Parameters
     ----------
@@ -379,12 +408,7 @@ def stepped_periods(
         group = min(LANES, count - base)
         for lane in range(LANES):
             if lane >= group:
-                if lane_rows[LANES + lane] == 0:
-                    lane_rows[LANES + lane] = 1
-                    for k in range(_LIFTED + 1):
-                        if k < _P or k >= _INPUTS:
-                            work[k * LANES + lane] = 0.0
-                    work[(_INPUTS + 4) * LANES + lane] = substeps
+                _idle_lane(work, lane_rows, lane, substeps)
                 continue
             lane_rows[LANES + lane] = 0
             e = pending[base + lane]
@@ -393,35 +417,18 @@ def stepped_periods(
                 lane_rows[2 * LANES + lane] = ri
                 for c in range(STEPPED_COLUMNS[1] - STEPPED_COLUMNS[0]):
                     work[(_P + c) * LANES + lane] = table[ri, STEPPED_COLUMNS[0] + c]
-            for k in range(N_STATES):
-                work[(_X + k) * LANES + lane] = state[e, k]
             if delays[e] != last_delay:
                 last_delay = delays[e]
                 first, second, switch = delay_inputs(last_delay, substeps)
-            for c in range(2):
-                work[(_INPUTS + c) * LANES + lane] = history[e, first, c]
-                work[(_INPUTS + 2 + c) * LANES + lane] = history[e, second, c]
-            work[(_INPUTS + 4) * LANES + lane] = switch
-            work[_HITS * LANES + lane] = work[(_HITS + 1) * LANES + lane] = 0.0
+            _load_lane(work, lane, state, history, e, first, second, switch)
         lanes_steps(work, substeps, plant_step, rate_limit)
         for lane in range(group):
             # The state, the rate-limited fractions, the last inputs and a_y.
             e = pending[base + lane]
-            ri = rows[e]
-            last = 2 if substeps - 1 >= work[(_INPUTS + 4) * LANES + lane] else 0
-            u0 = work[(_INPUTS + last) * LANES + lane]
-            u1 = work[(_INPUTS + last + 1) * LANES + lane]
-            accel = table[ri, ACCEL_INPUT] * u0 + table[ri, ACCEL_INPUT + 1] * u1
-            for k in range(N_STATES):
-                x = work[(_X + k) * LANES + lane]
-                state[e, k] = x
-                accel += table[ri, ACCEL_STATE + k] * x
+            _unload_lane(work, lane, substeps, state, e, table, rows[e], readouts)
             front_hits, rear_hits = work[_HITS * LANES + lane], work[(_HITS + 1) * LANES + lane]
             flags[e, PLANT_FLAGS.front_rate_limited] = front_hits / substeps
             flags[e, PLANT_FLAGS.rear_rate_limited] = rear_hits / substeps
-            readouts[e, PLANT_READOUTS.lateral_acceleration] = accel
-            readouts[e, PLANT_READOUTS.front_input] = u0
-            readouts[e, PLANT_READOUTS.rear_input] = u1
 
 
 @jit()
