@@ -169,12 +169,14 @@ class UniformStream:
 
 
 # Cursor columns: the driver's segment and its end, the path's changes and the next one's time.
-CURSOR = columns("Cursor", ("segment", "end", "changes", "next", "last_step", "sines"))
+CURSOR = columns("Cursor", ("segment", "end", "changes", "next", "last_step", "level", "sines"))
 """Where an env's signals are: the step sequence's segment and its end [s], the path's
 changes started and the next one's time [s], the last step the sines were evaluated at,
-then four columns per sine (``sin``, ``cos`` of its phase, of its phase step)."""
+the random steps' level of their segment [V], then four columns per sine (``sin``,
+``cos`` of its phase, of its phase step)."""
 CURSOR_SEGMENT, CURSOR_END, CURSOR_CHANGES = CURSOR.segment, CURSOR.end, CURSOR.changes
 CURSOR_NEXT, CURSOR_LAST, CURSOR_SINES = CURSOR.next, CURSOR.last_step, CURSOR.sines
+CURSOR_LEVEL = CURSOR.level
 CURSOR_COLUMNS = CURSOR_SINES
 """Cursor columns without sines (a driver's program adds four per sine)."""
 

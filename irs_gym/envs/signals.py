@@ -44,6 +44,7 @@ from irs_gym.dynamics.random_stream import (
     CURSOR_CHANGES,
     CURSOR_END,
     CURSOR_LAST,
+    CURSOR_LEVEL,
     CURSOR_NEXT,
     CURSOR_SEGMENT,
     CURSOR_SINES,
@@ -431,12 +432,15 @@ def open_loop_fronts(
             q = RANDOM_STEPS_ROW
             low, high = p[e, q.hold_low], p[e, q.hold_high]
             key, ep = streams.keys[e], streams.episodes[e]
-            j, end = int(c[e, CURSOR_SEGMENT]), c[e, CURSOR_END]
-            while t >= end:
-                j += 1
-                end += low + (high - low) * uniform(key, ep, STREAM_HOLD, j)
-            c[e, CURSOR_SEGMENT], c[e, CURSOR_END] = j, end
-            value = p[e, q.level] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
+            end = c[e, CURSOR_END]
+            if t >= end:  # (a new segment: its level drawn once; an episode starts at end 0)
+                j = int(c[e, CURSOR_SEGMENT])
+                while t >= end:
+                    j += 1
+                    end += low + (high - low) * uniform(key, ep, STREAM_HOLD, j)
+                c[e, CURSOR_SEGMENT], c[e, CURSOR_END] = j, end
+                c[e, CURSOR_LEVEL] = p[e, q.level] * (2.0 * uniform(key, ep, STREAM_LEVEL, j) - 1.0)
+            value = c[e, CURSOR_LEVEL]
         else:
             row = e if table.shape[0] > 1 else 0
             value = table[row, min(step, table.shape[1] - 1)]
