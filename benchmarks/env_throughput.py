@@ -23,7 +23,11 @@ core busy (a pure-Python loop, as a training process or a test run would).
   at N >= 1024 its one autoreset of every env) is printed beside it.
 - Start-up: seconds from ``import irs_gym`` done to the first step done in a
   new process, with numba's cache empty (cold: the kernels compile) and
-  filled (cached). Goals: <= 3 s cold (floor 4 s), <= 0.3 s cached (floor
+  filled (cached). ``import irs_gym`` is light (it registers the envs), so the
+  window holds what ``gymnasium.make`` imports (numba, scipy, the env
+  modules) as well as the compiles. Python may write its bytecode caches
+  (``PYTHONDONTWRITEBYTECODE`` is unset for these processes), as an installed
+  package has them. Goals: <= 3 s cold (floor 4 s), <= 0.3 s cached (floor
   0.5 s). A start-up is mostly numba's compile, and its time varies from run
   to run by a few tenths of a second, so it is taken ``--start-ups`` times
   (each with a new empty cache): the figure is the median, printed with the
@@ -175,6 +179,7 @@ _FIRST_STEP = textwrap.dedent(
     import gymnasium as gym
     import numpy as np
     import irs_gym
+    start = time.perf_counter()  # (numba is imported in the window, as gym.make would)
     from numba.core import event
 
     class Compiles(event.Listener):
@@ -190,7 +195,6 @@ _FIRST_STEP = textwrap.dedent(
 
     compiles = Compiles()
     event.register("numba:compile", compiles)
-    start = time.perf_counter()
     env = gym.make("IRS/YawTracking-v1")
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
@@ -215,6 +219,7 @@ def first_step_seconds() -> tuple[float, float, list[tuple[str, float]]]:
     """
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
         times, compiles = [], []
         for run in range(2):
             out = subprocess.run(
@@ -288,6 +293,9 @@ def report(busy: bool, args: argparse.Namespace) -> None:
     print(f"  cold cache   {_spread(cold, 4.0)}")
     print(f"  cached       {_spread(cached, 0.5)}")
     print("  (goals: <= 3 s cold, floor 4 s; <= 0.3 s cached, floor 0.5 s)")
+    pendulum = 1 / min(t_pend for _, _, t_pend in singles)
+    print("  (seconds, not ratios: they scale with the machine's speed; Pendulum-v1 ran at")
+    print(f"  {pendulum:.0f} steps/s in this state)")
     if args.compile_times:
         print("  first cold run, compile time of each kernel (nested compiles in their caller's):")
         for name, seconds in compiles:
