@@ -206,8 +206,14 @@ def quick_cells(config: BenchConfig) -> list[Cell]:
             )  # fmt: skip
     baselines = [
         Cell(
-            f"eval-baseline-{name}", EVAL, name, None, None,
-            {"settings": settings, "baseline": name}, (), Resources(),
+            f"eval-baseline-{name}",
+            EVAL,
+            name,
+            None,
+            None,
+            {"settings": settings, "baseline": name},
+            (),
+            Resources(),
             fingerprint({"kind": EVAL, "settings": settings, "baseline": name}),
         )
         for name in config.baselines
@@ -468,9 +474,7 @@ def _run_full(config: BenchConfig) -> Path:
     # The evaluated runs (a teacher needs the true car: only its student transfers).
     runs = Path(config.out) / "runs"
     evaluated = {c.run for c in outcome.cells if c.kind == "eval" and c.run is not None}
-    learned = sorted(
-        f"{d.name}={d}" for d in runs.iterdir() if d.is_dir() and d.name in evaluated
-    )
+    learned = sorted(f"{d.name}={d}" for d in runs.iterdir() if d.is_dir() and d.name in evaluated)
     status("irs-bench: scale transfer of every controller to the full-size twins")
     transfer = evaluate_scale_transfer(
         resolve_policies([*config.baselines, *learned]), config.scale_transfer

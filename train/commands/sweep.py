@@ -71,8 +71,10 @@ def build_parser() -> ArgumentParser:
     g.add_argument("--max-retries", type=int, metavar="N", help="extra attempts of a failing cell")
     r = p.add_argument_group("where the cells run")
     r.add_argument(
-        "--backend", default="auto", choices=BACKENDS,
-        help="auto (default): Ray if installed; pool: --num-cpus processes here"
+        "--backend",
+        default="auto",
+        choices=BACKENDS,
+        help="auto (default): Ray if installed; pool: --num-cpus processes here",
     )
     r.add_argument("--address", help="Ray cluster: auto, host:port or ray://host:port")
     r.add_argument(
@@ -133,9 +135,7 @@ def _dry_run(spec: SweepSpec, out: Path, print_: Callable[[str], None]) -> None:
 def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     command = command_line("irs-sweep", argv)
-    BackendOptions(
-        args.backend, args.address, args.num_cpus, args.num_gpus, code=args.code
-    ).check()
+    BackendOptions(args.backend, args.address, args.num_cpus, args.num_gpus, code=args.code).check()
     spec = _spec_from_args(args)
     out = Path(args.out) if args.out else DEFAULT_OUT_DIR / spec.name
     if args.dry_run:

@@ -33,9 +33,7 @@ INTERRUPT_SIGNALS: tuple[signal.Signals, ...] = tuple(
 )
 """The signals that end a command cleanly (Ctrl-C, ``kill``, the terminal closed)."""
 
-_TERMINATING: tuple[signal.Signals, ...] = tuple(
-    s for s in INTERRUPT_SIGNALS if s != signal.SIGINT
-)
+_TERMINATING: tuple[signal.Signals, ...] = tuple(s for s in INTERRUPT_SIGNALS if s != signal.SIGINT)
 
 
 class Terminated(KeyboardInterrupt):

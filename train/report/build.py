@@ -73,6 +73,8 @@ def benchmark_preset(report: str) -> str:
     """
     title = re.match(r"# irs-gym benchmark \((\w+)", report)
     return "full" if title is not None and title.group(1) == "full" else "quick"
+
+
 """Most metric columns in one table of the report (more are split over several tables)."""
 
 

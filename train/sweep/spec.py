@@ -146,8 +146,7 @@ class Resources:
                 or not 0 <= value <= MAX_CELL_RESOURCES  # (NaN fails too)
             ):
                 raise ParameterError(
-                    f"resources {name} must be a number in [0, {MAX_CELL_RESOURCES}], "
-                    f"got {value!r}"
+                    f"resources {name} must be a number in [0, {MAX_CELL_RESOURCES}], got {value!r}"
                 )
             object.__setattr__(self, name, float(value))
         if self.num_cpus == 0 and self.num_gpus == 0:
