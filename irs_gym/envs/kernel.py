@@ -23,10 +23,9 @@ per-env floats), :data:`INFO` (the info entries every env writes),
 :data:`OPTION_INTS` and :data:`OPTION_FLOATS`, and the plant's layouts of
 :mod:`irs_gym.dynamics.layout`.
 
-Each kernel's per-env work is written out in its own loop: a compiled helper
-called per env with array arguments leaves reference-count updates of those
-arrays in the loop, atomic operations that cost more than the env's
-arithmetic.
+Each kernel's per-env work is one loop over the envs. The kernels compile
+without numba's runtime (:func:`irs_gym.dynamics.compiled.jit`), so no array
+is reference-counted in those loops.
 """
 
 from __future__ import annotations
