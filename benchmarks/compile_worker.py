@@ -24,16 +24,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import textwrap
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from env_throughput import other_core_busy
+from env_throughput import first_step, other_core_busy
 
 DRIVER_KERNELS = ("open_loop_fronts", "draw_drivers")
 
@@ -65,49 +63,15 @@ _WORKER = textwrap.dedent(
     """
 )
 
-_MAIN = textwrap.dedent(
-    """
-    import subprocess, sys, time
-    import gymnasium as gym
-    import numpy as np
-    import irs_gym
-    start = time.perf_counter()
-    worker = subprocess.Popen([sys.executable, "-c", sys.argv[1]]) if sys.argv[1] else None
-    from numba.core import event
-
-    class Compiles(event.Listener):
-        def __init__(self):
-            self.names = set()
-        def on_start(self, e):
-            pass
-        def on_end(self, e):
-            self.names.add(e.data["dispatcher"].py_func.__name__)
-
-    compiles = Compiles()
-    event.register("numba:compile", compiles)
-    env = gym.make("IRS/YawTracking-v1")
-    env.reset(seed=0)
-    env.step(np.zeros(1, np.float32))
-    took = time.perf_counter() - start
-    if worker is not None:
-        worker.wait()
-    print(took, all(name in compiles.names for name in sys.argv[2].split(",")))
-    """
-)
-
 
 def cold_start(with_worker: bool) -> tuple[float, bool]:
     """Seconds to the first step in a new process with an empty cache, and whether
     that process compiled the driver kernels itself."""
+    prelude = f"import subprocess; subprocess.Popen([sys.executable, '-c', {_WORKER!r}])"
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        env.pop("PYTHONDONTWRITEBYTECODE", None)  # (as env_throughput's start-up)
-        out = subprocess.run(
-            [sys.executable, "-c", _MAIN, _WORKER if with_worker else "", ",".join(DRIVER_KERNELS)],
-            env=env, capture_output=True, text=True, check=True,
-        )  # fmt: skip
-    seconds, compiled = out.stdout.split()
-    return float(seconds), compiled == "True"
+        seconds, compiles = first_step(cache, prelude if with_worker else "")
+    names = {name for name, _ in compiles}
+    return seconds, all(f"irs_gym.envs.signals.{kernel}" in names for kernel in DRIVER_KERNELS)
 
 
 def report(busy: bool, pairs: int) -> None:

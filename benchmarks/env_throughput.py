@@ -175,11 +175,13 @@ def vector_rows(steps: int, env_steps: int, repeats: int) -> list[tuple[int, flo
 
 _FIRST_STEP = textwrap.dedent(
     """
+    import sys
     import time
     import gymnasium as gym
     import numpy as np
     import irs_gym
     start = time.perf_counter()  # (numba is imported in the window, as gym.make would)
+    exec(sys.argv[1])  # (the caller's prelude)
     from numba.core import event
 
     class Compiles(event.Listener):
@@ -206,6 +208,36 @@ _FIRST_STEP = textwrap.dedent(
 )
 
 
+def first_step(cache: str, prelude: str = "") -> tuple[float, list[tuple[str, float]]]:
+    """Take the first step of ``IRS/YawTracking-v1`` in a new process.
+
+    Parameters
+    ----------
+    cache : str
+        numba's cache directory for the process (``NUMBA_CACHE_DIR``). Python
+        may write its bytecode caches (``PYTHONDONTWRITEBYTECODE`` unset).
+    prelude : str, optional
+        Python code the process runs right after its clock starts. A process it
+        starts that inherits the output pipes ends before this returns.
+
+    Returns
+    -------
+    seconds : float
+        From ``import irs_gym`` done to the first step done [s].
+    compiles : list of (str, float)
+        Each kernel compiled, ``module.qualname``, and its compile time [s] (a
+        kernel's includes the kernels it calls that compiled with it).
+    """
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_STEP, prelude], env=env, capture_output=True, text=True,
+        check=True,
+    )  # fmt: skip
+    lines = out.stdout.strip().splitlines()
+    return float(lines[-1]), [(ln.split()[1], float(ln.split()[2])) for ln in lines[:-1]]
+
+
 def first_step_seconds() -> tuple[float, float, list[tuple[str, float]]]:
     """Seconds to the first step in a new process: empty numba cache, then filled.
 
@@ -218,19 +250,9 @@ def first_step_seconds() -> tuple[float, float, list[tuple[str, float]]]:
         the kernels it calls that compiled with it).
     """
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        env.pop("PYTHONDONTWRITEBYTECODE", None)
-        times, compiles = [], []
-        for run in range(2):
-            out = subprocess.run(
-                [sys.executable, "-c", _FIRST_STEP], env=env, capture_output=True, text=True,
-                check=True,
-            )  # fmt: skip
-            lines = out.stdout.strip().splitlines()
-            times.append(float(lines[-1]))
-            if run == 0:
-                compiles = [(ln.split()[1], float(ln.split()[2])) for ln in lines[:-1]]
-    return times[0], times[1], compiles
+        cold, compiles = first_step(cache)
+        cached, _ = first_step(cache)
+    return cold, cached, compiles
 
 
 def start_up_rows(runs: int) -> tuple[list[float], list[float], list[tuple[str, float]]]:
