@@ -50,6 +50,7 @@ from stable_baselines3.common.vec_env import (
 )
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from irs_gym.envs.warm_up import warm_up
 from irs_gym.validation import ParameterError, check_choice, check_positive_int
 from train.training.envs import check_env_id, make_env, make_native_vector_env
 
@@ -205,7 +206,10 @@ def make_vec_env(
         :class:`GymnasiumVecEnv` (one process, fastest); ``"subproc"``:
         :class:`~stable_baselines3.common.vec_env.SubprocVecEnv`, one process
         per env (each child imports :mod:`irs_gym`, so the ids are
-        registered); ``"dummy"``: :class:`~stable_baselines3.common.vec_env.DummyVecEnv`.
+        registered; the env's kernels are first compiled into numba's disk
+        cache here, :func:`irs_gym.envs.warm_up.warm_up`, so that the children
+        load them rather than each compiling them at once); ``"dummy"``:
+        :class:`~stable_baselines3.common.vec_env.DummyVecEnv`.
     env_kwargs : dict, optional
         The env's options.
     seed : int, optional
@@ -238,6 +242,8 @@ def make_vec_env(
         venv = GymnasiumVecEnv(native, info_keys=info_keys)
     else:
         fns = [_wrapped_factory(env_id, kwargs, tuple(env_wrappers)) for _ in range(n_envs)]
+        if vec == "subproc":
+            warm_up(env_id, **kwargs)
         venv = SubprocVecEnv(fns) if vec == "subproc" else DummyVecEnv(fns)
     if seed is not None:
         venv.seed(int(seed))
