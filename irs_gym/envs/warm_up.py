@@ -75,7 +75,10 @@ def warm_up(env_id: str = "IRS/YawTracking-v1", **options: Any) -> float:
         space = env.action_space
         env.step(np.zeros(space.shape, space.dtype))
         for k in range(EXTREME_STEPS):
-            env.step((space.high if k % 2 == 0 else space.low).astype(space.dtype))
+            bound = (space.high if k % 2 == 0 else space.low).astype(space.dtype)
+            _, _, terminated, truncated, _ = env.step(bound)
+            if terminated or truncated:
+                env.reset()
     finally:
         env.close()
     return time.perf_counter() - start
