@@ -1,12 +1,16 @@
 """Fill numba's disk cache with the kernels of an env, once, before many processes need them.
 
-An env's kernels compile at its first reset and step and are cached on disk,
-so a new process loads them instead of compiling again. On a fresh install
-the cache is empty, and every process that starts at once compiles the same
-kernels: each worker of an ``AsyncVectorEnv`` or SB3's ``SubprocVecEnv``, each
-job of a sweep. :func:`warm_up` compiles them once, in the calling process;
-the processes started after it load them. ``train``'s ``make_vec_env`` calls
-it before it starts ``SubprocVecEnv`` workers.
+An env's kernels compile when it is built (most of them), at its first reset
+(a randomized driver's draw) and at the first period in which a rate limit
+acts (the plant-step loop), and are cached on disk, so a new process loads
+them instead of compiling again. On a fresh install the cache is empty, and
+processes that start together compile the same kernels side by side: each
+worker of SB3's ``SubprocVecEnv`` all of them, each job of a sweep, each
+worker of Gymnasium's ``AsyncVectorEnv`` those of the reset and the steps
+(it builds one env in the main process first, for the spaces).
+:func:`warm_up` compiles them once, in the calling process; the processes
+started after it load them. ``train``'s ``make_vec_env`` calls it before it
+starts ``SubprocVecEnv`` workers.
 
 From the command line (an image build, a job script)::
 
