@@ -304,10 +304,6 @@ def advance_env(
     float
         The reference yaw rate at the period's end [rad/s].
     """
-    n_hist = history.shape[1]
-    for i in range(n_hist - 1, 0, -1):
-        history[e, i] = history[e, i - 1]
-    history[e, 0] = front
     x0, x1, x2, x3 = state[e, 0], state[e, 1], state[e, 2], state[e, 3]
     y0 = table[ri, PHI] * x0 + table[ri, PHI + 1] * x1 + table[ri, PHI + 2] * x2
     y1 = table[ri, PHI + 4] * x0 + table[ri, PHI + 5] * x1 + table[ri, PHI + 6] * x2
@@ -317,13 +313,16 @@ def advance_env(
     y1 += table[ri, PHI + 7] * x3
     y2 += table[ri, PHI + 11] * x3
     y3 += table[ri, PHI + 15] * x3
-    for i in range(n_hist):
-        f = history[e, i]
+    # The delayed commands, newest first: the period's front command enters
+    # slot 0 and each older one moves one slot on, in the pass that applies them.
+    f = front
+    for i in range(history.shape[1]):
         g = GAMMA + 4 * i
         y0 += table[ri, g] * f
         y1 += table[ri, g + 1] * f
         y2 += table[ri, g + 2] * f
         y3 += table[ri, g + 3] * f
+        f, history[e, i] = history[e, i], f
     state[e, 0], state[e, 1], state[e, 2], state[e, 3] = y0, y1, y2, y3
     return output(state, e, table, ri)
 
