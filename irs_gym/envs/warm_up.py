@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 import irs_gym
-from irs_gym.validation import ParameterError
+from irs_gym.validation import check_choice
 
 __all__ = ["EXTREME_STEPS", "main", "warm_up"]
 
@@ -70,8 +70,7 @@ def warm_up(env_id: str = "IRS/YawTracking-v1", **options: Any) -> float:
         ``env_id`` is not a registered IRS id; an invalid option raises the
         env's own error.
     """
-    if env_id not in irs_gym.ENV_IDS:
-        raise ParameterError(f"env_id must be one of {list(irs_gym.ENV_IDS)}; got {env_id!r}")
+    check_choice(env_id, "env_id", irs_gym.ENV_IDS)
     start = time.perf_counter()
     env = gym.make(env_id, **options)
     try:

@@ -55,6 +55,7 @@ __all__ = ["benchmark_preset", "build_report"]
 
 
 METRIC_COLUMNS = 4
+"""Most metric columns in one table of the report (more are split over several tables)."""
 
 
 def benchmark_preset(report: str) -> str:
@@ -73,9 +74,6 @@ def benchmark_preset(report: str) -> str:
     """
     title = re.match(r"# irs-gym benchmark \((\w+)", report)
     return "full" if title is not None and title.group(1) == "full" else "quick"
-
-
-"""Most metric columns in one table of the report (more are split over several tables)."""
 
 
 def _unique(values: Iterable[Any]) -> list[Any]:
