@@ -497,8 +497,8 @@ class YawTrackingCore:
             # (rare) an observation left the space: clipped into it, and its episode ends
             diverged = self.info[self._diverged] != 0.0
             terminated = diverged if terminated is None else terminated | diverged
-            # Ending an episode by divergence never pays: the steps left cost DIVERGED_PENALTY each.
-            penalty = -DIVERGED_PENALTY * (self.max_steps - self.steps[diverged])
+            # Ending by divergence never pays: each step left of episode_length costs the penalty.
+            penalty = -DIVERGED_PENALTY * (self.horizon - self.steps[diverged])
             self.reward[diverged] += penalty
             self.info[self._reward_diverged, diverged] = penalty
         if self.keep_traces:

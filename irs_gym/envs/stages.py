@@ -54,7 +54,10 @@ class CoreView(Protocol):
     Attributes
     ----------
     n_envs, max_steps : int
-        Batch size; steps per episode.
+        Batch size; steps per episode (the truncation step).
+    horizon : int
+        Steps of ``episode_length``: the early-end penalties count the steps
+        left of it (``steps_left``), whatever ``max_steps`` truncates.
     plant : Plant
         The simulated cars.
     layout : ObservationLayout
@@ -70,6 +73,7 @@ class CoreView(Protocol):
 
     n_envs: int
     max_steps: int
+    horizon: int
     plant: Plant
     layout: ObservationLayout
     streams: Streams
@@ -212,7 +216,7 @@ class SideslipRule(Stage):
         _, _, speed = core.period_start
         sideslip = np.arctan2(core.plant.arrays.state[:, PLANT_STATE.lateral_velocity], speed)
         spun = np.abs(sideslip) > self.limit
-        left = np.maximum(core.max_steps - core.steps, 0)
+        left = np.maximum(core.horizon - core.steps, 0)
         penalty = np.where(spun, -self.penalty * left, 0.0)
         col = self.columns
         core.info[col["sideslip"]] = sideslip

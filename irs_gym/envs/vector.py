@@ -55,7 +55,9 @@ class YawTrackingVectorEnv(VectorEnv):
     max_episode_steps : int, optional
         Truncate after this many steps (``make_vec`` passes the registered
         1000); episodes also end after ``episode_length``, whichever comes
-        first, as with the single env under ``gymnasium.make``.
+        first, as with the single env under ``gymnasium.make``. The early-end
+        penalties count the steps left of ``episode_length`` all the same, as the
+        single env's do (its ``TimeLimit`` is hidden from it).
     render_mode : {None, "rgb_array"}, optional
         ``"rgb_array"``: :meth:`render` returns one frame per env;
         ``metadata["render_fps"]`` is ``1 / control_period`` (one frame per step).

@@ -151,6 +151,9 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``TimeLimit`` of 1000 steps. For episodes of more than 1000 steps pass
     ``max_episode_steps=`` to ``gymnasium.make`` too (its ``TimeLimit``
     truncates first otherwise; ``make_vec`` warns).
+    ``steps_left`` in the penalties is the steps left of ``episode_length``, in the
+    single env and the vector env alike: a shorter ``max_episode_steps`` truncates
+    the episode but does not lower the penalties.
 
     ## Info
 
