@@ -40,7 +40,7 @@ from irs_gym.envs.core import YawTrackingCore
 from irs_gym.envs.privileged import PrivilegedObservation
 from irs_gym.envs.yaw_tracking import RENDER_FPS, BicycleYawEnv, YawTrackingEnv, check_action
 from irs_gym.observation import ObservationLayout
-from irs_gym.validation import ParameterError
+from irs_gym.validation import ParameterError, check_positive_int
 
 __all__ = ["BicycleYawVectorEnv", "YawTrackingVectorEnv"]
 
@@ -116,10 +116,7 @@ class YawTrackingVectorEnv(VectorEnv):
             )
         cfg = self.SINGLE_ENV.resolve_config(config, options)
         if max_episode_steps is not None:
-            if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int):
-                raise ParameterError(
-                    f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
-                )
+            max_episode_steps = check_positive_int(max_episode_steps, "max_episode_steps")
             if max_episode_steps < cfg.max_episode_steps:
                 gym.logger.warn(
                     f"max_episode_steps={max_episode_steps} truncates episodes before "

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -171,6 +173,19 @@ def test_actions_of_autoresetting_envs_are_ignored_others_must_be_finite():
 def test_vector_env_warns_when_max_episode_steps_cuts_the_episode_short():
     with pytest.warns(UserWarning, match="truncates episodes before"):
         irs_gym.envs.YawTrackingVectorEnv(num_envs=2, max_episode_steps=10)
+
+
+@pytest.mark.parametrize("steps", [0, -3, 2.5, True, "10"])
+def test_vector_env_rejects_a_bad_max_episode_steps_before_any_warning(steps):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (no "truncates episodes" warning first)
+        with pytest.raises(ValueError, match=r"max_episode_steps must be an integer >= 1"):
+            irs_gym.envs.YawTrackingVectorEnv(num_envs=2, max_episode_steps=steps)
+
+
+def test_vector_env_takes_a_numpy_integer_max_episode_steps():
+    vec = irs_gym.envs.YawTrackingVectorEnv(num_envs=2, max_episode_steps=np.int64(1000))
+    assert vec.core.max_steps == 1000
 
 
 def test_vector_env_rejects_bad_options_and_seeds():
