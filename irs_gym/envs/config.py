@@ -19,6 +19,7 @@ from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
 from irs_gym.dynamics.sensor_arm import SensorArmParams
 from irs_gym.envs.drivers import Driver, LateralPositionDriver
+from irs_gym.envs.privileged import check_factor_bounds
 from irs_gym.envs.randomization import Randomization
 from irs_gym.validation import (
     ParameterError,
@@ -372,6 +373,10 @@ class YawTrackingConfig:
         )
         if not isinstance(self.privileged, bool):
             raise ParameterError(f"privileged must be a bool, got {self.privileged!r}")
+        if self.privileged:
+            check_factor_bounds(
+                self.vehicle, self.plant_vehicle, self.randomize, self.speed_range[1]
+            )
 
     @property
     def substeps(self) -> int:

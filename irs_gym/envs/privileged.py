@@ -47,6 +47,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from irs_gym.envs.randomization import Randomization
+from irs_gym.validation import ParameterError
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
@@ -55,6 +56,7 @@ __all__ = [
     "PRIVILEGED_KEY",
     "PrivilegedObservation",
     "car_from_factors",
+    "check_factor_bounds",
 ]
 
 PRIVILEGED_FIELDS: tuple[str, ...] = (*Randomization.FIELDS, "speed")
@@ -67,9 +69,59 @@ PRIVILEGED_KEY = "privileged"
 """Key of the privileged factors in the ``Dict`` observation."""
 
 FACTOR_BOUND = 100.0
-"""Observation-space bound of every factor [-] (far beyond any randomization)."""
+"""Observation-space bound of every factor [-] (far beyond any randomization).
+
+An env whose configuration could pass it (:func:`check_factor_bounds`) is
+rejected when it is made, so every privileged observation is inside its space.
+"""
 
 _SPEED = len(PRIVILEGED_FIELDS) - 1
+
+
+def check_factor_bounds(
+    vehicle: Vehicle, plant_vehicle: Vehicle, randomize: Randomization, max_speed: float
+) -> None:
+    """Raise unless every factor an env of this configuration observes is within the bound.
+
+    The highest factor of a car field is the ``plant_vehicle``'s factor of
+    ``vehicle`` times the top of its randomization range; the speed's is the
+    highest speed over ``vehicle``'s design speed. Each must be at most
+    :data:`FACTOR_BOUND`, the ``"privileged"`` space's upper bound (factors
+    are positive, so its lower bound 0 holds).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The nominal car (the env's ``vehicle``).
+    plant_vehicle : Vehicle
+        The simulated car before randomization (the env's ``plant_vehicle``).
+    randomize : Randomization
+        The per-episode factor ranges.
+    max_speed : float
+        The highest forward speed of an episode [m/s].
+
+    Raises
+    ------
+    ParameterError
+        Naming the field (or the speed), its highest factor and the bound.
+    """
+    car = Randomization.factors_of(plant_vehicle, vehicle)
+    for name in Randomization.FIELDS:
+        high = car[name] * randomize.factor_range(name)[1]
+        if not high <= FACTOR_BOUND:
+            raise ParameterError(
+                f"privileged=True: the simulated car's {name} can reach {high:.4g} x the "
+                f"nominal vehicle's (plant_vehicle times the top of randomize), beyond the "
+                f"privileged space's bound of {FACTOR_BOUND:g} x; use a plant_vehicle and "
+                f"randomize within {FACTOR_BOUND:g} x of vehicle"
+            )
+    speed = max_speed / float(vehicle.design_speed)
+    if not speed <= FACTOR_BOUND:
+        raise ParameterError(
+            f"privileged=True: the highest speed, {max_speed:g} m/s, is {speed:.4g} x the "
+            f"nominal vehicle's design speed ({float(vehicle.design_speed):g} m/s), beyond the "
+            f"privileged space's bound of {FACTOR_BOUND:g} x"
+        )
 
 
 class PrivilegedObservation:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -9,6 +11,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 
 import irs_gym  # noqa: F401  (registration)
+from irs_gym.catalogue import get_vehicle
 from irs_gym.envs.privileged import PRIVILEGED_FIELDS, car_from_factors
 from irs_gym.envs.randomization import Randomization
 from irs_gym.validation import ParameterError
@@ -29,6 +32,37 @@ def test_default_off_and_option_validated():
     assert env.unwrapped.config.privileged is False
     with pytest.raises(ParameterError, match="privileged must be a bool"):
         gym.make("IRS/YawTracking-v1", privileged=1)
+
+
+def _far_car(mass_factor: float):
+    # The IRS car with its mass scaled (the nominal stays the IRS car).
+    irs2 = get_vehicle("irs2")
+    chassis = dataclasses.replace(irs2.chassis, mass=irs2.chassis.mass * mass_factor)
+    return irs2, dataclasses.replace(irs2, chassis=chassis)
+
+
+def test_a_car_whose_factors_could_leave_the_space_is_rejected_when_made():
+    nominal, heavy = _far_car(60.0)
+    env = gym.make("IRS/YawTracking-v1", privileged=True, plant_vehicle=heavy)  # 60x: inside
+    obs, _ = env.reset(seed=0)
+    assert obs["privileged"][PRIVILEGED_FIELDS.index("mass")] == np.float32(60.0)
+    assert env.observation_space.contains(obs)
+    # 60x times the top of a (0.5, 2.0) range is 120x: beyond the bound of 100x
+    with pytest.raises(ParameterError, match=r"mass can reach 120 x .* bound of 100 x"):
+        gym.make(
+            "IRS/YawTracking-v1",
+            privileged=True,
+            plant_vehicle=heavy,
+            randomize={"mass": (0.5, 2.0)},
+        )
+    with pytest.raises(ParameterError, match=r"mass can reach 150 x"):
+        gym.make("IRS/YawTracking-v1", privileged=True, plant_vehicle=_far_car(150.0)[1])
+    gym.make("IRS/YawTracking-v1", plant_vehicle=_far_car(150.0)[1])  # (no privileged: no bound)
+    slow = dataclasses.replace(nominal, design_speed=0.5)
+    with pytest.raises(ParameterError, match=r"highest speed, 60 m/s, is 120 x .* design speed"):
+        gym.make(
+            "IRS/YawTracking-v1", privileged=True, vehicle=slow, plant_vehicle=slow, speed=60.0
+        )
 
 
 def test_space_and_field_order():
