@@ -424,7 +424,7 @@ def _appendix_blocks(res: _Results) -> list[Block]:
     if cars:
         blocks.append(Block("h2", "The as-built cars"))
         header = list(cars[0])
-        table = [[int(c["seed"])] + [format_number(c[k], 4) for k in header[1:]] for c in cars]
+        table = [[_car_cell(k, c[k]) for k in header] for c in cars]
         blocks += details(
             f"{len(cars)} test cars: each parameter's factor over the nominal value",
             [Block("table", (header, table))],
@@ -443,6 +443,15 @@ def _appendix_blocks(res: _Results) -> list[Block]:
     commit = meta.get("versions", {}).get("git_commit")
     blocks.append(Block("p", f"git commit: `{commit}`"))
     return blocks
+
+
+def _car_cell(column: str, value: Any) -> str:
+    # A cell of the as-built cars table: the condition's name, the seed, or a factor.
+    if column == "seed":
+        return str(int(value))
+    if isinstance(value, str):
+        return value
+    return format_number(float(value), 4)
 
 
 def build_report(

@@ -100,3 +100,16 @@ def test_groups_average_runs_first_then_take_the_interval_across_runs() -> None:
 def test_report_of_a_folder_without_results_raises(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"metrics\.csv"):
         build_report(tmp_path)
+
+
+def test_the_as_built_cars_table_lists_each_car_under_its_own_columns(report: Path) -> None:
+    md = (report / "report.md").read_text()
+    cars = read_csv(report / "cars.csv")
+    assert cars
+    columns = list(cars[0])
+    assert columns[:2] == ["condition", "seed"]
+    header = "| " + " | ".join(columns) + " |"
+    assert header in md
+    for car in cars:
+        row = f"| {car['condition']} | {int(car['seed'])} | "
+        assert row in md, row
