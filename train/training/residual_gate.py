@@ -5,7 +5,8 @@ correction`` to its base controller. After a residual run trains,
 :func:`select_authority` evaluates the run with each gain of
 :data:`AUTHORITIES` on a validation grid: the training distribution (the
 nominal car and as-built cars) at the speeds of the training range, on the
-paper's sine and on the lane change, with cars from
+paper's sine and on the lane change (a run trained on ``IRS/Treadmill-v1``,
+whose policy reads the treadmill's entries: on the lane change only), with cars from
 :data:`~train.evaluation.protocol.VALIDATION_CAR_SEED` on, which no training
 run and no test uses. At each validation speed it keeps the gain with the
 lowest mean NRMSE among those not worse than the base (gain 0) on any of
@@ -102,6 +103,22 @@ def choose_authority(
     return best, candidates
 
 
+def _maneuvers_of(run: Any, grid: ValidationGrid) -> tuple[str, ...]:
+    # The grid's maneuvers the run can be evaluated on: a run that reads the
+    # treadmill's entries only those of IRS/Treadmill-v1 (as irs-eval skips the rest).
+    from train.evaluation.protocol import get_maneuver
+
+    if not run.layout.treadmill:
+        return grid.maneuvers
+    kept = tuple(m for m in grid.maneuvers if get_maneuver(m).env_id == "IRS/Treadmill-v1")
+    if not kept:
+        raise ParameterError(
+            f"the validation grid's maneuvers {list(grid.maneuvers)} have none on "
+            "IRS/Treadmill-v1, the only env this run's policy can be evaluated on"
+        )
+    return kept
+
+
 def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) -> dict[str, Any]:
     """Choose a residual run's authority schedule on the validation grid and record it.
 
@@ -144,7 +161,8 @@ def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) ->
         make=side_by_side,
     )
     runs: dict[tuple[float, float], dict[str, list[float]]] = {}
-    for maneuver in grid.maneuvers:
+    maneuvers = _maneuvers_of(run, grid)
+    for maneuver in maneuvers:
         for condition in grid.conditions:
             cars = grid.cars if get_condition(condition).random_cars else 1
             seeds = [VALIDATION_CAR_SEED + k for _ in AUTHORITIES for k in range(cars)]
@@ -171,7 +189,7 @@ def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) ->
             "speeds": list(grid.speeds),
             "cars": grid.cars,
             "conditions": list(grid.conditions),
-            "maneuvers": list(grid.maneuvers),
+            "maneuvers": list(maneuvers),
             "first_car_seed": VALIDATION_CAR_SEED,
         },
         "candidates": per_speed,

@@ -96,6 +96,25 @@ def test_existing_run_folder_is_not_overwritten(tiny_run: Path) -> None:
         run_training(TrainConfig(timesteps=64, out=str(tiny_run), progress_bar=False))
 
 
+def test_a_treadmill_residual_run_chooses_its_authority_on_the_treadmill_maneuvers(
+    tmp_path: Path,
+) -> None:
+    # Its policy reads the belt's entries, so the YawTracking sine cannot evaluate it.
+    out = tmp_path / "treadmill_residual"
+    run_training(
+        TrainConfig(
+            env_id="IRS/Treadmill-v1", timesteps=128, n_envs=2, env_kwargs=dict(TINY_ENV),
+            hyperparams=TINY_PPO, residual="dac", eval_freq=0, checkpoint_freq=0,
+            out=str(out), progress_bar=False, tensorboard=False,
+        )
+    )  # fmt: skip
+    gate = json.loads((out / AUTHORITY_FILE).read_text())
+    assert gate["grid"]["maneuvers"] == ["lane_change"]
+    assert read_authority(out).speeds == tuple(ValidationGrid().speeds)
+    for candidates in gate["candidates"].values():
+        assert set(candidates["0"]["cells"]) == {"lane_change/nominal", "lane_change/as_built"}
+
+
 def test_residual_run_applies_the_authority_chosen_on_validation_cars(tmp_path: Path) -> None:
     from baselines import make_policy
     from train.training.envs import make_env
