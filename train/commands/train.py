@@ -128,7 +128,9 @@ def build_parser() -> ArgumentParser:
     h.add_argument("--out", help="run folder (default runs/<env>__<algo>__<seed>__<time>)")
     h.add_argument("--runs-dir", default="runs", help="parent of default run folders")
     h.add_argument("--resume", metavar="RUN_DIR", help="continue this run for --timesteps more")
-    h.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    h.add_argument(
+        "--threads", type=int, help="torch threads (default 1; with --resume, the run's)"
+    )
     h.add_argument("--device", default="cpu", help="torch device (default cpu)")
     h.add_argument("--no-progress", action="store_true", help="no progress bar")
     h.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard events")
@@ -180,7 +182,7 @@ def config_from_args(args: Any) -> TrainConfig:
         checkpoint_freq=args.checkpoint_freq,
         out=args.out,
         runs_dir=args.runs_dir,
-        torch_threads=args.threads,
+        torch_threads=1 if args.threads is None else args.threads,
         device=args.device,
         progress_bar=not args.no_progress,
         tensorboard=not args.no_tensorboard,
@@ -188,9 +190,30 @@ def config_from_args(args: Any) -> TrainConfig:
     )
 
 
+RESUME_FLAGS = ("resume", "timesteps", "threads", "no_progress")
+"""The arguments ``--resume`` takes: the rest of the run is as its ``config.yaml`` says."""
+
+
+def _refuse_flags_besides_resume(args: Any) -> None:
+    # --resume continues the run as it was configured: any other setting given is refused.
+    defaults = vars(build_parser().parse_args([]))
+    given = [
+        "--" + name.replace("_", "-")
+        for name, value in vars(args).items()
+        if name not in RESUME_FLAGS and value != defaults[name]
+    ]
+    if given:
+        raise ParameterError(
+            f"--resume continues the run with its own settings (its config.yaml); "
+            f"{', '.join(given)} cannot change them: with --resume give only --timesteps, "
+            "--threads and --no-progress"
+        )
+
+
 def _main(argv: Sequence[str] | None) -> int:
     args = parse_args(argv)
     if args.resume:
+        _refuse_flags_besides_resume(args)
         resume_training(
             args.resume,
             args.timesteps,

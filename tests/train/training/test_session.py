@@ -192,3 +192,18 @@ def test_every_algorithm_trains_and_loads(algo: str, tmp_path: Path) -> None:
     assert [r["policy"] for r in result.rows] == [algo]  # the one nominal car
     assert all(np.isfinite(r["nrmse"]) for r in result.rows)
     assert yaml.safe_load((out / "config.yaml").read_text())["irs_train"]["algo"] == algo
+
+
+def test_resume_refuses_settings_it_would_ignore(tiny_run: Path, capsys) -> None:
+    from train.commands.train import main
+
+    sessions = len(read_run_config(tiny_run)["sessions"])
+    argv = ["--resume", str(tiny_run), "--timesteps", "64", "--algo", "sac", "--n-envs", "8",
+            "--history", "4", "--out", "elsewhere", "--no-progress"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    for flag in ("--algo", "--n-envs", "--history", "--out"):
+        assert flag in err
+    assert "--timesteps" not in err.split("cannot change them")[0]
+    assert len(read_run_config(tiny_run)["sessions"]) == sessions  # the run untouched
