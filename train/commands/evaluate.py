@@ -22,7 +22,7 @@ import sys
 from collections.abc import Sequence
 
 import baselines
-from irs_gym.validation import check_positive_int
+from irs_gym.validation import ParameterError, check_positive_int
 from train.common.cli import ArgumentParser, float_list, run_cli, status
 from train.evaluation.grid import EvalSettings, evaluate_grid
 from train.evaluation.policies import resolve_policies
@@ -105,6 +105,12 @@ def _main(argv: Sequence[str] | None) -> int:
     )
     sources = resolve_policies(args.policies, device=args.device)
     result = evaluate_grid(sources, settings, progress=not args.no_progress)
+    for what in result.skipped:
+        print(f"irs-eval: skipped {what}", file=sys.stderr, flush=True)
+    if not result.rows:
+        raise ParameterError(
+            "nothing to evaluate: every cell was skipped (" + "; ".join(result.skipped) + ")"
+        )
     out = write_results(result, args.out)
     status(f"irs-eval: {len(result.rows)} episodes in {result.wall_s:.1f} s; wrote {out}/")
     if args.report:

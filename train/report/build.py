@@ -182,6 +182,13 @@ def _intro_blocks(res: _Results, title: str) -> list[Block]:
     budget = _budget_sentence(res.bench, res.meta)
     if budget:
         blocks.append(Block("p", budget))
+    skipped = res.meta.get("skipped") or []
+    if skipped:
+        blocks.append(
+            Block(
+                "p", "Not evaluated: " + "; ".join(skipped) + ". The tables leave these cells out."
+            )
+        )
     return blocks
 
 

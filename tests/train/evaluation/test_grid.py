@@ -164,7 +164,7 @@ def test_unknown_policy_maneuver_and_condition_raise(tmp_path: Path) -> None:
         EvalSettings(conditions=("worn",))
 
 
-def test_a_treadmill_trained_run_skips_the_other_envs(tmp_path: Path) -> None:
+def test_a_treadmill_trained_run_skips_the_other_envs(tmp_path: Path, capsys) -> None:
     from tests.train.conftest import TINY_PPO
     from train.training.config import TrainConfig
     from train.training.session import run_training
@@ -185,3 +185,20 @@ def test_a_treadmill_trained_run_skips_the_other_envs(tmp_path: Path) -> None:
     assert {r["maneuver"] for r in result.rows} == {"lane_change"}
     assert result.frequency == []
     assert len(result.skipped) == 2
+    # irs-eval says so on stderr and in the report; with nothing left to evaluate it fails.
+    from train.commands.evaluate import main
+
+    args = ["--policies", f"tres={out}", "--speeds", "3.0", "--conditions", "nominal",
+            "--no-frequency", "--no-progress", "--trace-speeds"]  # fmt: skip
+    assert main([*args, "--maneuvers", "sine", "lane_change", "--report",
+                 "--out", str(tmp_path / "some")]) == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert (
+        "irs-eval: skipped tres: maneuver sine (its observation has the treadmill entries)" in err
+    )
+    report = (tmp_path / "some" / "report.md").read_text()
+    assert "Not evaluated: tres: maneuver sine" in report
+    assert main([*args, "--maneuvers", "sine", "--out", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert "nothing to evaluate: every cell was skipped" in err.splitlines()[-1]
+    assert not (tmp_path / "none").exists()
