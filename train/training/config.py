@@ -12,7 +12,7 @@ from train.training.algos import algo_class
 from train.training.envs import check_env_id
 from train.training.vec_env import VEC_KINDS
 
-__all__ = ["EVAL_SEED_OFFSET", "TrainConfig", "check_device"]
+__all__ = ["EVAL_SEED_OFFSET", "TrainConfig", "available_device", "check_device"]
 
 EVAL_SEED_OFFSET = 1_000_003
 """The evaluation env's seed is the training seed plus this."""
@@ -166,4 +166,40 @@ def check_device(device: str, name: str = "device") -> str:
         raise ParameterError(
             f"{name} {device!r} is not a torch device (e.g. cpu, cuda, cuda:0, auto)"
         ) from None
+    return device
+
+
+def available_device(device: str, name: str = "device") -> str:
+    """Return the torch device to load onto: ``device`` checked, ``"auto"`` resolved as SB3 does.
+
+    Parameters
+    ----------
+    device : str
+        As :func:`check_device` takes it.
+    name : str, optional
+        Used in the message.
+
+    Returns
+    -------
+    str
+        ``device``, or for ``"auto"`` SB3's choice (``"cuda"`` if there is one, else ``"cpu"``).
+
+    Raises
+    ------
+    ParameterError
+        For a name torch does not know, or a CUDA device on a machine without
+        CUDA (SB3 would load onto the CPU instead, without a word).
+    """
+    import torch
+
+    check_device(device, name)
+    if device == "auto":
+        from stable_baselines3.common.utils import get_device
+
+        return str(get_device("auto"))
+    if torch.device(device).type == "cuda" and not torch.cuda.is_available():
+        raise ParameterError(
+            f"{name} {device!r}: this machine has no CUDA device torch can use "
+            "(torch.cuda.is_available() is False); use cpu or auto"
+        )
     return device

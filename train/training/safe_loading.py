@@ -324,13 +324,16 @@ def load_safe_model(
     ------
     ParameterError
         One line naming the file that is missing, unreadable or does not
-        fit (an unknown algorithm or policy, weights of another shape).
+        fit (an unknown algorithm or policy, weights of another shape), or
+        the device (:func:`~train.training.config.available_device`).
     """
     import torch
 
     from train.training.algos import POLICIES, algo_class
     from train.training.algos import policy_class as resolve_policy
+    from train.training.config import available_device
 
+    device = available_device(device)
     run_dir = Path(run_dir)
     meta_path = run_dir / POLICY_META_FILE
     if not meta_path.is_file():

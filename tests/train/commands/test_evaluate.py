@@ -64,3 +64,17 @@ def test_a_damaged_run_file_is_one_line_naming_it(
     assert f"'{run / name}'" in err
     assert needle in err
     assert "Traceback" not in err
+
+
+def test_a_device_torch_cannot_use_is_named_not_blamed_on_the_weights(capsys) -> None:
+    import torch
+
+    argv = ["--policies", "pretrained:ppo_s0", "--speeds", "3.0", "--maneuvers", "sine",
+            "--conditions", "nominal", "--no-frequency", "--no-progress"]  # fmt: skip
+    assert main([*argv, "--device", "foo"]) == 2
+    assert "'foo' is not a torch device" in capsys.readouterr().err
+    if not torch.cuda.is_available():
+        assert main([*argv, "--device", "cuda"]) == 2
+        err = capsys.readouterr().err
+        assert "'cuda': this machine has no CUDA device" in err
+        assert "weights" not in err
