@@ -139,7 +139,10 @@ class PolicyContext:
         ----------
         env : object
             Anything with ``config`` (a ``YawTrackingConfig``) and
-            ``observation_layout``, directly or on ``env.unwrapped``; or a
+            ``observation_layout``, directly or on ``env.unwrapped``; a vector
+            env whose ``get_attr`` reads them off its envs (Gymnasium's
+            ``SyncVectorEnv``/``AsyncVectorEnv``, SB3's ``DummyVecEnv``/
+            ``SubprocVecEnv``), all of one configuration; or a
             :class:`PolicyContext` (returned as is).
 
         Returns
@@ -153,20 +156,48 @@ class PolicyContext:
             config = getattr(candidate, "config", None)
             layout = getattr(candidate, "observation_layout", None)
             if config is not None and layout is not None:
-                low, high = config.speed_range
-                return cls(
-                    vehicle=config.vehicle,
-                    speed=float(low) if low == high else (float(low), float(high)),
-                    control_period=config.control_period,
-                    reference=config.reference,
-                    chain=config.chain,
-                    layout=layout,
-                    privileged=bool(getattr(config, "privileged", False)),
-                )
+                return cls._of(config, layout)
+        found = cls._of_sub_envs(env)
+        if found is not None:
+            return found
         raise ParameterError(
             f"cannot build a policy for {env!r}: it needs `config` and `observation_layout` "
-            "(an IRS env, its vector env, a wrapper around one, or a PolicyContext)"
+            "(an IRS env, a vector env of IRS envs, a wrapper around one, or a PolicyContext)"
         )
+
+    @classmethod
+    def _of(cls, config: Any, layout: ObservationLayout) -> PolicyContext:
+        low, high = config.speed_range
+        return cls(
+            vehicle=config.vehicle,
+            speed=float(low) if low == high else (float(low), float(high)),
+            control_period=config.control_period,
+            reference=config.reference,
+            chain=config.chain,
+            layout=layout,
+            privileged=bool(getattr(config, "privileged", False)),
+        )
+
+    @classmethod
+    def _of_sub_envs(cls, env: object) -> PolicyContext | None:
+        # A vector env of single IRS envs (Gymnasium's Sync/AsyncVectorEnv, SB3's
+        # DummyVecEnv/SubprocVecEnv and their wrappers): read through get_attr;
+        # every sub-env must have the same configuration.
+        get_attr = getattr(env, "get_attr", None)
+        if not callable(get_attr):
+            return None
+        try:
+            configs, layouts = list(get_attr("config")), list(get_attr("observation_layout"))
+        except AttributeError:
+            return None
+        if not configs or any(c is None for c in configs):
+            return None
+        if any(c != configs[0] for c in configs) or any(x != layouts[0] for x in layouts):
+            raise ParameterError(
+                f"cannot build one policy for {env!r}: its {len(configs)} envs have different "
+                "configurations (make it of envs with the same options)"
+            )
+        return cls._of(configs[0], layouts[0])
 
 
 class Policy(ABC):

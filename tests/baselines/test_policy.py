@@ -200,6 +200,40 @@ def test_context_from_wrapped_env_and_by_hand_agree():
         )
 
 
+@pytest.mark.parametrize("kind", ["sync", "async", "sb3_dummy"])
+def test_a_vector_env_of_single_envs_gives_the_context_of_its_envs(kind):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def one():
+        return gym.make("IRS/YawTracking-v1", speed=3.5, history=4)
+
+    if kind == "sync":
+        venv = gym.make_vec(
+            "IRS/YawTracking-v1", 2, vectorization_mode="sync", speed=3.5, history=4
+        )
+    elif kind == "async":
+        venv = gym.vector.AsyncVectorEnv([one, one])
+    else:
+        venv = DummyVecEnv([one, one])
+    native = gym.make_vec(
+        "IRS/YawTracking-v1", 2, vectorization_mode="vector_entry_point", speed=3.5, history=4
+    )
+    try:
+        assert PolicyContext.from_env(venv) == PolicyContext.from_env(native)
+        dac = baselines.make_policy("dac", venv)
+        obs = native.reset(seed=0)[0]
+        np.testing.assert_array_equal(
+            dac.predict(obs)[0], baselines.make_policy("dac", native).predict(obs)[0]
+        )
+    finally:
+        venv.close()
+    mixed = gym.vector.SyncVectorEnv(
+        [one, lambda: gym.make("IRS/YawTracking-v1", speed=3.5, history=4, yaw_rate_noise=0.01)]
+    )
+    with pytest.raises(ParameterError, match="its 2 envs have different configurations"):
+        PolicyContext.from_env(mixed)
+
+
 def test_policies_read_the_history_layout():
     # With an observation history the rear history is longer; the policies read by name.
     env = make_env(history=4, **DRIVER)

@@ -40,6 +40,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 import irs_gym
+from baselines.policy import PolicyContext
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from train.evaluation.actor import deterministic_actor
@@ -250,8 +251,9 @@ class LoadedRun:
         Parameters
         ----------
         env : gymnasium.Env or vector env
-            An IRS env (its ``observation_layout`` decides which entries the
-            model reads).
+            An IRS env, or a vector env of them, as
+            :meth:`baselines.policy.PolicyContext.from_env` takes it (its
+            ``observation_layout`` decides which entries the model reads).
         authority : float or AuthoritySchedule, optional
             A residual run's gain on its correction (one, or by speed:
             :class:`~train.training.authority.AuthoritySchedule`); default the
@@ -263,7 +265,7 @@ class LoadedRun:
         LearnedPolicy or ResidualPolicy
             The policy.
         """
-        layout = getattr(env, "observation_layout", None) or env.unwrapped.observation_layout
+        layout = PolicyContext.from_env(env).layout
         index = observation_index(layout, self.layout)
         policy: Any = LearnedPolicy(
             self.model,

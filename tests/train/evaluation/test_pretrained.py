@@ -143,3 +143,21 @@ def test_a_shipped_run_gives_its_published_metrics_row_to_the_digit(
         rows = metric_rows(path, name if path != docs else label)
         published = [{**r, "policy": name} for r in rows if cell(r) in {cell(g) for g in got}]
         assert published == got, path
+
+
+def test_a_shipped_run_acts_on_gymnasiums_and_sb3s_vector_envs_as_on_the_native_one() -> None:
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    run = load_run("pretrained:ppo_s0")
+    options = {"speed": 3.5, "driver": "sine", **run.policy_env_kwargs}
+    native = gym.make_vec("IRS/YawTracking-v1", 2, vectorization_mode="vector_entry_point",
+                          **options)  # fmt: skip
+    obs, _ = native.reset(seed=0)
+    expected, _ = run.policy_for(native).predict(obs, deterministic=True)
+    sync = gym.make_vec("IRS/YawTracking-v1", 2, vectorization_mode="sync", **options)
+    dummy = DummyVecEnv([lambda: gym.make("IRS/YawTracking-v1", **options)] * 2)
+    for venv in (sync, dummy):
+        action, _ = run.policy_for(venv).predict(obs, deterministic=True)
+        np.testing.assert_array_equal(action, expected)
