@@ -254,12 +254,22 @@ def _verdict(runs: Runs, iqms: dict) -> list[str]:
         bounds = sorted((iqms[(c, k)].value, c) for c in runs.oracles if (c, k) in iqms)
         if len(ranked) >= 2:
             (v1, c1), (v2, c2) = ranked[0], ranked[1]
-            sep = iqms[(c1, k)].separates_from(iqms[(c2, k)])
+            first, second = iqms[(c1, k)], iqms[(c2, k)]
             ratio = v2 / v1 if v1 > 0 else math.inf
+            if first.low == first.high and second.low == second.high:
+                # (one run per maneuver and speed each: the stratified bootstrap has nothing to
+                # resample, so the intervals are points and their separation means nothing)
+                tail = (
+                    "both have one run per maneuver and speed, so their intervals have no width "
+                    "and measure no spread: the ranking holds on this grid only."
+                )
+            elif first.separates_from(second):
+                tail = "their intervals separate."
+            else:
+                tail = "their intervals overlap: the ranking of the two is not resolved."
             lines.append(
                 f"`{k}`: best `{c1}` (IQM {_pct(v1)} %), then `{c2}` ({_pct(v2)} %, "
-                f"{ratio:.2f}x higher); their intervals "
-                + ("separate." if sep else "overlap: the ranking of the two is not resolved.")
+                f"{ratio:.2f}x higher); {tail}"
             )
         learned = set(runs.learned)
         best_classical = next((c for _, c in ranked if c not in learned), None)

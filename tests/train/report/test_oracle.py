@@ -83,6 +83,18 @@ def test_without_an_oracle_the_verdict_has_no_gap_sentence():
     assert "oracle" not in md
 
 
+def test_the_verdict_claims_no_separation_of_intervals_without_width():
+    # One run per maneuver and speed (one seed, one training seed): the intervals are points.
+    rows = [r for r in _rows() if r["seed"] == 0 and r["kind"] != "oracle"]
+    md = to_markdown(benchmark_blocks(rows, {}))
+    assert "intervals separate" not in md
+    assert md.count("both have one run per maneuver and speed") == 2  # nominal, as_built
+    # With runs to resample, the intervals have width and are compared.
+    md = to_markdown(benchmark_blocks([r for r in _rows() if r["kind"] != "oracle"], {}))
+    assert "one run per maneuver and speed" not in md
+    assert "their intervals separate." in md
+
+
 def test_profiles_draw_the_oracle(tmp_path: Path):
     path = tmp_path / "profiles.png"
     assert figure_profiles(_rows(), {}, ["ppo"], path, ["dac_oracle"])
