@@ -240,7 +240,7 @@ def _distill(args: Any) -> None:
         teacher=args.teacher,
         out=args.out,
         seed=args.seed,
-        torch_threads=args.threads,
+        torch_threads=1 if args.threads is None else args.threads,
         progress_bar=not args.no_progress,
         **{k: v for k, v in given.items() if v is not None},
     )
