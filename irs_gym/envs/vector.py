@@ -206,7 +206,12 @@ class YawTrackingVectorEnv(VectorEnv):
             super().reset(seed=int(seed))
             seeds = [int(seed) + i for i in range(n)]
         else:
-            seeds = list(seed)
+            try:
+                seeds = list(seed)
+            except TypeError:
+                raise ParameterError(
+                    f"seed must be an int, None or {n} seeds (ints or None), got {seed!r}"
+                ) from None
             if len(seeds) != n:
                 raise ParameterError(f"seed must be an int, None or {n} seeds, got {seed!r}")
         core = self.core

@@ -196,6 +196,8 @@ def test_vector_env_rejects_bad_options_and_seeds():
     vec = irs_gym.envs.YawTrackingVectorEnv(num_envs=2)
     with pytest.raises(ValueError, match="2 seeds"):
         vec.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match=r"seed must be an int, None or 2 seeds .*got 1\.0"):
+        vec.reset(seed=1.0)
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
