@@ -103,8 +103,11 @@ def _whole_steps(value: float, step: float, name: str, step_name: str) -> int:
     ratio = value / step
     steps = round(ratio)
     if steps < 1 or not math.isclose(ratio, steps, rel_tol=_STEP_TOLERANCE, abs_tol=1e-9):
+        near = steps >= 1 and math.isclose(ratio, steps, rel_tol=1e-6)
+        hint = " (float32's rounding of a whole number? pass a Python float)" if near else ""
         raise ParameterError(
-            f"{name} must be a whole number (>= 1) of {step_name}s ({step:g} s), got {value!r} s"
+            f"{name} must be a whole number (>= 1) of {step_name}s ({step:g} s), got "
+            f"{value!r} s{hint}"
         )
     return int(steps)
 
