@@ -19,6 +19,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from irs_gym.validation import ParameterError
 from train.bench.config import (
     FULL_TRAIN_SEEDS,
     QUICK_TRAIN_SEEDS,
@@ -89,6 +90,16 @@ def config_from_args(args: Any, command: str) -> BenchConfig:
 
     for algo in args.algos or ():
         algo_class(algo)
+    if not args.full:
+        # (the quick benchmark always runs on the local pool: say so rather than ignore them)
+        given = [flag for flag, value, default in (
+            ("--address", args.address, None), ("--backend", args.backend, "auto"),
+        ) if value != default]  # fmt: skip
+        if given:
+            raise ParameterError(
+                f"{' and '.join(given)} choose where --full runs its cells; the quick "
+                "benchmark always runs on a local pool of --jobs processes"
+            )
     changes: dict[str, Any] = {
         "workers": args.jobs,
         "backend": args.backend,

@@ -97,6 +97,15 @@ def test_cli_full_keeps_three_seeds_or_more() -> None:
     }
 
 
+@pytest.mark.parametrize("flags", [["--address", "auto"], ["--backend", "ray"]])
+def test_the_quick_benchmark_refuses_the_flags_of_where_full_runs(flags) -> None:
+    args = build_parser().parse_args(flags)
+    with pytest.raises(ParameterError, match=rf"{flags[0]} choose where --full runs its cells"):
+        config_from_args(args, "irs-bench")
+    config = config_from_args(build_parser().parse_args(["--full", *flags]), "irs-bench --full")
+    assert getattr(config, flags[0].lstrip("-")) == flags[1]
+
+
 def test_quick_preset_is_short_budget_with_one_adaptive_contender() -> None:
     config = quick_config()
     assert Counter(j.group for j in config.jobs) == {
