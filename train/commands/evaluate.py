@@ -47,7 +47,8 @@ def build_parser() -> ArgumentParser:
     )  # fmt: skip
     p.add_argument(
         "--speeds", nargs="+", metavar="U",
-        help="speeds [m/s] (default 2.0 to 4.5 in 0.25 steps)",
+        help="speeds [m/s] (default 2.0 to 4.5 in 0.25 steps; a condition with speeds of its "
+        "own, such as as_built_ood at 1.5 and 5.0 m/s, runs at those)",
     )  # fmt: skip
     p.add_argument(
         "--maneuvers", nargs="+", default=list(DEFAULT_MANEUVERS),
