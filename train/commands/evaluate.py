@@ -48,7 +48,13 @@ def build_parser() -> ArgumentParser:
     p.add_argument(
         "--speeds", nargs="+", metavar="U",
         help="speeds [m/s] (default 2.0 to 4.5 in 0.25 steps; a condition with speeds of its "
-        "own, such as as_built_ood at 1.5 and 5.0 m/s, runs at those)",
+        "own runs at those: "
+        + ", ".join(
+            f"{c.name} at {' and '.join(f'{u:g}' for u in c.speeds)} m/s"
+            for c in CONDITIONS.values()
+            if c.speeds is not None
+        )
+        + ")",
     )  # fmt: skip
     p.add_argument(
         "--maneuvers", nargs="+", default=list(DEFAULT_MANEUVERS),
