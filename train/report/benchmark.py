@@ -207,7 +207,7 @@ def _mean_table(runs: Runs, means: dict) -> list[Block]:
 def _seed_table(runs: Runs) -> list[Block]:
     if not runs.learned:
         return []
-    header = ["run", "algorithm"] + [f"{k} IQM [95 % CI]" for k in runs.conditions]
+    header = ["run", "controller"] + [f"{k} IQM [95 % CI]" for k in runs.conditions]
     rows = []
     for c in runs.learned:
         for label in runs.labels_of(c):
