@@ -316,6 +316,16 @@ class YawTrackingVectorEnv(VectorEnv):
             self._renderer = Renderer(self.core, human=False)
         return tuple(self._renderer.draw(i) for i in range(self.num_envs))
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the env's state for ``copy.deepcopy``, without its renderer.
+
+        A copy draws its own frames (a renderer of its own core, at its next
+        ``render``): matplotlib's figure is not copied.
+        """
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     def close_extras(self, **kwargs: Any) -> None:
         """Release the renderer."""
         if self._renderer is not None:

@@ -447,6 +447,16 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         frame = self._renderer.draw(0)
         return frame if self.render_mode == "rgb_array" else None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the env's state for ``copy.deepcopy``, without its renderer.
+
+        A copy draws its own frames (a renderer of its own core, at its next
+        ``render``): matplotlib's figure is not copied.
+        """
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     def close(self) -> None:
         """Close the render window, if any."""
         if self._renderer is not None:

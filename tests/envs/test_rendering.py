@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import sys
 import types
 from typing import ClassVar
@@ -309,3 +310,29 @@ def test_human_mode_plays_in_simulated_real_time(monkeypatch):
     assert wall < 5.0  # (a loose bound: the machine may be busy)
     env.close()
     plt.close("all")
+
+
+@pytest.mark.parametrize("env_id", ["IRS/YawTracking-v1", "IRS/Treadmill-v1"])
+def test_an_env_that_rendered_deep_copies_and_the_copy_draws_its_own_frames(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(1, np.float32))
+    frame = env.render()
+    twin = copy.deepcopy(env)
+    np.testing.assert_array_equal(twin.render(), frame)
+    twin.step(np.ones(1, np.float32))
+    env.step(np.ones(1, np.float32))
+    np.testing.assert_array_equal(twin.render(), env.render())
+    assert twin.unwrapped._renderer is not env.unwrapped._renderer
+
+
+def test_a_vector_env_that_rendered_deep_copies():
+    venv = gym.make_vec(
+        "IRS/YawTracking-v1", 2, vectorization_mode="vector_entry_point", render_mode="rgb_array"
+    )
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 1), np.float32))
+    frames = venv.render()
+    for mine, theirs in zip(copy.deepcopy(venv).render(), frames, strict=True):
+        np.testing.assert_array_equal(mine, theirs)
