@@ -27,12 +27,14 @@ cache), when the object that calls them is built.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numba
 
-__all__ = ["bind", "jit"]
+__all__ = ["BindsKernels", "bind", "jit"]
 
 
 def jit(
@@ -94,8 +96,63 @@ def bind(kernel: Any, *args: Any) -> Callable[..., Any]:
     callable
         The compiled function for those types.
     """
-    signature = tuple(numba.typeof(arg) for arg in args)
+    return _entry_point(kernel, tuple(numba.typeof(arg) for arg in args))
+
+
+def _entry_point(kernel: Any, signature: tuple[Any, ...]) -> Callable[..., Any]:
+    # The compiled entry point of kernel for the numba types, recorded for pickling.
     overload = kernel.overloads.get(signature)
-    if overload is not None:
-        return overload.entry_point
-    return kernel.compile(signature)
+    entry = overload.entry_point if overload is not None else kernel.compile(signature)
+    _BOUND.setdefault(id(entry), (entry, kernel, signature))
+    return entry
+
+
+_BOUND: dict[int, tuple[Callable[..., Any], Any, tuple[Any, ...]]] = {}
+"""Every entry point :func:`bind` returned, by ``id``: itself, its kernel, its signature.
+
+(The entry point is held here, so its ``id`` is never reused; numba's
+dispatcher holds it for the process's life anyway.)
+"""
+
+
+@dataclass(frozen=True)
+class _Rebind:
+    # An entry point in a pickle: its kernel by name and its numba signature.
+    module: str
+    qualname: str
+    signature: tuple[Any, ...]
+
+    def entry_point(self) -> Callable[..., Any]:
+        kernel: Any = importlib.import_module(self.module)
+        for part in self.qualname.split("."):
+            kernel = getattr(kernel, part)
+        return _entry_point(kernel, self.signature)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> _Rebind:
+        return self  # (immutable; numba's types are not copied)
+
+
+class BindsKernels:
+    """A mixin for objects that keep :func:`bind`'s entry points: they pickle and copy.
+
+    numba's entry points cannot be pickled. In the state of ``pickle`` and
+    ``copy.deepcopy`` each attribute that holds one is replaced by its
+    kernel's name and signature, and bound again (from numba's disk cache, or
+    compiled) when the object is rebuilt, in this process or another.
+    """
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the attributes, entry points as their kernels' names and signatures."""
+        state = self.__dict__.copy()
+        for name, value in state.items():
+            bound = _BOUND.get(id(value))
+            if bound is not None and bound[0] is value:
+                func = bound[1].py_func
+                state[name] = _Rebind(func.__module__, func.__qualname__, bound[2])
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Set the attributes, binding the entry points again."""
+        self.__dict__.update(
+            {k: v.entry_point() if isinstance(v, _Rebind) else v for k, v in state.items()}
+        )

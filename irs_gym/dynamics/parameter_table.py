@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irs_gym.dynamics.compiled import BindsKernels
 from irs_gym.dynamics.layout import replace
 from irs_gym.vehicles import Vehicle
 
@@ -126,7 +127,7 @@ def _cached_rows(
     return np.array([_CACHE[k] for k in keys])
 
 
-class BatchedModel:
+class BatchedModel(BindsKernels):
     """The skeleton the batched simulators share: per-env vehicles and speeds, rows, arrays.
 
     :class:`~irs_gym.dynamics.plant.Plant` and

@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import random_stream
-from irs_gym.dynamics.compiled import bind
+from irs_gym.dynamics.compiled import BindsKernels, bind
 from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.random_stream import Streams
 from irs_gym.dynamics.reference import ReferenceModel
@@ -111,7 +111,7 @@ def build_stages(config: YawTrackingConfig, n_envs: int) -> Stages:
     return stages
 
 
-class YawTrackingCore:
+class YawTrackingCore(BindsKernels):
     """Batched simulation, observation and reward of ``n_envs`` yaw-tracking episodes.
 
     Parameters

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.dynamics import sensor_arm
+from irs_gym.dynamics.compiled import BindsKernels
 from irs_gym.dynamics.layout import PLANT_STATE
 from irs_gym.dynamics.plant import Plant
 from irs_gym.dynamics.random_stream import Streams
@@ -96,7 +97,7 @@ class CoreView(Protocol):
         """Set the forward speed of the coming period [m/s]."""
 
 
-class Stage:
+class Stage(BindsKernels):
     """What every stage has: its info entries, the columns they got, its reset.
 
     Attributes
