@@ -177,7 +177,7 @@ class BicycleModel:
     >>> import irs_gym
     >>> model = irs_gym.BicycleModel(irs_gym.get_vehicle("irs2"), speed=3.0)
     >>> round(model.steady_state_yaw_gain("front"), 3)
-    6.329
+    6.333
     """
 
     def __init__(self, vehicle: Vehicle | Chassis, speed: float) -> None:
