@@ -39,9 +39,9 @@ def build_parser() -> ArgumentParser:
     """Build the ``irs-bench`` argument parser."""
     p = ArgumentParser(
         prog="irs-bench",
-        description="Train PPO and a residual PPO on the DAC (3 seeds each), evaluate them beside "
-        "every scripted controller on nominal, as-built and held-out cars, write report.md and "
-        "report.html (quick: a few minutes on 2 cores).",
+        description="Train PPO, a residual PPO on the DAC and PPO with an asymmetric critic (3 "
+        "seeds each), evaluate them beside every scripted controller on nominal, as-built and "
+        "held-out cars, write report.md and report.html (quick: a few minutes on 2 cores).",
     )
     p.add_argument(
         "--out", help="output folder (default irs_bench_output/; --full: irs_bench_output/full/)"
