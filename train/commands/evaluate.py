@@ -22,8 +22,15 @@ import sys
 from collections.abc import Sequence
 
 import baselines
-from irs_gym.validation import ParameterError, check_positive_int
-from train.common.cli import ArgumentParser, float_list, run_cli, status
+from irs_gym.validation import ParameterError
+from train.common.cli import (
+    MAX_THREADS,
+    ArgumentParser,
+    check_count,
+    float_list,
+    run_cli,
+    status,
+)
 from train.evaluation.grid import EvalSettings, evaluate_grid
 from train.evaluation.policies import resolve_policies
 from train.evaluation.protocol import CONDITIONS, DEFAULT_MANEUVERS, MANEUVERS, TEST_CAR_SEED
@@ -92,7 +99,7 @@ def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     import torch
 
-    torch.set_num_threads(check_positive_int(args.threads, "--threads"))
+    torch.set_num_threads(check_count(args.threads, "--threads", high=MAX_THREADS))
     speeds: dict[str, tuple[float, ...]] = {}  # the ones given (else EvalSettings' defaults)
     for key, flag in (
         ("speeds", "--speeds"),

@@ -16,8 +16,14 @@ import sys
 from collections.abc import Sequence
 
 from irs_gym.dynamics.tires import TIRE_MODELS
-from irs_gym.validation import check_positive_int
-from train.common.cli import ArgumentParser, float_list, run_cli, status
+from train.common.cli import (
+    MAX_THREADS,
+    ArgumentParser,
+    check_count,
+    float_list,
+    run_cli,
+    status,
+)
 from train.evaluation.policies import resolve_policies
 from train.evaluation.scale_transfer import (
     ScaleTransferSettings,
@@ -69,7 +75,7 @@ def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     import torch
 
-    torch.set_num_threads(check_positive_int(args.threads, "--threads"))
+    torch.set_num_threads(check_count(args.threads, "--threads", high=MAX_THREADS))
     amplitudes = float_list(args.amplitudes, "--amplitudes")
     settings = ScaleTransferSettings(
         target=args.target,

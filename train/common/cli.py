@@ -25,6 +25,7 @@ from train.common.signals import Terminated, terminate_as_interrupt
 
 __all__ = [
     "MAX_ENVS",
+    "MAX_THREADS",
     "ArgumentParser",
     "check_count",
     "command_line",
@@ -36,6 +37,10 @@ __all__ = [
 MAX_ENVS = 65_536
 """Most envs one vector env may hold (``--n-envs``, ``--eval-episodes``, and the
 evaluation cars of a cell, which run side by side): 65,536 envs take a few GiB."""
+
+MAX_THREADS = 1024
+"""Most torch threads a process may ask for (``--threads``; far more than cores, torch's
+thread pools fail in odd places: 100,000 broke SB3's import with a ``SystemError``)."""
 
 
 def check_count(value: Any, name: str, high: int = MAX_ENVS, low: int = 1) -> int:

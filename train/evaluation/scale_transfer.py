@@ -54,10 +54,9 @@ from irs_gym.validation import (
     ParameterError,
     check_choice,
     check_positive,
-    check_positive_int,
 )
 from irs_gym.vehicles import Vehicle
-from train.common.cli import status
+from train.common.cli import check_count, status
 from train.common.files import write_json
 from train.common.versions import versions
 from train.evaluation.protocol import get_condition, get_maneuver
@@ -233,7 +232,7 @@ class ScaleTransferSettings:
             values = getattr(self, name)
             if len(set(values)) != len(values):
                 raise ParameterError(f"{name} has repeated entries: {list(values)}")
-        check_positive_int(self.seeds, "seeds")
+        check_count(self.seeds, "seeds")  # (a cell's cars run side by side)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"seed must be an int >= 0, got {self.seed!r}")
         check_choice(self.tire_model, "tire_model", TIRE_MODELS)

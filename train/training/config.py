@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from irs_gym.validation import ParameterError, check_choice, check_positive, check_positive_int
+from train.common.cli import MAX_THREADS, check_count
 from train.evaluation.protocol import TRAINING_SEED_LIMIT, get_maneuver
 from train.training.algos import algo_class
 from train.training.envs import check_env_id
@@ -108,7 +109,7 @@ class TrainConfig:
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ParameterError(f"{name} must be an int >= 0 [env steps], got {value!r}")
         check_positive_int(self.eval_episodes, "eval_episodes")
-        check_positive_int(self.torch_threads, "torch_threads")
+        check_count(self.torch_threads, "torch_threads", high=MAX_THREADS)
         seed = self.seed
         is_int = isinstance(seed, int) and not isinstance(seed, bool)
         if not is_int or not 0 <= seed < TRAINING_SEED_LIMIT:

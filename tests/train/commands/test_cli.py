@@ -36,6 +36,14 @@ def test_help_works(main, capsys: pytest.CaptureFixture[str]) -> None:
         (evaluate.main, [], "required: --policies"),
         (bench.main, ["--algos", "dqn"], "unknown algo"),
         (bench.main, ["--baselines", "pid", "--out", "{tmp}"], "neither a baseline"),
+        (train.main, ["--threads", "100000", "--out", "{tmp}"], "must be an int in [1, 1024]"),
+        (evaluate.main, ["--policies", "dac", "--threads", "100000"], "--threads must be an int"),
+        (scale_transfer.main, ["--policies", "dac", "--threads", "0"], "--threads must be an int"),
+        (
+            scale_transfer.main,
+            ["--policies", "dac", "--seeds", "100000000"],
+            "seeds must be an int in [1, 65536]",
+        ),
     ],
 )
 def test_bad_argument_exits_2_with_one_line(
