@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from irs_gym.dynamics.tires import TIRE_MODELS
+from irs_gym.validation import ParameterError
 from train.common.cli import (
     MAX_THREADS,
     ArgumentParser,
@@ -91,6 +92,12 @@ def _main(argv: Sequence[str] | None) -> int:
     )
     sources = resolve_policies(args.policies)
     result = evaluate_scale_transfer(sources, settings, progress=not args.no_progress)
+    for what in result.skipped:
+        print(f"irs-scale-transfer: skipped {what}", file=sys.stderr, flush=True)
+    if not result.rows:
+        raise ParameterError(
+            "nothing to evaluate: every policy was skipped (" + "; ".join(result.skipped) + ")"
+        )
     path = write_scale_transfer(result, args.out)
     print(markdown_table(*twin_table(result.twins)) + "\n")
     print(markdown_table(*summary_table(result.summary)) + "\n")
