@@ -50,9 +50,11 @@ from irs_gym.analysis.similitude import PI_GROUPS, friction_group, pi_groups
 from irs_gym.analysis.similitude_study import nonlinear_similitude_study
 from irs_gym.catalogue import get_vehicle
 from irs_gym.dynamics.tires import TIRE_MODELS
+from irs_gym.envs.config import MAX_SPEED
 from irs_gym.validation import (
     ParameterError,
     check_choice,
+    check_in_range,
     check_positive,
 )
 from irs_gym.vehicles import Vehicle
@@ -151,9 +153,16 @@ def twin_vehicles(
         ``design_speed``.
     """
     speed = target.design_speed if highway_speed is None else highway_speed
-    speed = check_positive(speed, "highway_speed", "m/s")
+    speed = check_in_range(speed, "highway_speed", 0.0, MAX_SPEED, "m/s", low_inclusive=False)
     c = target.chassis
     froude = friction_matched_speed(scale, scale_speed, c.wheelbase, c.friction_coefficient)
+    if not froude <= MAX_SPEED:
+        top = scale_speed * MAX_SPEED / froude
+        raise ParameterError(
+            f"speed {scale_speed:g} m/s of the IRS car puts its friction-matched twin "
+            f"({target.name}) at {froude:.4g} m/s, beyond the envs' {MAX_SPEED:g} m/s: use a "
+            f"speed of at most {top:.4g} m/s"
+        )
     return {
         "pi_twin": pi_matched_vehicle(
             scale, scale_speed, target, speed, name=f"{scale.name}_as_{target.name}_pi"

@@ -44,6 +44,16 @@ def test_help_works(main, capsys: pytest.CaptureFixture[str]) -> None:
             ["--policies", "dac", "--seeds", "100000000"],
             "seeds must be an int in [1, 65536]",
         ),
+        (
+            scale_transfer.main,
+            ["--policies", "dac", "--speed", "50", "--no-progress", "--out", "{tmp}"],
+            "speed 50 m/s of the IRS car puts its friction-matched twin",
+        ),
+        (
+            scale_transfer.main,
+            ["--policies", "dac", "--highway-speed", "1e9", "--no-progress", "--out", "{tmp}"],
+            "highway_speed must be in (0, 100]",
+        ),
     ],
 )
 def test_bad_argument_exits_2_with_one_line(
