@@ -125,6 +125,8 @@ class EvalSettings:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"seed must be an int >= 0, got {self.seed!r}")
         check_positive(self.frequency_amplitude, "frequency_amplitude", "V")
+        if not isinstance(self.frequency, bool):
+            raise ParameterError(f"frequency must be a bool, got {self.frequency!r}")
         for name in ("maneuvers", "conditions", "speeds"):
             values = getattr(self, name)
             if len(set(values)) != len(values):

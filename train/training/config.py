@@ -109,6 +109,11 @@ class TrainConfig:
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ParameterError(f"{name} must be an int >= 0 [env steps], got {value!r}")
         check_positive_int(self.eval_episodes, "eval_episodes")
+        for name in ("progress_bar", "tensorboard"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"{name} must be a bool, got {getattr(self, name)!r}")
+        if isinstance(self.verbose, bool) or not isinstance(self.verbose, int) or self.verbose < 0:
+            raise ParameterError(f"verbose must be an int >= 0 (SB3's), got {self.verbose!r}")
         check_count(self.torch_threads, "torch_threads", high=MAX_THREADS)
         seed = self.seed
         is_int = isinstance(seed, int) and not isinstance(seed, bool)

@@ -30,6 +30,8 @@ BAD_SPECS = [
     (small_spec(evaluation={"speeds": [1e9], "maneuvers": ["step"], "conditions": ["nominal"]}),
      "evaluation.speeds: 1e+09 m/s"),
     (small_spec(evaluation={"seeds": 10**12}), "seeds must be an int in [1, 65536]"),
+    (small_spec(evaluation={"frequency": "false"}), "frequency must be a bool, got 'false'"),
+    (small_spec(train={"verbose": "abc"}), "verbose must be an int >= 0"),
     (small_spec(resources={"train": {"num_cpus": float("nan")}}), "num_cpus must be a number"),
     (small_spec(resources={"train": {"num_cpus": float("inf")}}), "num_cpus must be a number"),
 ]  # fmt: skip
