@@ -116,13 +116,17 @@ def _spec_from_args(args: Any) -> SweepSpec:
     )
 
 
-def _dry_run(spec: SweepSpec, out: Path, print_: Callable[[str], None]) -> None:
+def _dry_run(
+    spec: SweepSpec, out: Path, print_: Callable[[str], None], force: bool = False
+) -> None:
+    # Each cell as a run would see it: --force runs the finished ones again.
     store = SweepStore(out)
     cells = expand_cells(spec)
     width = max(len(c.id) for c in cells)
     print_(f"{'cell':<{width}}  kind   cpus  gpus  state     needs")
     for c in cells:
-        state = "finished" if store.is_finished(c.id, c.fingerprint) else "to run"
+        done = not force and store.is_finished(c.id, c.fingerprint)
+        state = "finished" if done else "to run"
         print_(
             f"{c.id:<{width}}  {c.kind:<5}  {c.resources.num_cpus:>4g}  "
             f"{c.resources.num_gpus:>4g}  {state:<8}  {' '.join(c.depends)}"
@@ -139,7 +143,7 @@ def _main(argv: Sequence[str] | None) -> int:
     spec = _spec_from_args(args)
     out = Path(args.out) if args.out else DEFAULT_OUT_DIR / spec.name
     if args.dry_run:
-        _dry_run(spec, out, print)
+        _dry_run(spec, out, print, force=args.force)
         return 0
     if args.report_only:
         store = SweepStore(out)

@@ -125,7 +125,9 @@ def test_local_sweep_records_every_cell_once_and_reports_the_seed_groups(tmp_pat
     assert {r["device"] for r in rows} == {"cpu"}
 
 
-def test_rerun_runs_nothing_and_changed_grid_reruns_only_evaluations(tmp_path: Path) -> None:
+def test_rerun_runs_nothing_and_changed_grid_reruns_only_evaluations(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     spec = tiny_spec(algos=("a2c",), seeds=(0,))
     out = tmp_path / "out"
     assert run_sweep(spec, out, backend="local", report=False, verbose=False).complete
@@ -149,6 +151,13 @@ def test_rerun_runs_nothing_and_changed_grid_reruns_only_evaluations(tmp_path: P
     assert main([str(path), "--out", str(out), "--report-only"]) == 0
     assert records(out) == after
     assert "a2c/speed_rand" in (out / "report.md").read_text()
+    # --dry-run lists each cell as a run would see it: finished, or to run with --force.
+    capsys.readouterr()
+    for flags, state in (([], "finished"), (["--force"], "to run")):
+        assert main([str(path), "--out", str(out), "--dry-run", *flags]) == 0
+        cells_listed = capsys.readouterr().out.splitlines()[1:-1]
+        assert cells_listed
+        assert all(f"  {state}" in ln for ln in cells_listed), cells_listed
 
 
 def test_failing_cell_is_retried_then_recorded_without_stopping_the_others(
