@@ -27,6 +27,8 @@ failed, 2 for a bad argument or spec (one line, before any cell runs).
 
 from __future__ import annotations
 
+import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -136,6 +138,21 @@ def _dry_run(
     print_(f"{len(cells)} cells ({n_train} training, {n_eval} evaluation) -> {store.root}/")
 
 
+def _last_run(root: Path) -> tuple[str, float]:
+    # The backend and wall time the folder's last run recorded in bench.json, which a
+    # report of its records (--report-only) keeps: it runs nothing itself.
+    try:
+        sweep = json.loads((root / "bench.json").read_text())
+    except (OSError, ValueError):
+        return "", math.nan
+    if not isinstance(sweep, dict):
+        return "", math.nan
+    backend = (sweep.get("sweep") or {}).get("backend", "")
+    total = (sweep.get("timings_s") or {}).get("total_s", math.nan)
+    number = isinstance(total, int | float) and not isinstance(total, bool)
+    return (backend if isinstance(backend, str) else ""), (float(total) if number else math.nan)
+
+
 def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     command = command_line("irs-sweep", argv)
@@ -150,8 +167,12 @@ def _main(argv: Sequence[str] | None) -> int:
         if not (store.root / CELLS_DIR).is_dir():  # a report makes no folder, no lock
             raise ParameterError(f"--report-only: {str(store.root)!r} holds no sweep")
         cells = expand_cells(spec)
+        last = _last_run(store.root)
         with store.lock():
-            report = write_sweep_report(spec, cells, store, {}, command=command)
+            report = write_sweep_report(
+                spec, cells, store, {}, command=command, backend=last[0], wall_s=last[1],
+                cells_without_results=False,
+            )  # fmt: skip
         if report is None:
             raise ParameterError(f"{str(store.root)!r} holds no finished evaluation of this sweep")
         status(f"irs-sweep: report: {report}")

@@ -59,17 +59,33 @@ def cell_rows(
     -------
     list of dict
         A cell is ``ok`` or ``failed`` when its record says so with its current
-        fingerprint, ``blocked`` when this invocation skipped it, else ``pending``.
+        fingerprint; ``blocked`` when this invocation skipped it, or its record
+        says it was skipped and a cell it needs still failed (as a report of
+        the records alone, ``--report-only``, sees it); else ``pending``.
     """
+    records = {cell.id: store.read_record(cell.id) or {} for cell in cells}
+    fingerprints = {cell.id: cell.fingerprint for cell in cells}
+
+    def failed(cell_id: str) -> bool:
+        record = records.get(cell_id, {})
+        current = record.get("fingerprint") == fingerprints.get(cell_id)
+        return current and record.get("status") == "failed"
+
     rows = []
     for cell in cells:
-        record = store.read_record(cell.id) or {}
+        record = records[cell.id]
         current = record.get("fingerprint") == cell.fingerprint
         state = status_.get(cell.id)
         if current and record.get("status") == "ok":
             state = "ok"
         elif state != "blocked":
-            state = "failed" if current and record.get("status") == "failed" else "pending"
+            skipped = current and record.get("status") == "skipped"
+            if failed(cell.id):
+                state = "failed"
+            elif skipped and any(failed(d) for d in cell.depends):
+                state = "blocked"
+            else:
+                state = "pending"
         rows.append(
             {
                 "cell": cell.id,
@@ -190,6 +206,7 @@ def write_sweep_report(
     command: str = "irs-sweep",
     backend: str = "",
     wall_s: float = math.nan,
+    cells_without_results: bool = True,
 ) -> Path | None:
     """Write ``cells.csv``, the ``irs-eval`` tables, ``bench.json`` and the report.
 
@@ -211,6 +228,10 @@ def write_sweep_report(
         Where the cells ran, for the report.
     wall_s : float, optional
         Wall time of the invocation [s].
+    cells_without_results : bool, optional
+        Write ``cells.csv`` even when no evaluation has finished (a run's
+        account of its cells); False writes nothing then (``--report-only``
+        leaves the folder as it was).
 
     Returns
     -------
@@ -222,10 +243,12 @@ def write_sweep_report(
     from train.report.build import build_report
 
     rows = cell_rows(cells, store, status_)
-    write_cells_csv(store.root / "cells.csv", rows)
     result, training, groups = _collect(cells, store)
     if result is None or not result.rows:
+        if cells_without_results:
+            write_cells_csv(store.root / "cells.csv", rows)
         return None
+    write_cells_csv(store.root / "cells.csv", rows)
     write_results(result, store.root)
     failed = [r["cell"] for r in rows if r["status"] == "failed"]
     blocked = [r["cell"] for r in rows if r["status"] == "blocked"]

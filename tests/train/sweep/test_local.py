@@ -269,3 +269,28 @@ def test_killed_sweep_restarts_without_running_any_cell_twice(tmp_path: Path) ->
             assert final[cell]["invocation"] == second[0]["invocation"]
     assert not any((out / "runs" / ".partial").iterdir())
     assert SweepStore(out).read_record("train-ppo-speed_rand-s1")["status"] == "ok"
+
+
+def test_report_only_keeps_what_the_run_recorded_and_a_failed_one_changes_nothing(
+    tmp_path: Path,
+) -> None:
+    from train.commands.sweep import main
+
+    spec = tiny_spec(algos=("broken",), seeds=(0,))
+    path, out = tmp_path / "spec.yml", tmp_path / "out"
+    path.write_text(yaml.safe_dump(spec))
+    assert main([str(path), "--out", str(out), "--backend", "local", "--no-progress"]) == 1
+    before_cells = (out / "cells.csv").read_text()
+    before = json.loads((out / "bench.json").read_text())
+    assert before["sweep"]["blocked"] == ["eval-broken-speed_rand-s0"]
+    assert main([str(path), "--out", str(out), "--report-only"]) == 0
+    assert (out / "cells.csv").read_text() == before_cells  # blocked, with its reason
+    after = json.loads((out / "bench.json").read_text())
+    for key in ("blocked", "pending", "backend"):
+        assert after["sweep"][key] == before["sweep"][key], key
+    assert after["timings_s"] == before["timings_s"]
+    # A report of another grid, with no finished evaluation: exit 2, the folder as it was.
+    spec["evaluation"]["speeds"] = [3.5]
+    path.write_text(yaml.safe_dump(spec))
+    assert main([str(path), "--out", str(out), "--report-only"]) == 2
+    assert (out / "cells.csv").read_text() == before_cells
