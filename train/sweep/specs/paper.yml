@@ -3,7 +3,7 @@
 # Cells (see train/sweep/cells.py):
 #   training   algorithms x training_conditions x seeds = 6 x 3 x 3 = 54 irs-train runs
 #   evaluation one batch per trained run (after its training cell) and one per baseline:
-#              the whole grid below for that controller = 54 + 12 = 66 batches
+#              the whole grid below for that controller = 54 + 13 = 67 batches
 # The report gives each algorithm/condition as the mean over its 3 training seeds
 # with a 95 % t-interval, beside the scripted baselines.
 #
