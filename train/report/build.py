@@ -205,7 +205,10 @@ def _budget_sentence(bench: dict[str, Any], meta: dict[str, Any]) -> str:
     total = bench.get("timings_s", {}).get("total_s")
     if bench.get("mode") == "sweep" and total:
         machine = meta.get("versions", {}).get("platform", "an unrecorded machine")
-        return f"Wall time of this invocation: {total / 3600:.2f} h, on {machine}."
+        return (
+            f"Wall time of the sweep (its training and evaluation cells): {total / 3600:.2f} h, "
+            f"on {machine}."
+        )
     return ""
 
 
