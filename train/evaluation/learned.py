@@ -40,7 +40,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 import irs_gym
-from baselines.policy import PolicyContext
+from baselines.policy import PolicyContext, check_observation
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from train.evaluation.actor import deterministic_actor
@@ -130,6 +130,12 @@ class LearnedPolicy:
         None: all, in order.
     recurrent : bool
         The model keeps a hidden state (RecurrentPPO).
+    layout : ObservationLayout, optional
+        The env's observation layout: each observation is checked against it
+        (:func:`baselines.policy.check_observation`: shape, real and finite
+        numbers), as a scripted controller checks its own. None: not checked.
+    name : str, optional
+        The policy, for those errors.
     """
 
     def __init__(
@@ -138,11 +144,15 @@ class LearnedPolicy:
         normalizer: Any,
         index: NDArray[np.intp] | None = None,
         recurrent: bool = False,
+        layout: ObservationLayout | None = None,
+        name: str = "learned policy",
     ) -> None:
         self.model = model
         self.normalizer = normalizer
         self.index = index
         self.recurrent = recurrent
+        self.layout = layout
+        self.name = name
         # An asymmetric-critic model (train.training.asymmetric) observes a Dict; its
         # actor reads only "observation", so it runs on the documented observation.
         self.privileged = isinstance(model.observation_space, spaces.Dict)
@@ -167,6 +177,8 @@ class LearnedPolicy:
         deterministic: bool = True,
     ) -> tuple[NDArray[np.float32], Any]:
         """Return normalized rear action(s) for raw env observation(s); see the module docs."""
+        if self.layout is not None:
+            observation = check_observation(observation, self.layout, self.name)
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
         batch = obs[None] if single else obs
@@ -272,6 +284,8 @@ class LoadedRun:
             self.normalizer,
             None if np.array_equal(index, np.arange(layout.size)) else index,
             recurrent=self.algo in RECURRENT_ALGOS,
+            layout=layout,
+            name=f"run {self.run_dir.name}",
         )
         if self.residual:
             from train.training.authority import AuthoritySchedule, read_authority

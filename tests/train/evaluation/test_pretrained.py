@@ -161,3 +161,22 @@ def test_a_shipped_run_acts_on_gymnasiums_and_sb3s_vector_envs_as_on_the_native_
     for venv in (sync, dummy):
         action, _ = run.policy_for(venv).predict(obs, deterministic=True)
         np.testing.assert_array_equal(action, expected)
+
+
+def test_a_shipped_runs_policy_checks_its_observations_as_a_scripted_one_does() -> None:
+    import gymnasium as gym
+    import numpy as np
+
+    run = load_run("pretrained:ppo_s0")
+    env = gym.make("IRS/YawTracking-v1", **run.policy_env_kwargs)
+    obs, _ = env.reset(seed=0)
+    policy = run.policy_for(env)
+    bad = obs.copy()
+    bad[3] = np.nan
+    with pytest.raises(ParameterError, match=r"run ppo_s0: observation must be finite, got nan"):
+        policy.predict(bad)
+    for wrong in (obs[None, None], obs[:-1], None, "obs"):
+        with pytest.raises(ParameterError, match="run ppo_s0: observation must"):
+            policy.predict(wrong)
+    action, _ = policy.predict(obs.astype(np.float64))
+    np.testing.assert_array_equal(action, policy.predict(obs)[0])
