@@ -59,7 +59,13 @@ from irs_gym.dynamics.actuator import delay_steps, pade_delay
 from irs_gym.dynamics.chain import plant_transfer_function
 from irs_gym.dynamics.reference import ReferenceConfig, reference_transfer_function
 from irs_gym.dynamics.zoh import lift
-from irs_gym.validation import ParameterError, check_nonnegative, check_positive, check_positive_int
+from irs_gym.validation import (
+    ParameterError,
+    check_in_range,
+    check_nonnegative,
+    check_positive,
+    check_positive_int,
+)
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
@@ -356,7 +362,12 @@ def _observer_polynomial(
     if observer_poles is not None and observer_bandwidth is not None:
         raise ParameterError("give observer_poles or observer_bandwidth, not both")
     if observer_poles is not None:
-        poles = np.atleast_1d(np.asarray(observer_poles, dtype=complex))
+        try:
+            poles = np.atleast_1d(np.asarray(observer_poles, dtype=complex))
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"observer_poles must be a 1-D array of finite roots, got {observer_poles!r}"
+            ) from None
         if poles.ndim != 1 or not np.all(np.isfinite(poles)):
             raise ParameterError(f"observer_poles must be a 1-D array of finite roots, got {poles}")
         try:
@@ -412,11 +423,12 @@ def design_from_model(
         [rad/s]. Default :data:`DEFAULT_OBSERVER_BANDWIDTH`.
     min_damping : float, optional
         Rear-path zeros with a lower damping ratio (and all unstable ones)
-        are kept in ``B-`` [-].
+        are kept in ``B-`` [-], in [0, 1].
     pade_order : int, optional
         Pade order of the delay in the design.
     common_factor_rtol : float, optional
-        Relative root distance below which ``A`` and ``B`` count as sharing a factor.
+        Relative root distance below which ``A`` and ``B`` count as sharing a
+        factor [-], in [0, 1].
     plant_step : float, optional
         The env's plant simulation step [s] (for the exact sampled models).
 
@@ -443,6 +455,8 @@ def design_from_model(
     h = check_positive(control_period, "control_period", "s")
     plant_step = check_positive(plant_step, "plant_step", "s")
     pade_order = check_positive_int(pade_order, "pade_order")
+    min_damping = check_in_range(min_damping, "min_damping", 0.0, 1.0, "-")
+    common_factor_rtol = check_in_range(common_factor_rtol, "common_factor_rtol", 0.0, 1.0, "-")
     delay = check_nonnegative(model.delay, "model.delay", "s")
     substeps = round(h / plant_step)
     if substeps < 1 or not math.isclose(substeps * plant_step, h, rel_tol=1e-9, abs_tol=1e-12):

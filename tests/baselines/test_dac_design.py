@@ -24,6 +24,7 @@ from baselines.errors import (
 from baselines.polynomial import degree
 from irs_gym.dynamics import plant_transfer_function
 from irs_gym.dynamics.reference import reference_transfer_function
+from irs_gym.validation import ParameterError
 
 IRS2 = irs_gym.get_vehicle("irs2")
 W = np.array([0.0, 0.3, 3.14, 12.0, 40.0, 120.0])  # [rad/s]
@@ -173,6 +174,21 @@ def test_rear_servo_pole_on_the_bicycle_zero_is_a_common_factor():
 def test_too_few_observer_poles_is_non_causal():
     with pytest.raises(CausalityError, match="deg A0"):
         design_dac(IRS2, 3.0, 0.01, observer_poles=[-20.0, -20.0])
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "match"),
+    [
+        ("min_damping", math.nan, r"min_damping must be in \[0, 1\]"),
+        ("min_damping", "0.5", "min_damping must be a real number"),
+        ("common_factor_rtol", -1.0, r"common_factor_rtol must be in \[0, 1\]"),
+        ("common_factor_rtol", None, "common_factor_rtol must be a real number"),
+        ("observer_poles", "abc", "observer_poles must be a 1-D array of finite roots"),
+    ],
+)
+def test_bad_design_options_are_named(option, value, match):
+    with pytest.raises(ParameterError, match=match):
+        design_dac(IRS2, 3.0, 0.01, **{option: value})
 
 
 def test_unstable_observer_is_refused():
