@@ -88,7 +88,13 @@ from baselines.estimation import (
     rls_update,
     state_variable_filter,
 )
-from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
+from baselines.inputs import design_speed_of
+from baselines.policy import (
+    Policy,
+    PolicyContext,
+    PolicyState,
+    register_policy,
+)
 from irs_gym.validation import ParameterError, check_in_range, check_positive
 
 __all__ = ["MODES", "AdaptiveDACPolicy", "make_adaptive_dac"]
@@ -455,7 +461,7 @@ def make_adaptive_dac(
             f"({6 * initial_covariance})"
         )
     vehicle = context.vehicle
-    speed = vehicle.design_speed if design_speed is None else design_speed
+    speed = design_speed_of(vehicle, design_speed)
     start = (
         speed if initial_speed is None else check_positive(initial_speed, "initial_speed", "m/s")
     )

@@ -63,8 +63,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from baselines.dac import design_for_context
 from baselines.dac_design import DACDesign
+from baselines.inputs import design_speed_of
 from baselines.p_tuning import tune_p_gain
-from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
+from baselines.policy import (
+    Policy,
+    PolicyContext,
+    PolicyState,
+    register_policy,
+)
 from irs_gym.dynamics.bicycle import BicycleModel
 from irs_gym.envs.config import MAX_SPEED
 from irs_gym.validation import ParameterError, check_finite, check_nonnegative, check_positive
@@ -421,7 +427,7 @@ def make_p(
         If the rule's DAC design has (almost) no DC feedback (``|S(0)/R(0)
         G_r(0)| < 1e-3``): then the paper's rule gives no P gain; pass ``gain``.
     """
-    speed = context.vehicle.design_speed if design_speed is None else design_speed
+    speed = design_speed_of(context.vehicle, design_speed)
     design = design_for_context(
         context, speed, observer_poles=observer_poles, observer_bandwidth=observer_bandwidth
     )
@@ -460,7 +466,7 @@ def make_p_tuned(
     ProportionalPolicy
         The policy; ``policy.tuning`` holds ``(gain, nrmse, stability limit)``.
     """
-    speed = context.vehicle.design_speed if design_speed is None else design_speed
+    speed = design_speed_of(context.vehicle, design_speed)
     gain, score, limit = tune_p_gain(context, speed, gain_margin)
     design = design_for_context(context, speed)
     policy = ProportionalPolicy(context, gain, math.copysign(1.0, design.rear_dc_gain))

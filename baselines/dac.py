@@ -41,7 +41,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from baselines.dac_design import DACDesign, design_dac
 from baselines.discrete_lti import DiscreteLTI
-from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
+from baselines.inputs import design_speed_of
+from baselines.policy import (
+    Policy,
+    PolicyContext,
+    PolicyState,
+    register_policy,
+)
 from irs_gym.validation import ParameterError, check_choice, check_positive
 
 __all__ = [
@@ -309,7 +315,7 @@ def _dac_factory(
         pade_order: int = 1,
         common_factor_rtol: float = 1e-3,
     ) -> DACPolicy:
-        speed = context.vehicle.design_speed if design_speed is None else design_speed
+        speed = design_speed_of(context.vehicle, design_speed)
         design = design_for_context(
             context,
             speed,

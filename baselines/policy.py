@@ -38,10 +38,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baselines.inputs import check_observation
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
 from irs_gym.observation import ObservationLayout
-from irs_gym.validation import ParameterError, check_no_unknown_keys, check_positive
+from irs_gym.validation import (
+    ParameterError,
+    check_no_unknown_keys,
+    check_positive,
+)
 from irs_gym.vehicles import Vehicle
 
 __all__ = [
@@ -50,7 +55,6 @@ __all__ = [
     "Policy",
     "PolicyContext",
     "PolicyState",
-    "check_observation",
     "list_policies",
     "make_policy",
     "policy_kind",
@@ -199,68 +203,6 @@ class PolicyContext:
                 "configurations (make it of envs with the same options)"
             )
         return cls._of(configs[0], layouts[0])
-
-
-def check_observation(
-    observation: ArrayLike, layout: ObservationLayout, name: str
-) -> NDArray[np.float64]:
-    """Validate one observation or a batch of an env of ``layout``; return it as float64.
-
-    The one observation check of the controllers, scripted and learned
-    (:meth:`Policy.check_observation`, ``LoadedRun.policy_for``'s policies).
-
-    Parameters
-    ----------
-    observation : array_like, shape (layout.size,) or (n_envs, layout.size)
-        Env observation(s): real numbers.
-    layout : ObservationLayout
-        The env's observation layout (its size, and the entries' names for the message).
-    name : str
-        The controller, for the message.
-
-    Returns
-    -------
-    ndarray of float64
-        The observation(s), same shape.
-
-    Raises
-    ------
-    ParameterError
-        If it is not an array of real numbers (a dict, a string, ``None``,
-        objects, complex numbers), has the wrong shape, or holds a NaN or
-        an infinity (the message names the first such entry).
-    """
-    size = layout.size
-    expected = f"shape ({size},) or (n_envs, {size})"
-    if observation is None or isinstance(observation, dict | str | bytes):
-        raise ParameterError(
-            f"{name}: observation must be an array of real numbers of {expected}, "
-            f"got {type(observation).__name__}"
-        )
-    try:
-        raw = np.asarray(observation)
-    except (TypeError, ValueError) as err:
-        raise ParameterError(
-            f"{name}: observation must be an array of real numbers of {expected} ({err})"
-        ) from None
-    if raw.dtype.kind not in "iuf":
-        raise ParameterError(
-            f"{name}: observation must hold real numbers (int or float), got dtype {raw.dtype}"
-        )
-    if raw.ndim not in (1, 2) or raw.shape[-1] != size or raw.size == 0:
-        raise ParameterError(f"{name}: observation must have {expected}, got {raw.shape}")
-    obs = raw.astype(np.float64)
-    bad = ~np.isfinite(obs)
-    if bad.any():
-        index = tuple(int(i) for i in np.argwhere(bad)[0])
-        column = index[-1]
-        entry = next(k for k, sl in layout.slices.items() if sl.start <= column < sl.stop)
-        where = f"env {index[0]}, " if obs.ndim == 2 else ""
-        raise ParameterError(
-            f"{name}: observation must be finite, got {obs[index]} at {where}index "
-            f"{column} ({entry!r})"
-        )
-    return obs
 
 
 class Policy(ABC):

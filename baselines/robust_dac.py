@@ -35,7 +35,13 @@ import functools
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.policy import Policy, PolicyContext, PolicyState, register_policy
+from baselines.inputs import design_speed_of
+from baselines.policy import (
+    Policy,
+    PolicyContext,
+    PolicyState,
+    register_policy,
+)
 from baselines.robust_design import DEFAULT_BANDWIDTH, RobustDesign, RobustWeights, robust_design
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
@@ -108,7 +114,7 @@ def make_robust_dac(
     RobustDACPolicy
         The policy.
     """
-    speed = context.vehicle.design_speed if design_speed is None else design_speed
+    speed = design_speed_of(context.vehicle, design_speed)
     design = _cached_design(
         context.vehicle,
         speed,

@@ -242,3 +242,13 @@ def test_policies_read_the_history_layout():
         obs, _ = env.reset(seed=0)
         action, _ = policy.predict(obs)
         assert np.isfinite(action).all()
+
+
+@pytest.mark.parametrize(
+    "name", ["p", "p_tuned", "dac", "dac_inverse", "robust_dac", "adaptive_dac"]
+)
+@pytest.mark.parametrize("speed", [float("nan"), -1.0, 500.0, 1e300, [3.0], "3"])
+def test_a_bad_design_speed_is_named_with_its_range(name, speed):
+    env = make_env()
+    with pytest.raises(ParameterError, match=r"design_speed must be (in \(0, 100\]|a real number)"):
+        baselines.make_policy(name, env, design_speed=speed)

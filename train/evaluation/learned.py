@@ -40,7 +40,8 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 import irs_gym
-from baselines.policy import PolicyContext, check_observation
+from baselines.inputs import check_observation
+from baselines.policy import PolicyContext
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError
 from train.evaluation.actor import deterministic_actor
