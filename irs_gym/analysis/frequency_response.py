@@ -36,6 +36,7 @@ from irs_gym.validation import (
     check_nonnegative,
     check_positive,
     check_positive_int,
+    check_size,
 )
 from irs_gym.vehicles import Vehicle
 
@@ -375,7 +376,7 @@ def empirical_frequency_response(
     method : {"welch", "fft"}, optional
         The estimator. Default ``"welch"``.
     segment_length : int, optional
-        Welch segment length in samples. Default: ``n // 4``.
+        Welch segment length in samples, in [1, n]. Default: ``n // 4``.
     hold_correction : bool, optional
         Divide out the zero-order hold and the one-sample output shift.
 
@@ -389,11 +390,17 @@ def empirical_frequency_response(
     y = np.asarray(output, dtype=float).ravel()
     if u.shape != y.shape or u.size < 16:
         raise ParameterError("command and output must be 1-D of one length >= 16")
+    for name, values in (("command", u), ("output", y)):
+        if not np.isfinite(values).all():
+            first = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise ParameterError(f"{name} must be finite, got {values[first]} at sample {first}")
     T = check_positive(sample_time, "sample_time", "s")
     check_choice(method, "method", ("welch", "fft"))
     coh = None
     if method == "welch":
-        nper = u.size // 4 if segment_length is None else check_positive_int(segment_length, "nper")
+        nper = u.size // 4
+        if segment_length is not None:
+            nper = check_size(segment_length, "segment_length", u.size, unit="samples")
         f, p_uy = scipy.signal.csd(u, y, fs=1.0 / T, nperseg=nper)
         _, p_uu = scipy.signal.welch(u, fs=1.0 / T, nperseg=nper)
         _, coh = scipy.signal.coherence(u, y, fs=1.0 / T, nperseg=nper)

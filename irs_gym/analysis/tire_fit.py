@@ -17,9 +17,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from irs_gym.validation import (
     ParameterError,
-    check_in_range,
     check_positive,
     check_positive_int,
+    check_size,
 )
 
 __all__ = ["CorneringStiffnessFit", "fit_cornering_stiffness"]
@@ -141,7 +141,7 @@ def fit_cornering_stiffness(
     if not (np.all(np.isfinite(alpha)) and np.all(np.isfinite(force)) and np.all(load > 0)):
         raise ParameterError("slip_angle and lateral_force must be finite, normal_load > 0 [N]")
     window = check_positive(max_slip, "max_slip", "rad")
-    deg = int(check_in_range(degree, "degree", 1, 5, "-"))
+    deg = check_size(degree, "degree", 5)
     loads = np.unique(load)
     stiffness, offset = [], []
     for fz in loads:

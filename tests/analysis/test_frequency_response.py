@@ -131,3 +131,18 @@ def test_check_frequencies_accepts_a_scalar_and_rejects_nonpositive_values():
         check_frequencies([1.0, 0.0])
     with pytest.raises(ParameterError, match="frequencies"):
         check_frequencies([[1.0, 2.0]])
+
+
+def test_the_empirical_response_refuses_a_non_finite_record_and_names_the_segment_length():
+    u = np.sin(np.arange(256) * 0.3)
+    y = 0.5 * u
+    bad = u.copy()
+    bad[10] = np.nan
+    for method in ("welch", "fft"):
+        with pytest.raises(ParameterError, match="command must be finite, got nan at sample 10"):
+            empirical_frequency_response(bad, y, 0.01, method=method)
+    with pytest.raises(ParameterError, match="output must be finite"):
+        empirical_frequency_response(u, np.where(np.arange(256) == 3, np.inf, y), 0.01)
+    for length in (0, 10_000, 2.5):
+        with pytest.raises(ParameterError, match="segment_length must be an int"):
+            empirical_frequency_response(u, y, 0.01, segment_length=length)

@@ -67,3 +67,10 @@ def test_cornering_stiffness_needs_enough_points_near_zero_slip():
     alpha = np.radians([-10.0, -5.0, 5.0, 10.0, 0.5])
     with pytest.raises(ParameterError, match="needs at least"):
         fit_cornering_stiffness(alpha, 100 * alpha, np.full(5, 10.0))
+
+
+@pytest.mark.parametrize("degree", [2.5, 0, 6, "3"])
+def test_a_bad_degree_is_refused_not_truncated(degree):
+    a, f, z, _, _ = _rig_data(noise=0.0)
+    with pytest.raises(ParameterError, match="degree must be an int"):
+        fit_cornering_stiffness(a, f, z, degree=degree)
