@@ -54,7 +54,7 @@ def check_observation(
     """Validate one observation or a batch of an env of ``layout``; return it as float64.
 
     The one observation check of the controllers, scripted and learned
-    (:meth:`Policy.check_observation`, ``LoadedRun.policy_for``'s policies).
+    (:meth:`baselines.policy.Policy.check_observation`, ``LoadedRun.policy_for``'s policies).
 
     Parameters
     ----------
