@@ -18,7 +18,7 @@ from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_in_range
 from irs_gym.vehicles import Vehicle
 
-__all__ = ["check_observation", "design_speed_of"]
+__all__ = ["check_observation", "design_speed_of", "speed_or_range"]
 
 
 def design_speed_of(vehicle: Vehicle, design_speed: Any = None) -> float:
@@ -46,6 +46,40 @@ def design_speed_of(vehicle: Vehicle, design_speed: Any = None) -> float:
     if design_speed is None:
         return float(vehicle.design_speed)
     return check_in_range(design_speed, "design_speed", 0.0, MAX_SPEED, "m/s", low_inclusive=False)
+
+
+def speed_or_range(speed: Any) -> float | tuple[float, float]:
+    """Return an env's speed, or the ``(low, high)`` range it is drawn from, checked [m/s].
+
+    Parameters
+    ----------
+    speed : float or (float, float)
+        In (0, 100] m/s (:data:`~irs_gym.envs.config.MAX_SPEED`), ``low <= high``.
+
+    Returns
+    -------
+    float or tuple of float
+        The speed, or the range.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``speed`` and its range.
+    """
+
+    def one(value: Any, name: str) -> float:
+        return check_in_range(value, name, 0.0, MAX_SPEED, "m/s", low_inclusive=False)
+
+    if isinstance(speed, tuple | list):
+        if len(speed) != 2:
+            raise ParameterError(
+                f"speed must be a speed or a (low, high) range [m/s], got {speed!r}"
+            )
+        low, high = one(speed[0], "speed[0]"), one(speed[1], "speed[1]")
+        if low > high:
+            raise ParameterError(f"speed range must have low <= high [m/s], got {speed!r}")
+        return (low, high)
+    return one(speed, "speed")
 
 
 def check_observation(

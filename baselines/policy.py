@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baselines.inputs import check_observation
+from baselines.inputs import check_observation, speed_or_range
 from irs_gym.dynamics.chain import ChainConfig
 from irs_gym.dynamics.reference import ReferenceConfig
 from irs_gym.observation import ObservationLayout
@@ -82,7 +82,8 @@ class PolicyContext:
     vehicle : Vehicle
         The nominal car (design model).
     speed : float or (float, float)
-        The env's forward speed [m/s], or the range it is drawn from.
+        The env's forward speed [m/s], or the range it is drawn from, in
+        (0, 100] (:func:`~baselines.inputs.speed_or_range`).
     control_period : float
         Time between actions [s].
     reference : ReferenceConfig
@@ -121,6 +122,7 @@ class PolicyContext:
         object.__setattr__(
             self, "control_period", check_positive(self.control_period, "control_period", "s")
         )
+        object.__setattr__(self, "speed", speed_or_range(self.speed))
 
     @property
     def speed_range(self) -> tuple[float, float]:

@@ -1,3 +1,5 @@
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -252,3 +254,20 @@ def test_a_bad_design_speed_is_named_with_its_range(name, speed):
     env = make_env()
     with pytest.raises(ParameterError, match=r"design_speed must be (in \(0, 100\]|a real number)"):
         baselines.make_policy(name, env, design_speed=speed)
+
+
+@pytest.mark.parametrize(
+    ("speed", "match"),
+    [
+        (float("nan"), r"speed must be in \(0, 100\]"),
+        (-3.0, r"speed must be in \(0, 100\]"),
+        ((5.0, 1.0), "low <= high"),
+        ("fast", "speed must be a real number"),
+        ((1.0, 2.0, 3.0), r"a \(low, high\) range"),
+    ],
+)
+def test_a_context_refuses_a_bad_speed(speed, match):
+    context = PolicyContext.from_env(make_env())
+    with pytest.raises(ParameterError, match=match):
+        dataclasses.replace(context, speed=speed)
+    assert dataclasses.replace(context, speed=[2.0, 4.5]).speed == (2.0, 4.5)
