@@ -331,24 +331,9 @@ class Policy(ABC):
         return (action[0] if single else action), new_state
 
     def check_observation(self, observation: ArrayLike) -> NDArray[np.float64]:
-        """Validate one observation or a batch and return it as float64.
+        """Validate one observation or a batch against this policy's layout; return float64.
 
-        Parameters
-        ----------
-        observation : array_like, shape (obs_dim,) or (n_envs, obs_dim)
-            Env observation(s): real numbers.
-
-        Returns
-        -------
-        ndarray of float64
-            The observation(s), same shape.
-
-        Raises
-        ------
-        ParameterError
-            If it is not an array of real numbers (a dict, a string, ``None``,
-            objects, complex numbers), has the wrong shape, or holds a NaN or
-            an infinity (the message names the first such entry).
+        :func:`baselines.inputs.check_observation` with the policy's layout and name.
         """
         return check_observation(observation, self.layout, self.name)
 

@@ -38,14 +38,20 @@ from numpy.typing import NDArray
 from irs_gym.envs.config import YawTrackingConfig
 from irs_gym.envs.core import YawTrackingCore
 from irs_gym.envs.privileged import PrivilegedObservation
-from irs_gym.envs.yaw_tracking import RENDER_FPS, BicycleYawEnv, YawTrackingEnv, check_action
+from irs_gym.envs.yaw_tracking import (
+    RENDER_FPS,
+    BicycleYawEnv,
+    CopiesWithoutRenderer,
+    YawTrackingEnv,
+    check_action,
+)
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_positive_int
 
 __all__ = ["BicycleYawVectorEnv", "YawTrackingVectorEnv"]
 
 
-class YawTrackingVectorEnv(VectorEnv):
+class YawTrackingVectorEnv(CopiesWithoutRenderer, VectorEnv):
     """Native vector env of ``IRS/YawTracking-v1`` (see :class:`~irs_gym.envs.YawTrackingEnv`).
 
     Parameters
@@ -315,16 +321,6 @@ class YawTrackingVectorEnv(VectorEnv):
 
             self._renderer = Renderer(self.core, human=False)
         return tuple(self._renderer.draw(i) for i in range(self.num_envs))
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Return the env's state for ``copy.deepcopy``, without its renderer.
-
-        A copy draws its own frames (a renderer of its own core, at its next
-        ``render``): matplotlib's figure is not copied.
-        """
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
     def close_extras(self, **kwargs: Any) -> None:
         """Release the renderer."""

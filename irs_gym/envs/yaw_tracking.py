@@ -21,7 +21,7 @@ from irs_gym.envs.privileged import PrivilegedObservation
 from irs_gym.observation import ObservationLayout
 from irs_gym.validation import ParameterError, check_action, check_no_unknown_keys
 
-__all__ = ["BicycleYawEnv", "YawTrackingEnv", "check_action"]
+__all__ = ["BicycleYawEnv", "CopiesWithoutRenderer", "YawTrackingEnv", "check_action"]
 
 Observation = NDArray[np.float32] | dict[str, NDArray[np.float32]]
 """An observation: the ``Box`` array, or the ``Dict`` of it and the privileged entry."""
@@ -41,7 +41,20 @@ def _single_action(action: Any) -> float:
     return float(check_action(action, 1)[0])
 
 
-class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class CopiesWithoutRenderer:
+    """A mixin for the envs that render: a copy leaves the renderer (matplotlib's figure) behind.
+
+    The copy draws its own frames, from its own core, at its next ``render``.
+    """
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the env's state for ``copy`` and ``pickle``, without its renderer."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     r"""Rear-steer yaw-rate tracking on the full IRS steer chain (``IRS/YawTracking-v1``).
 
     ## Description
@@ -446,16 +459,6 @@ class YawTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer = Renderer(self.core, human=self.render_mode == "human")
         frame = self._renderer.draw(0)
         return frame if self.render_mode == "rgb_array" else None
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Return the env's state for ``copy.deepcopy``, without its renderer.
-
-        A copy draws its own frames (a renderer of its own core, at its next
-        ``render``): matplotlib's figure is not copied.
-        """
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
     def close(self) -> None:
         """Close the render window, if any."""
