@@ -3,12 +3,15 @@
 A residual policy (:mod:`train.training.residual`) adds ``gain(U) * scale *
 correction`` to its base controller. After a residual run trains,
 :func:`select_authority` evaluates the run with each gain of
-:data:`AUTHORITIES` on a validation grid: the training distribution (the
-nominal car and as-built cars) at the speeds of the training range, on the
+:data:`AUTHORITIES` on a validation grid: as-built cars (the training
+distribution) at the speeds of the training range, on the
 paper's sine and on the lane change (a run trained on ``IRS/Treadmill-v1``,
 whose policy reads the treadmill's entries: on the lane change only), with cars from
 :data:`~train.evaluation.protocol.VALIDATION_CAR_SEED` on, which no training
-run and no test uses. At each validation speed it keeps the gain with the
+run and no test uses. The nominal car is not a validation car: it is one
+deterministic car, so its validation episodes would be the test's own
+nominal episodes (:class:`ValidationGrid` refuses a condition without
+random cars). At each validation speed it keeps the gain with the
 lowest mean NRMSE among those not worse than the base (gain 0) on any of
 that speed's cells (condition x maneuver) by more than :data:`TOLERANCE`
 (:func:`choose_authority`). Gain 0 always qualifies, so at every speed the
@@ -51,15 +54,35 @@ class ValidationGrid:
     cars : int
         As-built validation cars per cell.
     conditions : tuple of str
-        In-distribution plant conditions.
+        In-distribution plant conditions, each drawing random cars (the
+        validation cars, from
+        :data:`~train.evaluation.protocol.VALIDATION_CAR_SEED` on). A
+        condition with one fixed car, such as ``"nominal"``, is refused: its
+        episodes are the test's.
     maneuvers : tuple of str
         Maneuvers.
+
+    Raises
+    ------
+    irs_gym.validation.ParameterError
+        If a condition does not draw random cars.
     """
 
     speeds: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
     cars: int = 8
-    conditions: tuple[str, ...] = ("nominal", "as_built")
+    conditions: tuple[str, ...] = ("as_built",)
     maneuvers: tuple[str, ...] = ("sine", "lane_change")
+
+    def __post_init__(self) -> None:
+        from train.evaluation.protocol import get_condition
+
+        fixed = [c for c in self.conditions if not get_condition(c).random_cars]
+        if fixed:
+            raise ParameterError(
+                f"ValidationGrid.conditions: {fixed} have no random cars, so their "
+                "validation episodes would be the test's own; use conditions that draw "
+                "cars (e.g. 'as_built')"
+            )
 
 
 def choose_authority(
@@ -139,7 +162,7 @@ def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) ->
     from train.evaluation.grid import run_cell
     from train.evaluation.learned import load_run
     from train.evaluation.policies import PolicySource
-    from train.evaluation.protocol import VALIDATION_CAR_SEED, get_condition
+    from train.evaluation.protocol import VALIDATION_CAR_SEED
     from train.evaluation.rollout import episode_metrics
     from train.training.residual import ResidualPolicy
 
@@ -164,7 +187,7 @@ def select_authority(run_dir: str | Path, grid: ValidationGrid | None = None) ->
     maneuvers = _maneuvers_of(run, grid)
     for maneuver in maneuvers:
         for condition in grid.conditions:
-            cars = grid.cars if get_condition(condition).random_cars else 1
+            cars = grid.cars
             seeds = [VALIDATION_CAR_SEED + k for _ in AUTHORITIES for k in range(cars)]
             for speed in grid.speeds:
                 traj = run_cell(source, maneuver, condition, speed, seeds)

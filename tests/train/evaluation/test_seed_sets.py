@@ -31,6 +31,14 @@ def test_no_training_seed_is_a_validation_or_test_car_seed() -> None:
     assert EvalSettings().seed == TEST_CAR_SEED
 
 
+def test_the_residual_gate_validates_on_drawn_cars_only() -> None:
+    # The nominal car is one fixed car: its validation episodes would be the
+    # test's nominal episodes, so the gain would be chosen on the test.
+    assert ValidationGrid().conditions == ("as_built",)
+    with pytest.raises(ParameterError, match=r"ValidationGrid.conditions: \['nominal'\]"):
+        ValidationGrid(conditions=("nominal", "as_built"))
+
+
 @pytest.mark.parametrize("seed", [TRAINING_SEED_LIMIT, TEST_CAR_SEED, -1])
 def test_a_training_seed_in_the_car_seeds_is_refused(seed: int) -> None:
     with pytest.raises(ParameterError, match=r"seed must be an int in \[0, 1000000\)"):

@@ -112,7 +112,7 @@ def test_a_treadmill_residual_run_chooses_its_authority_on_the_treadmill_maneuve
     assert gate["grid"]["maneuvers"] == ["lane_change"]
     assert read_authority(out).speeds == tuple(ValidationGrid().speeds)
     for candidates in gate["candidates"].values():
-        assert set(candidates["0"]["cells"]) == {"lane_change/nominal", "lane_change/as_built"}
+        assert set(candidates["0"]["cells"]) == {"lane_change/as_built"}
 
 
 def test_residual_run_applies_the_authority_chosen_on_validation_cars(tmp_path: Path) -> None:
