@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,7 +37,33 @@ from train.evaluation.protocol import DESIGN_SPEED, get_condition
 from train.report.document import Block, details
 from train.report.statistics import Interval, interval, probability_of_improvement
 
-__all__ = ["Runs", "benchmark_blocks", "condition_intervals", "gap_closed", "oracle_names"]
+__all__ = [
+    "Residual",
+    "Runs",
+    "benchmark_blocks",
+    "condition_intervals",
+    "gap_closed",
+    "oracle_names",
+]
+
+
+@dataclass(frozen=True)
+class Residual:
+    """A residual run's base controller and the authority chosen for it on the validation cars.
+
+    Parameters
+    ----------
+    base : str
+        The scripted controller the correction is added to.
+    speeds : tuple of float
+        The schedule's speeds [m/s].
+    gains : tuple of float
+        The gain on the learned correction at each speed (0: the base exactly).
+    """
+
+    base: str
+    speeds: tuple[float, ...]
+    gains: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -50,10 +76,14 @@ class Runs:
         ``metrics.csv`` rows.
     groups : dict of str to str
         Run label -> its algorithm's name (several training seeds).
+    residuals : dict of str to Residual, optional
+        Run label -> its base controller and chosen authority, for the
+        residual runs.
     """
 
     rows: list[dict[str, Any]]
     groups: dict[str, str]
+    residuals: dict[str, Residual] = field(default_factory=dict)
 
     def name(self, label: str) -> str:
         """Return the name a run's label is reported under."""
@@ -180,11 +210,23 @@ def _lead_table(runs: Runs, iqms: dict) -> list[Block]:
         "resamples). Lower is better. The means are in the statistics below."
         + (
             " Kind `oracle`: a bound that reads each car's true parameters (no testbed "
-            "controller can), not a contender."
+            "controller can), not a contender; a bound on the aggregate, not on every run "
+            "(another controller may score below it on some)."
             if runs.oracles
             else ""
         )
     )
+    points = [
+        k
+        for k in runs.conditions
+        if any((c, k) in iqms and iqms[(c, k)].low == iqms[(c, k)].high for c in runs.classical)
+    ]
+    if points:
+        caption += (
+            f" In {', '.join(f'`{k}`' for k in points)} a scripted controller has one run per "
+            "maneuver and speed (one fixed car, no randomness), so its interval is the point "
+            "itself; a learned controller's spans its training seeds."
+        )
     return [Block("p", caption), Block("table", (header, rows))]
 
 
@@ -393,26 +435,67 @@ def _checks(runs: Runs, iqms: dict) -> list[str]:
                 f"{_pct(np.mean(nominal_c))} % against `dac` {_pct(np.mean(nominal_dac))} % "
                 f"({gap:+.3f} points; the protocol asks for at most +0.1)."
             )
+    bases = {runs.name(label): r.base for label, r in runs.residuals.items()}
     for c in runs.learned:
-        if "residual" not in c or "dac" not in have:
+        base = bases.get(c)
+        if base is None or base not in have:
             continue
         worse = []
         for k in runs.conditions:
             if not get_condition(k).in_distribution:
                 continue
-            mine, base = runs.strata(c, k), runs.strata("dac", k)
+            mine, theirs = runs.strata(c, k), runs.strata(base, k)
             for key, vals in mine.items():
-                if key in base and np.mean(vals) > np.mean(base[key]) + 1e-12:
+                if key in theirs and np.mean(vals) > np.mean(theirs[key]) + 1e-12:
                     worse.append(f"{k} {key[0]} {key[1]:g} m/s")
         out.append(
-            f"`{c}` against its base `dac` in the in-distribution cells (mean over cars and "
-            "seeds): "
+            f"`{c}` against its base `{base}` in the in-distribution cells (mean over cars "
+            "and seeds): "
             + ("never worse." if not worse else f"worse in {len(worse)}: {', '.join(worse)}.")
+        )
+    for c in runs.learned:
+        labels = [lb for lb in runs.labels_of(c) if lb in runs.residuals]
+        if not labels:
+            continue
+        speeds = runs.residuals[labels[0]].speeds
+        parts = []
+        for lb in labels:
+            gains = runs.residuals[lb].gains
+            text = ", ".join(f"{g:g}" for g in gains)
+            if not any(gains):
+                text += f" (exactly its base `{runs.residuals[lb].base}` everywhere)"
+            parts.append(f"`{lb}` {text}")
+        out.append(
+            f"`{c}`: the gain on the learned correction at "
+            f"{', '.join(f'{u:g}' for u in speeds)} m/s, chosen on the validation cars "
+            f"(gain 0 is the base controller exactly): {'; '.join(parts)}."
         )
     return out
 
 
-def benchmark_blocks(rows: list[dict[str, Any]], groups: dict[str, str]) -> list[Block]:
+def _missing_runs(runs: Runs) -> str:
+    # Runs without a finite NRMSE are left out of every statistic: say which.
+    missing: dict[tuple[str, str], int] = defaultdict(int)
+    total: dict[tuple[str, str], int] = defaultdict(int)
+    for r in runs.rows:
+        key = (runs.name(r["policy"]), r["condition"])
+        total[key] += 1
+        if not math.isfinite(r.get("nrmse", math.nan)):
+            missing[key] += 1
+    if not missing:
+        return "Every run has a finite NRMSE (none is left out of the statistics)."
+    listed = ", ".join(f"`{c}` {k} {n} of {total[(c, k)]}" for (c, k), n in missing.items())
+    return (
+        f"Runs without a finite NRMSE, left out of every statistic above: {listed}. "
+        "Those controllers' statistics cover only the runs that were scored."
+    )
+
+
+def benchmark_blocks(
+    rows: list[dict[str, Any]],
+    groups: dict[str, str],
+    residuals: dict[str, Residual] | None = None,
+) -> list[Block]:
     """Return the report's lead: the IQM table, the verdict, the checks; the rest folded.
 
     The lead (what the README copies) is one compact table, the verdict and the
@@ -425,23 +508,27 @@ def benchmark_blocks(rows: list[dict[str, Any]], groups: dict[str, str]) -> list
         ``metrics.csv`` rows.
     groups : dict of str to str
         Run label -> algorithm name (``bench.json``).
+    residuals : dict of str to Residual, optional
+        Run label -> base and chosen authority of each residual run (its
+        checks compare it with its own base and list the gains).
 
     Returns
     -------
     list of Block
-        The blocks (empty without rows).
+        The blocks (empty without rows). Runs without a finite NRMSE are left
+        out of the statistics, and the checks count them.
     """
     valid = [r for r in rows if math.isfinite(r.get("nrmse", math.nan))]
     if not valid:
         return []
-    runs = Runs(valid, groups)
+    runs = Runs(valid, groups, residuals or {})
     iqms = condition_intervals(runs, "iqm")
     means = condition_intervals(runs, "mean")
     blocks = [Block("h2", "Result: controller x plant condition")]
     blocks += _lead_table(runs, iqms)
     blocks.append(Block("h3", "Verdict (generated from the numbers above)"))
     blocks += [Block("p", line) for line in _verdict(runs, iqms)]
-    checks = _checks(runs, iqms)
+    checks = [*_checks(runs, iqms), _missing_runs(Runs(rows, groups))]
     if checks:
         blocks.append(Block("h3", "Protocol checks"))
         blocks += [Block("p", line) for line in checks]

@@ -40,7 +40,7 @@ from irs_gym.validation import ParameterError
 from train.evaluation.frequency import FREQUENCY_COLUMNS
 from train.evaluation.protocol import DESIGN_SPEED
 from train.evaluation.scale_transfer import read_scale_transfer
-from train.report.benchmark import benchmark_blocks, learned_names, oracle_names
+from train.report.benchmark import Residual, benchmark_blocks, learned_names, oracle_names
 from train.report.benchmark_figures import (
     figure_error_traces,
     figure_learning_curves,
@@ -50,6 +50,7 @@ from train.report.document import Block, details, to_html, to_markdown
 from train.report.figures import figure_bode, figure_frequency, figure_nrmse
 from train.report.scale_transfer import scale_transfer_blocks
 from train.report.tables import aggregate, format_ci, format_number, read_csv
+from train.training.authority import AUTHORITY_FILE, read_authority
 
 __all__ = ["benchmark_preset", "build_report"]
 
@@ -139,6 +140,22 @@ class _Results:
     def groups(self) -> dict[str, str]:
         return dict(self.bench.get("groups", {}))
 
+    def run_folder(self, record: dict[str, Any]) -> Path:
+        # A training record's run folder: under this folder's runs/ when it is
+        # there (a moved or copied output folder), else where it was trained.
+        local = self.folder / "runs" / Path(record["run_dir"]).name
+        return local if local.is_dir() else Path(record["run_dir"])
+
+    @property
+    def residuals(self) -> dict[str, Residual]:
+        out = {}
+        for t in self.bench.get("training", []):
+            authority = self.run_folder(t) / AUTHORITY_FILE if t.get("run_dir") else None
+            if t.get("residual") and authority is not None and authority.is_file():
+                schedule = read_authority(authority.parent)
+                out[t["label"]] = Residual(t["residual"], schedule.speeds, schedule.gains)
+        return out
+
     @property
     def settings(self) -> dict[str, Any]:
         return self.meta.get("settings", {})
@@ -170,10 +187,13 @@ def _intro_blocks(res: _Results, title: str) -> list[Block]:
         blocks.append(Block("p", "Made by:"))
         blocks.append(Block("code", res.bench["command"]))
     n_seeds = len({r["seed"] for r in res.rows})
+    cars = ", ".join(
+        f"{k} {len({r['seed'] for r in res.rows if r['condition'] == k})}" for k in res.conditions
+    )
     intro = (
         f"{len(res.shown)} controllers, {len(res.maneuvers)} maneuver(s), "
-        f"{len(res.conditions)} plant condition(s), {len(res.speeds)} speed(s), {n_seeds} "
-        "seed(s) per cell. NRMSE = RMS(r - r_ref) / RMS(r_ref) of the true yaw rate against "
+        f"{len(res.conditions)} plant condition(s), {len(res.speeds)} speed(s); cars per "
+        f"cell: {cars}. NRMSE = RMS(r - r_ref) / RMS(r_ref) of the true yaw rate against "
         "the reference model, in %; means over seeds"
         + (" with 95 % t-intervals" if n_seeds > 1 or res.groups else "")
         + f". Design speed {DESIGN_SPEED} m/s."
@@ -296,7 +316,7 @@ def _maneuver_blocks(res: _Results, maneuver: str) -> list[Block]:
 
 def _lead_blocks(res: _Results) -> list[Block]:
     # The statistics, verdict and checks, then the performance profiles.
-    blocks = benchmark_blocks(res.rows, res.groups)
+    blocks = benchmark_blocks(res.rows, res.groups, res.residuals)
     name = "figures/performance_profiles.png"
     learned = learned_names(res.rows, res.groups)
     oracles = oracle_names(res.rows, res.groups)
@@ -316,7 +336,7 @@ def _lead_blocks(res: _Results) -> list[Block]:
 
 def _learning_blocks(res: _Results) -> list[Block]:
     runs = {
-        t["label"]: (res.groups.get(t["label"], t["label"]), Path(t["run_dir"]))
+        t["label"]: (res.groups.get(t["label"], t["label"]), res.run_folder(t))
         for t in res.bench.get("training", [])
     }
     name = "figures/learning_curves.png"

@@ -5,18 +5,21 @@ Precipice" (NeurIPS 2021) ask of an RL comparison: aggregate over all runs
 with a robust statistic (the interquartile mean), report stratified-bootstrap
 confidence intervals, give the probability of improvement, and show
 performance profiles. Here a *run* is one episode score (NRMSE, lower is
-better) of one (car, training seed) at one speed, and the speeds are the
-strata: a bootstrap resample draws runs with replacement within each speed,
-so every resample keeps the grid's speeds (rliable resamples runs within
-each task the same way). The resampling is :func:`scipy.stats.bootstrap`'s
-(the percentile method, 2000 resamples, a fixed seed), with one sample per
-stratum.
+better) of one (car, training seed) on one maneuver at one speed, and the
+(maneuver, speed) cells are the strata: a bootstrap resample draws runs with
+replacement within each stratum, so every resample keeps the grid's cells
+(rliable resamples runs within each task the same way). The resampling is
+:func:`scipy.stats.bootstrap`'s (the percentile method, 2000 resamples, a
+fixed seed), with one sample per stratum; a stratum of one run (a scripted
+controller on the one nominal car) joins every resample as it is.
 
 - :func:`interval`: a statistic (:func:`iqm` or the mean) and its 95 %
   interval;
 - :func:`probability_of_improvement`: ``P(X < Y)`` for two controllers on the
-  same (car, speed) tasks, each task's pairs of runs compared
-  (Mann-Whitney), averaged over tasks, with a bootstrap interval over tasks;
+  same (maneuver, speed, car) tasks, each task's pairs of runs compared
+  (Mann-Whitney, ties counting one half, as rliable does), averaged over
+  tasks, with a bootstrap interval over tasks (rliable resamples the runs
+  within each task instead);
 - :func:`performance_profile`: the fraction of runs with a score at most
   ``tau``, for a grid of ``tau``.
 """
@@ -132,7 +135,8 @@ def interval(samples: Mapping[object, Sequence[float]], statistic: str = "iqm") 
     Parameters
     ----------
     samples : mapping
-        Stratum (a speed) -> that stratum's run scores.
+        Stratum (a (maneuver, speed) cell) -> that stratum's run scores
+        (finite).
     statistic : {"iqm", "mean"}, optional
         The aggregate.
 
@@ -147,13 +151,18 @@ def interval(samples: Mapping[object, Sequence[float]], statistic: str = "iqm") 
     strata = _strata(samples)
     value = float(fn(np.concatenate(strata)))  # type: ignore[arg-type]
     n = sum(len(s) for s in strata)
-    if all(len(s) < 2 for s in strata):
+    varying = [s for s in strata if len(s) > 1]
+    if not varying:
         return Interval(value, value, value, n)
+    # A stratum of one run resamples to itself: it joins every resample as it is
+    # (scipy.stats.bootstrap needs two or more observations per sample).
+    fixed = np.concatenate([s for s in strata if len(s) == 1] or [np.empty(0)])
 
     def pooled(*parts: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
-        return fn(np.concatenate(parts, axis=axis), axis=axis)  # type: ignore[return-value]
+        ones = np.broadcast_to(fixed, (*parts[0].shape[:-1], fixed.size))
+        return fn(np.concatenate([*parts, ones], axis=axis), axis=axis)  # type: ignore[return-value]
 
-    return _bootstrap(tuple(strata), pooled, value, n)
+    return _bootstrap(tuple(varying), pooled, value, n)
 
 
 def probability_of_improvement(
@@ -164,9 +173,9 @@ def probability_of_improvement(
     Parameters
     ----------
     better, worse : mapping
-        Task (a (car, speed) pair) -> the runs of each controller on it (its
-        training seeds; one run for a scripted controller). Only tasks both
-        have count.
+        Task (a (maneuver, speed, car) cell) -> the runs of each controller on
+        it (its training seeds; one run for a scripted controller). Only tasks
+        both have count.
 
     Returns
     -------
@@ -174,10 +183,22 @@ def probability_of_improvement(
         The mean over tasks of each task's ``P(x < y) + P(x = y) / 2`` over
         its pairs of runs (the Mann-Whitney statistic, as rliable computes
         it), and a 95 % interval: the tasks resampled with replacement.
+
+    Raises
+    ------
+    ValueError
+        If the two share no task, or a shared task has a score that is not
+        finite.
     """
     tasks = [t for t in better if t in worse and len(better[t]) and len(worse[t])]
     if not tasks:
         raise ValueError("no common tasks")
+    bad = [t for t in tasks if not np.isfinite([*better[t], *worse[t]]).all()]
+    if bad:
+        raise ValueError(
+            f"probability_of_improvement: scores must be finite; task {bad[0]!r} has "
+            "NaN or inf (leave unscored runs out first)"
+        )
     per_task = []
     for t in tasks:
         x = np.asarray(better[t], dtype=float)[:, None]

@@ -76,3 +76,28 @@ def test_performance_profile_is_the_fraction_at_most_tau() -> None:
     expected = [np.mean(x <= t) for t in taus]
     np.testing.assert_allclose(performance_profile(x, taus), expected)
     assert performance_profile(x, [10.0])[0] == 1.0
+
+
+def test_a_stratum_of_one_run_joins_every_resample_as_it_is() -> None:
+    # One nominal run beside strata of many (scipy.stats.bootstrap alone refuses
+    # a sample of one): the interval is that of the other strata with the single
+    # run added to each resample, computed here with an explicit resampling loop.
+    rng = np.random.default_rng(5)
+    many = {("sine", 3.0): rng.lognormal(size=12), ("step", 3.0): rng.lognormal(size=9)}
+    ci = interval({**many, ("sine", 2.0): [0.25]}, "mean")
+    assert ci.value == pytest.approx(np.mean(np.r_[*many.values(), 0.25]))
+    assert ci.n == 22
+    draws = np.random.default_rng(6)
+    means = [
+        np.mean(np.r_[*(draws.choice(v, size=len(v)) for v in many.values()), 0.25])
+        for _ in range(4000)
+    ]
+    low, high = np.percentile(means, [2.5, 97.5])
+    width = high - low
+    assert ci.low == pytest.approx(low, abs=0.1 * width)
+    assert ci.high == pytest.approx(high, abs=0.1 * width)
+
+
+def test_probability_of_improvement_refuses_unscored_runs() -> None:
+    with pytest.raises(ValueError, match=r"scores must be finite; task 1"):
+        probability_of_improvement({0: [1.0], 1: [np.nan]}, {0: [2.0], 1: [2.0]})
