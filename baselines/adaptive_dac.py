@@ -45,21 +45,20 @@ redesign the DAC from the estimate. Per env:
    tracking error exceeds ``failure_threshold`` (or the command is not finite)
    the rear is locked at zero for the rest of the episode.
 
-On the as-built protocol (20 cars with every chassis and servo parameter off by
-up to 15 %, sensor arm, 0.01 rad/s noise, 0.5 Hz sine at 3.0 m/s, 30 s
-episodes) the redesigned DAC tracks the last 10 s with an NRMSE of 1.7 %
-median and 3.3 % worst, against the fixed DAC's 8.7 % and 35 %; over the whole
-episode (the window included) the median is 8.1 %
-(``benchmarks/classical_competitors.py``). Inside the window the policy is the
-fixed DAC plus the dither, which costs about 5 % NRMSE on the nominal car: a
-10 s episode ends inside the default window. The acceptance test separates the
-cases: with the dither the ``uncertainty`` of those 20 cars is 0.06-0.19,
-without it 0.45-21 (``pe_tolerance`` is 0.3). The estimate converges to the
-true parameters on a car the reduced model describes exactly (servo dynamics as
-assumed, ideal yaw sensor: 0.1 % after 20 s); on the as-built cars it stays
-13 % (median; 4-28 %, RMS over the parameters) from the bicycle parameters, because their
-servos differ in bandwidth and damping from the assumed ones and the sensor
-arm and the noise bias the fit, yet the redesign from it tracks well.
+On cars with every chassis and servo parameter off by up to 15 % (sensor
+arm, noise, the 0.5 Hz sine at 3.0 m/s, 30 s episodes) the redesigned DAC
+tracks the last 10 s far better than the fixed DAC, in the median and in the
+worst car; over the whole episode, window included, the gain is smaller
+(``benchmarks/classical_competitors.py`` prints both). Inside the window the
+policy is the fixed DAC plus the dither, which costs tracking on the nominal
+car: a 10 s episode ends inside the default window. The acceptance test
+separates the cases: with the dither the ``uncertainty`` stays below
+``pe_tolerance``, without it it does not. The estimate converges to the true
+parameters on a car the reduced model describes exactly (servo dynamics as
+assumed, ideal yaw sensor); on as-built cars it stays off the bicycle
+parameters, because their servos differ in bandwidth and damping from the
+assumed ones and the sensor arm and the noise bias the fit, yet the redesign
+from it tracks well.
 :func:`baselines.adaptive_study.parameter_error_history` records the
 parameter error over time.
 

@@ -23,11 +23,10 @@ both channels share the delay).
 ``"p_tuned"``
     The same law with the ``|K_s|`` that minimizes the NRMSE on the nominal
     car at the design speed among the gains with a 6 dB gain margin (a 1-D
-    search, :mod:`baselines.p_tuning`): 0.565 V/(rad/s) for irs2 at 3.0 m/s, 10
-    ms (NRMSE 7.1 % on the paper's sine; the NRMSE falls with the gain right up
-    to the stability limit 1.130, where it is 4.6 %: ``gain_margin=1``). So
-    that "DAC beats P" is measured against the best fieldable P, not only the
-    paper's rule.
+    search, :mod:`baselines.p_tuning`; for irs2 at 3.0 m/s the NRMSE falls
+    with the gain right up to the stability limit, so the search returns the
+    margin's edge, half that limit). So that "DAC beats P" is measured against
+    the best fieldable P, not only the paper's rule.
 ``"feedforward"``
     ``delta_r = k(U) delta_f`` with ``k(U)`` the zero steady-state sideslip
     ratio (:meth:`~irs_gym.dynamics.BicycleModel.steady_state_sideslip_rear_ratio`)

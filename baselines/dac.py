@@ -14,16 +14,16 @@ reads ``front_cmd`` (the driver's command for the coming period) and
     ``u``. Its observer polynomial ``A0 = (s + w0)^3`` is an option; the
     default ``w0 = 20.4`` rad/s minimizes the worst nominal sensitivity peak
     over 2.0-4.5 m/s (:mod:`baselines.observer`). On the nominal car at its
-    design speed it tracks the reference to a few tenths of a percent (0.5 Hz
-    sine, 10 ms: NRMSE 0.21 %), the error of the sampled, Tustin-discretized
-    continuous design.
+    design speed it tracks the reference to a few tenths of a percent, the
+    error of the sampled, Tustin-discretized continuous design
+    (``benchmarks/classical_competitors.py`` prints it).
 ``"dac_inverse"``: an idealized upper bound
     The same continuous law written around the model output, ``u = F1 f + (S /
     R) (y_m - y)`` with ``F1 = (G_m - G_f) / G_r`` (Tustin) and ``y_m`` from an
     exact zero-order-hold copy of the env's own reference model (the delay as
     a sample shift, as the env computes its scoring reference). On the nominal
-    car ``y_m - y`` stays at the feedforward's discretization error (0.0011 %
-    NRMSE at 3.0 m/s): an exact model inverse that knows the scoring
+    car ``y_m - y`` stays at the feedforward's discretization error (orders of
+    magnitude below ``"dac"``'s): an exact model inverse that knows the scoring
     reference to the bit, which no controller on the testbed had. Use it as
     the ceiling of model-based feedforward, not as the paper's DAC.
 ``"dac_no_actuator"``

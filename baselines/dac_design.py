@@ -86,8 +86,7 @@ DEFAULT_OBSERVER_BANDWIDTH = 20.4
 
 The paper's text makes no choice (its polynomials are images). This is the
 ``w0`` that minimizes the worst nominal sensitivity peak of the designs over
-the benchmark's speed range 2.0-4.5 m/s (irs2, 10 ms; 1.152, against 1.175 at
-20 and 1.221 at 21 rad/s): the criterion and its numbers are in
+the benchmark's speed range 2.0-4.5 m/s (irs2, 10 ms): the criterion is in
 :mod:`baselines.observer`."""
 
 

@@ -19,15 +19,15 @@ design speed of the benchmark (the DAC at 3.0 m/s, the scheduled DAC's bank,
 the adaptive DAC's redesigns). The nominal speed range is the benchmark's
 speed grid, 2.0-4.5 m/s (:data:`NOMINAL_SPEED_RANGE`).
 
-Result for irs2 at the 10 ms period (speeds every 0.25 m/s; recomputed by
-``python benchmarks/classical_competitors.py --observer``): the worst peak is
-1.348 at ``w0 = 18``, 1.248 at 19, 1.175 at 20, **1.152 at 20.4** (the
-minimum on a 0.05 rad/s grid), 1.221 at 21, 1.382 at 23, 1.523 at 30, 1.428
-at 40, 1.209 at 60, 1.186 at 80, 1.324 at 150 rad/s; at 17 rad/s and below
-some design of the range has an unstable ``R``. So
-:data:`~baselines.dac_design.DEFAULT_OBSERVER_BANDWIDTH` is 20.4 rad/s. At
-3.0 m/s that design's feedback has the DC gain ``S(0)/R(0) = -0.092``
-V/(rad/s): negative feedback, as the rear path's negative DC gain needs.
+For irs2 at the 10 ms period (speeds every 0.25 m/s) the worst peak is
+smallest at ``w0 = 20.4`` rad/s on a 0.05 rad/s grid, and at 17 rad/s and
+below some design of the range has an unstable ``R`` (``python
+benchmarks/classical_competitors.py --observer`` prints the peak per ``w0``).
+So :data:`~baselines.dac_design.DEFAULT_OBSERVER_BANDWIDTH` is 20.4 rad/s. At
+3.0 m/s that design's feedback has a negative DC gain ``S(0)/R(0)`` (the P
+rule of :mod:`baselines.classic` takes its size); the sign is the design's,
+not imposed, and it turns positive for design speeds above about 3.7 m/s,
+where the loops stay stable.
 """
 
 from __future__ import annotations

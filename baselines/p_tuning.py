@@ -15,13 +15,11 @@ at the design speed, over the gains with a stated gain margin:
    evaluated for a grid of gains at once (one native vector env, one gain per
    env), then on a finer grid around the best, twice.
 
-For irs2 at 3.0 m/s and 10 ms the stability limit is 1.130 V/(rad/s). The
-NRMSE falls monotonically with the gain up to that limit (7.1 % at 0.565, 5.0 %
-at 1.0, 4.6 % at 1.130), so the search returns the edge of the admissible
-range: **0.565 V/(rad/s), NRMSE 7.1 %** with the default 6 dB margin, and
-1.130 V/(rad/s), 4.6 % with ``gain_margin=1`` (a marginally stable loop, not a
-controller anyone would field). Compare the paper's rule (``"p"``), 0.092
-V/(rad/s) here, and the paper's car, 0.05 V/(rad/s).
+For irs2 at 3.0 m/s and 10 ms the NRMSE falls monotonically with the gain up
+to the stability limit, so the search returns the edge of the admissible
+range: half the limit with the default 6 dB margin, and the limit itself with
+``gain_margin=1`` (a marginally stable loop, not a controller anyone would
+field). The paper's rule (``"p"``) gives a far smaller gain.
 """
 
 from __future__ import annotations

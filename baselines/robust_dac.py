@@ -12,20 +12,19 @@ achieved ``gamma`` and the robust-stability margin in
 :mod:`baselines.robust_design`), discretized by Tustin's method at the env's
 control period. Per step it reads ``front_cmd`` and ``yaw_rate`` only.
 
-On 20 cars with every chassis and servo parameter off by up to 15 % (the
-design set; sensor arm, 0.01 rad/s noise, 0.5 Hz sine at 3.0 m/s, last 10 s
-of 30 s) its NRMSE is 3.4 % median and 5.7 % worst, where the fixed DAC's is
-8.7 % and 35 % (``benchmarks/classical_competitors.py``). On the quick
-benchmark's ``as_built`` cars (per-parameter identification ranges, inside
-that set) it is the best classical controller, and on its ``as_built_ood``
-cars (+-25 %, longer delay), outside the set it was designed for, one of the
-worst: the report's lead table gives both.
-On the nominal car it gives up precision to the DAC (1.2 % at 3.0 m/s: its
-model matching is a weighted compromise, not an inverse). Like every
-fixed-speed design it follows its design speed's reference model, and it does
-so closely: at 2.0 m/s, where the env's reference differs from the 3.0 m/s one
-by about 15 %, its NRMSE is 15 % (the DAC, whose weak feedback lets the car's
-own speed dependence through, 7.5 %).
+On cars with every chassis and servo parameter off by up to 15 % (the design
+set; sensor arm, noise, the 0.5 Hz sine at 3.0 m/s) it tracks far better than
+the fixed DAC, in the median and in the worst car
+(``benchmarks/classical_competitors.py`` prints both). The benchmark report's
+lead table gives it on the ``as_built`` cars (per-parameter identification
+ranges, inside that set) and on the ``as_built_ood`` cars (+-25 %, longer
+delay), outside the set it was designed for.
+On the nominal car it gives up precision to the DAC (its model matching is a
+weighted compromise, not an inverse). Like every fixed-speed design it follows
+its design speed's reference model, and it does so closely: off the design
+speed, where the env's reference differs from the design speed's, it tracks
+worse than the DAC, whose weak feedback lets the car's own speed dependence
+through.
 """
 
 from __future__ import annotations

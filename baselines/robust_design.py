@@ -49,18 +49,16 @@ over stabilizing controllers. The weights (:class:`RobustWeights`):
 The performance bandwidth is the one free choice: the default
 :data:`DEFAULT_BANDWIDTH` = 18 rad/s minimizes the worst NRMSE on 20 *design*
 cars (env seeds 1000-1019, every chassis and servo parameter off by up to
-15 %; the checks use seeds 0-19): 6.79 % at 10, 5.75 at 12, 5.01 at 14, 4.99
-at 16, **4.47 at 18**, 5.77 at 20, 6.45 at 28, 7.17 % at 40 rad/s (``python
-benchmarks/classical_competitors.py --robust-bandwidth``). With it the
-synthesis reaches ``gamma = 0.30`` (the weighted closed loop meets its bounds
-with a margin of three). The input complementary sensitivity against the rear
-cover is ``||W_u T_i|| = 1.44``: above 1, so the unstructured small-gain test
-does not certify stability for every rear path inside the cover (a disk of
-radius 1.05 around the nominal at
-every frequency, far larger than the set of cars, whose parameters move the
-paths together). Stability is verified per car instead: every one of the 20
-cars of the checks and 400 more random cars of the set give a stable sampled
-loop (``--robust-stability 400``).
+15 %; the checks use seeds 0-19) over a grid of bandwidths from 10 to 40 rad/s
+(``python benchmarks/classical_competitors.py --robust-bandwidth`` prints the
+grid, the synthesis's ``gamma`` and ``||W_u T_i||``). With it the synthesis
+reaches ``gamma < 1`` (the weighted closed loop meets its bounds). The input
+complementary sensitivity against the rear cover, ``||W_u T_i||``, is above
+1, so the unstructured small-gain test does not certify stability for every
+rear path inside the cover (a disk around the nominal at every frequency, far
+larger than the set of cars, whose parameters move the paths together).
+Stability is verified per car instead, on the cars of the checks and on more
+random cars of the set (``--robust-stability N``).
 
 The controller (about 21 states) loses its modes faster than ten times the
 Nyquist frequency (residualized: an artifact of the near-singular measured

@@ -89,7 +89,7 @@ def workspace() -> NDArray[np.float64]:
     Each row of the workspace is :data:`LANES` float64 (64 bytes), read with
     one SIMD load per row and plant step; a row that straddles two cache lines
     costs two (numpy aligns a small array to 16 bytes only), which makes the
-    period up to a quarter slower.
+    period slower (``benchmarks/plant_throughput.py`` measures the period).
 
     Returns
     -------

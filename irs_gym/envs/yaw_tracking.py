@@ -124,8 +124,8 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
     Defaults ``error_scale = 0.05``, ``w_u = 0.01``, ``w_du = 0.1``: an
     error of 5 % of the full-command yaw rate costs 1 per step. The terms
     are in ``info`` (``reward_tracking``, ``reward_effort``,
-    ``reward_rate``, each <= 0). Yaw-rate feedback earns more than a zero
-    action.
+    ``reward_rate``, each <= 0). P feedback on the tracking error (the
+    ``"p"`` baseline) earns more than a zero action.
 
     ## Starting state
 

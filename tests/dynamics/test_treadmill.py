@@ -60,7 +60,7 @@ def test_servo_holds_car_within_1cm_while_car_slows_at_what_friction_can_follow(
 def test_car_slowing_faster_than_friction_drifts_back_then_returns():
     # At 2 m/s^2 the car slows faster than friction can slow the belt: the drive is
     # off, the belt coasts, and the car drifts towards the back of the belt (the
-    # module docstring's 0.48 m), the integrator frozen meanwhile (anti-windup).
+    # module docstring's half a metre), the integrator frozen meanwhile (anti-windup).
     profile = _ramp_profile(4.0, 2.0, rate=2.0, t_start=0.5, duration=8.0)
     x, v, states = _simulate(profile)
     drift = SERVO.setpoint - x.min()

@@ -19,7 +19,8 @@ Plant conditions (the controllers are always built from the NOMINAL car):
 ``nominal``
     The simulated car is the nominal one; the yaw rate is measured exactly.
     A sanity check: at the design speed a fixed feedforward filter alone
-    (``dac_inverse``) tracks it to about 0.001 %.
+    (``dac_inverse``) tracks it to a tiny fraction of a percent (the report's
+    protocol checks give the figure).
 ``as_built``
     The real car the paper drove: a fixed, seeded set of as-built cars, each
     parameter off by what identifying it on the testbed leaves

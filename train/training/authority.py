@@ -9,7 +9,8 @@ training and writes it to the run folder (:data:`AUTHORITY_FILE`);
 ``speed`` entry, the forward speed the policy acts at.
 
 Why a schedule and not one gain: where the base is already exact (the DAC on
-the nominal car at its 3.0 m/s design speed tracks to 0.2 %), any learned
+the nominal car at its 3.0 m/s design speed tracks to a few tenths of a
+percent), any learned
 correction adds error, while away from the design speed the same correction
 removes most of the base's error. One gain has to be 0 for the first, which
 throws away the second.

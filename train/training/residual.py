@@ -21,8 +21,8 @@ A residual must never make its base worse where it was trained, so:
 
 The base controller is selectable: any :func:`baselines.list_policies` name
 (``--residual dac``, the paper's DAC; ``--residual robust_dac``, the
-H-infinity design, the best classical controller on as-built cars: the
-benchmark's ``ppo_residual`` and ``ppo_residual_robust``), built from the
+H-infinity design for the as-built set of cars: the benchmark's
+``ppo_residual`` and ``ppo_residual_robust``), built from the
 nominal car like every baseline, and runs on the raw observations. Training
 wraps the SB3 vector env in :class:`ResidualVecEnv` (an SB3
 ``VecEnvWrapper``, so the same code serves the native, subprocess and

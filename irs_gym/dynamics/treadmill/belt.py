@@ -89,16 +89,15 @@ loop, at a critically damped pair of 5 rad/s (phase margin 54 deg at
 9.6 rad/s with the 40 ms speed lag; closed-loop poles -3.6 and -10.7 +-
 7.6j rad/s).
 
-Measured behaviour with the defaults (car speed ramps from 2 to 4 m/s and
-back; the ramps are checked in ``tests/dynamics/test_treadmill.py``):
-while the car speeds up at 2 m/s^2 the servo holds it within 0.7 cm of its
-set point (4 m/s^2 exceeds the drive: 8 cm); while it slows at up to
-0.9 m/s^2 (what friction alone can follow) within 0.3 cm; slowing at
-2 m/s^2, faster than friction can slow the belt, the car drifts 0.48 m
+Behaviour with the defaults (car speed ramps from 2 to 4 m/s and back; the
+ramps are run in ``tests/dynamics/test_treadmill.py``): while the car speeds
+up at what the drive can follow, or slows at up to what friction alone can
+follow, the servo holds it within centimetres of its set point; slowing
+faster than friction can slow the belt, the car drifts about half a metre
 towards the back of the belt before the servo brings it back. An
-instantaneous speed change is not physical for a car and costs +0.53 m
-(2 -> 4 m/s) or -1.44 m (4 -> 2 m/s: off the belt): feed the servo a car
-speed that changes at a car's acceleration.
+instantaneous speed change is not physical for a car and moves it by most of
+a metre (4 -> 2 m/s: off the belt): feed the servo a car speed that changes
+at a car's acceleration.
 """
 
 from __future__ import annotations

@@ -85,11 +85,11 @@ def test_a_stratum_of_one_run_joins_every_resample_as_it_is() -> None:
     rng = np.random.default_rng(5)
     many = {("sine", 3.0): rng.lognormal(size=12), ("step", 3.0): rng.lognormal(size=9)}
     ci = interval({**many, ("sine", 2.0): [0.25]}, "mean")
-    assert ci.value == pytest.approx(np.mean(np.r_[*many.values(), 0.25]))
+    assert ci.value == pytest.approx(np.mean(np.concatenate([*many.values(), [0.25]])))
     assert ci.n == 22
     draws = np.random.default_rng(6)
     means = [
-        np.mean(np.r_[*(draws.choice(v, size=len(v)) for v in many.values()), 0.25])
+        np.mean(np.concatenate([*(draws.choice(v, size=len(v)) for v in many.values()), [0.25]]))
         for _ in range(4000)
     ]
     low, high = np.percentile(means, [2.5, 97.5])
