@@ -25,6 +25,24 @@ sensor_arm
     Three-link measuring arm kinematics, encoder quantization, measured pose
     and yaw-rate estimate (functions ``sensor_arm.forward_kinematics``,
     ``inverse_kinematics``, ``measured_pose``, ``yaw_rate_step``, ...).
+tires
+    Saturating tire models and the nonlinear single-track chassis they drive.
+tire_period
+    One control period with saturating tires, compiled (RK4 per plant step).
+lanes
+    The linear period's lanes: a group of envs side by side, one per SIMD lane.
+plant_row
+    The linear period's parameter row: its layout and its builder.
+parameter_table
+    Per-env parameter rows of the compiled simulators, cached per (vehicle, speed).
+layout
+    Named columns of the packed arrays the compiled simulators share.
+random_stream
+    Counter-based random streams of the envs' episodes, compiled.
+compiled
+    How the project's numba kernels compile (``jit``) and are called (``bind``).
+blas
+    One BLAS thread for the small matrix computations.
 """
 
 from irs_gym.dynamics.bicycle import BicycleModel, bicycle_matrices, yaw_rate_polynomials

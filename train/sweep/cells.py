@@ -45,6 +45,7 @@ import traceback
 from dataclasses import dataclass, field
 from typing import Any
 
+from train.common.errors import one_line
 from train.sweep.spec import Resources, SweepSpec
 from train.sweep.store import SweepStore, host, now
 
@@ -280,12 +281,6 @@ def expand_cells(spec: SweepSpec) -> list[Cell]:
 # ---------------------------------------------------------------- running
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    first = text.splitlines()[0] if text else ""
-    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
-
-
 def _set_threads(n: int) -> int:
     import torch
 
@@ -447,7 +442,7 @@ def execute_cell(
         else:
             result = _run_eval(cell, store, device)
     except Exception as exc:
-        error = _one_line(exc)
+        error = one_line(exc)
         store.fail_attempt(cell.id, invocation, attempt, error)
         return {
             "cell": cell.id,

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from irs_gym.validation import ParameterError
+from train.common.errors import one_line
 from train.training.runs import CHECKPOINTS_DIR, MODEL_FILE, VECNORMALIZE_FILE
 
 __all__ = [
@@ -41,12 +42,6 @@ __all__ = [
 ]
 
 _CHECKPOINT = re.compile(r"model_(\d+)_steps\.zip")
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip()
-    first = text.splitlines()[0] if text else ""
-    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
 
 
 def load_model(algo_class: type[Any], path: str | Path, *, device: str = "cpu") -> Any:
@@ -79,7 +74,7 @@ def load_model(algo_class: type[Any], path: str | Path, *, device: str = "cpu") 
     except Exception as exc:  # any failure to read the file means the file is bad
         raise ParameterError(
             f"{str(path)!r} is not a loadable {algo_class.__name__} model (truncated or corrupt: "
-            f"{_reason(exc)})"
+            f"{one_line(exc)})"
         ) from None
 
 
@@ -116,7 +111,7 @@ def load_normalizer(path: str | Path, observation_shape: tuple[int, ...] | None 
     except Exception as exc:  # unpickling a bad file fails in many ways
         raise ParameterError(
             f"{str(path)!r} holds no readable VecNormalize statistics (truncated or corrupt: "
-            f"{_reason(exc)})"
+            f"{one_line(exc)})"
         ) from None
     if not isinstance(normalizer, VecNormalize):
         raise ParameterError(

@@ -18,14 +18,9 @@ from typing import Any
 import numpy as np
 
 from irs_gym.validation import ParameterError
+from train.common.errors import one_line
 
 __all__ = ["Unencodable", "decode_space", "decode_value", "encode_space", "encode_value"]
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip()
-    first = text.splitlines()[0] if text else ""
-    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
 
 
 class Unencodable(Exception):
@@ -211,5 +206,5 @@ def decode_space(data: Any, where: str, name: str) -> Any:
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise ParameterError(
             f"{where!r} holds no readable {name} (a Box space, or a Dict of Box spaces): "
-            f"{_reason(exc)}"
+            f"{one_line(exc)}"
         ) from None

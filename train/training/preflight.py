@@ -14,6 +14,7 @@ from typing import Any
 
 from irs_gym.validation import ParameterError
 from train.common.cli import check_count
+from train.common.errors import one_line
 from train.training.build import (
     check_algo_kwargs,
     eval_env_kwargs,
@@ -26,12 +27,6 @@ from train.training.hyperparams import Hyperparams
 from train.training.vec_env import make_vec_env
 
 __all__ = ["CheckedRun", "check_training"]
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip()
-    first = text.splitlines()[0] if text else ""
-    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
 
 
 @dataclass(frozen=True)
@@ -121,5 +116,5 @@ def _check_env_stack(
     except (AssertionError, AttributeError, TypeError, ValueError, ImportError) as exc:
         raise ParameterError(
             f"the {config.algo} run's env wrappers, normalize or evaluation env fail: "
-            f"{_reason(exc)}"
+            f"{one_line(exc)}"
         ) from None

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irs_gym.validation import ParameterError
+from train.common.errors import one_line
 from train.training.policy_files import POLICY_META_FILE, POLICY_WEIGHTS_FILE, SAFE_FORMAT
 from train.training.policy_json import decode_space, decode_value
 
@@ -31,12 +32,6 @@ __all__ = [
     "load_safe_model",
     "load_safe_normalizer",
 ]
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip()
-    first = text.splitlines()[0] if text else ""
-    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
 
 
 class SafeNormalizer:
@@ -189,7 +184,7 @@ def load_safe_normalizer(
     except Exception as exc:  # zipfile, numpy and key errors of a bad file
         raise ParameterError(
             f"{str(path)!r} holds no readable normalization statistics (truncated or corrupt: "
-            f"{_reason(exc)})"
+            f"{one_line(exc)})"
         ) from None
     if keys is None:
         _check_statistics(path, "", mean, var)
@@ -258,7 +253,7 @@ def _read_meta(path: Path) -> dict[str, Any]:
     try:
         meta = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise ParameterError(f"{str(path)!r} is not readable JSON: {_reason(exc)}") from None
+        raise ParameterError(f"{str(path)!r} is not readable JSON: {one_line(exc)}") from None
     if not isinstance(meta, dict) or meta.get("format") != SAFE_FORMAT:
         got = meta.get("format") if isinstance(meta, dict) else meta
         raise ParameterError(
@@ -287,7 +282,7 @@ def _read_weights(path: Path, model_zip: bool, device: str) -> dict[str, Any]:
     except Exception as exc:  # torch's, zipfile's and pickle's refusals of a bad file
         raise ParameterError(
             f"{str(path)!r} holds no readable policy weights (truncated, corrupt or not only "
-            f"weights: {_reason(exc)})"
+            f"weights: {one_line(exc)})"
         ) from None
     if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise ParameterError(f"{str(path)!r} holds no policy state dict (name -> tensor)")
@@ -353,7 +348,7 @@ def load_safe_model(
     try:
         kwargs = decode_value(meta["policy_kwargs"], where)
     except ValueError as exc:  # a bad marker: not a number, not a torch class
-        raise ParameterError(f"{where!r} holds unreadable policy_kwargs: {_reason(exc)}") from None
+        raise ParameterError(f"{where!r} holds unreadable policy_kwargs: {one_line(exc)}") from None
     obs_space = decode_space(meta.get("observation_space"), where, "observation_space")
     action_space = decode_space(meta.get("action_space"), where, "action_space")
     path = run_dir / POLICY_WEIGHTS_FILE if weights is None else Path(weights)
@@ -366,14 +361,14 @@ def load_safe_model(
         policy = policy.to(device)
     except (TypeError, ValueError, AssertionError) as exc:  # ParameterError is a ValueError
         raise ParameterError(
-            f"{where!r} does not describe a {policy_class.__name__}: {_reason(exc)}"
+            f"{where!r} does not describe a {policy_class.__name__}: {one_line(exc)}"
         ) from None
     try:
         policy.load_state_dict(state, strict=True)
     except RuntimeError as exc:
         raise ParameterError(
             f"{str(path)!r} holds weights that do not fit the policy {where!r} describes: "
-            f"{_reason(exc)}"
+            f"{one_line(exc)}"
         ) from None
     policy.set_training_mode(False)
     steps = meta.get("num_timesteps", 0)

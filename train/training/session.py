@@ -52,6 +52,7 @@ from tqdm import TqdmExperimentalWarning
 
 from irs_gym.validation import ParameterError, check_positive_int
 from train.common.cli import status
+from train.common.errors import one_line
 from train.common.files import atomic_write_text, write_json
 from train.common.lock import LOCK_FILE
 from train.common.signals import deferred_interrupts
@@ -90,12 +91,6 @@ __all__ = ["SESSION_SEED_STEP", "resume_training", "run_training"]
 
 SESSION_SEED_STEP = 7919
 """Session ``k`` seeds its envs (and, resumed, the model) with the run's seed + ``k`` x this."""
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip()
-    first = text.splitlines()[0] if text else ""
-    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__
 
 
 class _StartGuard:
@@ -408,7 +403,7 @@ def _build_model(
             except (AssertionError, ValueError) as exc:  # statistics of another env
                 raise ParameterError(
                     f"{str(point.normalizer)!r} does not fit the run's env "
-                    f"{inner.observation_space.shape}: {_reason(exc)}"
+                    f"{inner.observation_space.shape}: {one_line(exc)}"
                 ) from None
             venv.training = True
         else:
@@ -421,7 +416,7 @@ def _build_model(
                 )  # fmt: skip
             except (AssertionError, TypeError, ValueError) as exc:
                 raise ParameterError(
-                    f"{config.algo} rejects the hyperparameters: {_reason(exc)}"
+                    f"{config.algo} rejects the hyperparameters: {one_line(exc)}"
                 ) from None
             if config.residual is not None:
                 zero_correction(model)  # a residual starts as exactly its base
@@ -430,7 +425,7 @@ def _build_model(
             model = cls.load(str(point.model), env=venv, device=config.device)
         except (AssertionError, ValueError) as exc:  # a model of another env
             raise ParameterError(
-                f"{str(point.model)!r} does not fit the run's env: {_reason(exc)}"
+                f"{str(point.model)!r} does not fit the run's env: {one_line(exc)}"
             ) from None
         model.set_random_seed(seed)  # SB3's load reseeds with the run's own seed
         buffer = run_dir / REPLAY_BUFFER_FILE
@@ -440,7 +435,7 @@ def _build_model(
             except Exception as exc:  # unpickling a bad file fails in many ways
                 raise ParameterError(
                     f"{str(buffer)!r} holds no readable replay buffer (truncated or corrupt: "
-                    f"{_reason(exc)})"
+                    f"{one_line(exc)})"
                 ) from None
     except BaseException:
         venv.close()  # close monitor.csv
@@ -502,7 +497,7 @@ def _end(s: _Session, outcome: str, wall: float) -> None:
         s.record["resolved"]["num_timesteps"] = int(model.num_timesteps)
     else:
         s.entry["status"] = "failed"
-        s.entry["error"] = f"final save failed: {_reason(error)}"
+        s.entry["error"] = f"final save failed: {one_line(error)}"
     try:
         write_run_config(s.run_dir, s.record)
     finally:
@@ -512,6 +507,6 @@ def _end(s: _Session, outcome: str, wall: float) -> None:
             s.eval_env.close()
     if error is not None:
         raise OSError(
-            f"could not save the model in {str(s.run_dir)!r} ({_reason(error)}); the session is "
+            f"could not save the model in {str(s.run_dir)!r} ({one_line(error)}); the session is "
             "recorded failed, and --resume continues from the last complete model or checkpoint"
         ) from error
