@@ -225,9 +225,21 @@ def _budget_sentence(bench: dict[str, Any], meta: dict[str, Any]) -> str:
     total = bench.get("timings_s", {}).get("total_s")
     if bench.get("mode") == "sweep" and total:
         machine = meta.get("versions", {}).get("platform", "an unrecorded machine")
+        runs = bench.get("sweep", {}).get("invocations", [])
+        if len(runs) <= 1:
+            return (
+                f"Wall time of the sweep (its training and evaluation cells): "
+                f"{total / 3600:.2f} h, on {machine}."
+            )
+        parts = "; ".join(
+            f"`{r['invocation']}` {r['cells']} cell(s), {r['cells_wall_s'] / 3600:.2f} h of "
+            "cell time"
+            for r in runs
+        )
         return (
-            f"Wall time of the sweep (its training and evaluation cells): {total / 3600:.2f} h, "
-            f"on {machine}."
+            f"The results' cells come from {len(runs)} invocations of the sweep (a re-run "
+            f"reuses every finished cell whose settings did not change): {parts}. The last "
+            f"invocation's wall time: {total / 3600:.2f} h, on {machine}."
         )
     return ""
 

@@ -196,6 +196,19 @@ def _timings(cells: Sequence[Cell], store: SweepStore) -> dict[str, Any]:
     }
 
 
+def _invocations(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    # The invocations whose cells the results hold (a re-run reuses finished
+    # cells): each one's id, the cells it ran and their wall time together [s].
+    out: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        if r["status"] == "ok" and r.get("invocation"):
+            entry = out.setdefault(r["invocation"], {"invocation": r["invocation"], "cells": 0,
+                                                     "cells_wall_s": 0.0})  # fmt: skip
+            entry["cells"] += 1
+            entry["cells_wall_s"] = round(entry["cells_wall_s"] + float(r["wall_s"] or 0.0), 1)
+    return [out[k] for k in sorted(out)]
+
+
 def write_sweep_report(
     spec: SweepSpec,
     cells: Sequence[Cell],
@@ -268,6 +281,7 @@ def write_sweep_report(
             "blocked": blocked,
             "pending": pending,
             "wall_per_cell_s": _timings(cells, store),
+            "invocations": _invocations(rows),
             "notes": list(spec.notes),
         },
     }

@@ -22,3 +22,22 @@ def test_full_report_states_wall_time_and_machine() -> None:
 
 def test_no_sentence_without_learned_rows() -> None:
     assert _budget_sentence({"mode": "quick", "training": []}, {}) == ""
+
+
+def test_a_sweep_run_in_two_invocations_says_which_cells_each_ran() -> None:
+    from train.sweep.report import _invocations
+
+    rows = [
+        {"status": "ok", "invocation": "20261224-061922-aa", "wall_s": 1800.0},
+        {"status": "ok", "invocation": "20261224-061922-aa", "wall_s": 1800.0},
+        {"status": "ok", "invocation": "20261224-164410-bb", "wall_s": 360.0},
+        {"status": "failed", "invocation": "20261224-164410-bb", "wall_s": 5.0},
+    ]
+    runs = _invocations(rows)
+    assert [(r["cells"], r["cells_wall_s"]) for r in runs] == [(2, 3600.0), (1, 360.0)]
+    bench = {"mode": "sweep", "timings_s": {"total_s": 400.0}, "sweep": {"invocations": runs}}
+    text = _budget_sentence(bench, {"versions": {"platform": "Linux"}})
+    assert "2 invocations" in text
+    assert "`20261224-061922-aa` 2 cell(s), 1.00 h of cell time" in text
+    assert "`20261224-164410-bb` 1 cell(s), 0.10 h" in text
+    assert "last invocation's wall time: 0.11 h" in text
