@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import platform
+import re
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -14,8 +15,20 @@ PROJECT_ROOT = Path(__file__).resolve().parents[2]
 """The project checkout (the folder holding ``train/``)."""
 
 
+def _is_checkout(root: Path) -> bool:
+    # A source checkout of irs-gym has its pyproject.toml at the root; an
+    # installed copy (a wheel in site-packages) does not, and the folder above
+    # it may be some other repository (a venv inside the user's project).
+    pyproject = root / "pyproject.toml"
+    try:
+        text = pyproject.read_text()
+    except OSError:
+        return False
+    return re.search(r'^name\s*=\s*"irs-gym"', text, re.M) is not None
+
+
 def git_commit(root: str | Path | None = None) -> str | None:
-    """Git commit of the project checkout, ``+dirty`` when it has changes; None outside git.
+    """Git commit of the project checkout, ``+dirty`` when it has changes; None outside one.
 
     Parameters
     ----------
@@ -25,10 +38,19 @@ def git_commit(root: str | Path | None = None) -> str | None:
     Returns
     -------
     str or None
-        The commit hash.
+        The commit hash; None when ``root`` is not the top of a git checkout of
+        irs-gym (an installed wheel: its ``irs_gym`` version says what ran).
     """
     cwd = Path(root) if root is not None else PROJECT_ROOT
+    if not _is_checkout(cwd):
+        return None
     try:
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"], cwd=cwd, capture_output=True, text=True,
+            check=True,
+        ).stdout.strip()  # fmt: skip
+        if Path(top).resolve() != cwd.resolve():
+            return None
         commit = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, check=True
         ).stdout.strip()

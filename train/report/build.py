@@ -482,8 +482,17 @@ def _appendix_blocks(res: _Results) -> list[Block]:
     blocks += details(
         "settings, policies, versions (JSON)", [Block("code", json.dumps(info, indent=2))]
     )
-    commit = meta.get("versions", {}).get("git_commit")
-    blocks.append(Block("p", f"git commit: `{commit}`"))
+    found = meta.get("versions", {})
+    if found.get("git_commit"):
+        blocks.append(Block("p", f"git commit: `{found['git_commit']}`"))
+    else:
+        blocks.append(
+            Block(
+                "p",
+                f"git commit: unknown (not run from a git checkout of irs-gym); irs_gym "
+                f"version `{found.get('irs_gym')}`",
+            )
+        )
     return blocks
 
 
