@@ -107,7 +107,12 @@ def build_parser() -> ArgumentParser:
     )
     h = p.add_argument_group("hyperparameters, residual policy, evaluation, output")
     h.add_argument("--hyperparams", nargs="+", metavar="KEY=VALUE", help="override entries")
-    h.add_argument("--hyperparams-file", help="YAML file instead of train/hyperparams/<algo>.yml")
+    h.add_argument(
+        "--hyperparams-file",
+        help="YAML file instead of train/hyperparams/<algo>.yml (a relative path that is not "
+        "there is looked up in the installed package: train/hyperparams/ppo_big_batch.yml "
+        "works from any folder)",
+    )
     h.add_argument(
         "--residual",
         metavar="BASELINE",

@@ -191,7 +191,11 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     env_id : str
         Entry to read.
     path : str or Path, optional
-        Another YAML file in the same format.
+        Another YAML file in the same format. A relative path that is not
+        there from the working directory is looked up where the package is
+        installed: ``train/hyperparams/ppo_big_batch.yml`` (as the docs
+        write it) or ``ppo_big_batch.yml`` finds the shipped file from a
+        wheel install too.
 
     Returns
     -------
@@ -203,9 +207,7 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     ParameterError
         If the file or the entry does not exist.
     """
-    file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    if not file.is_file():
-        raise ParameterError(f"hyperparameter file {str(file)!r} does not exist")
+    file = _hyperparams_file(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     from train.common.files import load_yaml  # aliases refused
 
     with file.open() as handle:
@@ -222,6 +224,22 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     if not isinstance(entry, dict):
         raise ParameterError(f"{str(file)!r} entry {env_id!r} must be a mapping, got {entry!r}")
     return copy.deepcopy(entry)
+
+
+def _hyperparams_file(path: str | Path) -> Path:
+    # The file as given, else (a relative path) the installed package's copy.
+    file = Path(path)
+    if file.is_file():
+        return file
+    if not file.is_absolute():
+        for shipped in (HYPERPARAMS_DIR.parents[1] / file, HYPERPARAMS_DIR / file):
+            if shipped.is_file():
+                return shipped
+    names = sorted(f.name for f in HYPERPARAMS_DIR.glob("*.yml"))
+    raise ParameterError(
+        f"hyperparameter file {str(file)!r} does not exist (the shipped files, in "
+        f"{str(HYPERPARAMS_DIR)!r}: {names})"
+    )
 
 
 def _linear_schedule(initial: float) -> Callable[[float], float]:
