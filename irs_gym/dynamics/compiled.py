@@ -28,6 +28,7 @@ cache), when the object that calls them is built.
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -65,6 +66,12 @@ def jit(
     callable
         The decorator, which returns numba's dispatcher.
 
+    Warns
+    -----
+    RuntimeWarning
+        Once, when no cache folder is writable (a read-only install and an
+        unwritable home): the kernels then compile without the disk cache.
+
     Notes
     -----
     numba's disk cache does not key on these options: its index entries are
@@ -74,7 +81,35 @@ def jit(
     package's ``__pycache__`` folders (in an editable checkout; an installed
     release has new files, so new caches).
     """
-    return numba.njit(signature, cache=True, inline=inline, no_cfunc_wrapper=True, _nrt=runtime)
+    options = {"inline": inline, "no_cfunc_wrapper": True, "_nrt": runtime}
+
+    def decorate(fn: Callable[..., Any]) -> Any:
+        try:
+            return numba.njit(signature, cache=True, **options)(fn)
+        except RuntimeError as exc:  # no writable cache folder anywhere
+            if "no locator available" not in str(exc):
+                raise
+            _warn_no_cache(str(exc))
+            return numba.njit(signature, cache=False, **options)(fn)
+
+    return decorate
+
+
+def _warn_no_cache(reason: str) -> None:
+    # Once per process: the kernels still compile, without the disk cache.
+    if _NO_CACHE_WARNED:
+        return
+    _NO_CACHE_WARNED.append(True)
+    warnings.warn(
+        f"irs_gym: numba cannot cache the compiled kernels ({reason}): neither the package's "
+        "__pycache__ folders nor numba's user cache folder is writable. They compile in "
+        "every new process; set NUMBA_CACHE_DIR to a writable folder to cache them.",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+
+
+_NO_CACHE_WARNED: list[bool] = []
 
 
 def bind(kernel: Any, *args: Any) -> Callable[..., Any]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import warnings
 
 import numba
 import numpy as np
@@ -148,3 +149,24 @@ def test_jit_compiles_without_the_runtime_so_an_allocation_fails_clearly():
         return np.zeros(n)
 
     assert allocates_with_runtime(3).shape == (3,)
+
+
+def test_without_a_writable_cache_folder_the_kernels_compile_uncached(monkeypatch):
+    # A read-only install with an unwritable home: numba finds no cache locator
+    # and refuses cache=True; the kernels compile without the disk cache, with one warning.
+    import numba.core.dispatcher
+
+    from irs_gym.dynamics import compiled
+
+    def no_locator(self):
+        raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
+
+    monkeypatch.setattr(numba.core.dispatcher.Dispatcher, "enable_caching", no_locator)
+    monkeypatch.setattr(compiled, "_NO_CACHE_WARNED", [])
+    with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR to a writable folder"):
+        twice = compiled.jit("float64(float64)")(lambda x: 2.0 * x)
+    assert twice(1.5) == 3.0
+    assert twice._cache.__class__.__name__ == "NullCache"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # once per process
+        compiled.jit()(lambda x: x + 1)(1)
