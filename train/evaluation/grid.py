@@ -30,7 +30,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from irs_gym.validation import ParameterError, check_positive, check_positive_int
+from irs_gym.validation import ParameterError, check_in_range, check_positive, check_positive_int
 from train.evaluation.frequency import (
     FREQUENCIES_HZ,
     SETTLE_TIME,
@@ -104,15 +104,26 @@ class EvalSettings:
     frequency_amplitude: float = 0.04
 
     def __post_init__(self) -> None:
+        from irs_gym.dynamics.treadmill.params import BeltParams
+        from irs_gym.envs.config import MAX_SPEED
+
         for name in ("speeds", "trace_speeds", "frequency_speeds"):
-            values = tuple(check_positive(u, name, "m/s") for u in getattr(self, name))
+            values = tuple(
+                check_in_range(u, name, 0.0, MAX_SPEED, "m/s", low_inclusive=False)
+                for u in getattr(self, name)
+            )
             object.__setattr__(self, name, values)
         if not self.speeds:
             raise ParameterError("speeds must hold at least one speed [m/s]")
         if not self.maneuvers:
             raise ParameterError(f"maneuvers must hold at least one of {list(MANEUVERS)}")
+        top = BeltParams().top_speed
         for m in self.maneuvers:
-            get_maneuver(m)
+            if get_maneuver(m).env_id == "IRS/Treadmill-v1" and max(self.speeds) > top:
+                raise ParameterError(
+                    f"speeds: {max(self.speeds):g} m/s is above the treadmill's top speed "
+                    f"{top:g} m/s, where the maneuver {m!r} runs (drop it or the speed)"
+                )
         for c in (*self.conditions, *(self.frequency_conditions or ())):
             get_condition(c)
         if not self.conditions:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from irs_gym.validation import ParameterError
 from train.evaluation.frequency import FREQUENCY_COLUMNS
 from train.evaluation.grid import EvalSettings, evaluate_grid
 from train.evaluation.policies import resolve_policies
@@ -202,3 +203,18 @@ def test_a_treadmill_trained_run_skips_the_other_envs(tmp_path: Path, capsys) ->
     err = capsys.readouterr().err
     assert "nothing to evaluate: every cell was skipped" in err.splitlines()[-1]
     assert not (tmp_path / "none").exists()
+
+
+@pytest.mark.parametrize(
+    ("speeds", "maneuvers", "message"),
+    [
+        ((3.0, 300.0), ("sine",), r"speeds must be in \(0, 100\] \[m/s\], got 300.0"),
+        ((3.0, 0.0), ("sine",), r"speeds must be in \(0, 100\]"),
+        ((3.0, 7.0), ("sine", "lane_change"), r"above the treadmill's top speed 6.7 m/s"),
+    ],
+)
+def test_speeds_no_env_can_run_are_refused_before_any_cell(speeds, maneuvers, message) -> None:
+    with pytest.raises(ParameterError, match=message):
+        EvalSettings(speeds=speeds, maneuvers=maneuvers)
+    if "lane_change" in maneuvers:  # without the treadmill maneuver 7 m/s is fine
+        assert EvalSettings(speeds=speeds, maneuvers=("sine",)).speeds == speeds
