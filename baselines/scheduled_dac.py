@@ -187,9 +187,10 @@ class ScheduledDACPolicy(BankPolicy):
         low, high = self.speed_range
         outside = ~((values >= low * (1 - _SPEED_RTOL)) & (values <= high * (1 + _SPEED_RTOL)))
         if outside.any():
+            seen = float(values[outside][0])
             raise ParameterError(
-                f"scheduled_dac: observed speed {values[outside][0]!r} m/s is outside its bank "
-                f"{low}-{high} m/s (it does not extrapolate its designs; build it with speeds= "
+                f"scheduled_dac: observed speed {seen:g} m/s is outside its bank "
+                f"{low:g}-{high:g} m/s (it does not extrapolate its designs; build it with speeds= "
                 "covering the env's speeds)"
             )
         return interpolation_weights(self.speeds, values)

@@ -338,7 +338,16 @@ class Vehicle:
         -------
         Vehicle
             The modified, validated copy.
+
+        Raises
+        ------
+        ParameterError
+            If a name is not a field of :class:`Vehicle`.
         """
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ParameterError(f"Vehicle has no field {unknown[0]!r}; fields: {sorted(names)}")
         return dataclasses.replace(self, **changes)
 
 

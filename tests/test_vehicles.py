@@ -369,3 +369,8 @@ def test_valid_vehicle_accepts_zero_delay_and_missing_actuators():
     v = make_vehicle(delay=0.0, front_steer=None, rear_steer=None)
     assert v.delay == 0.0
     assert not v.has_rear_steer
+
+
+def test_replace_names_an_unknown_field() -> None:
+    with pytest.raises(ParameterError, match=r"Vehicle has no field 'bogus'; fields: \['body'"):
+        irs_gym.get_vehicle("irs2").replace(bogus=1)

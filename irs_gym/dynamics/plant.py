@@ -131,7 +131,10 @@ class Plant(BatchedModel):
         for v in vehicles:
             _check_vehicle(v)
         longest = max(v.delay for v in vehicles) if max_delay is None else max_delay
-        self.max_delay_steps = self._delay_steps(longest, "max_delay")
+        name = (
+            "vehicle.delay" if max_delay is None else "max_delay (the longest delay a car may have)"
+        )
+        self.max_delay_steps = self._delay_steps(longest, name)
         self.history = history_length(self.max_delay_steps, self.substeps)
         self.n_states = period.N_STATES if self.config.actuator_dynamics else 4
         self._law = getattr(TIRE_LAW, self.config.tire_model)
@@ -180,8 +183,12 @@ class Plant(BatchedModel):
             return 0
         try:
             return delay_steps(delay, self.config.plant_step)
-        except ValueError as err:
-            raise ParameterError(f"{name}: {err}") from None
+        except ValueError:
+            raise ParameterError(
+                f"{name} ({delay:g} s) must be an integer multiple of ChainConfig.plant_step "
+                f"({self.config.plant_step:g} s; the envs' chain={{'plant_step': ...}}), or "
+                "the chain without its delay (delay=False)"
+            ) from None
 
     # ---------------------------------------------------------------- arrays
     @property

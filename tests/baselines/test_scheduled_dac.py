@@ -108,7 +108,7 @@ def test_observed_speed_outside_the_bank_is_refused(env, scheduled):
     obs[layout.slices["speed"]] = 5.0
     scheduled.predict(obs)  # the bank's edge
     obs[layout.slices["speed"]] = 7.0
-    with pytest.raises(ParameterError, match=r"outside its bank 1\.5-5\.0 m/s"):
+    with pytest.raises(ParameterError, match=r"outside its bank 1\.5-5 m/s"):
         scheduled.predict(obs)
 
 
