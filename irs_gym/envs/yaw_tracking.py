@@ -172,7 +172,9 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
 
     Every ``step`` and ``reset``, SI units: ``time`` [s], ``yaw_rate``
     (true) and ``yaw_rate_measured`` [rad/s], ``yaw_rate_ref``,
-    ``yaw_rate_scale`` [rad/s], ``tracking_error`` (``e``), ``front_cmd``
+    ``yaw_rate_scale`` [rad/s], ``tracking_error`` (``e``, of the true yaw
+    rate: the observation's entry of that name has the opposite sign,
+    ``(r_ref - r) / scale`` of the measured one), ``front_cmd``
     and ``rear_cmd`` (applied over the period just simulated, after
     saturation) [V], ``front_angle``, ``rear_angle`` [rad], ``speed``
     [m/s], ``lateral_velocity`` [m/s], ``lateral_acceleration`` [m/s^2],
