@@ -1,4 +1,9 @@
-"""The configuration of one ``irs-train`` run (``TrainConfig``), validated on construction."""
+"""The configuration of one ``irs-train`` run (``TrainConfig``): its fields checked on construction.
+
+The names inside ``env_kwargs`` and ``hyperparams`` are checked against the env and the
+algorithm before a run starts (:func:`train.training.preflight.check_training`, which
+builds one env), not here.
+"""
 
 from __future__ import annotations
 
