@@ -22,7 +22,7 @@ from train.training.runs import CONFIG_FILE, MODEL_FILE
 __all__ = ["PolicySource", "resolve_policies"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class PolicySource:
     """A controller to evaluate: a baseline or a trained run.
 
@@ -40,7 +40,7 @@ class PolicySource:
         observation options; ``privileged=True`` for an oracle; empty for the
         other baselines).
     make : callable
-        ``make(env) -> policy`` for one evaluation env.
+        ``make(env) -> policy`` for one evaluation env (keyword-only, required).
     treadmill_only : bool
         The controller reads the treadmill's observation entries (a run trained
         on ``IRS/Treadmill-v1``): maneuvers of the other envs and the
@@ -51,7 +51,7 @@ class PolicySource:
     kind: str
     source: str
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    make: Callable[[Any], Any] = field(repr=False, default=lambda env: None)
+    make: Callable[[Any], Any] = field(repr=False, kw_only=True)
     treadmill_only: bool = False
 
 

@@ -342,7 +342,7 @@ def _check_normalize(normalize: dict[str, Any], key: str) -> dict[str, Any]:
     return normalize
 
 
-@dataclass
+@dataclass(frozen=True)
 class Hyperparams:
     """A resolved hyperparameter entry.
 
