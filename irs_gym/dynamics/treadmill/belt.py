@@ -21,7 +21,12 @@ rectangle: ``x`` along the belt, positive in the direction the car drives
 car's left; heading ``psi`` positive counter-clockwise (to the left), zero
 when the car faces ``+x``. The belt is the rectangle ``|x| <= length / 2``,
 ``|y| <= width / 2``. The car's lateral position and heading on the belt are
-the bicycle model's ``y`` and ``psi`` (the belt moves only along ``x``).
+the bicycle model's ``y`` and ``psi`` (the belt moves only along ``x``). So
+``y`` follows the linear model's small-angle kinematics, ``y' = v + U psi``,
+while ``x`` below keeps the exact trigonometry; with the saturating tires the
+chassis integrates the exact ``y' = U sin(psi) + v cos(psi)``. At the
+headings of a lane change (up to about 17 deg) the two kinds of ``y`` differ
+by about 1 % of the excursion.
 
 Model
 -----
