@@ -416,7 +416,10 @@ def _evaluation(value: Any) -> Any:
             if not isinstance(items, list | tuple):
                 raise ParameterError(f"evaluation.{key} must be a list, got {items!r}")
             data[key] = tuple(items)
-    return EvalSettings(**data)
+    try:
+        return EvalSettings(**data)
+    except ParameterError as exc:  # its fields' names, as the spec writes them
+        raise ParameterError(f"evaluation.{exc}") from None
 
 
 def parse_spec(data: Mapping[str, Any], source: str | Path | None = None) -> SweepSpec:

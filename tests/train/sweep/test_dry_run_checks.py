@@ -28,7 +28,7 @@ BAD_SPECS = [
     (small_spec(algorithms={"ppo": {"algo": "ppo", "hyperparams": {"normalize": "dict(bogus=1)"}}}),
      "bogus"),
     (small_spec(evaluation={"speeds": [1e9], "maneuvers": ["step"], "conditions": ["nominal"]}),
-     "evaluation.speeds: 1e+09 m/s"),
+     "evaluation.speeds must be in (0, 100] [m/s], got 1000000000.0"),
     (small_spec(evaluation={"seeds": 10**12}), "seeds must be an int in [1, 65536]"),
     (small_spec(evaluation={"frequency": "false"}), "frequency must be a bool, got 'false'"),
     (small_spec(train={"verbose": "abc"}), "verbose must be an int >= 0"),
