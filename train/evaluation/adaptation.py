@@ -120,7 +120,10 @@ def evaluate_adaptation(settings: AdaptationSettings | None = None) -> Adaptatio
                 "nrmse_after_window": float(history.nrmse_after_window[i]),
             }
         )
-    steps = round(s.episode_length / 0.01)
+    from irs_gym.envs.config import YawTrackingConfig
+
+    period = float(options.get("control_period", YawTrackingConfig.control_period))
+    steps = round(s.episode_length / period)  # the whole episode, past the registered limit
     for name in s.policies[1:]:
         venv = gym.make_vec(
             "IRS/YawTracking-v1",

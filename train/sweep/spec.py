@@ -44,10 +44,9 @@ itself (``n_envs``, ``vec``, ``eval_maneuver``, ``eval_freq``,
 
 :func:`~train.sweep.load.load_spec` reads and validates a spec (a path, a
 mapping or a :class:`SweepSpec`) and applies the quick edits of the command
-line (:func:`apply_overrides`); every
-mistake (unknown key, algorithm, env id, baseline, maneuver, env option;
-an empty grid) raises :class:`~irs_gym.validation.ParameterError` with one
-line, before any cell runs.
+line (:func:`apply_overrides`); every mistake (unknown key, algorithm, env id,
+baseline, maneuver, env option; an empty grid) raises
+:class:`~irs_gym.validation.ParameterError` with one line, before any cell runs.
 """
 
 from __future__ import annotations
@@ -406,19 +405,18 @@ def _evaluation(value: Any) -> Any:
     from train.evaluation.grid import EvalSettings
 
     data = _mapping(value, "evaluation")
-    allowed = [f.name for f in dataclasses.fields(EvalSettings)]
-    _check_keys(data, allowed, "evaluation")
+    _check_keys(data, [f.name for f in dataclasses.fields(EvalSettings)], "evaluation")
     for key in ("speeds", "maneuvers", "conditions", "trace_speeds", "frequency_speeds"):
         if key in data:
             items = data[key]
             if isinstance(items, str | int | float) and not isinstance(items, bool):
-                items = [items]
+                items = [items]  # one value for a list of one
             if not isinstance(items, list | tuple):
                 raise ParameterError(f"evaluation.{key} must be a list, got {items!r}")
             data[key] = tuple(items)
-    try:
+    try:  # the fields' names as the spec writes them
         return EvalSettings(**data)
-    except ParameterError as exc:  # its fields' names, as the spec writes them
+    except ParameterError as exc:
         raise ParameterError(f"evaluation.{exc}") from None
 
 
