@@ -23,6 +23,7 @@ from baselines.adaptive_dac import AdaptiveDACPolicy
 from baselines.adaptive_parts import effective_parameters
 from baselines.estimation import PARAMETER_NAMES
 from baselines.policy import make_policy
+from irs_gym.analysis.tracking import nrmse
 from irs_gym.validation import ParameterError, check_positive, check_positive_int
 
 __all__ = ["AS_BUILT", "ParameterErrorHistory", "parameter_error_history", "plot_parameter_error"]
@@ -151,10 +152,8 @@ def parameter_error_history(
     y, r = np.array(yaw), np.array(reference)
     after = time > policy.window_steps * h + 1e-9
 
-    def nrmse(mask: NDArray[np.bool_]) -> Array:
-        if not mask.any():
-            return np.full(n, np.nan)
-        return np.sqrt(np.mean((y[mask] - r[mask]) ** 2, axis=0) / np.mean(r[mask] ** 2, axis=0))
+    def scored(mask: NDArray[np.bool_]) -> Array:
+        return nrmse(y[mask], r[mask]) if mask.any() else np.full(n, np.nan)
 
     assert state is not None
     return ParameterErrorHistory(
@@ -162,8 +161,8 @@ def parameter_error_history(
         estimates=np.array(estimates),
         truth=truth,
         window=policy.window_steps * h,
-        nrmse_episode=nrmse(np.ones(k, bool)),
-        nrmse_after_window=nrmse(after),
+        nrmse_episode=scored(np.ones(k, bool)),
+        nrmse_after_window=scored(after),
         modes=state["mode"].copy(),
     )
 

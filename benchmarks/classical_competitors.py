@@ -44,6 +44,7 @@ from baselines.adaptive_study import AS_BUILT, parameter_error_history, plot_par
 from baselines.dac_design import SampledModel
 from baselines.discrete_lti import sampled_loop_poles
 from baselines.observer import best_observer_bandwidth
+from irs_gym.analysis.tracking import nrmse
 from irs_gym.dynamics.chain import plant_transfer_function
 from irs_gym.envs import Randomization
 
@@ -92,7 +93,7 @@ def episode_nrmse(
     venv.close()
     last = slice(steps - round(scored / PERIOD), steps)
     y, r = np.array(yaw)[last], np.array(ref)[last]
-    return np.sqrt(np.mean((y - r) ** 2, axis=0) / np.mean(r**2, axis=0))
+    return nrmse(y, r)
 
 
 def as_built(name: str, seed: int = 0, scored: float = 10.0, **options: object) -> np.ndarray:

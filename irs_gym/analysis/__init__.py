@@ -31,6 +31,8 @@ env_identification
     submodule that imports :mod:`irs_gym.envs`).
 records
     Checks of sampled records shared by the fits.
+tracking
+    The yaw-rate NRMSE every study and the benchmark compute.
 
 ``import irs_gym.analysis`` imports none of them: each loads on first use
 (``irs_gym.analysis.similitude``) or by its own import.
@@ -53,6 +55,7 @@ SUBMODULES: tuple[str, ...] = (
     "similitude_study",
     "similitude_tables",
     "tire_fit",
+    "tracking",
 )
 """The submodules, each loaded on first attribute access."""
 

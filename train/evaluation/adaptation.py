@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from irs_gym.analysis.tracking import nrmse
 from train.evaluation.protocol import DESIGN_SPEED, TEST_CAR_SEED, get_condition, get_maneuver
 from train.evaluation.results import write_csv
 
@@ -82,10 +83,6 @@ class AdaptationResult:
     settings: AdaptationSettings
 
 
-def _nrmse(y: np.ndarray, r: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.mean((y - r) ** 2, axis=0) / np.mean(r**2, axis=0))
-
-
 def evaluate_adaptation(settings: AdaptationSettings | None = None) -> AdaptationResult:
     """Run the study.
 
@@ -144,7 +141,7 @@ def evaluate_adaptation(settings: AdaptationSettings | None = None) -> Adaptatio
         venv.close()
         y, r = np.array(yaw), np.array(ref)
         after = history.time > history.window + 1e-9
-        whole, late = _nrmse(y, r), _nrmse(y[after], r[after])
+        whole, late = nrmse(y, r), nrmse(y[after], r[after])
         for i in range(s.cars):
             rows.append(
                 {

@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from irs_gym.analysis.tracking import nrmse, rms
+
 __all__ = ["METRICS", "Trajectory", "episode_metrics", "rollout"]
 
 METRICS: dict[str, str] = {
@@ -167,18 +169,12 @@ def episode_metrics(trajectory: Trajectory) -> list[dict[str, float | int | bool
     err = _masked(s["yaw_rate"] - s["yaw_rate_ref"], valid)
     ref = _masked(s["yaw_rate_ref"], valid)
 
-    def rms(x: np.ma.MaskedArray) -> NDArray:
-        return np.sqrt(np.ma.mean(np.square(x), axis=0).filled(np.nan))
-
     def mean(name: str) -> NDArray:
         return np.ma.mean(_masked(s[name], valid), axis=0).filled(np.nan)
 
-    rms_err, rms_ref = rms(err), rms(ref)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        nrmse = np.where(rms_ref > 0, rms_err / rms_ref, np.nan)
     columns: dict[str, NDArray] = {
-        "nrmse": nrmse,
-        "rms_error": rms_err,
+        "nrmse": nrmse(_masked(s["yaw_rate"], valid), ref),
+        "rms_error": rms(err),
         "peak_error": np.ma.max(np.abs(err), axis=0).filled(np.nan),
         "rear_cmd_rms": rms(_masked(s["rear_cmd"], valid)),
         "saturation_front": mean("saturated_front"),
