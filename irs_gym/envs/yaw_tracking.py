@@ -163,7 +163,8 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
     control_period`` steps, and ``gymnasium.make`` adds the registered
     ``TimeLimit`` of 1000 steps. For episodes of more than 1000 steps pass
     ``max_episode_steps=`` to ``gymnasium.make`` too (its ``TimeLimit``
-    truncates first otherwise; ``make_vec`` warns).
+    truncates first otherwise; the env warns at its first reset, ``make_vec``
+    when it is built).
     ``steps_left`` in the penalties is the steps left of ``episode_length``, in the
     single env and the vector env alike: a shorter ``max_episode_steps`` truncates
     the episode but does not lower the penalties.
@@ -332,6 +333,7 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self._renderer = None
+        self._limit_warned = False
         self._privileged = None
         if config.privileged:
             self._privileged = PrivilegedObservation(config.vehicle, 1)
@@ -424,6 +426,7 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
         super().reset(seed=seed)
         if options:
             raise ParameterError(f"{self.ENV_NAME}.reset takes no options, got {options!r}")
+        self._warn_if_time_limit_cuts()
         core = self.core
         core.rngs[0] = self.np_random
         core.reset([0])
@@ -447,6 +450,21 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
         if self._privileged is not None:
             obs = self._privileged.observe(obs, core.speed)
         return obs, reward, terminated, truncated, core.info_single(0)
+
+    def _warn_if_time_limit_cuts(self) -> None:
+        # gymnasium.make's TimeLimit is invisible to the env (the unwrapped spec
+        # has no max_episode_steps); an episode reset after exactly the registered
+        # limit, short of episode_length and not terminated, was cut by it.
+        steps, whole = int(self.core.steps[0]), self.core.max_steps
+        registered = gym.spec(self.spec.id).max_episode_steps if self.spec is not None else None
+        if self._limit_warned or registered is None or not steps == registered < whole:
+            return
+        self._limit_warned = True
+        gym.logger.warn(
+            f"this episode was reset after {steps} steps, the registered TimeLimit's, "
+            f"before its episode_length={self.core.config.episode_length} s ({whole} steps): "
+            f"pass max_episode_steps={whole} to gymnasium.make for whole episodes"
+        )
 
     def render(self) -> NDArray[np.uint8] | None:
         """Render a frame (see the class docs)."""
