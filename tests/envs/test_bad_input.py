@@ -74,3 +74,9 @@ def test_a_vector_env_refuses_a_step_before_reset_like_the_single_env():
     single = gym.make("IRS/YawTracking-v1")
     with pytest.raises(gym.error.ResetNeeded):
         single.step(np.zeros(1, np.float32))
+
+
+@pytest.mark.parametrize(("option", "value"), [("speed_profile", 10.0), ("speed", 8.0)])
+def test_a_speed_above_the_belt_names_the_option_given(option: str, value: float) -> None:
+    with pytest.raises(ParameterError, match=rf"^{option} must stay within the belt's top speed"):
+        gym.make("IRS/Treadmill-v1", **{option: value})

@@ -82,8 +82,10 @@ def treadmill_config(
     high = new.speed_range[1]
     top = tcfg.belt.top_speed
     if high > top:
+        given = "speed_profile" if speed_profile is not None else "speed"
         raise ParameterError(
-            f"speed must stay within the belt's top speed {top:g} m/s, got a range up to {high:g}"
+            f"{given} must stay within the belt's top speed {top:g} m/s, got speeds up to "
+            f"{high:g} m/s"
         )
     return new
 
