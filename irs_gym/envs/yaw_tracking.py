@@ -163,8 +163,8 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
     control_period`` steps, and ``gymnasium.make`` adds the registered
     ``TimeLimit`` of 1000 steps. For episodes of more than 1000 steps pass
     ``max_episode_steps=`` to ``gymnasium.make`` too (its ``TimeLimit``
-    truncates first otherwise; the env warns at its first reset, ``make_vec``
-    when it is built).
+    truncates first otherwise; the env warns at the reset after the first
+    episode the registered limit cut, ``make_vec`` when it is built).
     ``steps_left`` in the penalties is the steps left of ``episode_length``, in the
     single env and the vector env alike: a shorter ``max_episode_steps`` truncates
     the episode but does not lower the penalties.
@@ -454,16 +454,18 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
     def _warn_if_time_limit_cuts(self) -> None:
         # gymnasium.make's TimeLimit is invisible to the env (the unwrapped spec
         # has no max_episode_steps); an episode reset after exactly the registered
-        # limit, short of episode_length and not terminated, was cut by it.
+        # limit, short of episode_length, was most likely cut by it.
         steps, whole = int(self.core.steps[0]), self.core.max_steps
-        registered = gym.spec(self.spec.id).max_episode_steps if self.spec is not None else None
+        spec = gym.registry.get(self.spec.id) if self.spec is not None else None
+        registered = spec.max_episode_steps if spec is not None else None
         if self._limit_warned or registered is None or not steps == registered < whole:
             return
         self._limit_warned = True
         gym.logger.warn(
             f"this episode was reset after {steps} steps, the registered TimeLimit's, "
             f"before its episode_length={self.core.config.episode_length} s ({whole} steps): "
-            f"pass max_episode_steps={whole} to gymnasium.make for whole episodes"
+            f"pass max_episode_steps={whole} to gymnasium.make for whole episodes (or a "
+            "shorter episode_length, if the limit is meant)"
         )
 
     def render(self) -> NDArray[np.uint8] | None:

@@ -46,3 +46,11 @@ def test_whole_episodes_do_not_warn() -> None:
     assert _warnings(longer) == ([1200, 1200], [])
     assert _warnings(lambda: gym.make("IRS/YawTracking-v1"))[1] == []
     assert _warnings(lambda: gym.make("IRS/YawTracking-v1", episode_length=5.0)) == ([500, 500], [])
+
+
+def test_an_env_made_from_an_unregistered_spec_resets() -> None:
+    from gymnasium.envs.registration import EnvSpec
+
+    spec = EnvSpec(id="MyYaw-v0", entry_point="irs_gym.envs.yaw_tracking:YawTrackingEnv",
+                   max_episode_steps=500)  # fmt: skip
+    assert _warnings(lambda: gym.make(spec)) == ([500, 500], [])
