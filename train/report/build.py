@@ -48,9 +48,9 @@ from train.report.benchmark_figures import (
 )
 from train.report.document import Block, details, to_html, to_markdown
 from train.report.figures import figure_bode, figure_frequency, figure_nrmse
+from train.report.residuals import residual_runs
 from train.report.scale_transfer import scale_transfer_blocks
 from train.report.tables import aggregate, format_ci, format_number, read_csv
-from train.training.authority import AUTHORITY_FILE, read_authority
 
 __all__ = ["benchmark_preset", "build_report"]
 
@@ -148,13 +148,7 @@ class _Results:
 
     @property
     def residuals(self) -> dict[str, Residual]:
-        out = {}
-        for t in self.bench.get("training", []):
-            authority = self.run_folder(t) / AUTHORITY_FILE if t.get("run_dir") else None
-            if t.get("residual") and authority is not None and authority.is_file():
-                schedule = read_authority(authority.parent)
-                out[t["label"]] = Residual(t["residual"], schedule.speeds, schedule.gains)
-        return out
+        return residual_runs(self.bench, self.meta, self.folder, self.run_folder)
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -226,7 +220,8 @@ def _budget_sentence(bench: dict[str, Any], meta: dict[str, Any]) -> str:
     if bench.get("mode") == "sweep" and total:
         machine = meta.get("versions", {}).get("platform", "an unrecorded machine")
         runs = bench.get("sweep", {}).get("invocations", [])
-        if len(runs) <= 1:
+        ran = bench.get("sweep", {}).get("ran")
+        if len(runs) <= 1 and ran != 0:
             return (
                 f"Wall time of the sweep (its training and evaluation cells): "
                 f"{total / 3600:.2f} h, on {machine}."
@@ -236,10 +231,15 @@ def _budget_sentence(bench: dict[str, Any], meta: dict[str, Any]) -> str:
             "cell time"
             for r in runs
         )
+        last = (
+            f"The last invocation ran {ran} cell(s) in {total / 3600:.2f} h"
+            if ran is not None
+            else f"The last invocation's wall time: {total / 3600:.2f} h"
+        )
         return (
-            f"The results' cells come from {len(runs)} invocations of the sweep (a re-run "
-            f"reuses every finished cell whose settings did not change): {parts}. The last "
-            f"invocation's wall time: {total / 3600:.2f} h, on {machine}."
+            f"The results' cells come from {len(runs)} invocation(s) of the sweep (a re-run "
+            f"reuses every finished cell whose settings did not change): {parts}. {last}, "
+            f"on {machine}."
         )
     return ""
 

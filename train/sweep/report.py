@@ -219,6 +219,7 @@ def write_sweep_report(
     command: str = "irs-sweep",
     backend: str = "",
     wall_s: float = math.nan,
+    ran: int | None = None,
     cells_without_results: bool = True,
 ) -> Path | None:
     """Write ``cells.csv``, the ``irs-eval`` tables, ``bench.json`` and the report.
@@ -241,6 +242,8 @@ def write_sweep_report(
         Where the cells ran, for the report.
     wall_s : float, optional
         Wall time of the invocation [s].
+    ran : int, optional
+        Cells this invocation ran (None: not known, as for ``--report-only``).
     cells_without_results : bool, optional
         Write ``cells.csv`` even when no evaluation has finished (a run's
         account of its cells); False writes nothing then (``--report-only``
@@ -282,6 +285,7 @@ def write_sweep_report(
             "pending": pending,
             "wall_per_cell_s": _timings(cells, store),
             "invocations": _invocations(rows),
+            "ran": ran,
             "notes": list(spec.notes),
         },
     }

@@ -283,6 +283,7 @@ def run_sweep(
                 command=command,
                 backend=outcome.backend,
                 wall_s=outcome.wall_s,
+                ran=len(outcome.ran),
             )
         else:
             write_cells_csv(store.root / "cells.csv", cell_rows(cells, store, status_))

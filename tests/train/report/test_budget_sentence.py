@@ -37,7 +37,17 @@ def test_a_sweep_run_in_two_invocations_says_which_cells_each_ran() -> None:
     assert [(r["cells"], r["cells_wall_s"]) for r in runs] == [(2, 3600.0), (1, 360.0)]
     bench = {"mode": "sweep", "timings_s": {"total_s": 400.0}, "sweep": {"invocations": runs}}
     text = _budget_sentence(bench, {"versions": {"platform": "Linux"}})
-    assert "2 invocations" in text
+    assert "2 invocation(s)" in text
     assert "`20261224-061922-aa` 2 cell(s), 1.00 h of cell time" in text
     assert "`20261224-164410-bb` 1 cell(s), 0.10 h" in text
     assert "last invocation's wall time: 0.11 h" in text
+
+
+def test_a_re_run_that_ran_no_cell_does_not_give_its_time_as_the_sweep_s() -> None:
+    runs = [{"invocation": "20261224-061922-aa", "cells": 3, "cells_wall_s": 3600.0}]
+    bench = {"mode": "sweep", "timings_s": {"total_s": 4.0},
+             "sweep": {"invocations": runs, "ran": 0}}  # fmt: skip
+    text = _budget_sentence(bench, {})
+    assert "Wall time of the sweep" not in text
+    assert "`20261224-061922-aa` 3 cell(s), 1.00 h of cell time" in text
+    assert "The last invocation ran 0 cell(s)" in text

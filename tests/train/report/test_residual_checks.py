@@ -61,3 +61,21 @@ def test_unscored_runs_are_counted_in_the_checks() -> None:
         "Runs without a finite NRMSE, left out of every statistic above: `dac` as_built 3 of 8"
         in text
     )
+
+
+def test_an_irs_eval_report_finds_the_residual_runs_it_evaluated(tmp_path) -> None:
+    # irs-eval writes no bench.json: the run folders come from metrics.json's policies.
+    from train.report.residuals import residual_runs
+    from train.training.authority import read_authority
+
+    meta = {"policies": [
+        {"label": "mine", "kind": "learned", "source": "pretrained:ppo_residual_s0"},
+        {"label": "plain", "kind": "learned", "source": "pretrained:ppo_s0"},
+        {"label": "dac", "kind": "baseline", "source": "dac"},
+    ]}  # fmt: skip
+    found = residual_runs({}, meta, tmp_path, lambda record: record["run_dir"])
+    assert list(found) == ["mine"]
+    from train.evaluation.learned import pretrained_run_dir
+
+    schedule = read_authority(pretrained_run_dir("pretrained:ppo_residual_s0"))
+    assert found["mine"] == Residual("dac", schedule.speeds, schedule.gains)
