@@ -22,15 +22,14 @@ A spec is a YAML mapping (``train/sweep/specs/paper.yml`` is the shipped one)::
 
 Keys of an ``algorithms`` entry: ``algo`` (``ppo``, ``sac``, ``td3``, ``a2c``,
 ``recurrentppo``, ``distill``; default the entry's name), ``residual``, ``residual_scale``,
-``hyperparams`` (overrides), ``hyperparams_file``, ``env_kwargs`` (on top of
-the file's), ``timesteps``, ``resources`` (``num_cpus``, ``num_gpus``: this
-entry's training cells), ``optional`` (drop the entry with a note when its
-algorithm is not installed, e.g. ``recurrentppo`` without sb3-contrib),
-``teacher`` (``algo: distill`` only: the entry whose run of the same condition
-and seed the student is distilled from, :mod:`train.training.distill`; the
-student's training cell waits for that run's; its ``hyperparams`` are
-:class:`~train.training.distill_config.DistillConfig` fields), ``evaluate``
-(default true; false: the entry's runs are trained, never evaluated, e.g. a
+``hyperparams`` (overrides), ``hyperparams_file``, ``env_kwargs`` (on top of the file's),
+``timesteps``, ``resources`` (``num_cpus``, ``num_gpus``: this entry's training cells),
+``optional`` (drop the entry with a note when its algorithm is not installed, e.g.
+``recurrentppo`` without sb3-contrib), ``teacher`` (``algo: distill`` only: the entry whose
+run of the same condition and seed the student is distilled from,
+:mod:`train.training.distill`; the student's training cell waits for that run's; its
+``hyperparams`` are :class:`~train.training.distill_config.DistillConfig` fields),
+``evaluate`` (default true; false: the entry's runs are trained, never evaluated, e.g. a
 teacher that needs the true car)::
 
     algorithms:
@@ -38,9 +37,9 @@ teacher that needs the true car)::
       ppo_student: {algo: distill, teacher: ppo_teacher}
 
 ``evaluation`` takes the fields of :class:`train.evaluation.grid.EvalSettings`;
-``train`` the :class:`train.training.config.TrainConfig` fields the sweep does not set
-itself (``n_envs``, ``vec``, ``eval_maneuver``, ``eval_freq``,
-``eval_episodes``, ``checkpoint_freq``, ``tensorboard``, ``verbose``).
+``train`` the :class:`train.training.config.TrainConfig` fields the sweep does not set itself
+(``n_envs``, ``vec``, ``eval_maneuver``, ``eval_freq``, ``eval_episodes``, ``checkpoint_freq``,
+``tensorboard``, ``verbose``).
 
 :func:`~train.sweep.load.load_spec` reads and validates a spec (a path, a
 mapping or a :class:`SweepSpec`) and applies the quick edits of the command
@@ -362,9 +361,9 @@ def _algorithm(name: str, value: Any, base_dir: Path | None) -> AlgorithmEntry:
     hp_file = data.get("hyperparams_file")
     if hp_file is not None:
         path = Path(str(hp_file)).expanduser()
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        hp_file = str(path.resolve())
+        if not path.is_absolute() and base_dir is not None and (base_dir / path).is_file():
+            path = base_dir / path  # next to the spec, else as given (cwd, then the shipped files)
+        hp_file = str(path.resolve()) if path.is_file() else str(path)
     scale = data.get("residual_scale", 0.3)
     if isinstance(scale, bool) or not isinstance(scale, int | float) or scale <= 0:
         raise ParameterError(f"{where}.residual_scale must be a number > 0, got {scale!r}")
@@ -402,10 +401,10 @@ def _algorithm(name: str, value: Any, base_dir: Path | None) -> AlgorithmEntry:
 
 
 def _evaluation(value: Any) -> Any:
-    from train.evaluation.grid import EvalSettings
+    from train.evaluation.grid import EvalSettings  # (lazy: it imports the envs)
 
-    data = _mapping(value, "evaluation")
-    _check_keys(data, [f.name for f in dataclasses.fields(EvalSettings)], "evaluation")
+    data, names = _mapping(value, "evaluation"), [f.name for f in dataclasses.fields(EvalSettings)]
+    _check_keys(data, names, "evaluation")
     for key in ("speeds", "maneuvers", "conditions", "trace_speeds", "frequency_speeds"):
         if key in data:
             items = data[key]
@@ -414,10 +413,11 @@ def _evaluation(value: Any) -> Any:
             if not isinstance(items, list | tuple):
                 raise ParameterError(f"evaluation.{key} must be a list, got {items!r}")
             data[key] = tuple(items)
-    try:  # the fields' names as the spec writes them
+    try:  # a message that starts with a field's name names it as the spec writes it
         return EvalSettings(**data)
     except ParameterError as exc:
-        raise ParameterError(f"evaluation.{exc}") from None
+        sep = "." if re.split(r"[ :.\[]", str(exc))[0] in names else ": "
+        raise ParameterError(f"evaluation{sep}{exc}") from None
 
 
 def parse_spec(data: Mapping[str, Any], source: str | Path | None = None) -> SweepSpec:

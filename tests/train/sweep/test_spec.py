@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
+
+import pytest
 
 import baselines
 from train.evaluation.grid import EvalSettings
@@ -120,3 +123,18 @@ def test_eval_settings_of_the_spec_are_eval_settings() -> None:
     assert spec.evaluation == EvalSettings(
         speeds=(3.0,), maneuvers=("step",), conditions=("nominal",)
     )
+
+
+def test_a_hyperparams_file_by_name_is_the_shipped_one_when_not_next_to_the_spec(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from train.training.hyperparams import HYPERPARAMS_DIR, load_hyperparams
+
+    monkeypatch.chdir(tmp_path)
+    data = small_spec(algorithms={"ppo": {"algo": "ppo", "hyperparams_file": "ppo_teacher.yml"}})
+    (entry,) = parse_spec(data, source=tmp_path / "spec.yml").algorithms
+    shipped = load_hyperparams("ppo", "IRS/YawTracking-v1", HYPERPARAMS_DIR / "ppo_teacher.yml")
+    assert load_hyperparams("ppo", "IRS/YawTracking-v1", entry.hyperparams_file) == shipped
+    (tmp_path / "ppo_teacher.yml").write_text("IRS/YawTracking-v1:\n  n_envs: 3\n")
+    (local,) = parse_spec(data, source=tmp_path / "spec.yml").algorithms
+    assert local.hyperparams_file == str((tmp_path / "ppo_teacher.yml").resolve())
