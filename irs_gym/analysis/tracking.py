@@ -62,7 +62,11 @@ def nrmse(
     >>> float(np.round(nrmse(1.1 * np.sin(6 * t), np.sin(6 * t)), 6))
     0.1
     """
+    if np.ma.isMaskedArray(actual) or np.ma.isMaskedArray(reference):
+        mask = np.ma.getmaskarray(actual) | np.ma.getmaskarray(reference)  # steps both have
+        actual, reference = (np.ma.masked_array(x, mask=mask) for x in (actual, reference))
     error = rms(np.subtract(actual, reference), axis)
     scale = rms(reference, axis)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(scale > 0, error / scale, np.nan)
+        out = np.where(scale > 0, error / scale, np.nan)
+    return float(out) if out.ndim == 0 else out
