@@ -3,7 +3,8 @@
 :func:`run_bench` runs a :class:`~train.bench.config.BenchConfig`. The quick
 benchmark (``irs-bench``, a few minutes on 2 CPU cores):
 
-1. trains PPO and PPO as a residual on the paper's DAC
+1. trains PPO, PPO as a residual on the paper's DAC and PPO with an
+   asymmetric critic
    (``train/hyperparams/ppo.yml``: observation history 8,
    ``log_std_init=-2``), 3 training seeds each, on ``IRS/YawTracking-v1``
    with the training speed range (2.0-4.5 m/s) and the ``as_built``

@@ -222,10 +222,13 @@ def _lead_table(runs: Runs, iqms: dict) -> list[Block]:
         if any((c, k) in iqms and iqms[(c, k)].low == iqms[(c, k)].high for c in runs.classical)
     ]
     if points:
+        fixed = all(not get_condition(k).random_cars for k in points)
         caption += (
             f" In {', '.join(f'`{k}`' for k in points)} a scripted controller has one run per "
-            "maneuver and speed (one fixed car, no randomness), so its interval is the point "
-            "itself; a learned controller's spans its training seeds."
+            "maneuver and speed"
+            + (" (one fixed car, no randomness)" if fixed else "")
+            + ", so its interval is the point itself; a learned controller's spans its "
+            "training seeds."
         )
     return [Block("p", caption), Block("table", (header, rows))]
 

@@ -8,12 +8,11 @@ training and writes it to the run folder (:data:`AUTHORITY_FILE`);
 :func:`read_authority` reads it back. The speed is the observation's own
 ``speed`` entry, the forward speed the policy acts at.
 
-Why a schedule and not one gain: where the base is already exact (the DAC on
-the nominal car at its 3.0 m/s design speed tracks to a few tenths of a
-percent), any learned
-correction adds error, while away from the design speed the same correction
-removes most of the base's error. One gain has to be 0 for the first, which
-throws away the second.
+Why a schedule and not one gain: how much a learned correction helps depends
+on speed (near the base's design speed the base is close to its best, away from
+it the correction removes much of its error), so each validation speed gets the
+gain that is best there without being worse than the base on any of its
+validation cells.
 """
 
 from __future__ import annotations

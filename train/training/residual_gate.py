@@ -76,6 +76,14 @@ class ValidationGrid:
     def __post_init__(self) -> None:
         from train.evaluation.protocol import get_condition
 
+        if not self.conditions:
+            raise ParameterError("ValidationGrid.conditions must hold at least one condition")
+        held_out = [c for c in self.conditions if not get_condition(c).in_distribution]
+        if held_out:
+            raise ParameterError(
+                f"ValidationGrid.conditions: {held_out} are held-out test conditions; "
+                "validate on the training distribution (e.g. 'as_built')"
+            )
         fixed = [c for c in self.conditions if not get_condition(c).random_cars]
         if fixed:
             raise ParameterError(

@@ -28,6 +28,15 @@ def test_an_installed_copy_inside_another_repository_records_no_commit(tmp_path:
     assert git_commit(tmp_path) is None  # a repository without irs-gym's pyproject.toml
 
 
+def test_a_copy_of_irs_gym_inside_another_repository_records_no_commit(tmp_path: Path) -> None:
+    # A vendored copy: irs-gym's pyproject.toml, but the git top level is the outer repo.
+    _repo_with_a_commit(tmp_path)
+    vendored = tmp_path / "third_party" / "irs-gym"
+    vendored.mkdir(parents=True)
+    (vendored / "pyproject.toml").write_text('[project]\nname = "irs-gym"\n')
+    assert git_commit(vendored) is None
+
+
 def test_this_checkout_records_its_commit() -> None:
     if not (PROJECT_ROOT / ".git").exists():  # an installed copy: nothing to record
         assert git_commit() is None

@@ -37,6 +37,10 @@ def test_the_residual_gate_validates_on_drawn_cars_only() -> None:
     assert ValidationGrid().conditions == ("as_built",)
     with pytest.raises(ParameterError, match=r"ValidationGrid.conditions: \['nominal'\]"):
         ValidationGrid(conditions=("nominal", "as_built"))
+    with pytest.raises(ParameterError, match=r"\['as_built_ood'\] are held-out test conditions"):
+        ValidationGrid(conditions=("as_built_ood",))
+    with pytest.raises(ParameterError, match=r"at least one condition"):
+        ValidationGrid(conditions=())
 
 
 @pytest.mark.parametrize("seed", [TRAINING_SEED_LIMIT, TEST_CAR_SEED, -1])
