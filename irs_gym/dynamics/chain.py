@@ -21,7 +21,6 @@ from irs_gym.validation import (
     check_choice,
     check_in_range,
     check_nonnegative,
-    check_positive,
 )
 from irs_gym.vehicles import SteerActuator, Vehicle
 
@@ -47,7 +46,7 @@ class ChainConfig:
     Parameters
     ----------
     plant_step : float, optional
-        Plant simulation step [s]. Default 0.001 (the testbed's 1 kHz loop).
+        Plant simulation step [s], in (0, 1]. Default 0.001 (the testbed's 1 kHz loop).
     actuator_dynamics : bool, optional
         Simulate the second-order servos. ``False`` gives ideal, instantaneous
         steer: angle = gain * command. Default True.
@@ -77,9 +76,9 @@ class ChainConfig:
     tire_shape: float = DEFAULT_SHAPE
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "plant_step", check_positive(self.plant_step, "ChainConfig.plant_step", "s")
-        )
+        step = check_in_range(self.plant_step, "ChainConfig.plant_step", 0.0, 1.0, "s",
+                              low_inclusive=False)  # fmt: skip
+        object.__setattr__(self, "plant_step", step)
         for name in ("actuator_dynamics", "delay", "rate_limit", "saturation"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(

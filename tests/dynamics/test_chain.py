@@ -148,7 +148,7 @@ def test_chain_config_presets():
     assert ChainConfig().plant_step == 0.001
 
 
-@pytest.mark.parametrize("bad", [0.0, -0.001, math.nan, math.inf, True])
+@pytest.mark.parametrize("bad", [0.0, -0.001, math.nan, math.inf, True, 5.0])
 def test_bad_plant_step_raises_naming_it(bad):
     with pytest.raises(ValueError, match=r"ChainConfig\.plant_step"):
         ChainConfig(plant_step=bad)

@@ -122,7 +122,8 @@ class EvalSettings:
             if get_maneuver(m).env_id == "IRS/Treadmill-v1" and max(self.speeds) > top:
                 raise ParameterError(
                     f"speeds: {max(self.speeds):g} m/s is above the treadmill's top speed "
-                    f"{top:g} m/s, where the maneuver {m!r} runs (drop it or the speed)"
+                    f"{top:g} m/s (its default belt), where the maneuver {m!r} runs (drop it "
+                    "or the speed)"
                 )
         for c in (*self.conditions, *(self.frequency_conditions or ())):
             get_condition(c)
