@@ -104,7 +104,7 @@ def _report_page(src: Path) -> None:
     else:
         body = [
             f"**No report is committed**: `docs/{REPORT_DIR}/report.md` is not in this "
-            "checkout, so this page has no results. Run `irs-bench` (about 5 minutes on 2 "
+            "checkout, so this page has no results. Run `irs-bench` (3-6 minutes on 2 "
             "CPU cores), then `python docs/publish_benchmark.py irs_bench_output --wall "
             "TIME`, and rebuild the docs to show one here.",
         ]
