@@ -455,10 +455,12 @@ class YawTrackingEnv(CopiesWithoutRenderer, gym.Env[NDArray[np.float32], NDArray
         # gymnasium.make's TimeLimit is invisible to the env (the unwrapped spec
         # has no max_episode_steps); an episode reset after exactly the registered
         # limit, short of episode_length, was most likely cut by it.
+        if self._limit_warned or self.spec is None:
+            return
         steps, whole = int(self.core.steps[0]), self.core.max_steps
-        spec = gym.registry.get(self.spec.id) if self.spec is not None else None
+        spec = gym.registry.get(self.spec.id)
         registered = spec.max_episode_steps if spec is not None else None
-        if self._limit_warned or registered is None or not steps == registered < whole:
+        if registered is None or not steps == registered < whole:
             return
         self._limit_warned = True
         gym.logger.warn(

@@ -57,9 +57,9 @@ def residual_runs(
 def _evaluated_folder(source: str, folder: Path) -> Path | None:
     # The run folder an irs-eval source names (a path, maybe relative to the
     # output folder, or pretrained:<name>), if it is there.
-    if source.startswith("pretrained:"):
-        from train.evaluation.learned import pretrained_run_dir
+    from train.evaluation.learned import PRETRAINED_PREFIX, pretrained_run_dir
 
+    if source.startswith(PRETRAINED_PREFIX):
         try:
             return pretrained_run_dir(source)
         except ParameterError:
